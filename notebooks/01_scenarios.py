@@ -1,0 +1,72 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # The four social scenarios (paper Fig. 2)
+#
+# One configuration of each scenario with `n_peds` pedestrians, drawn from the demonstration
+# seed range, and the pedestrians' paths over `duration` seconds in the simulator while the
+# robot stands at its start (or drives straight at `robot_speed`). Layouts, timing and the
+# kinds per sub-scenario are documented in `socialnav_lib/scenarios.py`.
+# Writes `figures/scenarios.png` under `out_dir`.
+
+# %%
+from pathlib import Path
+
+from IPython.display import Image, display
+
+from socialnav_lib import plots, scenarios
+from socialnav_lib.profiles import get_profile
+from socialnav_lib.sim import Kind, WorldConfig
+
+# %% tags=["parameters"]
+profile = "default"  # profile name, see socialnav_lib.profiles (this stage is the same in all)
+seed = 0  # index of the shown configuration in the demonstration seed range
+out_dir = "."  # project root where data/ and figures/ are written
+force = False  # unused: this figure is cheap and always redrawn
+n_peds = 7  # pedestrians per scenario in the figure (4..7)
+duration = 30.0  # simulated seconds of pedestrian paths
+robot_speed = 0.0  # m/s of the straight-driving robot in the preview (0: it stands still)
+
+# %%
+cfg = get_profile(profile)
+world = WorldConfig()
+figure_path = Path(out_dir) / "figures" / "scenarios.png"
+seeds = {
+    s: scenarios.config_seed(s, n_peds, seed, scenarios.DEMO_SEED_BASE) for s in scenarios.SCENARIOS
+}
+
+# %%
+configs = {s: scenarios.make_config(s, n_peds, seeds[s], world) for s in scenarios.SCENARIOS}
+for s, c in configs.items():
+    kinds = ", ".join(Kind(k).name.lower() for k in c.ped_kind)
+    print(f"scenario {s} (seed {c.seed}): {kinds}")
+
+# %%
+ped_paths, robot_paths = scenarios.preview_paths(
+    list(configs.values()), world, duration=duration, robot_speed=robot_speed
+)
+
+# %%
+written = plots.plot_scenarios(
+    world,
+    configs,
+    dict(zip(configs, ped_paths, strict=True)),
+    figure_path,
+    titles=scenarios.SCENARIO_TITLES,
+    robot_paths_by_scenario=dict(zip(configs, robot_paths, strict=True)),
+)
+print(f"wrote {written.resolve()}")
+
+# %%
+display(Image(filename=str(written)))

@@ -1,0 +1,72 @@
+"""Sessions: install, test, lint, smoke run, full replication, benchmarks and report.
+
+Quickstart (README): ``pip install nox && nox -s replicate`` and ``pip install nox && nox -s tests``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import nox
+
+nox.options.sessions = ["tests", "lint"]
+nox.options.reuse_existing_virtualenvs = True
+
+PYTHON = "3.11"
+TORCH = "torch==2.13.0"  # a CPU build; a looser pin downloads a multi-GB CUDA build
+
+
+def install(session: nox.Session, *extras: str) -> None:
+    """Install torch first (pinned), then the project in editable mode with ``extras``."""
+    session.install(TORCH)
+    spec = f".[{','.join(extras)}]" if extras else "."
+    session.install("-e", spec)
+
+
+@nox.session(python=PYTHON)
+def tests(session: nox.Session) -> None:
+    """Run the unit tests."""
+    install(session, "test", "dask")
+    session.run("pytest", *session.posargs)
+
+
+@nox.session(python=PYTHON)
+def lint(session: nox.Session) -> None:
+    """Check style with ruff (library, tests, benchmarks, notebooks)."""
+    session.install("ruff>=0.6")
+    paths = ["socialnav_lib", "tests", "benchmarks", "notebooks", "noxfile.py"]
+    session.run("ruff", "check", *paths)
+    session.run("ruff", "format", "--check", *paths)
+
+
+@nox.session(python=PYTHON, default=False)
+def smoke(session: nox.Session) -> None:
+    """Run the whole pipeline at toy size into a temporary folder."""
+    install(session)
+    out = session.create_tmp()
+    session.run(
+        "python", "-m", "socialnav_lib.pipeline", "--profile", "smoke", "--out-dir", out,
+        *session.posargs,
+    )
+
+
+@nox.session(python=PYTHON, default=False)
+def replicate(session: nox.Session) -> None:
+    """Run the full replication (default profile) and write data/, figures/, paper_results.md."""
+    install(session)
+    session.run("python", "-m", "socialnav_lib.pipeline", "--out-dir", ".", *session.posargs)
+
+
+@nox.session(python=PYTHON, default=False)
+def bench(session: nox.Session) -> None:
+    """Run the benchmarks and print rates and ratios against the reference implementations."""
+    install(session, "bench")
+    for script in sorted(Path("benchmarks").glob("bench_*.py")):
+        session.run("python", str(script))
+
+
+@nox.session(python=PYTHON, default=False)
+def report(session: nox.Session) -> None:
+    """Rebuild paper_results.md from the results (``-- --check`` fails if it differs)."""
+    install(session)
+    session.run("python", "-m", "socialnav_lib.report", *session.posargs)

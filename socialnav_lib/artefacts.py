@@ -1,0 +1,294 @@
+"""Hashed, atomic, resumable artefact cache (DESIGN.md section 7).
+
+An artefact (demonstrations, a checkpoint, embeddings, episode records) is a directory
+``<root>/<stage>/<key>/`` where ``key`` hashes the config that produced it and the digests of its
+inputs. :meth:`ArtefactStore.load_or_compute` reuses a verified entry or computes it into a
+temporary directory that is renamed into place, with a ``meta.json``, in one atomic step: an
+interrupted replication resumes where it stopped, and a corrupted or incomplete entry is
+detected by its checksums, deleted and recomputed, never used.
+
+``meta.json`` records the config, the inputs, the seed (if the config has one), library versions,
+wall time, creation time and the SHA-256 of every file. The key does not include the code
+version: after a change to the code that computes a stage, pass ``force=True``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import hashlib
+import json
+import os
+import shutil
+import sys
+import time
+import uuid
+from collections.abc import Callable, Mapping
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path, PurePath
+from typing import Any
+
+import numpy as np
+
+META = "meta.json"
+#: Arrays with more elements than this enter a key by their SHA-256 instead of their values.
+_MAX_INLINE = 1000
+_KEY_CHARS = 16
+
+
+def canonical(obj: Any, where: str = "config") -> Any:
+    """``obj`` as plain JSON data: dataclasses and mappings become dicts (str keys), tuples and
+    sets lists, numpy scalars/arrays Python values (large arrays: dtype, shape and SHA-256),
+    paths POSIX strings, enums their values. TypeError names the offending field."""
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, (int, float)) and not isinstance(obj, enum.Enum):
+        return obj
+    if isinstance(obj, enum.Enum):
+        return canonical(obj.value, where)
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        if obj.size <= _MAX_INLINE and obj.dtype != object:
+            return {"__ndarray__": obj.tolist(), "dtype": str(obj.dtype)}
+        blob = np.ascontiguousarray(obj).tobytes()
+        return {
+            "__ndarray_sha256__": hashlib.sha256(blob).hexdigest(),
+            "dtype": str(obj.dtype),
+            "shape": list(obj.shape),
+        }
+    if isinstance(obj, PurePath):
+        return obj.as_posix()
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        fields = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+        return canonical(fields, where)
+    if isinstance(obj, Mapping):
+        out = {}
+        for k, v in obj.items():
+            if not isinstance(k, str):
+                raise TypeError(f"{where}: mapping keys must be str, got {type(k).__name__} {k!r}")
+            out[k] = canonical(v, f"{where}.{k}")
+        return out
+    if isinstance(obj, (list, tuple)):
+        return [canonical(v, f"{where}[{i}]") for i, v in enumerate(obj)]
+    if isinstance(obj, (set, frozenset)):
+        items = [canonical(v, f"{where}{{}}") for v in obj]
+        return sorted(items, key=lambda v: json.dumps(v, sort_keys=True))
+    raise TypeError(f"{where}: cannot hash a value of type {type(obj).__name__} ({obj!r:.80})")
+
+
+def _dumps(obj: Any) -> str:
+    """Stable JSON text (sorted keys, no whitespace)."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=True)
+
+
+def key(config: Any, inputs: list[str] | tuple[str, ...] = ()) -> str:
+    """Key of the artefact made by ``config`` (dict or dataclass) from ``inputs`` (strings, e.g.
+    :func:`digest` of other artefacts): the first 16 hex digits of a SHA-256 over canonical
+    JSON. Equal configs give equal keys whatever the dict order or container type."""
+    if not all(isinstance(i, str) for i in inputs):
+        raise TypeError(f"inputs must be a list of str, got {inputs!r:.200}")
+    text = _dumps({"config": canonical(config), "inputs": list(inputs)})
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:_KEY_CHARS]
+
+
+def sha256_file(path: str | Path) -> str:
+    """SHA-256 (hex) of a file's bytes, read in 1 MiB blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _checksums(directory: Path) -> dict[str, str]:
+    """{relative POSIX path: SHA-256} of every file under ``directory`` except meta.json."""
+    files = sorted(p for p in directory.rglob("*") if p.is_file() or p.is_symlink())
+    return {
+        p.relative_to(directory).as_posix(): sha256_file(p)
+        for p in files
+        if p.relative_to(directory).as_posix() != META
+    }
+
+
+def digest(path: str | Path) -> str:
+    """Content digest of a file or an artefact directory, to use it as another's input.
+
+    A directory's digest covers its files' relative paths and SHA-256 (read from a verified
+    ``meta.json`` when present), not the meta data, so equal content gives an equal digest.
+    """
+    path = Path(path)
+    if path.is_file():
+        return "sha256:" + sha256_file(path)
+    if not path.is_dir():
+        raise FileNotFoundError(f"cannot digest {path}: no such file or directory")
+    files = verify(path) if (path / META).is_file() else _checksums(path)
+    if files is None:
+        raise ValueError(f"cannot digest {path}: its checksums do not match its meta.json")
+    return "sha256:" + hashlib.sha256(_dumps(files).encode("utf-8")).hexdigest()
+
+
+def verify(entry: str | Path) -> dict[str, str] | None:
+    """The checksums of a complete, intact artefact directory, or None if its ``meta.json`` is
+    missing or unreadable, a file is missing or extra, or a checksum differs."""
+    entry = Path(entry)
+    try:
+        files = json.loads((entry / META).read_text())["files"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if not isinstance(files, dict):
+        return None
+    try:
+        return files if _checksums(entry) == files else None
+    except OSError:
+        return None
+
+
+def _version(dist: str) -> str | None:
+    """Installed version of a distribution, else the module's __version__, else None."""
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return getattr(sys.modules.get(dist), "__version__", None)
+
+
+def library_versions() -> dict[str, str | None]:
+    """Versions of python, numpy, torch and socialnav_lib (for meta.json)."""
+    from socialnav_lib import __version__
+
+    return {
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "torch": _version("torch"),
+        "socialnav_lib": __version__,
+    }
+
+
+def _remove(path: Path) -> None:
+    """Remove a directory: renamed aside first, so its name disappears atomically."""
+    trash = path.with_name(f".trash-{path.name}-{uuid.uuid4().hex[:8]}")
+    try:
+        os.rename(path, trash)
+    except FileNotFoundError:
+        return
+    shutil.rmtree(trash, ignore_errors=True)
+
+
+def _install(tmp: Path, final: Path) -> None:
+    """Rename ``tmp`` to ``final`` (atomic). If another process installed a valid ``final``
+    first, keep theirs and discard ``tmp``; an invalid one in the way is removed once."""
+    for attempt in range(2):
+        try:
+            os.rename(tmp, final)  # fails if `final` exists and is not empty
+            return
+        except OSError:
+            if verify(final) is not None:
+                shutil.rmtree(tmp, ignore_errors=True)  # another process won the race
+                return
+            if attempt:
+                raise
+            _remove(final)
+
+
+class ArtefactStore:
+    """Artefacts under ``root``: ``root/<stage>/<key>/`` with a ``meta.json`` each."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+
+    def path_for(self, stage: str, key: str) -> Path:
+        """Directory of the artefact ``key`` of ``stage`` (it may not exist yet)."""
+        if not stage or "/" in stage or stage.startswith("."):
+            raise ValueError(f"stage must be a plain directory name, got {stage!r}")
+        return self.root / stage / key
+
+    def load_or_compute(
+        self,
+        stage: str,
+        config: Any,
+        inputs: list[str] | tuple[str, ...],
+        compute: Callable[[Path], None],
+        force: bool = False,
+    ) -> Path:
+        """Directory of the artefact for (``config``, ``inputs``), computing it if needed.
+
+        A present entry is verified (:func:`verify`) and reused; an invalid one is deleted and
+        recomputed. ``compute(tmp_dir)`` writes the artefact's files into an empty temporary
+        directory (not ``meta.json``); if it raises, nothing is kept. When another process
+        installs the same key first, its entry is used and this result is discarded.
+        ``force=True`` recomputes and replaces an existing entry.
+        """
+        k = key(config, inputs)
+        final = self.path_for(stage, k)
+        if final.exists() and not force:
+            if verify(final) is not None:
+                return final
+            print(f"artefacts: {final} is corrupted or incomplete; recomputing", file=sys.stderr)
+            _remove(final)
+        final.parent.mkdir(parents=True, exist_ok=True)
+        tmp = final.with_name(f".tmp-{k}-{os.getpid()}-{uuid.uuid4().hex[:8]}")
+        tmp.mkdir()
+        try:
+            start, created = time.perf_counter(), datetime.now(timezone.utc).isoformat()
+            compute(tmp)
+            if (tmp / META).exists():
+                raise ValueError(f"stage {stage!r}: compute must not write {META} (reserved)")
+            conf = canonical(config)
+            meta = {
+                "stage": stage,
+                "key": k,
+                "config": conf,
+                "inputs": list(inputs),
+                "seed": conf.get("seed") if isinstance(conf, dict) else None,
+                "versions": library_versions(),
+                "created_at": created,
+                "wall_time_s": time.perf_counter() - start,
+                "files": _checksums(tmp),
+            }
+            (tmp / META).write_text(json.dumps(meta, indent=1, sort_keys=True))
+            if force:
+                _remove(final)
+            _install(tmp, final)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return final
+
+    def meta(self, entry: str | Path) -> dict:
+        """The ``meta.json`` of an artefact directory."""
+        return json.loads((Path(entry) / META).read_text())
+
+
+def save_state_dict(path: str | Path, state_dict: Mapping[str, Any], config: Any) -> None:
+    """Write a model checkpoint (safetensors, atomic): tensors of ``state_dict`` moved to CPU,
+    plus ``config`` as canonical JSON in the file's metadata. TypeError names a non-tensor."""
+    import torch
+    from safetensors.torch import save_file
+
+    tensors = {}
+    for name, value in state_dict.items():
+        if not isinstance(value, torch.Tensor):
+            raise TypeError(f"state_dict[{name!r}] must be a tensor, got {type(value).__name__}")
+        tensors[name] = value.detach().to("cpu").contiguous().clone()  # clone: no shared storage
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        save_file(tensors, str(tmp), metadata={"config": _dumps(canonical(config))})
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def load_state_dict(path: str | Path) -> tuple[dict[str, Any], dict]:
+    """``(state_dict, config)`` of a checkpoint written by :func:`save_state_dict` (CPU tensors;
+    safetensors never unpickles, so loading cannot run code)."""
+    from safetensors import safe_open
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {path} does not exist")
+    with safe_open(str(path), framework="pt") as f:
+        config = json.loads((f.metadata() or {}).get("config", "null"))
+        return {name: f.get_tensor(name) for name in f.keys()}, config

@@ -1,0 +1,260 @@
+"""GE+CNMP: Conditional Neural Movement Primitives with a crowd-state head (paper Sec. III-D, Alg. 1
+stage 2; Seker et al. 2019, "Conditional Neural Movement Primitives").
+
+An observation is o_k = (t_k, p_k, z_k, g): time, robot position, crowd embedding, goal. With
+Enc_psi, Dec^traj_phi and Dec^state_omega 5-layer MLPs:
+
+    r = sum_k m_k Enc_psi(o_k) / sum_k m_k                       (mean over real observations)
+    mu, sigma = Dec^traj_phi(r, t_tar),  sigma = softplus(.) + sigma_min
+    z_hat = Dec^state_omega(r, t_tar)
+    L = -log N(p_tar; mu, diag sigma^2) + lambda_state * mean((z_tar - z_hat)^2)
+
+Time enters as t / time_horizon with a fixed horizon (absolute time: the robot does not know a
+demonstration's length at test time). z may be GFAE embeddings or raw padded states (ablation);
+``lambda_state = 0`` is the ablation without the state loss.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+from tqdm.auto import tqdm
+
+from socialnav_lib.learning import (
+    Affine,
+    BestState,
+    TrainHistory,
+    Trajectories,
+    init_weights_,
+    mlp,
+)
+from socialnav_lib.seeding import torch_generator
+
+
+@dataclass(frozen=True)
+class CNMPConfig:
+    """GE+CNMP model and training sizes (defaults: the ``default`` profile)."""
+
+    hidden: int = 256
+    """Width of every hidden layer and of r [-]; 256 gives about 0.8M parameters, the paper's
+    "800K" (Sec. IV-C)."""
+    n_layers: int = 5
+    """Linear layers per MLP (encoder and both heads): 5 (paper Sec. IV-B)."""
+    n_max_obs: int = 10
+    """Most observations per training sample; each sample draws 1..n_max_obs (our choice)."""
+    n_targets: int = 20
+    """Target times per training sample, drawn uniformly from the demonstration (our choice)."""
+    batch_size: int = 32
+    """Training samples (one demonstration each, drawn uniformly) per optimiser step."""
+    lr: float = 3e-4
+    """Adam learning rate (the paper does not give one; Seker et al. use Adam)."""
+    iterations: int = 20_000
+    """Optimiser steps."""
+    eval_every: int = 500
+    """Steps between validation evaluations (model selection keeps the best)."""
+    n_val_tasks: int = 512
+    """Fixed observation/target samples drawn once from the validation demonstrations."""
+    lambda_state: float = 1.0
+    """lambda, weight of the state loss L_state (paper Sec. IV-B: 1); 0 = ablation without it."""
+    time_horizon: float = 60.0
+    """T_h [s]: times enter the networks as t / T_h (the episode time limit)."""
+    std_floor: float = 1e-3
+    """sigma_min added to softplus for the position std [normalised position units]."""
+    standardize_z: bool = True
+    """Standardise z per feature with training mean/std (inputs and state targets), so that
+    lambda weighs L_state in comparable units whatever the scale of z (our choice)."""
+
+    def __post_init__(self) -> None:
+        for name in ("hidden", "n_layers", "n_max_obs", "n_targets", "batch_size", "iterations"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"CNMPConfig.{name}: expected >= 1, got {getattr(self, name)}")
+        if self.lambda_state < 0 or self.time_horizon <= 0 or self.std_floor < 0:
+            raise ValueError("CNMPConfig: expected lambda_state >= 0, time_horizon > 0, std_floor >= 0")
+
+
+class CNMP(nn.Module):
+    """Enc_psi, mean aggregation, Dec^traj_phi and Dec^state_omega (paper Fig. 3)."""
+
+    def __init__(self, cfg: CNMPConfig, z_dim: int, z_norm: Affine | None = None) -> None:
+        super().__init__()
+        self.cfg, self.z_dim = cfg, int(z_dim)
+        self.z_norm = z_norm if z_norm is not None else Affine.identity(z_dim)
+        h, n = cfg.hidden, cfg.n_layers
+        self.encoder = mlp(1 + 2 + z_dim + 2, h, h, n)  # Enc_psi(t, p, z, g) -> latent
+        self.traj_head = mlp(h + 1, h, 4, n)  # Dec^traj_phi(r, t) -> (mu, raw sigma)
+        self.state_head = mlp(h + 1, h, z_dim, n)  # Dec^state_omega(r, t) -> z_hat
+
+    def encode(self, obs_t, obs_p, obs_z, obs_g, obs_mask) -> torch.Tensor:
+        """r (B, hidden): masked mean of Enc_psi over the observations (Eq. 4)."""
+        B, n = obs_t.shape
+        x = torch.cat(
+            [
+                (obs_t / self.cfg.time_horizon)[..., None],  # (B, n, 1)
+                obs_p,  # (B, n, 2)
+                self.z_norm(obs_z),  # (B, n, d)
+                obs_g[:, None, :].expand(B, n, 2),  # (B, n, 2)
+            ],
+            dim=-1,
+        )
+        e = self.encoder(x)  # (B, n, h)
+        w = obs_mask.to(e.dtype)[..., None]  # (B, n, 1)
+        return (e * w).sum(1) / w.sum(1).clamp_min(1.0)
+
+    def decode(self, r: torch.Tensor, query_t: torch.Tensor):
+        """mu (B, m, 2), sigma (B, m, 2) and standardised z_hat (B, m, d) at query times (B, m)."""
+        m = query_t.shape[1]
+        x = torch.cat([r[:, None, :].expand(-1, m, -1), (query_t / self.cfg.time_horizon)[..., None]], -1)
+        out = self.traj_head(x)  # (B, m, 4)
+        mean, std = out[..., :2], F.softplus(out[..., 2:]) + self.cfg.std_floor
+        return mean, std, self.state_head(x)
+
+    def forward(self, obs_t, obs_p, obs_z, obs_g, obs_mask, query_t):
+        """(mu, sigma, z_hat standardised) for a batch; times in seconds."""
+        return self.decode(self.encode(obs_t, obs_p, obs_z, obs_g, obs_mask), query_t)
+
+    @torch.no_grad()
+    def predict(self, obs_t, obs_p, obs_z, obs_g, query_t, obs_mask=None):
+        """Position distribution at ``query_t``: mean (B, m, 2), std (B, m, 2), torch float32.
+
+        obs_t (B, n) s, obs_p (B, n, 2), obs_z (B, n, d), obs_g (B, 2), query_t (B, m) s,
+        obs_mask (B, n) bool (default all True); numpy or torch inputs.
+        """
+        mean, std, _ = self._run(obs_t, obs_p, obs_z, obs_g, query_t, obs_mask)
+        return mean, std
+
+    @torch.no_grad()
+    def predict_state(self, obs_t, obs_p, obs_z, obs_g, query_t, obs_mask=None) -> torch.Tensor:
+        """Predicted crowd state z_hat (B, m, d) at ``query_t``, in the units of z."""
+        return self.z_norm.inverse(self._run(obs_t, obs_p, obs_z, obs_g, query_t, obs_mask)[2])
+
+    def _run(self, obs_t, obs_p, obs_z, obs_g, query_t, obs_mask):
+        f = torch.float32
+        obs_t, obs_p, obs_z, obs_g, query_t = (
+            torch.as_tensor(np.asarray(a) if not torch.is_tensor(a) else a, dtype=f)
+            for a in (obs_t, obs_p, obs_z, obs_g, query_t)
+        )
+        B, n = obs_t.shape if obs_t.ndim == 2 else (-1, -1)
+        shapes = {"obs_t": (obs_t.shape, (B, n)), "obs_p": (obs_p.shape, (B, n, 2))}
+        shapes |= {"obs_z": (obs_z.shape, (B, n, self.z_dim)), "obs_g": (obs_g.shape, (B, 2))}
+        for name, (got, want) in shapes.items():
+            if tuple(got) != want or B < 0:
+                raise ValueError(f"CNMP.predict: {name} expected shape {want}, got {tuple(got)}")
+        if query_t.ndim != 2 or query_t.shape[0] != B:
+            raise ValueError(f"CNMP.predict: query_t expected shape ({B}, m), got {tuple(query_t.shape)}")
+        mask = torch.ones(B, n, dtype=torch.bool) if obs_mask is None else torch.as_tensor(obs_mask)
+        if tuple(mask.shape) != (B, n) or not bool(mask.any(1).all()):
+            raise ValueError("CNMP.predict: obs_mask expected (B, n) with >= 1 True per row")
+        was_training = self.training
+        self.eval()
+        try:
+            return self(obs_t, obs_p, obs_z, obs_g, mask.to(torch.bool), query_t)
+        finally:
+            self.train(was_training)
+
+
+def sample_tasks(data: dict[str, torch.Tensor], cfg: CNMPConfig, n: int, generator: torch.Generator):
+    """Alg. 1 line 9: n samples of (observations, targets), each from one uniform demonstration.
+
+    Each sample takes 1..n_max_obs distinct observation times and n_targets target times (with
+    replacement), all uniform over the demonstration, so targets fall before, between or after
+    the observations. ``data`` is :meth:`Trajectories.padded`.
+    """
+    M, T = data["t"].shape
+    demo = torch.randint(0, M, (n,), generator=generator)  # (n,)
+    length = data["length"][demo]  # (n,)
+    count = torch.randint(1, cfg.n_max_obs + 1, (n,), generator=generator).minimum(length)
+    keys = torch.rand(n, T, generator=generator).masked_fill(torch.arange(T) >= length[:, None], 2.0)
+    k = min(cfg.n_max_obs, T)
+    obs_idx = keys.argsort(dim=1)[:, :k]  # (n, k) distinct valid steps first
+    obs_mask = torch.arange(k)[None, :] < count[:, None]  # (n, k)
+    tar_idx = (torch.rand(n, cfg.n_targets, generator=generator) * length[:, None]).long()
+    tar_idx = tar_idx.minimum(length[:, None] - 1)  # (n, m)
+
+    def take(key: str, idx: torch.Tensor) -> torch.Tensor:
+        x = data[key][demo]  # (n, T, ...)
+        return x[torch.arange(n)[:, None], idx]  # (n, k or m, ...)
+
+    return {
+        "obs_t": take("t", obs_idx),
+        "obs_p": take("p", obs_idx),
+        "obs_z": take("z", obs_idx),
+        "obs_g": data["g"][demo],
+        "obs_mask": obs_mask,
+        "query_t": take("t", tar_idx),
+        "p_tar": take("p", tar_idx),
+        "z_tar": take("z", tar_idx),
+    }
+
+
+def cnmp_loss(model: CNMP, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(L_total, L_traj, L_state) of Alg. 1 lines 13-15, averaged over samples and targets.
+
+    L_traj is the Gaussian NLL of the 2-vector p_tar (summed over x, y); L_state the MSE between
+    standardised z_tar and z_hat (mean over features).
+    """
+    keys = ("obs_t", "obs_p", "obs_z", "obs_g", "obs_mask", "query_t")
+    mean, std, z_hat = model(*(batch[k] for k in keys))
+    nll = (torch.log(std) + 0.5 * ((batch["p_tar"] - mean) / std) ** 2).sum(-1) + math.log(2 * math.pi)
+    mse = ((model.z_norm(batch["z_tar"]) - z_hat) ** 2).mean(-1)
+    l_traj, l_state = nll.mean(), mse.mean()
+    return l_traj + model.cfg.lambda_state * l_state, l_traj, l_state
+
+
+@torch.no_grad()
+def _evaluate(model: CNMP, tasks: dict[str, torch.Tensor], chunk: int = 256) -> float:
+    model.eval()
+    n = tasks["obs_t"].shape[0]
+    total = sum(
+        float(cnmp_loss(model, {k: v[i : i + chunk] for k, v in tasks.items()})[0]) * min(chunk, n - i)
+        for i in range(0, n, chunk)
+    )
+    model.train()
+    return total / n
+
+
+def train_cnmp(
+    cfg: CNMPConfig,
+    train: Trajectories,
+    val: Trajectories | None,
+    seed: int,
+    progress: bool = True,
+) -> tuple[CNMP, TrainHistory]:
+    """Train GE+CNMP (Alg. 1 stage 2) with Adam; return the weights of lowest validation loss.
+
+    All randomness (initialisation, task sampling, validation tasks) comes from the streams
+    ``seed / 'cnmp' / ...``. Without ``val`` the last weights are returned.
+    """
+    if val is not None and val.z_dim != train.z_dim:
+        raise ValueError(f"train_cnmp: val.z has width {val.z_dim}, train.z has {train.z_dim}")
+    z_norm = Affine.standard(np.concatenate(train.z)) if cfg.standardize_z else None
+    model = CNMP(cfg, train.z_dim, z_norm)
+    init_weights_(model, torch_generator(seed, "cnmp", "init"))
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    gen = torch_generator(seed, "cnmp", "tasks")
+    data = train.padded()
+    val_tasks = None
+    if val is not None:
+        val_gen = torch_generator(seed, "cnmp", "validation")
+        val_tasks = sample_tasks(val.padded(), cfg, cfg.n_val_tasks, val_gen)
+    best, steps, train_losses, val_losses, running = BestState(), [], [], [], []
+    bar = tqdm(range(1, cfg.iterations + 1), desc="train CNMP", disable=not progress)
+    for it in bar:
+        loss = cnmp_loss(model, sample_tasks(data, cfg, cfg.batch_size, gen))[0]
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        running.append(float(loss.detach()))
+        if it % cfg.eval_every == 0 or it == cfg.iterations:
+            v = _evaluate(model, val_tasks) if val_tasks is not None else float("nan")
+            steps.append(it)
+            train_losses.append(float(np.mean(running)))
+            val_losses.append(v)
+            running = []
+            best.offer(model, v, it)
+            bar.set_postfix(train=train_losses[-1], val=v)
+    return model.eval(), best.finish(model, steps, train_losses, val_losses)

@@ -1,0 +1,138 @@
+"""Independent jobs (runs x methods, the 45 ablation trainings) through one Executor interface.
+
+:func:`make_executor` gives a :class:`concurrent.futures.Executor`: in-process and serial for
+``workers`` 0 or 1 (for debugging), a local process pool (``spawn`` context, so torch and its
+thread pools are safe in workers) by default, or a Dask distributed executor when a scheduler
+address is given (``pip install 'socialnav_lib[dask]'``). :func:`map_jobs` runs a list of jobs on
+any of them with a progress bar and returns the results in job order.
+
+Jobs and the job function must be picklable: a module-level function and plain data. Dask
+workers must be able to import the function's module (e.g. ``socialnav_lib`` installed there).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from typing import Any
+
+from tqdm.auto import tqdm
+
+_DASK_HINT = "pip install 'socialnav_lib[dask]'"
+_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+class JobError(RuntimeError):
+    """A job raised in a worker. ``index`` and ``job`` name it; the worker's exception is the
+    ``__cause__``."""
+
+    def __init__(self, desc: str, index: int, job: Any, exc: BaseException):
+        self.index, self.job = index, job
+        super().__init__(f"{desc}: job {index} ({job!r:.200}) failed: {type(exc).__name__}: {exc}")
+
+
+class SerialExecutor(Executor):
+    """Runs each submitted call at once, in this process (``workers`` 0 or 1): exceptions and
+    breakpoints behave as in a plain loop."""
+
+    def submit(self, fn: Callable, /, *args: Any, **kwargs: Any) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as exc:
+            future.set_exception(exc)
+        return future
+
+
+def _limit_threads(n: int) -> None:
+    """Worker initialiser: at most ``n`` BLAS/OpenMP/torch threads, so workers do not
+    oversubscribe the cores (torch reads OMP_NUM_THREADS when it is imported)."""
+    for var in _THREAD_VARS:
+        os.environ[var] = str(n)
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(n)
+
+
+def _dask_executor(address: str) -> Executor:
+    """A ``distributed`` executor on the scheduler at ``address``; shutting it down closes the
+    client. Calls are submitted with ``pure=False`` (each job runs, even when two are equal)."""
+    try:
+        from distributed import Client
+        from distributed.cfexecutor import ClientExecutor
+    except ImportError as exc:
+        raise ImportError(
+            f"a Dask scheduler address ({address}) was given but dask.distributed is not "
+            f"installed: {_DASK_HINT}"
+        ) from exc
+
+    class DaskExecutor(ClientExecutor):
+        """ClientExecutor that owns (and closes) its Client."""
+
+        def shutdown(self, wait: bool = True, **_: Any) -> None:
+            super().shutdown(wait=wait)
+            self._client.close()
+
+    return DaskExecutor(Client(address), pure=False)
+
+
+def make_executor(
+    workers: int = 2, address: str | None = None, *, threads_per_worker: int | None = None
+) -> Executor:
+    """An Executor for independent jobs; use it as a context manager.
+
+    ``address`` (e.g. ``"tcp://10.0.0.5:8786"``) selects a Dask cluster (``workers`` is then
+    ignored: the cluster has its own). Otherwise ``workers`` <= 1 runs serially in-process and
+    ``workers`` >= 2 starts that many spawned processes, each limited to
+    ``threads_per_worker`` threads (default: CPU count // workers, at least 1).
+    """
+    if address is not None:
+        return _dask_executor(address)
+    if workers < 0:
+        raise ValueError(f"workers must be >= 0, got {workers}")
+    if workers <= 1:
+        return SerialExecutor()
+    threads = threads_per_worker or max(1, (os.cpu_count() or 1) // workers)
+    return ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_limit_threads,
+        initargs=(threads,),
+    )
+
+
+def map_jobs(
+    executor: Executor, fn: Callable[[Any], Any], jobs: Sequence[Any], desc: str, progress=True
+) -> list:
+    """``[fn(job) for job in jobs]`` computed on ``executor``, in job order.
+
+    All jobs are submitted at once; a tqdm bar (``desc``) advances as they complete. The first
+    job to fail cancels the jobs not yet started and raises :class:`JobError` naming it.
+    """
+    jobs = list(jobs)
+    results: list = [None] * len(jobs)
+    with tqdm(total=len(jobs), desc=desc, disable=not progress) as bar:
+        if isinstance(executor, SerialExecutor):  # run lazily, so the bar moves
+            for i, job in enumerate(jobs):
+                try:
+                    results[i] = fn(job)
+                except Exception as exc:
+                    raise JobError(desc, i, job, exc) from exc
+                bar.update()
+            return results
+        futures = {executor.submit(fn, job): i for i, job in enumerate(jobs)}
+        try:
+            for future in as_completed(futures):
+                i = futures[future]
+                try:
+                    results[i] = future.result()
+                except Exception as exc:
+                    raise JobError(desc, i, jobs[i], exc) from exc
+                bar.update()
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+    return results

@@ -1,0 +1,103 @@
+"""The replication pipeline: every stage notebook in order, through papermill.
+
+``python -m socialnav_lib.pipeline [--profile NAME] [--out-dir DIR] [--only STAGE ...] [--force]``
+
+Each stage is a notebook under ``notebooks/`` run with the same four parameters (``profile``,
+``seed``, ``out_dir``, ``force``); its executed copy is kept under ``data/executed/``. Stages
+reuse their artefacts when their inputs are unchanged, so an interrupted run resumes. The wall
+time of each stage is written to ``data/results/timings_<profile>.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from socialnav_lib.profiles import PROFILE_NAMES, get_profile
+
+ROOT = Path(__file__).resolve().parent.parent
+NOTEBOOKS = ROOT / "notebooks"
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One pipeline stage."""
+
+    name: str
+    """Short name used by ``--only``."""
+    notebook: str
+    """File name under ``notebooks/``."""
+
+
+STAGES = (Stage("scenarios", "01_scenarios.py"),)
+
+
+def stage_names() -> list[str]:
+    """Names of the stages whose notebook exists, in pipeline order."""
+    return [s.name for s in STAGES if (NOTEBOOKS / s.notebook).is_file()]
+
+
+def _write_json_atomic(path: Path, obj: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(obj, f, indent=2, sort_keys=True)
+    os.replace(tmp, path)
+
+
+def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: int) -> dict:
+    """Run the selected stages; returns {stage: wall seconds}."""
+    from socialnav_lib.notebook_runner import run_notebook
+
+    get_profile(profile)  # fails early on an unknown profile
+    known = stage_names()
+    selected = known if not only else only
+    for name in selected:
+        if name not in known:
+            raise ValueError(f"unknown stage {name!r} for --only; expected one of {', '.join(known)}")
+    out_dir = out_dir.resolve()
+    timings_path = out_dir / "data" / "results" / f"timings_{profile}.json"
+    timings = json.loads(timings_path.read_text()) if timings_path.is_file() else {}
+    start_all = time.perf_counter()
+    for stage in STAGES:
+        if stage.name not in selected:
+            continue
+        print(f"[pipeline] stage {stage.name}: notebooks/{stage.notebook} (profile {profile})")
+        start = time.perf_counter()
+        run_notebook(
+            NOTEBOOKS / stage.notebook,
+            out_dir / "data" / "executed" / profile / stage.notebook.replace(".py", ".ipynb"),
+            {"profile": profile, "seed": seed, "out_dir": str(out_dir), "force": force},
+            cwd=ROOT,
+        )
+        timings[stage.name] = time.perf_counter() - start
+        _write_json_atomic(timings_path, timings)
+        print(f"[pipeline] stage {stage.name} done in {timings[stage.name] / 60:.1f} min")
+    total = time.perf_counter() - start_all
+    print(f"[pipeline] {len(selected)} stage(s) in {total / 60:.1f} min; timings in {timings_path}")
+    return timings
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(prog="python -m socialnav_lib.pipeline", description=__doc__)
+    parser.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILE_NAMES)}")
+    parser.add_argument("--out-dir", default=".", type=Path, help="where data/ and figures/ go")
+    parser.add_argument("--only", nargs="+", metavar="STAGE", help="run only these stages")
+    parser.add_argument("--force", action="store_true", help="recompute even if cached")
+    parser.add_argument("--seed", type=int, default=0, help="root seed of the whole run")
+    args = parser.parse_args(argv)
+    if args.profile not in PROFILE_NAMES:
+        parser.error(f"unknown profile {args.profile!r}; expected one of {', '.join(PROFILE_NAMES)}")
+    run(args.profile, args.out_dir, args.only, args.force, args.seed)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

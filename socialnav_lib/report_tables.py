@@ -1,0 +1,380 @@
+"""Tables I-III and the t-SNE numbers of ``paper_results.md``: ours, and ours beside the paper's.
+
+Each ``*_section`` function takes the parsed results files (``{file name: JSON object}``, see
+:func:`socialnav_lib.report.load_results`) and the paper's tables
+(:func:`socialnav_lib.stats.load_paper_reference`) and returns one markdown section. A missing
+results file gives a "not run yet" line instead of a table. The accessors (:func:`sim_runs`,
+:func:`ablation_runs`, :func:`real_world_runs`) are shared with the claim verdicts.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from socialnav_lib.stats import (
+    PaperTable,
+    bold_if_significant,
+    bold_set,
+    format_cell,
+    format_table,
+    summarise,
+)
+
+MAIN_METHODS = ("BC", "Diffusion Policy", "GE+BC", "GE+CNMP")
+"""Table I's methods, in the paper's order; only these take part in the bolding."""
+EXTRA_METHODS = ("GE+CNMP (lambda=0)", "CNMP (raw states)")
+"""Our extra rows (ablations of GE+CNMP, not in the paper)."""
+LAYERS = {"gcn": "GCNConv", "gatv2": "GATv2Conv", "transformer": "TransformerConv"}
+"""Layer key in ``gfae_ablation.json`` -> Table II row."""
+POOLINGS = ("mean", "max", "attention")
+"""Pooling keys, Table II's columns."""
+DATASETS = {"navwareset": "NavWareSet scene 13", "eth_ucy": "ETH/UCY"}
+"""Real-world dataset key (``real_world_<key>.json``) -> name printed (Table III)."""
+EXTRA_METRIC_NAMES = {
+    "path_length": "Path length (m)",
+    "personal_zone_time": "Personal zone time (s)",
+}
+"""Header of our metrics beyond the paper's."""
+
+
+def not_run(file: str, stage: str | None = None) -> str:
+    """The line a section shows when its results file (written by ``stage``) is missing."""
+    by = f"stage `{stage}`" if stage else "written by `python -m socialnav_lib.pipeline`"
+    return f"*Not run yet*: `data/results/{file}` is missing ({by}).\n"
+
+
+def field(obj: Mapping, key: str, where: str):
+    """``obj[key]``; ValueError naming the file/field when it is missing."""
+    if not isinstance(obj, Mapping) or key not in obj:
+        raise ValueError(f"{where}: missing field {key!r}")
+    return obj[key]
+
+
+def floats(values, where: str) -> np.ndarray:
+    """One value per run as a float array (JSON null -> nan); ValueError unless non-empty 1-D."""
+    x = np.asarray([math.nan if v is None else v for v in values], dtype=float)
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError(f"{where}: expected a non-empty list of per-run numbers, got {values!r}")
+    return x
+
+
+def num(value) -> float:
+    """A JSON number as a float (null -> nan)."""
+    return math.nan if value is None else float(value)
+
+
+def signed(x: float, digits: int) -> str:
+    """``x`` with an explicit sign (``+0.04``); ``-0.00`` prints as ``+0.00``."""
+    if math.isnan(x):
+        return "n/a"
+    text = f"{x:+.{digits}f}"
+    return "+" + text[1:] if float(text) == 0 else text
+
+
+def ordered(names, first: Sequence[str] = MAIN_METHODS + EXTRA_METHODS) -> list[str]:
+    """``names`` with those in ``first`` first (in that order), then the rest sorted."""
+    names = set(names)
+    return [m for m in first if m in names] + sorted(names - set(first))
+
+
+def _cells(runs: Mapping[str, Mapping[str, np.ndarray]], rows, cols) -> dict:
+    """{(row, col): (mean, std)} for every cell present in ``runs[row][col]``."""
+    return {(r, c): summarise(runs[r][c]) for r in rows for c in cols if c in runs.get(r, {})}
+
+
+def side_by_side(paper: PaperTable, ours: Mapping, ours_bold, col_label: str = "Metric") -> str:
+    """One line per cell of the paper's table: paper | ours | ours - paper (in the paper's digits,
+    bold as each is bolded); a cell we do not have prints ``—``."""
+    lines = [
+        f"| {paper.row_label} | {col_label} | Paper | Ours | Ours − paper |",
+        "|:---|:---|---:|---:|---:|",
+    ]
+    for r in paper.rows:
+        for c in paper.columns:
+            d, (p_mean, p_std) = paper.digits[c], paper.cells[(r, c)]
+            p_text = format_cell(p_mean, p_std, d, (r, c) in paper.bold)
+            o_text = diff = "—"
+            if (r, c) in ours:
+                o_text = format_cell(*ours[(r, c)], d, (r, c) in ours_bold)
+                diff = signed(ours[(r, c)][0] - p_mean, d)
+            name = f"{paper.row_names[r]} | {paper.column_names[c]}"
+            lines.append(f"| {name} | {p_text} | {o_text} | {diff} |")
+    return "\n".join(lines) + "\n"
+
+
+def _paper_only(paper: PaperTable, col_label: str = "Metric") -> str:
+    """The paper's numbers, with our column empty (a stage not run yet)."""
+    return "\nThe paper's numbers:\n\n" + side_by_side(paper, {}, set(), col_label)
+
+
+# --- Table I ---------------------------------------------------------------------------------
+
+
+def sim_runs(results: Mapping) -> dict[str, dict[str, np.ndarray]] | None:
+    """``sim_eval.json`` methods as {method: {metric: per-run values}}; None when not run."""
+    if "sim_eval.json" not in results:
+        return None
+    methods = field(results["sim_eval.json"], "methods", "sim_eval.json")
+    return {
+        m: {k: floats(v, f"sim_eval.json: methods.{m}.{k}") for k, v in metrics.items()}
+        for m, metrics in methods.items()
+    }
+
+
+def _demo_row(results: Mapping) -> dict[str, float]:
+    """The Demonstrations row (one value per metric, no std) from demonstrations_quality.json."""
+    q = results.get("demonstrations_quality.json")
+    return {} if q is None else dict(field(q, "overall", "demonstrations_quality.json"))
+
+
+def _demo_note(q: Mapping | None) -> str:
+    """What the Demonstrations row is, and the demonstrator's quality check (DESIGN.md 4)."""
+    if q is None:
+        return not_run("demonstrations_quality.json", "demonstrations")
+    o = field(q, "overall", "demonstrations_quality.json")
+    n, sec = q.get("n_demos", "?"), num(q.get("collect_seconds"))
+    check = ", ".join(f"{k} {num(o[k]):.2f}" for k in ("success", "collisions", "izic") if k in o)
+    return (
+        f"The Demonstrations row: our demonstrator's {n} demonstrations, collected in {sec:.0f} s "
+        "(one value per metric, not bolded). DESIGN.md section 4 asks it to reach every goal, "
+        f"never collide and rarely enter intimate zones: {check}.\n"
+    )
+
+
+def _table_i_ours(runs, demo: Mapping, paper: PaperTable) -> tuple[str, set]:
+    """Our Table I (four methods and the Demonstrations row) and its bold cells."""
+    rows = ordered(set(runs) & set(MAIN_METHODS))
+    cells = _cells(runs, rows, paper.columns)
+    bold = set()
+    for c in paper.columns:
+        table = {m: runs[m][c] for m in rows if c in runs[m]}
+        bold |= {(m, c) for m in bold_set(table, paper.higher_is_better[c])}
+    cells |= {("Demonstrations", c): (num(demo[c]), math.nan) for c in paper.columns if c in demo}
+    return format_table(
+        rows + (["Demonstrations"] if demo else []),
+        paper.columns,
+        cells,
+        bold,
+        paper.digits,
+        row_label=paper.row_label,
+        row_names=paper.row_names,
+        column_names=paper.column_names,
+    ), bold
+
+
+def _approx(n: float) -> str:
+    """A parameter count as the paper writes it: ``67M``, ``800K``."""
+    return f"{n / 1e6:g}M" if n >= 1e6 else f"{n / 1e3:g}K"
+
+
+def _params_latency(sim: Mapping, paper_params: Mapping[str, int]) -> str:
+    counts, latency = sim.get("param_counts", {}), sim.get("latency_ms", {})
+    lines = [
+        "| Method | Parameters (ours) | Parameters (paper, approx.) | Planning latency (ms) |",
+        "|:---|---:|---:|---:|",
+    ]
+    for m in ordered(set(counts) | set(latency)):
+        n = f"{int(counts[m]):,}" if m in counts else "—"
+        p = _approx(paper_params[m]) if m in paper_params else "—"
+        ms = f"{float(latency[m]):.2f}" if m in latency else "—"
+        lines.append(f"| {m} | {n} | {p} | {ms} |")
+    return "\n".join(lines) + "\n"
+
+
+def _per_scenario(sim: Mapping, demo_q: Mapping | None, paper: PaperTable) -> str:
+    per = {m: dict(v) for m, v in sim.get("per_scenario", {}).items()}
+    if demo_q is not None and "per_scenario" in demo_q:
+        per["Demonstrations"] = dict(demo_q["per_scenario"])
+    methods = ordered(per, MAIN_METHODS + EXTRA_METHODS + ("Demonstrations",))
+    scenarios = sorted({s for m in methods for s in per[m]}, key=int)
+    rows = [(s, m) for s in scenarios for m in methods if s in per[m]]
+    cells = {
+        ((s, m), c): (num(per[m][s][c]), math.nan)
+        for s, m in rows
+        for c in paper.columns
+        if c in per[m][s]
+    }
+    names = {(s, m): f"{s} / {m}" for s, m in rows}
+    return format_table(
+        rows,
+        paper.columns,
+        cells,
+        digits=paper.digits,
+        row_label="Scenario / method",
+        row_names=names,
+        column_names=paper.column_names,
+    )
+
+
+def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_params) -> str:
+    """Table I: ours as the paper formats it, side by side, parameters, extra rows, scenarios."""
+    t = paper["table_I"]
+    head = "## Table I: navigation in simulation\n\n"
+    runs = sim_runs(results)
+    if runs is None:
+        return head + not_run("sim_eval.json", "simulation_eval") + _paper_only(t)
+    sim = results["sim_eval.json"]
+    demo = _demo_row(results)
+    ours, bold = _table_i_ours(runs, demo, t)
+    n_runs, n_eps = sim.get("n_runs", "?"), sim.get("episodes_per_run", "?")
+    out = [
+        head,
+        f"Ours: mean ± sample std over {n_runs} runs of {n_eps} closed-loop episodes each. "
+        "Bold per column: the best of the four methods and every method whose paired t-test "
+        "against it has p > 0.05 (`stats.bold_set`), as in the paper.\n\n",
+        ours,
+        "\n" + _demo_note(results.get("demonstrations_quality.json")),
+    ]
+    cells = _cells(runs, t.rows, t.columns)
+    out += ["\n### Paper vs ours\n\n", side_by_side(t, cells, bold)]
+    out += ["\n### Parameters and planning latency\n\n", _params_latency(sim, paper_params)]
+    extra = ordered(set(runs) - set(MAIN_METHODS))
+    if extra:
+        rows = (["GE+CNMP"] if "GE+CNMP" in runs else []) + extra
+        out.append("\n### Extra rows (not in the paper; not bolded)\n\n")
+        out.append(
+            format_table(
+                rows,
+                t.columns,
+                _cells(runs, rows, t.columns),
+                digits=t.digits,
+                row_label="Method",
+                column_names=t.column_names,
+            )
+        )
+    more = sorted({k for m in runs.values() for k in m} - set(t.columns))
+    if more:
+        rows = ordered(runs)
+        names = {k: EXTRA_METRIC_NAMES.get(k, k) for k in more}
+        cells = _cells(runs, rows, more)
+        cells |= {("Demonstrations", c): (num(demo[c]), math.nan) for c in more if c in demo}
+        rows += ["Demonstrations"] if demo else []
+        out.append("\n### Extra metrics (not in the paper)\n\n")
+        out.append(
+            format_table(rows, more, cells, digits=2, row_label="Method", column_names=names)
+        )
+    if sim.get("per_scenario"):
+        out.append("\n### Per scenario (mean over runs)\n\n")
+        out.append(_per_scenario(sim, results.get("demonstrations_quality.json"), t))
+    return "".join(out)
+
+
+# --- Table II --------------------------------------------------------------------------------
+
+
+def ablation_runs(results: Mapping) -> dict[tuple[str, str], np.ndarray] | None:
+    """``gfae_ablation.json`` as {(Table II row, pooling): per-run test MSE}; None when not run."""
+    if "gfae_ablation.json" not in results:
+        return None
+    out = {}
+    for key, values in field(results["gfae_ablation.json"], "runs", "gfae_ablation.json").items():
+        layer, _, pooling = key.partition("/")
+        if layer not in LAYERS or pooling not in POOLINGS:
+            raise ValueError(
+                f"gfae_ablation.json: runs.{key}: expected '<layer>/<pooling>' with layer in "
+                f"{', '.join(LAYERS)} and pooling in {', '.join(POOLINGS)}"
+            )
+        out[(LAYERS[layer], pooling)] = floats(values, f"gfae_ablation.json: runs.{key}")
+    return out
+
+
+def table_ii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
+    """Table II: the GFAE ablation, bold over the 9 cells (best and p > 0.05), side by side."""
+    t = paper["table_II"]
+    head = "## Table II: GFAE ablation (test reconstruction MSE)\n\n"
+    runs = ablation_runs(results)
+    if runs is None:
+        return head + not_run("gfae_ablation.json", "gfae_ablation") + _paper_only(t, "Pooling")
+    bold = bold_set(runs, higher_is_better=False)
+    cells = {k: summarise(v) for k, v in runs.items()}
+    seconds = results["gfae_ablation.json"].get("seconds")
+    took = f" The ablation took {float(seconds):.0f} s." if seconds is not None else ""
+    table = format_table(
+        t.rows, t.columns, cells, bold, t.digits, row_label=t.row_label, column_names=t.column_names
+    )
+    return (
+        f"{head}Ours: mean ± sample std over runs; bold over all 9 cells: the lowest and every "
+        f"configuration whose paired t-test against it has p > 0.05, as in the paper.{took}\n\n"
+        f"{table}\n### Paper vs ours\n\n{side_by_side(t, cells, bold, 'Pooling')}"
+    )
+
+
+# --- t-SNE -----------------------------------------------------------------------------------
+
+
+def tsne_section(results: Mapping) -> str:
+    """Fig. 5 made numbers: silhouette and k-NN scenario accuracy in the raw and GFAE spaces."""
+    head = "## t-SNE (Fig. 5)\n\n"
+    if "tsne.json" not in results:
+        return head + not_run("tsne.json", "embeddings_tsne")
+    r = results["tsne.json"]
+    lines = [
+        "The paper shows this only as a picture (states cluster by scenario in the GFAE space, "
+        "not in the raw space). Scores of the scenario labels in each space (not of the 2-D "
+        "t-SNE map):\n",
+        "| Space | Silhouette | k-NN scenario accuracy | Chance (majority class) |",
+        "|:---|---:|---:|---:|",
+    ]
+    for key, name in (("raw", "Raw padded states"), ("gfae", "GFAE embedding z")):
+        s = field(r, key, "tsne.json")
+        vals = [float(field(s, k, f"tsne.json: {key}")) for k in ("silhouette", "knn_accuracy")]
+        chance = float(field(s, "chance", f"tsne.json: {key}"))
+        lines.append(f"| {name} | {vals[0]:.3f} | {vals[1]:.3f} | {chance:.3f} |")
+    return head + "\n".join(lines) + "\n"
+
+
+# --- Table III -------------------------------------------------------------------------------
+
+
+def real_world_runs(results: Mapping, dataset: str) -> dict[str, dict[str, np.ndarray]] | None:
+    """``real_world_<dataset>.json`` methods as {method: {metric: per-run}}; None when not run."""
+    name = f"real_world_{dataset}.json"
+    if name not in results:
+        return None
+    methods = field(results[name], "methods", name)
+    return {
+        m: {k: floats(v, f"{name}: methods.{m}.{k}") for k, v in metrics.items()}
+        for m, metrics in methods.items()
+    }
+
+
+def table_iii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
+    """Table III per dataset: bold only where the best is significantly better (p < 0.05), with
+    the paper's SCAND numbers beside."""
+    t = paper["table_III"]
+    out = [
+        "## Table III: real-world data\n\n",
+        "Ours: mean ± sample std over runs. Bold: the better of BC and GE+CNMP, only where it is "
+        "significantly better (paired t-test, p < 0.05; `stats.bold_if_significant`), as in the "
+        "paper's caption. Ground Truth is the recorded ego trajectory, not compared. The paper's "
+        "numbers are on SCAND, ours on other data (see Deviations).\n",
+    ]
+    for key, title in DATASETS.items():
+        out.append(f"\n### {title}\n\n")
+        runs = real_world_runs(results, key)
+        if runs is None:
+            out += [not_run(f"real_world_{key}.json", "real_world"), _paper_only(t)]
+            continue
+        bold = set()
+        for c in t.columns:
+            table = {m: runs[m][c] for m in t.compared_rows if m in runs and c in runs[m]}
+            bold |= {(m, c) for m in bold_if_significant(table, t.higher_is_better[c])}
+        cells = _cells(runs, t.rows, t.columns)
+        n = results[f"real_world_{key}.json"].get("n_test_windows", "?")
+        out.append(f"{n} test windows per run.\n\n")
+        out.append(
+            format_table(
+                t.rows,
+                t.columns,
+                cells,
+                bold,
+                t.digits,
+                row_label=t.row_label,
+                column_names=t.column_names,
+            )
+        )
+        out += [f"\nPaper (SCAND) vs ours ({title}):\n\n", side_by_side(t, cells, bold)]
+    return "".join(out)

@@ -1,0 +1,361 @@
+"""The paper's four social scenarios (Fig. 2) with sub-scenarios of N = 4..7 pedestrians.
+
+The robot drives along +x through the 22 x 10 m hall from ``ROBOT_START`` = (2, 5) to
+``ROBOT_GOAL`` = (20, 5) (route 18 m), heading 0. Its start and goal are fixed (no noise; DESIGN.md
+4 allows either), so configurations differ by the pedestrians only. The robot's right is -y.
+Every pedestrian's nominal start and goal (:func:`nominal_layout`) get Gaussian noise with
+``SIGMA`` = 0.2 m (paper Sec. IV-A); standing and conversational pedestrians draw one place
+(start = goal). Desired speeds are uniform per pedestrian (one draw per walking group).
+
+| scenario (paper Fig. 2)                        | N=4        | N=5         | N=6         | N=7             |
+|------------------------------------------------|------------|-------------|-------------|-----------------|
+| 1 pass oncoming walkers, standing on the right | 2 W + 2 S  | 3 W + 2 S   | 3 W + 3 S   | 4 W + 3 S       |
+| 2 pass a conversational group, then walkers    | C2 + 2 W   | C3 + 2 W    | C3 + 3 W    | C4 + 3 W        |
+| 3 cross / pass groups, standing on the left    | S + G2 + W | S + G2 + G2 | S + G3 + G2 | S + G3 + G2 + W |
+| 4 overtake slow walkers, group on the left     | C2 + 2 w   | C3 + 2 w    | C3 + 3 w    | C4 + 3 w        |
+
+W: walker (``Kind.WALKING``, 0.9-1.3 m/s); w: slow walker ahead going +x (``Kind.WALKING``,
+0.3-0.45 m/s, slower than the robot's 0.6-0.8 m/s); S: standing; Ck: conversational group of k on
+a circle facing its centre; Gk: walking group of k abreast (0.8-1.1 m/s).
+1: walkers head-on, in the lanes left of the route and between the route and the standing
+   people, who stand at y = 3.5 (1.5 m right of the route) at x = 7.5, 10, 12.5.
+2: a pair / circle centred on the route at x = 5, then one walker oncoming and two crossing the
+   route diagonally, one from each side.
+3: one person standing 0.9 m left of the route at x = 11, a walking group crossing the route
+   diagonally, a second group (and a walker) oncoming.
+4: slow walkers ahead near the route (y = 4.3..5.8 where they are overtaken) and a
+   conversational group centred at (13, 7.2) on the left.
+
+Timing: everybody starts at t = 0. A walker's nominal start lies on its line through its
+*meeting point* such that at its class's mid speed it is there when a robot driving straight at
+``ROBOT_SPEED`` = 0.6 m/s is (start = meet - u v_mid (x_meet - 2) / 0.6); where that start would
+leave the hall it is moved along the line to the inner margin (the walker meets the robot a
+little earlier). As the hall is 22 m long and walkers are 2 to 4 times faster than the robot,
+oncoming and crossing walkers meet it at robot x ~ 5..10 m; slow walkers are overtaken at
+x ~ 9..15 m.
+
+Nobody is placed overlapping anybody or the robot's start or goal: starts (and goals) are
+pairwise >= 2 r_ped + ``MIN_GAP`` apart, >= r_ped + r_robot + ``ROBOT_CLEARANCE`` from the robot's
+start and goal, >= r_ped + ``MIN_GAP`` from the walls; otherwise the noise is redrawn from the
+same stream (1 % to 24 % of draws by sub-scenario, most in scenario 3 with its abreast groups;
+the residuals keep a std of 0.2 m, tested).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from socialnav_lib.seeding import rng
+from socialnav_lib.sim.simulator import Simulator
+from socialnav_lib.sim.state import Kind, ScenarioConfig
+from socialnav_lib.sim.world import WorldConfig
+
+SCENARIOS = (1, 2, 3, 4)
+N_RANGE = (4, 5, 6, 7)
+SUB_SCENARIOS = [(s, n) for s in SCENARIOS for n in N_RANGE]
+"""The 16 sub-scenarios (scenario, N), in the order used everywhere."""
+SIGMA = 0.2
+"""Std of the Gaussian noise on every pedestrian start and goal [m] (paper Sec. IV-A)."""
+DEMO_SEED_BASE = 0
+"""First seed of the demonstration configurations."""
+EVAL_SEED_BASE = 1_000_000
+"""First seed of the evaluation configurations (disjoint from the demonstrations')."""
+SEEDS_PER_SUB_SCENARIO = 10_000
+"""Seed stride between sub-scenarios: index in [0, 10000) keeps ranges disjoint."""
+
+SCENARIO_TITLES = {
+    1: "pass oncoming walkers without disturbing the standing people on the right",
+    2: "pass a conversational group, then avoid the walking pedestrians",
+    3: "cross and pass walking groups, avoid the standing person on the left",
+    4: "overtake slow walkers without disturbing the conversational group on the left",
+}
+"""One-line descriptions of the scenarios (paper Fig. 2 caption)."""
+
+ROBOT_START = (2.0, 5.0)
+"""Robot start [m] (fixed)."""
+ROBOT_GOAL = (20.0, 5.0)
+"""Robot goal [m] (fixed)."""
+ROBOT_SPEED = 0.6
+"""Robot speed assumed for the pedestrians' timing [m/s] (the demonstrator drives 0.6-0.8)."""
+WALK_SPEED = (0.9, 1.3)
+"""Desired speed range of walkers [m/s] (normal walking)."""
+GROUP_SPEED = (0.8, 1.1)
+"""Desired speed range of walking groups [m/s] (groups walk slower; Moussaid et al. 2010)."""
+SLOW_SPEED = (0.3, 0.45)
+"""Desired speed range of the slow walkers of scenario 4 [m/s] (slower than the robot)."""
+CONVERSATION_RADIUS = {2: 0.5, 3: 0.6, 4: 0.7}
+"""Circle radius of a conversational group by size [m]."""
+GROUP_SPACING = 0.9
+"""Side-by-side spacing of walking-group members [m] (abreast; Moussaid et al. 2010)."""
+WALL_MARGIN = 0.9
+"""Nominal places keep this distance from the walls [m] (noise then rarely pushes them out)."""
+MIN_GAP = 0.05
+"""Clearance between two pedestrians' bodies, and to a wall, at placement [m]."""
+NOMINAL_SEPARATION = 0.85
+"""Nominal places (starts, and goals) are at least this far apart [m] (design check), so that
+the noise rarely makes two bodies overlap; they keep this + SIGMA from the robot's start and
+goal."""
+ROBOT_CLEARANCE = 0.1
+"""Clearance between a pedestrian's body and the robot's at its start and goal [m]."""
+
+
+@dataclass(frozen=True)
+class NominalPed:
+    """One pedestrian of a nominal layout, before noise."""
+
+    kind: Kind
+    """Behaviour."""
+    start: tuple[float, float]
+    """Nominal start [m] (for standing kinds: the place)."""
+    goal: tuple[float, float]
+    """Nominal goal [m] (for standing kinds: equal to start)."""
+    speed: tuple[float, float]
+    """(low, high) of the uniform desired-speed draw [m/s]; (0, 0) for standing kinds."""
+    group: int
+    """Group id (>= 0 for group kinds, -1 otherwise)."""
+    role: str
+    """What it is for in the scenario (e.g. "oncoming", "standing right")."""
+
+
+def _walker(meet, goal, speed, role, hall, kind=Kind.WALKING, group=-1, extent=0.0):
+    """A walker timed to be at ``meet`` when the straight-line robot is there (module doc).
+
+    Its line runs from the start through ``meet`` to ``goal``; the start lies v_mid t_meet before
+    ``meet``, or at the hall's inner margin (+ ``extent``, a group's half width) if closer.
+    """
+    meet, goal = np.asarray(meet, float), np.asarray(goal, float)
+    u = (goal - meet) / np.linalg.norm(goal - meet)  # walking direction
+    back = 0.5 * sum(speed) * (meet[0] - ROBOT_START[0]) / ROBOT_SPEED
+    lo = np.array(hall[:2]) + WALL_MARGIN + extent
+    hi = np.array(hall[2:]) - WALL_MARGIN - extent
+    # largest s <= back with meet - s u inside [lo, hi] (meet itself is inside)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        limits = np.where(u > 0, (meet - lo) / u, np.where(u < 0, (meet - hi) / u, np.inf))
+    start = meet - min(back, float(np.min(limits))) * u
+    return NominalPed(kind, tuple(start), tuple(goal), speed, group, role)
+
+
+def _walking_group(meet, goal, size, group, role, hall):
+    """``size`` members abreast (perpendicular to the walking direction), one speed draw."""
+    offsets = (np.arange(size) - (size - 1) / 2) * GROUP_SPACING
+    centre = _walker(meet, goal, GROUP_SPEED, role, hall, Kind.WALKING_GROUP, group, offsets[-1])
+    u = np.subtract(goal, meet) / np.linalg.norm(np.subtract(goal, meet))
+    normal = np.array([-u[1], u[0]])
+    return [
+        dataclasses.replace(
+            centre, start=tuple(centre.start + o * normal), goal=tuple(centre.goal + o * normal)
+        )
+        for o in offsets
+    ]
+
+
+def _standing(place, role):
+    return NominalPed(Kind.STANDING, tuple(place), tuple(place), (0.0, 0.0), -1, role)
+
+
+def _conversation(centre, size, group, role):
+    """``size`` members on a circle around ``centre``, first at 90 deg (left), evenly spaced."""
+    r = CONVERSATION_RADIUS[size]
+    angles = np.pi / 2 + 2 * np.pi * np.arange(size) / size + (np.pi / 4 if size == 4 else 0)
+    places = np.asarray(centre) + r * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    return [
+        NominalPed(Kind.CONVERSATIONAL, tuple(p), tuple(p), (0.0, 0.0), group, role) for p in places
+    ]
+
+
+# Nominal layouts: (meeting point, goal) of each walker, places of the standing ones, in the
+# order in which they are added as N grows (module doc table).
+
+
+def _scenario_1(n, hall):
+    n_walk, n_stand = {4: (2, 2), 5: (3, 2), 6: (3, 3), 7: (4, 3)}[n]
+    walkers = [
+        ((7.8, 5.1), (0.9, 5.1)),  # head-on
+        ((7.0, 6.3), (0.9, 6.3)),  # on the robot's left
+        ((6.0, 4.2), (0.9, 3.8)),  # between the route and the standing people
+        ((9.5, 7.3), (0.9, 7.3)),  # far left lane (starts at the far wall)
+    ]
+    standing = [(7.5, 3.5), (10.0, 3.6), (12.5, 3.5)]
+    peds = [_walker(m, g, WALK_SPEED, "oncoming", hall) for m, g in walkers[:n_walk]]
+    return peds + [_standing(p, "standing right") for p in standing[:n_stand]]
+
+
+def _scenario_2(n, hall):
+    size, n_walk = {4: (2, 2), 5: (3, 2), 6: (3, 3), 7: (4, 3)}[n]
+    walkers = [
+        ((9.0, 5.6), (0.9, 7.6), "oncoming"),
+        ((7.5, 5.0), (1.5, 1.5), "crossing"),
+        ((8.5, 5.0), (1.5, 8.5), "crossing"),
+    ]
+    peds = _conversation((5.0, 5.0), size, 0, "conversational group")
+    return peds + [_walker(m, g, WALK_SPEED, role, hall) for m, g, role in walkers[:n_walk]]
+
+
+def _scenario_3(n, hall):
+    crossing, oncoming, walker = {4: (2, 0, 1), 5: (2, 2, 0), 6: (3, 2, 0), 7: (3, 2, 1)}[n]
+    peds = [_standing((11.0, 5.9), "standing left")]
+    peds += _walking_group((6.5, 5.0), (1.5, 1.3), crossing, 0, "crossing group", hall)
+    if oncoming:
+        peds += _walking_group((9.0, 4.9), (0.9, 6.8), oncoming, 1, "oncoming group", hall)
+    if walker:
+        peds.append(_walker((8.0, 4.3), (0.9, 3.4), WALK_SPEED, "oncoming", hall))
+    return peds
+
+
+def _scenario_4(n, hall):
+    size, n_slow = {4: (2, 2), 5: (3, 2), 6: (3, 3), 7: (4, 3)}[n]
+    slow = [((10.5, 5.07), (21.1, 5.0)), ((13.0, 4.3), (21.1, 4.0)), ((14.5, 5.8), (21.1, 6.2))]
+    peds = _conversation((13.0, 7.2), size, 0, "conversational group left")
+    return peds + [_walker(m, g, SLOW_SPEED, "slow ahead", hall) for m, g in slow[:n_slow]]
+
+
+_LAYOUTS = {1: _scenario_1, 2: _scenario_2, 3: _scenario_3, 4: _scenario_4}
+
+
+def _check_sub_scenario(scenario: int, n_peds: int) -> None:
+    if scenario not in SCENARIOS:
+        raise ValueError(f"scenario: expected one of {SCENARIOS}, got {scenario!r}")
+    if n_peds not in N_RANGE:
+        raise ValueError(f"n_peds: expected one of {N_RANGE}, got {n_peds!r}")
+
+
+def nominal_layout(
+    scenario: int, n_peds: int, world: WorldConfig | None = None
+) -> tuple[NominalPed, ...]:
+    """The nominal (noise-free) pedestrians of sub-scenario (scenario, n_peds); table above."""
+    _check_sub_scenario(scenario, n_peds)
+    world = world or WorldConfig()
+    if world.hall is None:
+        raise ValueError("world.hall: the scenarios need a walled hall, got None")
+    peds = tuple(_LAYOUTS[scenario](n_peds, world.hall))
+    start, goal = np.array([p.start for p in peds]), np.array([p.goal for p in peds])
+    if len(peds) != n_peds or not _placement_ok(start, goal, world, NOMINAL_SEPARATION):
+        raise ValueError(
+            f"nominal layout of scenario {scenario}, N {n_peds}: places closer than "
+            f"NOMINAL_SEPARATION or outside world.hall {world.hall} (designed for 22 x 10 m)"
+        )
+    return peds
+
+
+def _placement_ok(
+    start: np.ndarray, goal: np.ndarray, world: WorldConfig, separation: float | None = None
+) -> bool:
+    """No overlaps (module doc): start (N, 2), goal (N, 2); ``separation`` for nominal places."""
+    r = world.ped_radius
+    robot = np.array([ROBOT_START, ROBOT_GOAL])  # (2, 2)
+    for pts in (start, goal):
+        gaps = np.linalg.norm(pts[:, None] - pts[None], axis=-1)  # (N, N)
+        np.fill_diagonal(gaps, np.inf)
+        if gaps.min() < (separation or 2 * r + MIN_GAP):
+            return False
+    everyone = np.concatenate([start, goal])  # (2N, 2)
+    to_robot = np.linalg.norm(everyone[:, None] - robot[None], axis=-1)
+    clearance = r + world.robot_radius + ROBOT_CLEARANCE
+    if to_robot.min() < (separation + SIGMA if separation else clearance):
+        return False
+    x0, y0, x1, y1 = world.hall
+    m = r + MIN_GAP
+    inside = (everyone >= [x0 + m, y0 + m]) & (everyone <= [x1 - m, y1 - m])
+    return bool(inside.all())
+
+
+def make_config(
+    scenario: int, n_peds: int, seed: int, world: WorldConfig | None = None
+) -> ScenarioConfig:
+    """One configuration of sub-scenario (scenario, n_peds) drawn with ``seed`` (validated).
+
+    Noise N(0, SIGMA^2 I) on every nominal start and goal, speeds uniform in each pedestrian's
+    range; all from ``seeding.rng(seed, 'scenario')``. Same arguments, same configuration.
+    ``world`` defaults to ``WorldConfig()``, whose 22 x 10 m hall the layouts are made for.
+    """
+    world = world or WorldConfig()
+    peds = nominal_layout(scenario, n_peds, world)
+    gen = rng(seed, "scenario")
+    kind = np.array([p.kind for p in peds], dtype=np.int64)
+    group = np.array([p.group for p in peds], dtype=np.int64)
+    nom_start = np.array([p.start for p in peds])  # (N, 2)
+    nom_goal = np.array([p.goal for p in peds])  # (N, 2)
+    static = (kind == Kind.STANDING) | (kind == Kind.CONVERSATIONAL)
+    lo, hi = np.array([p.speed for p in peds]).T  # (N,) each
+    u = gen.uniform(size=n_peds)
+    for g in np.unique(group[kind == Kind.WALKING_GROUP]):  # one speed per walking group
+        u[group == g] = u[np.argmax(group == g)]
+    speed = np.where(static, 0.0, lo + u * (hi - lo))
+    for _ in range(1000):
+        start = nom_start + gen.normal(0.0, SIGMA, size=(n_peds, 2))
+        goal = nom_goal + gen.normal(0.0, SIGMA, size=(n_peds, 2))
+        goal[static] = start[static]  # standing kinds: one place
+        if _placement_ok(start, goal, world):
+            break
+    else:
+        raise ValueError(
+            f"make_config: no overlap-free placement for scenario {scenario}, N {n_peds}, "
+            f"seed {seed} in 1000 draws; expected the nominal layout to be well separated"
+        )
+    config = ScenarioConfig(
+        scenario=scenario,
+        ped_kind=kind,
+        ped_start=start,
+        ped_goal=goal,
+        ped_speed=speed,
+        ped_group=group,
+        robot_start=np.array(ROBOT_START),
+        robot_heading=0.0,
+        robot_goal=np.array(ROBOT_GOAL),
+        seed=seed,
+    )
+    config.validate(world)
+    return config
+
+
+def config_seed(scenario: int, n_peds: int, index: int, base: int) -> int:
+    """Seed of configuration ``index`` of sub-scenario (scenario, n_peds) in the range ``base``.
+
+    base + SEEDS_PER_SUB_SCENARIO * position in SUB_SCENARIOS + index, so the 16 sub-scenarios
+    and the demo / eval ranges (DEMO_SEED_BASE, EVAL_SEED_BASE) never share a seed.
+    """
+    _check_sub_scenario(scenario, n_peds)
+    if not 0 <= index < SEEDS_PER_SUB_SCENARIO:
+        raise ValueError(f"index: expected 0 <= index < {SEEDS_PER_SUB_SCENARIO}, got {index}")
+    if base < 0:
+        raise ValueError(f"base: expected a non-negative seed base, got {base}")
+    return base + SEEDS_PER_SUB_SCENARIO * SUB_SCENARIOS.index((scenario, n_peds)) + index
+
+
+def generate(
+    base: int, per_sub_scenario: int = 10, world: WorldConfig | None = None
+) -> list[ScenarioConfig]:
+    """``per_sub_scenario`` configurations of every sub-scenario, in the order of SUB_SCENARIOS."""
+    return [
+        make_config(s, n, config_seed(s, n, i, base), world)
+        for s, n in SUB_SCENARIOS
+        for i in range(per_sub_scenario)
+    ]
+
+
+def preview_paths(
+    configs: list[ScenarioConfig],
+    world: WorldConfig | None = None,
+    duration: float = 30.0,
+    robot_speed: float = 0.0,
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """Simulate the pedestrians of ``configs`` for ``duration`` s, the robot driving straight.
+
+    The robot holds its start heading at ``robot_speed`` (0: it stands at its start), so the
+    paths show where the pedestrians go (for figures and checks; not an episode). Returns the
+    pedestrian paths, one (T, N_b, 2) array per config, and the robot paths (B, T, 2) [m].
+    """
+    world = world or WorldConfig()
+    sim = Simulator(world, configs)
+    state = sim.reset()
+    cmd = np.tile([robot_speed, 0.0], (sim.n_envs, 1))  # (B, 2) = (v, omega)
+    peds, robot = [state.ped_pos], [state.robot_pose[:, :2]]
+    for _ in range(int(round(duration / world.dt))):
+        state = sim.step(state, cmd)
+        peds.append(state.ped_pos)
+        robot.append(state.robot_pose[:, :2])
+    ped = np.stack(peds, axis=1)  # (B, T, M, 2)
+    return [ped[b, :, : c.n_peds] for b, c in enumerate(configs)], np.stack(robot, axis=1)

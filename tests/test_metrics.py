@@ -1,0 +1,179 @@
+"""Metrics on hand-made trajectories with hand-computed answers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from socialnav_lib import metrics
+from socialnav_lib.records import EpisodeRecord, Thresholds
+
+DT = 0.1
+
+
+def make_record(robot_xy, ped_xy, present=None, goal=(100.0, 0.0), thresholds=None):
+    """Record with robot positions (T, 2) and pedestrian positions (T, N, 2)."""
+    robot_xy = np.asarray(robot_xy, dtype=float)
+    ped_xy = np.asarray(ped_xy, dtype=float).reshape(len(robot_xy), -1, 2)
+    T, N = ped_xy.shape[:2]
+    if present is None:
+        present = np.ones((T, N), dtype=bool)
+    pose = np.concatenate([robot_xy, np.zeros((T, 1))], axis=1)
+    return EpisodeRecord(
+        t=DT * np.arange(T),
+        robot_pose=pose,
+        robot_vel=np.zeros((T, 2)),
+        ped_pos=ped_xy,
+        ped_vel=np.zeros((T, N, 2)),
+        ped_present=np.asarray(present, dtype=bool),
+        ped_kind=np.zeros(N, dtype=int),
+        robot_goal=np.asarray(goal, dtype=float),
+        scenario=1,
+        n_peds=N,
+        seed=0,
+        method="test",
+        thresholds=thresholds or Thresholds(),
+    )
+
+
+def robot_at_distances(d_values, r_ped=0.2):
+    """Robot on the x axis such that d = |p_r - p_ped| - r_ped takes ``d_values``; ped at origin."""
+    x = np.asarray(d_values, dtype=float) + r_ped
+    robot = np.stack([x, np.zeros_like(x)], axis=1)
+    return robot, np.zeros((len(x), 1, 2))
+
+
+def test_izic_counts_each_entry_once():
+    # in and out of 0.45 m twice: two entries, however long each stay inside lasts
+    robot, ped = robot_at_distances([1.0, 0.4, 0.3, 0.4, 1.0, 0.44, 0.5, 2.0])
+    rec = make_record(robot, ped)
+    assert metrics.izic(rec) == 2
+    # PZIC (1.2 m): inside from step 0 to step 7 is one stay (starts inside)
+    assert metrics.pzic(rec) == 1
+
+
+def test_entry_requires_crossing_from_at_or_above_threshold():
+    # exactly 0.45 is outside (d < threshold is inside)
+    robot, ped = robot_at_distances([0.45, 0.45, 0.449, 0.45])
+    assert metrics.izic(make_record(robot, ped)) == 1
+
+
+def test_pedestrian_starting_inside_counts_once():
+    robot, ped = robot_at_distances([0.1, 0.2, 0.3, 0.35, 2.0])
+    rec = make_record(robot, ped)
+    assert metrics.izic(rec) == 1
+    assert metrics.collisions(rec) == 1  # 0.1, 0.2 < 0.25, then out
+
+
+def test_absent_pedestrian_inside_does_not_count():
+    robot, ped = robot_at_distances([0.1, 0.1, 0.1, 2.0])
+    rec = make_record(robot, ped, present=np.zeros((4, 1), dtype=bool))
+    assert metrics.izic(rec) == 0
+    assert metrics.collisions(rec) == 0
+    assert metrics.mdtp(rec) == math.inf
+
+
+def test_pedestrian_appearing_inside_counts_once_per_appearance():
+    robot, ped = robot_at_distances([0.3, 0.3, 0.3, 0.3, 0.3, 0.3])
+    present = np.array([False, True, True, False, True, True])[:, None]
+    rec = make_record(robot, ped, present=present)
+    assert metrics.izic(rec) == 2  # appears inside at step 1 and again at step 4
+    assert metrics.mdtp(rec) == pytest.approx(0.3)
+
+
+def test_entries_sum_over_pedestrians():
+    # two pedestrians at (0, 0) and (10, 0); the robot passes both along the x axis
+    x = np.arange(-1.0, 11.01, 0.5)
+    robot = np.stack([x, np.zeros_like(x)], axis=1)
+    ped = np.broadcast_to(np.array([[0.0, 0.0], [10.0, 0.0]]), (len(x), 2, 2))
+    rec = make_record(robot, ped)
+    assert metrics.izic(rec) == 2
+    assert metrics.collisions(rec) == 2
+    assert metrics.pzic(rec) == 2
+    assert metrics.mdtp(rec) == pytest.approx(-0.2)  # robot centre on a pedestrian centre
+
+
+def test_mdtp_exact_over_time_and_pedestrians():
+    robot = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    ped = np.array(
+        [
+            [[3.0, 4.0], [0.0, 9.0]],  # dist 5.0 and 9.0
+            [[1.0, 1.7], [1.0, 3.0]],  # dist 1.7 and 3.0
+            [[2.0, 2.5], [6.0, 3.0]],  # dist 2.5 and 5.0
+        ]
+    )
+    rec = make_record(robot, ped)
+    assert metrics.mdtp(rec) == pytest.approx(1.7 - 0.2)
+
+
+def test_mdtp_ignores_absent_steps():
+    robot = np.zeros((3, 2))
+    ped = np.array([[[0.5, 0.0]], [[3.0, 0.0]], [[2.0, 0.0]]])
+    present = np.array([[False], [True], [True]])
+    assert metrics.mdtp(make_record(robot, ped, present=present)) == pytest.approx(1.8)
+
+
+@pytest.mark.parametrize(("gap", "expected"), [(0.74, True), (0.76, False)])
+def test_success_at_goal_tolerance(gap, expected):
+    robot = np.array([[0.0, 0.0], [5.0, 0.0], [10.0 - gap, 0.0]])
+    rec = make_record(robot, np.full((3, 1, 2), 50.0), goal=(10.0, 0.0))
+    assert metrics.success(rec) is expected
+    nav = metrics.navigation_time(rec)
+    assert nav == pytest.approx(0.2) if expected else math.isnan(nav)
+
+
+def test_success_needs_time_limit():
+    robot = np.array([[0.0, 0.0], [5.0, 0.0], [10.0, 0.0]])
+    th = Thresholds(time_limit=0.15)  # arrival at t = 0.2 s is too late
+    rec = make_record(robot, np.full((3, 1, 2), 50.0), goal=(10.0, 0.0), thresholds=th)
+    assert not metrics.success(rec)
+    assert math.isnan(metrics.navigation_time(rec))
+
+
+def test_navigation_time_first_arrival_and_metrics_stop_there():
+    # robot reaches the goal at step 4 (t = 0.4 s), then drives on through a pedestrian
+    x = np.array([0.0, 1.0, 2.0, 3.0, 3.5, 4.0, 5.0, 6.0])
+    robot = np.stack([x, np.zeros_like(x)], axis=1)
+    ped = np.broadcast_to(np.array([6.0, 0.0]), (len(x), 1, 2))
+    rec = make_record(robot, ped, goal=(4.0, 0.0))
+    assert metrics.navigation_time(rec) == pytest.approx(0.4)
+    assert metrics.collisions(rec) == 0  # the collision at x = 6 is after the episode's end
+    assert metrics.mdtp(rec) == pytest.approx(2.5 - 0.2)
+    assert metrics.path_length(rec) == pytest.approx(3.5)
+
+
+def test_personal_zone_time():
+    # inside 1.2 m at steps 1, 2, 3 (each 0.1 s); step 5 is the last step and contributes 0
+    robot, ped = robot_at_distances([2.0, 1.0, 0.5, 1.1, 1.5, 1.0])
+    assert metrics.personal_zone_time(make_record(robot, ped)) == pytest.approx(0.3)
+
+
+def test_episode_metrics_keys_and_consistency():
+    robot, ped = robot_at_distances([1.0, 0.4, 0.3, 0.4, 1.0, 0.44, 0.5, 2.0])
+    rec = make_record(robot, ped)
+    m = metrics.episode_metrics(rec)
+    assert tuple(m) == metrics.METRIC_KEYS
+    assert m["izic"] == metrics.izic(rec)
+    assert m["pzic"] == metrics.pzic(rec)
+    assert m["mdtp"] == metrics.mdtp(rec)
+    assert m["collisions"] == metrics.collisions(rec)
+    assert m["success"] == 0.0 and math.isnan(m["navigation_time"])
+
+
+def test_aggregate_means_success_percent_and_nav_time_over_successes():
+    goal = (10.0, 0.0)
+    far = np.full((3, 1, 2), 50.0)
+    ok1 = make_record([[0, 0], [5, 0], [10, 0]], far, goal=goal)  # arrives at 0.2 s
+    ok2 = make_record([[0, 0], [9.5, 0], [9.5, 0]], far, goal=goal)  # arrives at 0.1 s
+    fail = make_record([[0, 0], [1, 0], [2, 0]], far, goal=goal)
+    agg = metrics.aggregate([ok1, ok2, fail])
+    assert agg["success"] == pytest.approx(200.0 / 3.0)
+    assert agg["navigation_time"] == pytest.approx(0.15)
+    assert agg["path_length"] == pytest.approx((10.0 + 9.5 + 2.0) / 3.0)
+    assert agg["n_episodes"] == 3.0
+    by = metrics.aggregate_by([ok1, ok2, fail], "scenario")
+    assert list(by) == [1] and by[1]["success"] == agg["success"]
+    with pytest.raises(ValueError, match="empty"):
+        metrics.aggregate([])

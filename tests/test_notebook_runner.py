@@ -1,0 +1,129 @@
+"""notebook_runner: parameter parsing and validation, papermill execution, error reports."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import pytest
+
+import socialnav_lib
+from socialnav_lib.notebook_runner import (
+    NotebookError,
+    _literal,
+    main,
+    notebook_parameters,
+    run_notebook,
+    validate_parameters,
+)
+
+NOTEBOOK = """# %% [markdown]
+# # Tiny notebook
+
+# %%
+import os
+import sys
+
+import socialnav_lib
+
+# %% tags=["parameters"]
+n = 3  # number of items
+scale = 1.5  # a float factor [m]
+name = "x"  # a label
+out_dir = None  # any value
+
+# %%
+print("RESULT", sys.executable, n * scale, name)
+print("CWD", os.getcwd(), "LIB", socialnav_lib.__file__)
+
+# %%
+assert n < 10, "n too large"
+"""
+
+
+@pytest.fixture()
+def notebook(tmp_path: Path) -> Path:
+    path = tmp_path / "01_tiny_test.py"
+    path.write_text(NOTEBOOK)
+    return path
+
+
+def _outputs(path: Path) -> str:
+    nb = nbformat.read(path, as_version=4)
+    return "".join(o.get("text", "") for c in nb.cells for o in c.get("outputs", []))
+
+
+def test_parameters_parsed_with_types_and_comments(notebook):
+    params = notebook_parameters(notebook)
+    assert params == {
+        "n": (3, int, "number of items"),
+        "scale": (1.5, float, "a float factor [m]"),
+        "name": ("x", str, "a label"),
+        "out_dir": (None, type(None), "any value"),
+    }
+
+
+def test_run_injects_parameters_and_keeps_executed_copy(notebook, tmp_path):
+    out = tmp_path / "out" / "tiny.ipynb"
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    assert run_notebook(notebook, out, {"n": 4, "scale": 2}, cwd=run_dir, progress=False) == out
+    text = _outputs(out)
+    # the kernel ran in `cwd` and imported this checkout's socialnav_lib (even if not installed)
+    assert f"CWD {run_dir} LIB {socialnav_lib.__file__}" in text
+    # 4 * 2.0: the int given for a float parameter became a float; the kernel is this interpreter
+    assert f"RESULT {sys.executable} 8.0 x" in text
+    nb = nbformat.read(out, as_version=4)
+    injected = [c for c in nb.cells if "injected-parameters" in c.metadata.get("tags", [])]
+    assert len(injected) == 1 and "n = 4" in injected[0].source
+    assert nb.metadata.papermill["input_path"] == str(notebook)
+    assert not list(out.parent.glob(".run-*"))  # temporary directory cleaned up
+
+
+def test_unknown_parameter_names_it_and_the_notebook(notebook):
+    with pytest.raises(ValueError, match="unknown parameter 'm'") as info:
+        validate_parameters(notebook, {"m": 1})
+    assert "01_tiny_test.py" in str(info.value) and "n, name, out_dir, scale" in str(info.value)
+
+
+def test_wrong_type_names_expected_and_given(notebook):
+    with pytest.raises(ValueError, match=r"parameter 'n' expects int, got float"):
+        validate_parameters(notebook, {"n": 4.0})
+    with pytest.raises(ValueError, match=r"parameter 'n' expects int, got bool"):
+        validate_parameters(notebook, {"n": True})
+    assert validate_parameters(notebook, {"out_dir": "a"}) == {"out_dir": "a"}  # None: any
+    converted = validate_parameters(notebook, {"n": np.int64(2), "name": Path("p"), "scale": 1})
+    assert converted == {"n": 2, "name": "p", "scale": 1.0} and type(converted["scale"]) is float
+
+
+def test_non_literal_parameter_is_rejected(tmp_path):
+    path = tmp_path / "bad.py"
+    path.write_text('# %% tags=["parameters"]\nn = len([1])  # not a literal\n')
+    with pytest.raises(ValueError, match=r"bad.py: parameter 'n' .* must be a literal"):
+        notebook_parameters(path)
+
+
+def test_failing_cell_names_notebook_cell_and_exception(notebook, tmp_path):
+    out = tmp_path / "tiny.ipynb"
+    with pytest.raises(NotebookError) as info:
+        run_notebook(notebook, out, {"n": 40}, progress=False)
+    err = info.value
+    assert err.cell == 5  # markdown, import, parameters, print, assert: the fifth cell
+    msg = str(err)
+    assert "01_tiny_test.py" in msg and "cell 5" in msg
+    assert 'assert n < 10, "n too large"' in msg and "AssertionError: n too large" in msg
+    assert not out.exists() and err.executed.is_file()  # failed copy kept aside
+
+
+def test_cli_literal_parsing():
+    assert _literal("3") == 3 and _literal("0.5") == 0.5 and _literal("True") is True
+    assert _literal("[1, 2]") == [1, 2] and _literal("smoke") == "smoke"
+
+
+def test_cli_lists_parameters_and_reports_bad_ones(notebook, tmp_path, capsys):
+    assert main([str(notebook), "--list"]) == 0
+    assert "scale: float = 1.5  # a float factor [m]" in capsys.readouterr().out
+    assert main([str(notebook), str(tmp_path / "o.ipynb"), "-p", "m", "1"]) == 1
+    assert "unknown parameter 'm'" in capsys.readouterr().err

@@ -1,0 +1,162 @@
+"""Scenarios: valid configs of the documented kinds, seeding, noise statistics, timing; the figure."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from socialnav_lib import plots, scenarios
+from socialnav_lib.sim import Kind, WorldConfig
+
+WORLD = WorldConfig()
+W, S, C, G = Kind.WALKING, Kind.STANDING, Kind.CONVERSATIONAL, Kind.WALKING_GROUP
+
+# The module docstring's layout table: kind counts and group sizes per sub-scenario.
+EXPECTED = {
+    (1, 4): ({W: 2, S: 2}, []),
+    (1, 5): ({W: 3, S: 2}, []),
+    (1, 6): ({W: 3, S: 3}, []),
+    (1, 7): ({W: 4, S: 3}, []),
+    (2, 4): ({C: 2, W: 2}, [2]),
+    (2, 5): ({C: 3, W: 2}, [3]),
+    (2, 6): ({C: 3, W: 3}, [3]),
+    (2, 7): ({C: 4, W: 3}, [4]),
+    (3, 4): ({S: 1, G: 2, W: 1}, [2]),
+    (3, 5): ({S: 1, G: 4}, [2, 2]),
+    (3, 6): ({S: 1, G: 5}, [3, 2]),
+    (3, 7): ({S: 1, G: 5, W: 1}, [3, 2]),
+    (4, 4): ({C: 2, W: 2}, [2]),
+    (4, 5): ({C: 3, W: 2}, [3]),
+    (4, 6): ({C: 3, W: 3}, [3]),
+    (4, 7): ({C: 4, W: 3}, [4]),
+}
+
+
+def test_sub_scenarios_cover_the_paper():
+    assert scenarios.SUB_SCENARIOS == [(s, n) for s in (1, 2, 3, 4) for n in (4, 5, 6, 7)]
+    assert set(EXPECTED) == set(scenarios.SUB_SCENARIOS)
+
+
+@pytest.mark.parametrize(("scenario", "n"), scenarios.SUB_SCENARIOS)
+def test_config_is_valid_with_documented_kinds(scenario, n):
+    c = scenarios.make_config(scenario, n, seed=3)
+    c.validate(WORLD)
+    assert c.n_peds == n and c.scenario == scenario and c.seed == 3
+    kinds, sizes = EXPECTED[(scenario, n)]
+    assert Counter(Kind(k) for k in c.ped_kind) == kinds
+    groups = [g for g in dict.fromkeys(c.ped_group.tolist()) if g >= 0]
+    assert [int(np.sum(c.ped_group == g)) for g in groups] == sizes
+    static = np.isin(c.ped_kind, [S, C])
+    assert np.all(c.ped_speed[static] == 0.0) and np.all(c.ped_goal[static] == c.ped_start[static])
+    assert np.all(c.ped_speed[~static] >= 0.3)
+    np.testing.assert_allclose(c.robot_start, (2.0, 5.0))
+    np.testing.assert_allclose(c.robot_goal, (20.0, 5.0))
+    for g in groups:  # a walking group shares one speed
+        assert np.ptp(c.ped_speed[c.ped_group == g]) == 0.0
+
+
+def test_same_seed_same_config_other_seed_differs():
+    a, b = scenarios.make_config(2, 6, 11), scenarios.make_config(2, 6, 11)
+    for name in ("ped_kind", "ped_start", "ped_goal", "ped_speed", "ped_group", "robot_start"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    c = scenarios.make_config(2, 6, 12)
+    assert not np.allclose(a.ped_start, c.ped_start)
+    assert not np.allclose(a.ped_speed, c.ped_speed)
+
+
+def test_noise_is_gaussian_with_sigma_0_2():
+    residuals = []
+    for s, n in scenarios.SUB_SCENARIOS:
+        nominal = scenarios.nominal_layout(s, n)
+        start = np.array([p.start for p in nominal])
+        goal = np.array([p.goal for p in nominal])
+        moving = np.array([p.kind in (W, G) for p in nominal])
+        for i in range(40):
+            c = scenarios.make_config(
+                s, n, scenarios.config_seed(s, n, i, scenarios.EVAL_SEED_BASE)
+            )
+            residuals += [c.ped_start - start, (c.ped_goal - goal)[moving]]
+    r = np.concatenate(residuals)  # (K, 2), K ~ 5000
+    assert r.shape[0] > 4000
+    np.testing.assert_allclose(r.std(axis=0), scenarios.SIGMA, rtol=0.05)
+    np.testing.assert_allclose(r.mean(axis=0), 0.0, atol=0.015)
+
+
+def test_seed_ranges_are_disjoint():
+    def seeds(base, per=10):
+        return {
+            scenarios.config_seed(s, n, i, base)
+            for s, n in scenarios.SUB_SCENARIOS
+            for i in range(per)
+        }
+
+    demo, evaluation = seeds(scenarios.DEMO_SEED_BASE), seeds(scenarios.EVAL_SEED_BASE)
+    assert len(demo) == len(evaluation) == 160
+    assert demo.isdisjoint(evaluation)
+    last = scenarios.SEEDS_PER_SUB_SCENARIO - 1  # even the largest index stays below EVAL
+    assert max(seeds(scenarios.DEMO_SEED_BASE, 1) | {scenarios.config_seed(4, 7, last, 0)}) < (
+        scenarios.EVAL_SEED_BASE
+    )
+    configs = scenarios.generate(scenarios.DEMO_SEED_BASE, per_sub_scenario=2)
+    assert [(c.scenario, c.n_peds) for c in configs] == [
+        sn for sn in scenarios.SUB_SCENARIOS for _ in range(2)
+    ]
+    assert [c.seed for c in configs[:2]] == [0, 1]
+
+
+def test_scenario_4_walkers_are_slower_than_the_robot_and_ahead():
+    for n in scenarios.N_RANGE:
+        for seed in range(20):
+            c = scenarios.make_config(4, n, seed)
+            walking = c.ped_kind == W
+            assert np.all(c.ped_speed[walking] < 0.6)
+            assert np.all(c.ped_speed[walking] >= 0.3)
+            assert np.all(c.ped_goal[walking, 0] > c.ped_start[walking, 0] + 5)  # going +x
+            assert np.all(c.ped_start[walking, 0] > c.robot_start[0] + 2)  # ahead
+
+
+def test_nobody_overlaps_at_placement():
+    r = WORLD.ped_radius
+    for s, n in scenarios.SUB_SCENARIOS:
+        for seed in range(25):
+            c = scenarios.make_config(s, n, seed)
+            for pts in (c.ped_start, c.ped_goal):
+                gaps = np.linalg.norm(pts[:, None] - pts[None], axis=-1) + 9 * np.eye(n)
+                assert gaps.min() >= 2 * r
+            everyone = np.concatenate([c.ped_start, c.ped_goal])
+            for robot in (c.robot_start, c.robot_goal):
+                assert np.linalg.norm(everyone - robot, axis=1).min() >= r + WORLD.robot_radius
+
+
+def test_walkers_meet_a_straight_robot_mid_route():
+    configs = [scenarios.make_config(s, n, 0) for s, n in scenarios.SUB_SCENARIOS]
+    paths, robot = scenarios.preview_paths(configs, WORLD, duration=35.0, robot_speed=0.6)
+    for c, ped, rob in zip(configs, paths, robot, strict=True):
+        d = np.linalg.norm(ped - rob[:, None], axis=-1)  # (T, N)
+        closest = d.argmin(axis=0)
+        x_at = rob[closest, 0]
+        moving = np.isin(c.ped_kind, [W, G])
+        near = 1.8 if c.scenario == 4 else 2.2  # slow walkers are pushed aside by the robot
+        assert np.all(d.min(axis=0)[moving] < near), (c.scenario, c.n_peds, d.min(axis=0))
+        assert np.all((x_at[moving] > 4.0) & (x_at[moving] < 16.0)), (c.scenario, c.n_peds, x_at)
+
+
+def test_bad_arguments_raise():
+    with pytest.raises(ValueError, match="scenario"):
+        scenarios.make_config(5, 4, 0)
+    with pytest.raises(ValueError, match="n_peds"):
+        scenarios.make_config(1, 8, 0)
+    with pytest.raises(ValueError, match="index"):
+        scenarios.config_seed(1, 4, scenarios.SEEDS_PER_SUB_SCENARIO, 0)
+
+
+def test_plot_scenarios_writes_png(tmp_path):
+    configs = {s: scenarios.make_config(s, 4, 0) for s in scenarios.SCENARIOS}
+    paths, _ = scenarios.preview_paths(list(configs.values()), WORLD, duration=2.0)
+    out = plots.plot_scenarios(
+        WORLD, configs, dict(zip(configs, paths, strict=True)), tmp_path / "s.png"
+    )
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["s.png"]  # no temp file left
