@@ -45,7 +45,13 @@ def smoke(session: nox.Session) -> None:
     install(session)
     out = session.create_tmp()
     session.run(
-        "python", "-m", "socialnav_lib.pipeline", "--profile", "smoke", "--out-dir", out,
+        "python",
+        "-m",
+        "socialnav_lib.pipeline",
+        "--profile",
+        "smoke",
+        "--out-dir",
+        out,
         *session.posargs,
     )
 

@@ -77,7 +77,11 @@ class BC(nn.Module):
     """pi(s) = a: 5-layer MLP on standardised states, predicting standardised displacements."""
 
     def __init__(
-        self, cfg: BCConfig, state_dim: int, state_norm: Affine | None = None, action_norm: Affine | None = None
+        self,
+        cfg: BCConfig,
+        state_dim: int,
+        state_norm: Affine | None = None,
+        action_norm: Affine | None = None,
     ) -> None:
         super().__init__()
         self.cfg, self.state_dim = cfg, int(state_dim)
@@ -92,9 +96,13 @@ class BC(nn.Module):
     @torch.no_grad()
     def predict(self, states) -> torch.Tensor:
         """Displacement p_{t+1} - p_t (B, 2) in normalised position units; states (B, D)."""
-        x = torch.as_tensor(np.asarray(states) if not torch.is_tensor(states) else states, dtype=torch.float32)
+        x = torch.as_tensor(
+            np.asarray(states) if not torch.is_tensor(states) else states, dtype=torch.float32
+        )
         if x.ndim != 2 or x.shape[1] != self.state_dim:
-            raise ValueError(f"BC.predict: states expected shape (B, {self.state_dim}), got {tuple(x.shape)}")
+            raise ValueError(
+                f"BC.predict: states expected shape (B, {self.state_dim}), got {tuple(x.shape)}"
+            )
         return self.action_norm.inverse(self(x))
 
 
@@ -132,12 +140,17 @@ def train_bc(
     """
     states, actions = np.asarray(states), np.asarray(actions)
     if states.ndim != 2 or actions.shape != (states.shape[0], 2):
-        raise ValueError(f"train_bc: expected states (N, D) and actions (N, 2), got {states.shape}, {actions.shape}")
+        raise ValueError(
+            f"train_bc: expected states (N, D) and actions (N, 2), got {states.shape}, {actions.shape}"
+        )
     model = BC(cfg, states.shape[1], Affine.standard(states), Affine.standard(actions))
     init_weights_(model, torch_generator(seed, "bc", "init"))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     gen = torch_generator(seed, "bc", "batches")
-    x, y = torch.as_tensor(states, dtype=torch.float32), torch.as_tensor(actions, dtype=torch.float32)
+    x, y = (
+        torch.as_tensor(states, dtype=torch.float32),
+        torch.as_tensor(actions, dtype=torch.float32),
+    )
     y_n = model.action_norm(y)
     has_val = val_states is not None and val_actions is not None
     if has_val:
@@ -164,4 +177,3 @@ def train_bc(
         best.offer(model, v, step)
         bar.set_postfix(train=train_losses[-1], val=v)
     return model.eval(), best.finish(model, steps, train_losses, val_losses)
-

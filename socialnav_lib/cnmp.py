@@ -74,7 +74,9 @@ class CNMPConfig:
             if getattr(self, name) < 1:
                 raise ValueError(f"CNMPConfig.{name}: expected >= 1, got {getattr(self, name)}")
         if self.lambda_state < 0 or self.time_horizon <= 0 or self.std_floor < 0:
-            raise ValueError("CNMPConfig: expected lambda_state >= 0, time_horizon > 0, std_floor >= 0")
+            raise ValueError(
+                "CNMPConfig: expected lambda_state >= 0, time_horizon > 0, std_floor >= 0"
+            )
 
 
 class CNMP(nn.Module):
@@ -108,7 +110,9 @@ class CNMP(nn.Module):
     def decode(self, r: torch.Tensor, query_t: torch.Tensor):
         """mu (B, m, 2), sigma (B, m, 2) and standardised z_hat (B, m, d) at query times (B, m)."""
         m = query_t.shape[1]
-        x = torch.cat([r[:, None, :].expand(-1, m, -1), (query_t / self.cfg.time_horizon)[..., None]], -1)
+        x = torch.cat(
+            [r[:, None, :].expand(-1, m, -1), (query_t / self.cfg.time_horizon)[..., None]], -1
+        )
         out = self.traj_head(x)  # (B, m, 4)
         mean, std = out[..., :2], F.softplus(out[..., 2:]) + self.cfg.std_floor
         return mean, std, self.state_head(x)
@@ -145,7 +149,9 @@ class CNMP(nn.Module):
             if tuple(got) != want or B < 0:
                 raise ValueError(f"CNMP.predict: {name} expected shape {want}, got {tuple(got)}")
         if query_t.ndim != 2 or query_t.shape[0] != B:
-            raise ValueError(f"CNMP.predict: query_t expected shape ({B}, m), got {tuple(query_t.shape)}")
+            raise ValueError(
+                f"CNMP.predict: query_t expected shape ({B}, m), got {tuple(query_t.shape)}"
+            )
         mask = torch.ones(B, n, dtype=torch.bool) if obs_mask is None else torch.as_tensor(obs_mask)
         if tuple(mask.shape) != (B, n) or not bool(mask.any(1).all()):
             raise ValueError("CNMP.predict: obs_mask expected (B, n) with >= 1 True per row")
@@ -157,7 +163,9 @@ class CNMP(nn.Module):
             self.train(was_training)
 
 
-def sample_tasks(data: dict[str, torch.Tensor], cfg: CNMPConfig, n: int, generator: torch.Generator):
+def sample_tasks(
+    data: dict[str, torch.Tensor], cfg: CNMPConfig, n: int, generator: torch.Generator
+):
     """Alg. 1 line 9: n samples of (observations, targets), each from one uniform demonstration.
 
     Each sample takes 1..n_max_obs distinct observation times and n_targets target times (with
@@ -168,7 +176,9 @@ def sample_tasks(data: dict[str, torch.Tensor], cfg: CNMPConfig, n: int, generat
     demo = torch.randint(0, M, (n,), generator=generator)  # (n,)
     length = data["length"][demo]  # (n,)
     count = torch.randint(1, cfg.n_max_obs + 1, (n,), generator=generator).minimum(length)
-    keys = torch.rand(n, T, generator=generator).masked_fill(torch.arange(T) >= length[:, None], 2.0)
+    keys = torch.rand(n, T, generator=generator).masked_fill(
+        torch.arange(T) >= length[:, None], 2.0
+    )
     k = min(cfg.n_max_obs, T)
     obs_idx = keys.argsort(dim=1)[:, :k]  # (n, k) distinct valid steps first
     obs_mask = torch.arange(k)[None, :] < count[:, None]  # (n, k)
@@ -191,7 +201,9 @@ def sample_tasks(data: dict[str, torch.Tensor], cfg: CNMPConfig, n: int, generat
     }
 
 
-def cnmp_loss(model: CNMP, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def cnmp_loss(
+    model: CNMP, batch: dict[str, torch.Tensor]
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """(L_total, L_traj, L_state) of Alg. 1 lines 13-15, averaged over samples and targets.
 
     L_traj is the Gaussian NLL of the 2-vector p_tar (summed over x, y); L_state the MSE between
@@ -199,7 +211,9 @@ def cnmp_loss(model: CNMP, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor
     """
     keys = ("obs_t", "obs_p", "obs_z", "obs_g", "obs_mask", "query_t")
     mean, std, z_hat = model(*(batch[k] for k in keys))
-    nll = (torch.log(std) + 0.5 * ((batch["p_tar"] - mean) / std) ** 2).sum(-1) + math.log(2 * math.pi)
+    nll = (torch.log(std) + 0.5 * ((batch["p_tar"] - mean) / std) ** 2).sum(-1) + math.log(
+        2 * math.pi
+    )
     mse = ((model.z_norm(batch["z_tar"]) - z_hat) ** 2).mean(-1)
     l_traj, l_state = nll.mean(), mse.mean()
     return l_traj + model.cfg.lambda_state * l_state, l_traj, l_state
@@ -210,7 +224,8 @@ def _evaluate(model: CNMP, tasks: dict[str, torch.Tensor], chunk: int = 256) -> 
     model.eval()
     n = tasks["obs_t"].shape[0]
     total = sum(
-        float(cnmp_loss(model, {k: v[i : i + chunk] for k, v in tasks.items()})[0]) * min(chunk, n - i)
+        float(cnmp_loss(model, {k: v[i : i + chunk] for k, v in tasks.items()})[0])
+        * min(chunk, n - i)
         for i in range(0, n, chunk)
     )
     model.train()

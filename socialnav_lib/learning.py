@@ -60,7 +60,9 @@ class Trajectories:
             if p[i].shape != (T, 2):
                 raise ValueError(f"Trajectories.p[{i}]: expected shape ({T}, 2), got {p[i].shape}")
             if z[i].shape != (T, d):
-                raise ValueError(f"Trajectories.z[{i}]: expected shape ({T}, {d}), got {z[i].shape}")
+                raise ValueError(
+                    f"Trajectories.z[{i}]: expected shape ({T}, {d}), got {z[i].shape}"
+                )
             if not (np.isfinite(p[i]).all() and np.isfinite(z[i]).all()):
                 raise ValueError(f"Trajectories: demonstration {i} has non-finite p or z")
         object.__setattr__(self, "t", t)
@@ -234,7 +236,11 @@ class EMA:
     """
 
     def __init__(
-        self, model: nn.Module, power: float = 0.75, max_decay: float = 0.9999, inv_gamma: float = 1.0
+        self,
+        model: nn.Module,
+        power: float = 0.75,
+        max_decay: float = 0.9999,
+        inv_gamma: float = 1.0,
     ) -> None:
         self.model = copy.deepcopy(model).eval().requires_grad_(False)
         self.power, self.max_decay, self.inv_gamma = power, max_decay, inv_gamma

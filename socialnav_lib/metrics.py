@@ -129,15 +129,19 @@ def path_length(rec: EpisodeRecord) -> float:
     return float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=-1)))
 
 
+def _time_inside(d: np.ndarray, present: np.ndarray, t: np.ndarray, threshold: float) -> float:
+    """Seconds with min_k d_k < threshold; step i counts t[i+1] - t[i], the last step 0."""
+    inside = np.any(present & (d < threshold), axis=1)  # (T_e,)
+    return float(np.sum(np.diff(t[: len(inside)])[inside[:-1]]))
+
+
 def personal_zone_time(rec: EpisodeRecord) -> float:
     """Seconds with min_k d_k < personal (1.2 m) over present pedestrians (extra, not in the paper).
 
     Step i contributes the interval t[i+1] - t[i] when it is inside; the last step contributes 0.
     """
     d, present = distances(rec)
-    inside = np.any(present & (d < rec.thresholds.personal), axis=1)  # (T_e,)
-    t = rec.t[: len(inside)]
-    return float(np.sum(np.diff(t)[inside[:-1]]))
+    return _time_inside(d, present, rec.t, rec.thresholds.personal)
 
 
 def episode_metrics(rec: EpisodeRecord) -> dict[str, float]:
@@ -153,7 +157,7 @@ def episode_metrics(rec: EpisodeRecord) -> dict[str, float]:
         "navigation_time": float("nan") if i is None else float(rec.t[i] - rec.t[0]),
         "success": float(i is not None),
         "path_length": path_length(rec),
-        "personal_zone_time": personal_zone_time(rec),
+        "personal_zone_time": _time_inside(d, present, rec.t, th.personal),
     }
 
 

@@ -35,12 +35,52 @@ class Stage:
     """File name under ``notebooks/``."""
 
 
-STAGES = (Stage("scenarios", "01_scenarios.py"),)
+STAGES = (
+    Stage("scenarios", "01_scenarios.py"),
+    Stage("demonstrations", "02_demonstrations.py"),
+    Stage("gfae_ablation", "03_gfae_ablation.py"),
+    Stage("embeddings_tsne", "04_embeddings_tsne.py"),
+    Stage("train_policies", "05_train_policies.py"),
+    Stage("simulation_eval", "06_simulation_eval.py"),
+    Stage("real_world", "07_real_world.py"),
+)
+"""Stages in pipeline order; names are the keys of ``timings_<profile>.json``."""
 
 
 def stage_names() -> list[str]:
     """Names of the stages whose notebook exists, in pipeline order."""
     return [s.name for s in STAGES if (NOTEBOOKS / s.notebook).is_file()]
+
+
+def environment(profile: str, seed: int) -> dict:
+    """The machine and library versions of this run (``data/results/environment.json``)."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    libraries = {}
+    for name in ("numpy", "scipy", "torch", "torch_geometric", "diffusers", "scikit-learn"):
+        try:
+            libraries[name] = version(name)
+        except PackageNotFoundError:
+            libraries[name] = None
+    cpu = platform.processor() or platform.machine()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        names = [
+            ln.split(":", 1)[1].strip()
+            for ln in cpuinfo.read_text().splitlines()
+            if ln.startswith("model name")
+        ]
+        cpu = names[0] if names else cpu
+    return {
+        "python": platform.python_version(),
+        "platform": platform.platform(terse=True),
+        "cpu": cpu,
+        "cores": os.cpu_count() or 1,
+        "libraries": libraries,
+        "profile": profile,
+        "seed": seed,
+    }
 
 
 def _write_json_atomic(path: Path, obj: dict) -> None:
@@ -54,16 +94,22 @@ def _write_json_atomic(path: Path, obj: dict) -> None:
 def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: int) -> dict:
     """Run the selected stages; returns {stage: wall seconds}."""
     from socialnav_lib.notebook_runner import run_notebook
+    from socialnav_lib.report import build_report, write_report
 
     get_profile(profile)  # fails early on an unknown profile
     known = stage_names()
     selected = known if not only else only
     for name in selected:
         if name not in known:
-            raise ValueError(f"unknown stage {name!r} for --only; expected one of {', '.join(known)}")
+            raise ValueError(
+                f"unknown stage {name!r} for --only; expected one of {', '.join(known)}"
+            )
     out_dir = out_dir.resolve()
     timings_path = out_dir / "data" / "results" / f"timings_{profile}.json"
     timings = json.loads(timings_path.read_text()) if timings_path.is_file() else {}
+    _write_json_atomic(
+        out_dir / "data" / "results" / "environment.json", environment(profile, seed)
+    )
     start_all = time.perf_counter()
     for stage in STAGES:
         if stage.name not in selected:
@@ -81,6 +127,8 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
         print(f"[pipeline] stage {stage.name} done in {timings[stage.name] / 60:.1f} min")
     total = time.perf_counter() - start_all
     print(f"[pipeline] {len(selected)} stage(s) in {total / 60:.1f} min; timings in {timings_path}")
+    report_path = write_report(out_dir, build_report(out_dir))
+    print(f"[pipeline] wrote {report_path}")
     return timings
 
 
@@ -94,7 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="root seed of the whole run")
     args = parser.parse_args(argv)
     if args.profile not in PROFILE_NAMES:
-        parser.error(f"unknown profile {args.profile!r}; expected one of {', '.join(PROFILE_NAMES)}")
+        parser.error(
+            f"unknown profile {args.profile!r}; expected one of {', '.join(PROFILE_NAMES)}"
+        )
     run(args.profile, args.out_dir, args.only, args.force, args.seed)
     return 0
 

@@ -105,9 +105,10 @@ def plot_scenarios(
 
     ``paths_by_scenario[s]`` is the (T, N, 2) pedestrian paths of ``configs_by_scenario[s]``
     (e.g. from ``scenarios.preview_paths``); ``robot_paths_by_scenario[s]`` (T, 2) optionally the
-    robot's. Shows the hall walls, pedestrians coloured by kind at t = 0 (filled) with their
-    paths, walking direction and last position (open), conversational groups' circles (ticks: facing direction), the robot's start
-    (black disc, heading arrow) and goal (star, dashed 0.75 m success circle). Returns ``path``.
+    robot's. Shows the hall walls; pedestrians coloured by kind at t = 0 (filled) with their
+    paths, walking direction and last position (open); conversational groups' circles (ticks:
+    facing direction); the robot's start (black disc, heading arrow) and goal (star, dashed
+    0.75 m success circle). Saved atomically at ``DPI``; returns ``path``.
     """
     if world.hall is None:
         raise ValueError("world.hall: plot_scenarios needs a walled hall, got None")

@@ -33,7 +33,16 @@ class Thresholds:
     """Episode time limit [s]."""
 
 
-_ARRAYS = ("t", "robot_pose", "robot_vel", "ped_pos", "ped_vel", "ped_present", "ped_kind", "robot_goal")
+_ARRAYS = (
+    "t",
+    "robot_pose",
+    "robot_vel",
+    "ped_pos",
+    "ped_vel",
+    "ped_present",
+    "ped_kind",
+    "robot_goal",
+)
 
 
 @dataclass(frozen=True)
@@ -86,7 +95,9 @@ class EpisodeRecord:
             "robot_goal": (2,),
         }
         if np.ndim(self.t) != 1 or T < 1:
-            raise ValueError(f"EpisodeRecord.t: expected shape (T,) with T >= 1, got {np.shape(self.t)}")
+            raise ValueError(
+                f"EpisodeRecord.t: expected shape (T,) with T >= 1, got {np.shape(self.t)}"
+            )
         for name, shape in expected.items():
             got = np.shape(getattr(self, name))
             if got != shape:
@@ -162,7 +173,9 @@ def load_records(path: str | Path) -> list[EpisodeRecord]:
                     n_peds=m["n_peds"],
                     seed=m["seed"],
                     method=m["method"],
-                    thresholds=Thresholds(**{k: v for k, v in m["thresholds"].items() if k in known}),
+                    thresholds=Thresholds(
+                        **{k: v for k, v in m["thresholds"].items() if k in known}
+                    ),
                     info=m["info"],
                 )
             )

@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 import torch
 
-from socialnav_lib.bc import BC, BCConfig, bc_episodes, bc_pairs, bc_rollout_path, bc_state, train_bc
+from socialnav_lib.bc import (
+    BC,
+    BCConfig,
+    bc_episodes,
+    bc_pairs,
+    bc_rollout_path,
+    bc_state,
+    train_bc,
+)
 from socialnav_lib.learning import Affine, Trajectories
 from socialnav_lib.seeding import rng
 
@@ -26,7 +34,7 @@ def test_states_and_actions_are_built_from_demonstrations():
     p = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0], [0.0, 2.0]])
     z = np.arange(12.0).reshape(4, 3)
     demos = Trajectories(t=[t], p=[p], z=[z], g=[[5.0, 6.0]])
-    (s_ge, a), = bc_episodes(demos, include_p=True)
+    ((s_ge, a),) = bc_episodes(demos, include_p=True)
     np.testing.assert_array_equal(a, [[1, 0], [0, 2], [-1, 0]])
     np.testing.assert_array_equal(s_ge[1], [3, 4, 5, 1, 0, 5, 6])  # [z_1, p_1, g]
     s_raw, a_raw = bc_pairs(demos, include_p=False)
@@ -39,9 +47,12 @@ def test_bc_learns_a_displacement_field():
     gen = rng(0, "test_bc")
     states = gen.uniform(-1, 1, (3000, 4))
     val = gen.uniform(-1, 1, (500, 4))
-    cfg = BCConfig(hidden=64, batch_size=100, lr=2e-3, epochs=25)
+    cfg = BCConfig(hidden=64, batch_size=100, lr=2e-3, epochs=10)
     model, hist = train_bc(cfg, states, field(states), val, field(val), seed=0, progress=False)
-    assert hist.best_val_loss < 0.02, f"validation MSE {hist.best_val_loss:.4f} (standardised units)"
+    # observed (seeds 0, 1): validation MSE 0.0023, relative displacement error 0.04
+    assert hist.best_val_loss < 0.01, (
+        f"validation MSE {hist.best_val_loss:.4f} (standardised units)"
+    )
     assert hist.val_loss[-1] < 0.2 * hist.val_loss[0]
     err = np.linalg.norm(model.predict(val).numpy() - field(val), axis=1)
     assert err.mean() < 0.1 * np.linalg.norm(field(val), axis=1).mean()
@@ -60,7 +71,9 @@ def test_rollout_path_adds_predicted_displacements():
 
     path = bc_rollout_path(model, np.array([[0.0, 0.0], [1.0, 1.0]]), state_fn, k=3)
     assert path.shape == (2, 4, 2) and seen == [0, 1, 2]
-    expected = torch.tensor([[0.0, 0.0], [1.0, 1.0]])[:, None] + torch.arange(4.0)[None, :, None] * torch.tensor([0.1, -0.2])
+    expected = torch.tensor([[0.0, 0.0], [1.0, 1.0]])[:, None] + torch.arange(4.0)[
+        None, :, None
+    ] * torch.tensor([0.1, -0.2])
     torch.testing.assert_close(path, expected)
 
 

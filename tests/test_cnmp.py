@@ -56,7 +56,10 @@ def test_aggregation_does_not_depend_on_observation_order():
     with torch.no_grad():
         r1 = model.encode(t, p, z, g, mask)
         r2 = model.encode(t[:, perm], p[:, perm], z[:, perm], g, mask)
-        out1, out2 = model(t, p, z, g, mask, q), model(t[:, perm], p[:, perm], z[:, perm], g, mask, q)
+        out1, out2 = (
+            model(t, p, z, g, mask, q),
+            model(t[:, perm], p[:, perm], z[:, perm], g, mask, q),
+        )
     torch.testing.assert_close(r1, r2, atol=1e-6, rtol=0)
     for a, b in zip(out1, out2, strict=True):
         torch.testing.assert_close(a, b, atol=1e-6, rtol=0)
@@ -84,7 +87,10 @@ def test_sample_tasks_draws_valid_observations_and_targets():
     demos = toy_family()
     short = Trajectories(t=[demos.t[0][:3]], p=[demos.p[0][:3]], z=[demos.z[0][:3]], g=[[0.0, 9.0]])
     data = Trajectories(
-        t=demos.t + short.t, p=demos.p + short.p, z=demos.z + short.z, g=np.vstack([demos.g, short.g])
+        t=demos.t + short.t,
+        p=demos.p + short.p,
+        z=demos.z + short.z,
+        g=np.vstack([demos.g, short.g]),
     ).padded()
     b = sample_tasks(data, TINY, 400, torch_generator(0, "tasks"))
     count = b["obs_mask"].sum(1)
@@ -109,7 +115,9 @@ def test_loss_is_gaussian_nll_plus_lambda_mse():
     b = sample_tasks(toy_family().padded(), TINY, 5, torch_generator(0, "loss"))
     with torch.no_grad():
         total, l_traj, l_state = cnmp_loss(model, b)
-        mean, std, z_hat = model(*(b[k] for k in ("obs_t", "obs_p", "obs_z", "obs_g", "obs_mask", "query_t")))
+        mean, std, z_hat = model(
+            *(b[k] for k in ("obs_t", "obs_p", "obs_z", "obs_g", "obs_mask", "query_t"))
+        )
         ref_nll = -torch.distributions.Normal(mean, std).log_prob(b["p_tar"]).sum(-1).mean()
         ref_mse = torch.nn.functional.mse_loss(z_hat, b["z_tar"])  # identity z_norm here
     torch.testing.assert_close(l_traj, ref_nll, atol=1e-5, rtol=1e-5)
@@ -163,4 +171,10 @@ def test_bad_inputs_raise_value_errors_naming_the_field():
     with pytest.raises(ValueError, match="n_max_obs"):
         CNMPConfig(n_max_obs=0)
     with pytest.raises(ValueError, match="obs_z"):
-        random_model().predict(np.zeros((1, 2)), np.zeros((1, 2, 2)), np.zeros((1, 2, 4)), np.zeros((1, 2)), np.zeros((1, 3)))
+        random_model().predict(
+            np.zeros((1, 2)),
+            np.zeros((1, 2, 2)),
+            np.zeros((1, 2, 4)),
+            np.zeros((1, 2)),
+            np.zeros((1, 3)),
+        )
