@@ -7,7 +7,7 @@ layer and pooling by ``TransformerConv`` + ``global_max_pool`` on a ``Batch`` wi
 (and the decoder's per-graph first layer by its node-list form). Prints medians and the ratio
 (goal: dense at least 5x faster), for the full step and for the encoder (layer + pooling) alone.
 
-    python benchmarks/bench_gfae.py [--graphs 4096] [--nodes 8] [--repeats 20] [--threads N]
+    python benchmarks/bench_gfae.py [--graphs 4096] [--nodes 8] [--repeats 20] [--threads 1]
 """
 
 from __future__ import annotations
@@ -46,9 +46,11 @@ def main() -> None:
     parser.add_argument("--nodes", type=int, default=8, help="nodes per graph (robot + peds)")
     parser.add_argument("--hidden", type=int, default=64)
     parser.add_argument("--repeats", type=int, default=20)
-    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
+    parser.add_argument(
+        "--threads", type=int, default=1, help="torch threads (1: steadiest on a shared machine)"
+    )
     args = parser.parse_args()
-    if args.threads:
+    if args.threads > 0:  # 0: torch's default
         torch.set_num_threads(args.threads)
     G, n = args.graphs, args.nodes
     g = rng(0, "bench_gfae")
@@ -71,7 +73,9 @@ def main() -> None:
     batch = torch.arange(G).repeat_interleave(n)
     src, dst = torch.meshgrid(torch.arange(n), torch.arange(n), indexing="ij")
     keep = src != dst
-    edge_index = (torch.stack([src[keep], dst[keep]])[:, None] + n * torch.arange(G)[None, :, None]).reshape(2, -1)
+    edge_index = (
+        torch.stack([src[keep], dst[keep]])[:, None] + n * torch.arange(G)[None, :, None]
+    ).reshape(2, -1)
 
     def pyg_encode() -> torch.Tensor:
         return global_max_pool(conv(x_flat, edge_index), batch, size=G)  # (G, d)
@@ -79,7 +83,11 @@ def main() -> None:
     def pyg_forward() -> tuple[torch.Tensor, torch.Tensor]:
         z = pyg_encode()
         first, d = decoder[0], z.shape[1]
-        h1 = (z @ first.weight[:, :d].T)[batch] + x_flat[:, POS_DIM:] @ first.weight[:, d:].T + first.bias
+        h1 = (
+            (z @ first.weight[:, :d].T)[batch]
+            + x_flat[:, POS_DIM:] @ first.weight[:, d:].T
+            + first.bias
+        )
         return decoder[1:](h1), z
 
     def dense_loss() -> torch.Tensor:  # the training loss of socialnav_lib.gfae.train_gfae
@@ -107,16 +115,24 @@ def main() -> None:
 
         with torch.no_grad():
             check = (loss_fn(), encode())
-        results[name] = (_median_ms(step, args.repeats), _median_ms(encoder_step, args.repeats), check)
+        results[name] = (
+            _median_ms(step, args.repeats),
+            _median_ms(encoder_step, args.repeats),
+            check,
+        )
 
-    for a, b in zip(results["dense"][2], results["pyg"][2], strict=True):  # same model, same numbers
+    for a, b in zip(
+        results["dense"][2], results["pyg"][2], strict=True
+    ):  # same model, same numbers
         torch.testing.assert_close(a, b, atol=1e-4, rtol=1e-4)
     print(f"GFAE training step, {G} graphs x {n} nodes, hidden {args.hidden}, "
           f"{torch.get_num_threads()} threads, median of {args.repeats}")  # fmt: skip
     for label, k in (("full step (fwd+bwd+Adam)", 0), ("encoder only (fwd+bwd)", 1)):
         for clock, c in (("wall", 0), ("cpu", 1)):
             d, p = results["dense"][k][c], results["pyg"][k][c]
-            print(f"  {label:26s} {clock:4s} dense {d:8.2f} ms  PyG {p:8.2f} ms  ratio {p / d:5.2f}x")
+            print(
+                f"  {label:26s} {clock:4s} dense {d:8.2f} ms  PyG {p:8.2f} ms  ratio {p / d:5.2f}x"
+            )
 
 
 if __name__ == "__main__":

@@ -21,9 +21,17 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from torch import nn
-from tqdm.auto import tqdm
 
-from socialnav_lib.learning import Affine, BestState, TrainHistory, Trajectories, init_weights_, mlp
+from socialnav_lib.learning import (
+    Affine,
+    TrainHistory,
+    Trajectories,
+    as_float32,
+    epoch_batches,
+    fit,
+    init_weights_,
+    mlp,
+)
 from socialnav_lib.seeding import torch_generator
 
 
@@ -96,13 +104,7 @@ class BC(nn.Module):
     @torch.no_grad()
     def predict(self, states) -> torch.Tensor:
         """Displacement p_{t+1} - p_t (B, 2) in normalised position units; states (B, D)."""
-        x = torch.as_tensor(
-            np.asarray(states) if not torch.is_tensor(states) else states, dtype=torch.float32
-        )
-        if x.ndim != 2 or x.shape[1] != self.state_dim:
-            raise ValueError(
-                f"BC.predict: states expected shape (B, {self.state_dim}), got {tuple(x.shape)}"
-            )
+        x = as_float32(states, "states", (None, self.state_dim), "BC.predict")
         return self.action_norm.inverse(self(x))
 
 
@@ -116,7 +118,7 @@ def bc_rollout_path(
     crowd held at its last observation). Returns the path p_0..p_k (B, k + 1, 2); with the
     demonstration step dt, point j belongs to time t_0 + j dt.
     """
-    p = torch.as_tensor(np.asarray(p0) if not torch.is_tensor(p0) else p0, dtype=torch.float32)
+    p = as_float32(p0, "p0", (None, 2), "bc_rollout_path")
     path = [p]
     for j in range(k):
         p = p + model.predict(state_fn(p, j))
@@ -147,33 +149,21 @@ def train_bc(
     init_weights_(model, torch_generator(seed, "bc", "init"))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     gen = torch_generator(seed, "bc", "batches")
-    x, y = (
-        torch.as_tensor(states, dtype=torch.float32),
-        torch.as_tensor(actions, dtype=torch.float32),
-    )
-    y_n = model.action_norm(y)
-    has_val = val_states is not None and val_actions is not None
-    if has_val:
+    x = torch.as_tensor(states, dtype=torch.float32)
+    y_n = model.action_norm(torch.as_tensor(actions, dtype=torch.float32))  # standardised a
+    val_fn = None
+    if val_states is not None and val_actions is not None:
         vx = torch.as_tensor(np.asarray(val_states), dtype=torch.float32)
         vy_n = model.action_norm(torch.as_tensor(np.asarray(val_actions), dtype=torch.float32))
-    best, steps, train_losses, val_losses, step = BestState(), [], [], [], 0
-    bar = tqdm(range(cfg.epochs), desc="train BC", disable=not progress)
-    for _ in bar:
-        perm = torch.randperm(x.shape[0], generator=gen)
-        running = []
-        for i in range(0, x.shape[0], cfg.batch_size):
-            idx = perm[i : i + cfg.batch_size]
-            loss = ((model(x[idx]) - y_n[idx]) ** 2).mean()
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            running.append(float(loss.detach()))
-            step += 1
-        with torch.no_grad():
-            v = float(((model(vx) - vy_n) ** 2).mean()) if has_val else float("nan")
-        steps.append(step)
-        train_losses.append(float(np.mean(running)))
-        val_losses.append(v)
-        best.offer(model, v, step)
-        bar.set_postfix(train=train_losses[-1], val=v)
-    return model.eval(), best.finish(model, steps, train_losses, val_losses)
+
+        def val_fn() -> float:
+            return float(((model(vx) - vy_n) ** 2).mean())
+
+    def loss_fn(idx: torch.Tensor) -> torch.Tensor:
+        return ((model(x[idx]) - y_n[idx]) ** 2).mean()
+
+    rounds = epoch_batches(len(x), cfg.batch_size, cfg.epochs, gen)
+    history = fit(
+        opt, loss_fn, rounds, cfg.epochs, val_fn, model, desc="train BC", progress=progress
+    )
+    return model.eval(), history

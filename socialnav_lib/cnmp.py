@@ -23,13 +23,13 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
-from tqdm.auto import tqdm
 
 from socialnav_lib.learning import (
     Affine,
-    BestState,
     TrainHistory,
     Trajectories,
+    as_float32,
+    fit,
     init_weights_,
     mlp,
 )
@@ -137,30 +137,17 @@ class CNMP(nn.Module):
         return self.z_norm.inverse(self._run(obs_t, obs_p, obs_z, obs_g, query_t, obs_mask)[2])
 
     def _run(self, obs_t, obs_p, obs_z, obs_g, query_t, obs_mask):
-        f = torch.float32
-        obs_t, obs_p, obs_z, obs_g, query_t = (
-            torch.as_tensor(np.asarray(a) if not torch.is_tensor(a) else a, dtype=f)
-            for a in (obs_t, obs_p, obs_z, obs_g, query_t)
-        )
-        B, n = obs_t.shape if obs_t.ndim == 2 else (-1, -1)
-        shapes = {"obs_t": (obs_t.shape, (B, n)), "obs_p": (obs_p.shape, (B, n, 2))}
-        shapes |= {"obs_z": (obs_z.shape, (B, n, self.z_dim)), "obs_g": (obs_g.shape, (B, 2))}
-        for name, (got, want) in shapes.items():
-            if tuple(got) != want or B < 0:
-                raise ValueError(f"CNMP.predict: {name} expected shape {want}, got {tuple(got)}")
-        if query_t.ndim != 2 or query_t.shape[0] != B:
-            raise ValueError(
-                f"CNMP.predict: query_t expected shape ({B}, m), got {tuple(query_t.shape)}"
-            )
+        where = "CNMP.predict"
+        obs_t = as_float32(obs_t, "obs_t", (None, None), where)
+        B, n = obs_t.shape
+        obs_p = as_float32(obs_p, "obs_p", (B, n, 2), where)
+        obs_z = as_float32(obs_z, "obs_z", (B, n, self.z_dim), where)
+        obs_g = as_float32(obs_g, "obs_g", (B, 2), where)
+        query_t = as_float32(query_t, "query_t", (B, None), where)
         mask = torch.ones(B, n, dtype=torch.bool) if obs_mask is None else torch.as_tensor(obs_mask)
-        if tuple(mask.shape) != (B, n) or not bool(mask.any(1).all()):
-            raise ValueError("CNMP.predict: obs_mask expected (B, n) with >= 1 True per row")
-        was_training = self.training
-        self.eval()
-        try:
-            return self(obs_t, obs_p, obs_z, obs_g, mask.to(torch.bool), query_t)
-        finally:
-            self.train(was_training)
+        if tuple(mask.shape) != (B, n) or not bool(mask.bool().any(1).all()):
+            raise ValueError(f"{where}: obs_mask expected ({B}, {n}) with >= 1 True per row")
+        return self(obs_t, obs_p, obs_z, obs_g, mask.bool(), query_t)
 
 
 def sample_tasks(
@@ -219,19 +206,6 @@ def cnmp_loss(
     return l_traj + model.cfg.lambda_state * l_state, l_traj, l_state
 
 
-@torch.no_grad()
-def _evaluate(model: CNMP, tasks: dict[str, torch.Tensor], chunk: int = 256) -> float:
-    model.eval()
-    n = tasks["obs_t"].shape[0]
-    total = sum(
-        float(cnmp_loss(model, {k: v[i : i + chunk] for k, v in tasks.items()})[0])
-        * min(chunk, n - i)
-        for i in range(0, n, chunk)
-    )
-    model.train()
-    return total / n
-
-
 def train_cnmp(
     cfg: CNMPConfig,
     train: Trajectories,
@@ -252,24 +226,26 @@ def train_cnmp(
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     gen = torch_generator(seed, "cnmp", "tasks")
     data = train.padded()
-    val_tasks = None
+    val_fn = None
     if val is not None:
-        val_gen = torch_generator(seed, "cnmp", "validation")
-        val_tasks = sample_tasks(val.padded(), cfg, cfg.n_val_tasks, val_gen)
-    best, steps, train_losses, val_losses, running = BestState(), [], [], [], []
-    bar = tqdm(range(1, cfg.iterations + 1), desc="train CNMP", disable=not progress)
-    for it in bar:
-        loss = cnmp_loss(model, sample_tasks(data, cfg, cfg.batch_size, gen))[0]
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        running.append(float(loss.detach()))
-        if it % cfg.eval_every == 0 or it == cfg.iterations:
-            v = _evaluate(model, val_tasks) if val_tasks is not None else float("nan")
-            steps.append(it)
-            train_losses.append(float(np.mean(running)))
-            val_losses.append(v)
-            running = []
-            best.offer(model, v, it)
-            bar.set_postfix(train=train_losses[-1], val=v)
-    return model.eval(), best.finish(model, steps, train_losses, val_losses)
+        val_tasks = sample_tasks(
+            val.padded(), cfg, cfg.n_val_tasks, torch_generator(seed, "cnmp", "validation")
+        )
+
+        def val_fn(chunk: int = 256) -> float:  # L_total over the fixed validation tasks
+            n = cfg.n_val_tasks
+            parts = [
+                {k: v[i : i + chunk] for k, v in val_tasks.items()} for i in range(0, n, chunk)
+            ]
+            return sum(float(cnmp_loss(model, b)[0]) * len(b["obs_t"]) for b in parts) / n
+
+    def loss_fn(_) -> torch.Tensor:
+        return cnmp_loss(model, sample_tasks(data, cfg, cfg.batch_size, gen))[0]
+
+    sizes = [cfg.eval_every] * (cfg.iterations // cfg.eval_every)
+    sizes += [cfg.iterations % cfg.eval_every] if cfg.iterations % cfg.eval_every else []
+    rounds = (range(size) for size in sizes)
+    history = fit(
+        opt, loss_fn, rounds, len(sizes), val_fn, model, desc="train CNMP", progress=progress
+    )
+    return model.eval(), history

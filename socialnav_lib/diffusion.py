@@ -24,9 +24,16 @@ import torch
 from diffusers import DDIMScheduler, DDPMScheduler
 from diffusers.optimization import get_cosine_schedule_with_warmup
 from torch import nn
-from tqdm.auto import tqdm
 
-from socialnav_lib.learning import EMA, Affine, BestState, TrainHistory, init_weights_
+from socialnav_lib.learning import (
+    EMA,
+    Affine,
+    TrainHistory,
+    as_float32,
+    epoch_batches,
+    fit,
+    init_weights_,
+)
 from socialnav_lib.seeding import torch_generator
 
 
@@ -78,14 +85,23 @@ class DiffusionConfig:
         if self.pred_horizon % 2 ** (len(self.down_dims) - 1):
             raise ValueError("DiffusionConfig.pred_horizon: expected a multiple of 2^(levels - 1)")
         if any(d % self.n_groups for d in self.down_dims):
-            raise ValueError(f"DiffusionConfig.down_dims: expected multiples of n_groups={self.n_groups}")
+            raise ValueError(
+                f"DiffusionConfig.down_dims: expected multiples of n_groups={self.n_groups}"
+            )
         if not 1 <= self.obs_horizon <= self.pred_horizon - self.action_horizon + 1:
-            raise ValueError("DiffusionConfig.action_horizon: expected obs_horizon - 1 + T_a <= T_p")
+            raise ValueError(
+                "DiffusionConfig.action_horizon: expected obs_horizon - 1 + T_a <= T_p"
+            )
 
     @classmethod
     def paper(cls, **changes) -> DiffusionConfig:
         """Chi et al.'s original sizes (the paper's "67M"), for a GPU."""
-        base = {"down_dims": (256, 512, 1024), "step_embed_dim": 256, "epochs": 100, "device": "cuda"}
+        base = {
+            "down_dims": (256, 512, 1024),
+            "step_embed_dim": 256,
+            "epochs": 100,
+            "device": "cuda",
+        }
         return cls(**{**base, **changes})
 
     @property
@@ -111,7 +127,9 @@ class SinusoidalPosEmb(nn.Module):
 def conv_block(c_in: int, c_out: int, kernel: int, n_groups: int) -> nn.Sequential:
     """Conv1d -> GroupNorm -> Mish."""
     return nn.Sequential(
-        nn.Conv1d(c_in, c_out, kernel, padding=kernel // 2), nn.GroupNorm(n_groups, c_out), nn.Mish()
+        nn.Conv1d(c_in, c_out, kernel, padding=kernel // 2),
+        nn.GroupNorm(n_groups, c_out),
+        nn.Mish(),
     )
 
 
@@ -173,7 +191,9 @@ class ConditionalUnet1D(nn.Module):
             conv_block(dims[1], dims[1], k, g), nn.Conv1d(dims[1], input_dim, 1)
         )
 
-    def forward(self, sample: torch.Tensor, k: torch.Tensor, global_cond: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, sample: torch.Tensor, k: torch.Tensor, global_cond: torch.Tensor
+    ) -> torch.Tensor:
         """eps_theta: sample (B, T_p, A), k scalar or (B,), global_cond (B, T_o D) -> (B, T_p, A)."""
         B = sample.shape[0]
         k = torch.as_tensor(k, device=sample.device).reshape(-1).expand(B)
@@ -195,14 +215,18 @@ class ConditionalUnet1D(nn.Module):
 class DiffusionPolicy(nn.Module):
     """The U-Net with its observation and action normalisers (buffers)."""
 
-    def __init__(self, cfg: DiffusionConfig, obs_dim: int, act_dim: int = 2, obs_norm=None, act_norm=None):
+    def __init__(
+        self, cfg: DiffusionConfig, obs_dim: int, act_dim: int = 2, obs_norm=None, act_norm=None
+    ):
         super().__init__()
         self.cfg, self.obs_dim, self.act_dim = cfg, int(obs_dim), int(act_dim)
         self.obs_norm = obs_norm if obs_norm is not None else Affine.identity(obs_dim)
         self.act_norm = act_norm if act_norm is not None else Affine.identity(act_dim)
         self.unet = ConditionalUnet1D(act_dim, cfg.obs_horizon * obs_dim, cfg)
 
-    def forward(self, noisy_actions: torch.Tensor, k: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, noisy_actions: torch.Tensor, k: torch.Tensor, obs: torch.Tensor
+    ) -> torch.Tensor:
         """eps_theta for normalised noisy actions (B, T_p, A) given raw obs (B, T_o, D)."""
         return self.unet(noisy_actions, k, self.obs_norm(obs).flatten(1))
 
@@ -227,11 +251,7 @@ def sample_actions(
     """Denoise an action sequence (B, T_p, A) for observations obs (B, T_o, D), in the units of
     the training actions. Deterministic given ``generator`` (CPU), which draws a^K ~ N(0, I)."""
     cfg, device = model.cfg, next(model.parameters()).device
-    obs = torch.as_tensor(np.asarray(obs) if not torch.is_tensor(obs) else obs, dtype=torch.float32)
-    if obs.ndim != 3 or obs.shape[1:] != (cfg.obs_horizon, model.obs_dim):
-        raise ValueError(
-            f"sample_actions: obs expected shape (B, {cfg.obs_horizon}, {model.obs_dim}), got {tuple(obs.shape)}"
-        )
+    obs = as_float32(obs, "obs", (None, cfg.obs_horizon, model.obs_dim), "sample_actions")
     obs = obs.to(device)
     x = torch.randn(obs.shape[0], cfg.pred_horizon, model.act_dim, generator=generator).to(device)
     scheduler.set_timesteps(cfg.num_inference_steps)
@@ -265,7 +285,9 @@ def _noise_batch(model, ddpm, a0, obs, generator):
     """Denoising loss of a batch: |eps - eps_theta(a^k, k, o)|^2 with k, eps from ``generator``."""
     device = a0.device
     noise = torch.randn(a0.shape, generator=generator).to(device)
-    k = torch.randint(0, ddpm.config.num_train_timesteps, (a0.shape[0],), generator=generator).to(device)
+    k = torch.randint(0, ddpm.config.num_train_timesteps, (a0.shape[0],), generator=generator).to(
+        device
+    )
     return ((model(ddpm.add_noise(a0, noise, k), k, obs) - noise) ** 2).mean()
 
 
@@ -289,40 +311,34 @@ def train_diffusion(
     ema = EMA(model, power=cfg.ema_power, max_decay=cfg.ema_max_decay)
     ddpm, _ = make_schedulers(cfg)
     n_batches = math.ceil(len(obs_np) / cfg.batch_size)
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, betas=(0.95, 0.999), weight_decay=cfg.weight_decay)
+    opt = torch.optim.AdamW(
+        model.parameters(), lr=cfg.lr, betas=(0.95, 0.999), weight_decay=cfg.weight_decay
+    )
     lr_sched = get_cosine_schedule_with_warmup(opt, cfg.lr_warmup_steps, n_batches * cfg.epochs)
     obs = torch.as_tensor(obs_np, dtype=torch.float32, device=cfg.device)
     a0 = act_norm(torch.as_tensor(act_np, dtype=torch.float32, device=cfg.device))  # moved by .to
     gen = torch_generator(seed, "diffusion", "batches")
-    val = None
+    val_fn = None
     if val_episodes:
         v_obs, v_act = diffusion_windows(val_episodes, cfg.obs_horizon, cfg.pred_horizon)
-        pick = torch.randperm(len(v_obs), generator=torch_generator(seed, "diffusion", "val"))[: cfg.n_val_windows]
-        pick = pick.numpy()
+        pick = torch.randperm(len(v_obs), generator=torch_generator(seed, "diffusion", "val"))
+        pick = pick[: cfg.n_val_windows].numpy()
         v_obs = torch.as_tensor(v_obs[pick], dtype=torch.float32, device=cfg.device)
-        val = (v_obs, act_norm(torch.as_tensor(v_act[pick], dtype=torch.float32, device=cfg.device)))
-    best, steps, train_losses, val_losses, step = BestState(), [], [], [], 0
-    bar = tqdm(range(cfg.epochs), desc="train Diffusion Policy", disable=not progress)
-    for _ in bar:
-        perm = torch.randperm(len(obs), generator=gen).to(cfg.device)
-        running = []
-        for i in range(0, len(obs), cfg.batch_size):
-            idx = perm[i : i + cfg.batch_size]
-            loss = _noise_batch(model, ddpm, a0[idx], obs[idx], gen)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            lr_sched.step()
-            ema.update(model)
-            running.append(float(loss.detach()))
-            step += 1
-        v = float("nan")
-        if val is not None:
-            with torch.no_grad():
-                v = float(_noise_batch(ema.model, ddpm, val[1], val[0], torch_generator(seed, "diffusion", "val_noise")))
-        steps.append(step)
-        train_losses.append(float(np.mean(running)))
-        val_losses.append(v)
-        best.offer(ema.model, v, step)
-        bar.set_postfix(train=train_losses[-1], val=v)
-    return ema.model.eval(), best.finish(ema.model, steps, train_losses, val_losses)
+        v_a0 = act_norm(torch.as_tensor(v_act[pick], dtype=torch.float32, device=cfg.device))
+
+        def val_fn() -> float:  # EMA weights, the same noise and steps every time
+            noise_gen = torch_generator(seed, "diffusion", "val_noise")
+            return float(_noise_batch(ema.model, ddpm, v_a0, v_obs, noise_gen))
+
+    def loss_fn(idx: torch.Tensor) -> torch.Tensor:
+        idx = idx.to(cfg.device)
+        return _noise_batch(model, ddpm, a0[idx], obs[idx], gen)
+
+    def after_step() -> None:
+        lr_sched.step()
+        ema.update(model)
+
+    rounds = epoch_batches(len(obs), cfg.batch_size, cfg.epochs, gen)
+    desc = "train Diffusion Policy"
+    history = fit(opt, loss_fn, rounds, cfg.epochs, val_fn, ema.model, after_step, desc, progress)
+    return ema.model.eval(), history

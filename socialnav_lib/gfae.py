@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
 import tempfile
 import time
@@ -51,16 +52,18 @@ class GFAEConfig:
     """Adam learning rate (our choice)."""
     batch_size: int = 256
     """Graphs per mini-batch."""
-    max_epochs: int = 200
-    """Upper bound on training epochs."""
-    patience: int = 20
+    max_epochs: int = 100
+    """Upper bound on training epochs (sized for the 45 ablation trainings on 2 cores)."""
+    patience: int = 10
     """Stop after this many epochs without a lower validation MSE; the best weights are kept."""
 
     def __post_init__(self) -> None:
         if self.layer not in LAYERS:
             raise ValueError(f"GFAEConfig.layer: expected one of {LAYERS}, got {self.layer!r}")
         if self.pooling not in POOLINGS:
-            raise ValueError(f"GFAEConfig.pooling: expected one of {POOLINGS}, got {self.pooling!r}")
+            raise ValueError(
+                f"GFAEConfig.pooling: expected one of {POOLINGS}, got {self.pooling!r}"
+            )
         for name in ("hidden", "decoder_hidden", "batch_size", "max_epochs", "patience"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"GFAEConfig.{name}: expected >= 1, got {getattr(self, name)}")
@@ -83,11 +86,17 @@ class GFAE(nn.Module):
         super().__init__()
         self.cfg, self.n_slots = cfg, n_slots
         d, w = cfg.embedding_dim, cfg.decoder_hidden
-        self.layer = make_layer(cfg.layer, POS_DIM + n_slots, cfg.hidden)
-        self.pool = make_pooling(cfg.pooling, cfg.hidden)
-        self.decoder = nn.Sequential(
-            nn.Linear(d + n_slots, w), nn.ReLU(), nn.Linear(w, w), nn.ReLU(), nn.Linear(w, POS_DIM)
-        )
+        with torch.random.fork_rng(devices=[]):  # torch's default init draws from the global
+            # RNG; fork_rng restores it, and the weights are drawn again from `generator` below
+            self.layer = make_layer(cfg.layer, POS_DIM + n_slots, cfg.hidden)
+            self.pool = make_pooling(cfg.pooling, cfg.hidden)
+            self.decoder = nn.Sequential(
+                nn.Linear(d + n_slots, w),
+                nn.ReLU(),
+                nn.Linear(w, w),
+                nn.ReLU(),
+                nn.Linear(w, POS_DIM),
+            )
         self.layer.reset_parameters(generator)
         if hasattr(self.pool, "reset_parameters"):
             self.pool.reset_parameters(generator)
@@ -150,7 +159,10 @@ def embed(model: GFAE, graphs: CrowdGraphs, batch_size: int = 4096) -> np.ndarra
     """Crowd embeddings z (G, d) float32 of ``graphs`` (paper Alg. 1 line 7)."""
     model.eval()
     x, mask = _tensors(graphs, next(model.parameters()).device)
-    zs = [model.encode(x[s : s + batch_size], mask[s : s + batch_size]) for s in range(0, len(x), batch_size)]
+    zs = [
+        model.encode(x[s : s + batch_size], mask[s : s + batch_size])
+        for s in range(0, len(x), batch_size)
+    ]
     if not zs:
         return np.zeros((0, model.cfg.embedding_dim), np.float32)
     return torch.cat(zs).cpu().numpy()
@@ -196,6 +208,10 @@ def train_gfae(
             total, count = total + err.detach(), count + n
         model.eval()
         val_loss = _mse(model, x_va, m_va, 4096)
+        if not math.isfinite(val_loss):
+            raise ValueError(
+                f"train_gfae: validation MSE is {val_loss} at epoch {epoch} (diverged; lower lr?)"
+            )
         history["train_loss"].append(float(total / count))
         history["val_loss"].append(val_loss)
         bar.set_postfix(train=history["train_loss"][-1], val=val_loss)
@@ -237,8 +253,10 @@ def load_gfae(path: str | Path, device: str | torch.device = "cpu") -> tuple[GFA
     with safe_open(str(path), framework="pt", device="cpu") as f:
         meta = f.metadata() or {}
         if meta.get("format") != _FORMAT:
-            raise ValueError(f"{path}: field 'format': expected {_FORMAT!r}, got {meta.get('format')!r}")
-        state = {k: f.get_tensor(k) for k in f.keys()}  # noqa: SIM118 (safe_open has no iterator)
+            raise ValueError(
+                f"{path}: field 'format': expected {_FORMAT!r}, got {meta.get('format')!r}"
+            )
+        state = {k: f.get_tensor(k) for k in f.keys()}
     cfg = GFAEConfig(**json.loads(meta["config"]))
     model = GFAE(cfg, int(meta["n_slots"]))
     model.load_state_dict(state)

@@ -98,25 +98,37 @@ class DenseTransformerConv(nn.Module):
         for lin in (self.lin_key, self.lin_query, self.lin_value, self.lin_skip):
             reset_linear(lin, generator)
 
+    def _augmented(self, lin: nn.Linear) -> Tensor:
+        """[W, b] of ``lin`` per head: (H, C, F + 1), so that W x + b = [W, b] [x; 1]."""
+        w = torch.cat([lin.weight, lin.bias[:, None]], dim=1)
+        return w.view(self.heads, self.out_channels, -1)
+
     def forward(self, x: Tensor, mask: Tensor) -> Tensor:
-        """``x`` (G, n, F), ``mask`` (G, n) -> h (G, n, heads*C or C), zeros on padded nodes."""
+        """``x`` (G, n, F), ``mask`` (G, n) -> h (G, n, heads*C or C), zeros on padded nodes.
+
+        Computed in input space, which is cheaper when F < C (here F = 2 + n_slots, C = 64):
+        with x~ = [x; 1] and [W, b] the augmented weights,
+            beta_ij = x~_i^T A x~_j,  A = [W_Q, b_Q]^T [W_K, b_K] / sqrt(C)       (eq. 1)
+            sum_j alpha_ij (W_V x_j + b_V) = [W_V, b_V] (sum_j alpha_ij x~_j)      (eq. 3)
+        so the only (G, n, C) tensors made are the value and skip terms.
+        """
         G, n, _ = x.shape
         H, C = self.heads, self.out_channels
-
-        def per_head(t: Tensor) -> Tensor:  # (G, n, H C) -> (G H, n, C), a view when H = 1
-            return t.view(G, n, H, C).transpose(1, 2).reshape(G * H, n, C)
-
-        q, k, v = (per_head(lin(x)) for lin in (self.lin_query, self.lin_key, self.lin_value))
-        # The graph is undirected, so the adjacency is symmetric and beta can be computed
-        # transposed, beta_t[j, i] = beta_ij: softmax over j is then along dim 1, which PyTorch's
-        # CPU kernels do several times faster than along a last dim of ~8 entries.
-        weights, bias = edge_weights(complete_adjacency(mask, self_loops=False), x.dtype)
-        if H > 1:
-            weights, bias = (t.repeat_interleave(H, dim=0) for t in (weights, bias))
-        beta_t = torch.baddbmm(bias, k, q.transpose(1, 2), alpha=1 / math.sqrt(C))  # eq. 1
-        alpha_t = torch.softmax(beta_t, dim=1) * weights  # (G H, n_j, n_i), eq. 2
-        out = torch.bmm(alpha_t.transpose(1, 2), v).view(G, H, n, C)  # sum_j alpha_ij W_V x_j
-        out = out.transpose(1, 2).reshape(G, n, H * C) if self.concat else out.mean(dim=1)
+        x1 = torch.cat([x, torch.ones_like(x[..., :1])], dim=-1)  # (G, n, F + 1)
+        wq, wk, wv = (
+            self._augmented(lin) for lin in (self.lin_query, self.lin_key, self.lin_value)
+        )
+        a = wq.transpose(1, 2) @ wk / math.sqrt(C)  # (H, F + 1, F + 1)
+        u = torch.einsum("gif,hfe->ghie", x1, a)  # (G, H, n, F + 1), u_i = x~_i^T A
+        # The adjacency is symmetric, so beta is built transposed, beta_t[j, i] = beta_ij, and
+        # the softmax over j runs along dim -2 (several times faster on CPU than along a last
+        # dim of ~8 entries).
+        beta_t = torch.einsum("gje,ghie->ghji", x1, u)  # (G, H, n_j, n_i), eq. 1
+        weights, bias = edge_weights(complete_adjacency(mask, self_loops=False)[:, None], x.dtype)
+        alpha_t = torch.softmax(beta_t + bias, dim=-2) * weights  # eq. 2
+        agg = torch.einsum("ghji,gjf->ghif", alpha_t, x1)  # (G, H, n, F + 1) = sum_j alpha_ij x~_j
+        value = torch.einsum("ghif,hcf->gihc", agg, wv)  # (G, n, H, C)
+        out = value.reshape(G, n, H * C) if self.concat else value.mean(dim=2)
         out = out + self.lin_skip(x)  # eq. 3, + W_R x_i
         return out * mask[..., None].to(out.dtype)
 

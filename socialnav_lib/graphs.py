@@ -39,14 +39,20 @@ class CrowdGraphs:
 
     def __post_init__(self) -> None:
         if self.x.ndim != 3 or self.x.dtype != np.float32:
-            raise ValueError(f"CrowdGraphs.x: expected float32 (G, n, F), got {self.x.dtype} {self.x.shape}")
+            raise ValueError(
+                f"CrowdGraphs.x: expected float32 (G, n, F), got {self.x.dtype} {self.x.shape}"
+            )
         G, n, F = self.x.shape
         if F != POS_DIM + n:
             raise ValueError(f"CrowdGraphs.x: expected F = {POS_DIM} + n = {POS_DIM + n}, got {F}")
         if self.mask.shape != (G, n) or self.mask.dtype != np.bool_:
-            raise ValueError(f"CrowdGraphs.mask: expected bool {(G, n)}, got {self.mask.dtype} {self.mask.shape}")
+            raise ValueError(
+                f"CrowdGraphs.mask: expected bool {(G, n)}, got {self.mask.dtype} {self.mask.shape}"
+            )
         if G and not self.mask[:, 0].all():
-            raise ValueError("CrowdGraphs.mask: node slot 0 (the robot) must be real in every graph")
+            raise ValueError(
+                "CrowdGraphs.mask: node slot 0 (the robot) must be real in every graph"
+            )
 
     def __len__(self) -> int:
         return self.x.shape[0]

@@ -6,19 +6,21 @@
   encoder and the separate decoder heads"; BC "a five-layer multi-layer perceptron").
 - :class:`Affine`: a per-feature affine normaliser fitted on training data, kept as buffers so a
   model's ``state_dict`` carries it.
-- :class:`BestState`: validation-based model selection; :class:`TrainHistory`: loss curves.
+- :func:`fit`: the training loop with validation-based model selection; :class:`TrainHistory`.
 - :class:`EMA`: exponential moving average of weights with the warm-up of Chi et al. (2023).
 """
 
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
+from tqdm.auto import tqdm
 
 
 @dataclass(frozen=True)
@@ -105,6 +107,18 @@ class Trajectories:
             "g": torch.as_tensor(self.g, dtype=f),
             "length": torch.as_tensor([a.shape[0] for a in self.t], dtype=torch.long),
         }
+
+
+def as_float32(x, name: str, shape: tuple[int | None, ...], where: str) -> torch.Tensor:
+    """``x`` (array-like or tensor) as a float32 tensor of ``shape`` (None: any size); a
+    ValueError naming ``where`` and ``name`` otherwise."""
+    t = torch.as_tensor(x if torch.is_tensor(x) else np.asarray(x), dtype=torch.float32)
+    if t.ndim != len(shape) or any(
+        s is not None and s != d for s, d in zip(shape, t.shape, strict=True)
+    ):
+        want = tuple("*" if s is None else s for s in shape)
+        raise ValueError(f"{where}: {name} expected shape {want}, got {tuple(t.shape)}")
+    return t
 
 
 def mlp(in_dim: int, hidden: int, out_dim: int, n_layers: int = 5) -> nn.Sequential:
@@ -195,35 +209,65 @@ class TrainHistory:
     """Validation loss of the returned weights (nan without validation data)."""
 
 
-class BestState:
-    """Validation-based model selection: keep a copy of the weights with the lowest loss so far."""
+def fit(
+    opt: torch.optim.Optimizer,
+    loss_fn: Callable[[Any], torch.Tensor],
+    rounds: Iterable[Iterable[Any]],
+    n_rounds: int,
+    val_fn: Callable[[], float] | None,
+    selected: nn.Module,
+    after_step: Callable[[], None] | None = None,
+    desc: str = "train",
+    progress: bool = True,
+) -> TrainHistory:
+    """The training loop the models share, with validation-based model selection.
 
-    def __init__(self) -> None:
-        self.loss = float("inf")
-        self.step = -1
-        self.state: dict[str, torch.Tensor] | None = None
+    For each of the ``n_rounds`` rounds (an epoch, or ``eval_every`` sampled batches), for each batch key in it:
+    ``loss_fn(key).backward()``, an optimiser step, then ``after_step()`` (a learning-rate
+    schedule, an EMA update). After each round ``val_fn()`` scores ``selected`` (the model, or its
+    EMA); the weights of lowest validation loss are loaded into ``selected`` at the end (the last
+    weights without ``val_fn``).
+    """
+    best_loss, best_step, best_state = float("inf"), -1, None
+    steps: list[int] = []
+    train_loss: list[float] = []
+    val_loss: list[float] = []
+    step = 0
+    bar = tqdm(rounds, total=n_rounds, desc=desc, disable=not progress)
+    for batches in bar:
+        running = []
+        for key in batches:
+            loss = loss_fn(key)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            if after_step is not None:
+                after_step()
+            running.append(float(loss.detach()))
+            step += 1
+        with torch.no_grad():
+            v = float(val_fn()) if val_fn is not None else float("nan")
+        steps.append(step)
+        train_loss.append(float(np.mean(running)))
+        val_loss.append(v)
+        if np.isfinite(v) and v < best_loss:  # nan counts as worse
+            best_loss, best_step, best_state = v, step, copy.deepcopy(selected.state_dict())
+        bar.set_postfix(train=train_loss[-1], val=v)
+    if best_state is not None:
+        selected.load_state_dict(best_state)
+    return TrainHistory(
+        step=tuple(steps),
+        train_loss=tuple(train_loss),
+        val_loss=tuple(val_loss),
+        best_step=best_step if best_state is not None else step,
+        best_val_loss=best_loss if best_state is not None else float("nan"),
+    )
 
-    def offer(self, model: nn.Module, loss: float, step: int) -> None:
-        """Keep ``model``'s weights if ``loss`` is the lowest seen (nan counts as worse)."""
-        if np.isfinite(loss) and loss < self.loss:
-            self.loss, self.step = float(loss), int(step)
-            self.state = copy.deepcopy(model.state_dict())
 
-    def finish(
-        self, model: nn.Module, steps: list[int], train_loss: list[float], val_loss: list[float]
-    ) -> TrainHistory:
-        """Load the kept weights into ``model`` (keep the last ones if none were kept: no
-        validation data) and return the history of the run."""
-        if self.state is not None:
-            model.load_state_dict(self.state)
-        kept = self.state is not None
-        return TrainHistory(
-            step=tuple(steps),
-            train_loss=tuple(train_loss),
-            val_loss=tuple(val_loss),
-            best_step=self.step if kept else (steps[-1] if steps else 0),
-            best_val_loss=self.loss if kept else float("nan"),
-        )
+def epoch_batches(n: int, batch_size: int, epochs: int, generator: torch.Generator) -> Iterator:
+    """``epochs`` rounds, each the index batches (<= batch_size) of a fresh permutation of n."""
+    for _ in range(epochs):
+        yield torch.randperm(n, generator=generator).split(batch_size)
 
 
 class EMA:

@@ -87,6 +87,9 @@ def test_same_seed_same_model_and_shape_errors():
     assert torch.equal(m1.net[0].weight, m2.net[0].weight) and h1.train_loss == h2.train_loss
     assert not torch.equal(m1.net[0].weight, m3.net[0].weight)
     assert h1.best_step == 8 and np.isnan(h1.best_val_loss)
+    restored = BC(cfg, 4)  # weights and normalisers travel in the state_dict
+    restored.load_state_dict(m1.state_dict())
+    torch.testing.assert_close(restored.predict(states[:5]), m1.predict(states[:5]), atol=0, rtol=0)
     with pytest.raises(ValueError, match="states expected shape"):
         m1.predict(np.zeros((3, 5)))
     with pytest.raises(ValueError, match="actions"):

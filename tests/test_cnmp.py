@@ -162,6 +162,12 @@ def test_same_seed_same_model_other_seed_other_model():
     assert torch.equal(m1.state_dict()[w], m2.state_dict()[w]) and h1.train_loss == h2.train_loss
     assert not torch.equal(m1.state_dict()[w], m3.state_dict()[w])
     assert h1.best_step == TINY.iterations and np.isnan(h1.best_val_loss)
+    restored = CNMP(TINY, demos.z_dim)  # weights and the z normaliser travel in the state_dict
+    restored.load_state_dict(m1.state_dict())
+    obs = [np.array([a[:2] for a in x]) for x in (demos.t, demos.p, demos.z)]
+    q = np.array(demos.t)[:, 5:9]
+    for a, b in zip(restored.predict(*obs, demos.g, q), m1.predict(*obs, demos.g, q), strict=True):
+        torch.testing.assert_close(a, b, atol=0, rtol=0)
 
 
 def test_bad_inputs_raise_value_errors_naming_the_field():

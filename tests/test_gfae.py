@@ -33,6 +33,17 @@ from socialnav_lib.records import EpisodeRecord
 from socialnav_lib.seeding import rng, torch_generator
 
 N_MAX = 7
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Tiny tensors: one intra-op thread is several times faster than two on a shared machine."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 SMALL = GFAEConfig(hidden=16, decoder_hidden=32, batch_size=64, max_epochs=6, patience=3)
 
 
@@ -48,7 +59,10 @@ def synthetic_graphs(seed: int, n_graphs: int) -> CrowdGraphs:
 
 def test_crowd_graphs_by_hand() -> None:
     graphs = crowd_graphs(
-        robot_xy=[[11.0, 5.0]], ped_xy=[[[22.0, 10.0], [0.0, 0.0]]], ped_mask=[[True, False]], n_max=3
+        robot_xy=[[11.0, 5.0]],
+        ped_xy=[[[22.0, 10.0], [0.0, 0.0]]],
+        ped_mask=[[True, False]],
+        n_max=3,
     )
     assert graphs.x.shape == (1, 4, 6) and graphs.x.dtype == np.float32
     np.testing.assert_array_equal(graphs.mask, [[True, True, False, False]])
@@ -80,7 +94,9 @@ def test_graphs_from_records_index_and_padding() -> None:
     assert graphs.x.shape == (5, N_MAX + 1, 2 + N_MAX + 1)
     np.testing.assert_array_equal(graphs.mask.sum(1), [3, 3, 3, 4, 4])
     for row, (i, j) in enumerate(index):
-        np.testing.assert_allclose(graphs.x[row, 0, :2], (records[i].robot_pose[j, :2] - (11, 5)) / 11, rtol=1e-6)
+        np.testing.assert_allclose(
+            graphs.x[row, 0, :2], (records[i].robot_pose[j, :2] - (11, 5)) / 11, rtol=1e-6
+        )
     _, index1 = graphs_from_records(records, N_MAX, stride=1)
     assert index1[1].tolist() == [0, 1]
     g1, _ = graphs_from_records(records, N_MAX, stride=1)
@@ -130,30 +146,31 @@ def test_padding_and_node_order_do_not_matter(layer: str, pooling: str) -> None:
         perm = torch.randperm(N_MAX + 1, generator=torch_generator(3, "perm"))
         x_hat3, z3 = model(x[:, perm], mask[:, perm])
     torch.testing.assert_close(z3, z, atol=1e-5, rtol=1e-5)
-    torch.testing.assert_close(x_hat3[mask[:, perm]], x_hat[:, perm][mask[:, perm]], atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(
+        x_hat3[mask[:, perm]], x_hat[:, perm][mask[:, perm]], atol=1e-5, rtol=1e-5
+    )
 
 
 def test_training_lowers_loss_and_is_deterministic() -> None:
-    train, val = synthetic_graphs(4, 512), synthetic_graphs(5, 128)
+    train, val = synthetic_graphs(4, 384), synthetic_graphs(5, 128)
     model, hist = train_gfae(SMALL, train, val, seed=0, progress=False)
     assert hist["val_loss"][-1] < hist["val_loss"][0]
     assert hist["train_loss"][-1] < hist["train_loss"][0]
     assert reconstruction_mse(model, val) == pytest.approx(hist["best_val_loss"], rel=1e-6)
     _, again = train_gfae(SMALL, train, val, seed=0, progress=False)
     assert again == hist
-    _, other = train_gfae(SMALL, train, val, seed=1, progress=False)
-    assert other["train_loss"] != hist["train_loss"]
+    _, other = train_gfae(replace(SMALL, max_epochs=1), train, val, seed=1, progress=False)
+    assert other["train_loss"][0] != hist["train_loss"][0]
 
 
 def test_early_stopping_keeps_the_best_weights() -> None:
-    cfg = replace(SMALL, lr=0.3, max_epochs=8, patience=2)  # a large step makes val loss wander
-    train, val = synthetic_graphs(6, 256), synthetic_graphs(7, 64)
+    cfg = replace(SMALL, lr=0.3, max_epochs=10, patience=1)  # a large step makes val loss wander
+    train, val = synthetic_graphs(6, 192), synthetic_graphs(7, 64)
     model, hist = train_gfae(cfg, train, val, seed=0, progress=False)
-    assert hist["n_epochs"] == len(hist["val_loss"]) <= cfg.max_epochs
-    assert hist["best_val_loss"] == min(hist["val_loss"])
+    assert hist["n_epochs"] == len(hist["val_loss"]) < cfg.max_epochs  # it stopped early
+    assert hist["n_epochs"] - 1 - hist["best_epoch"] == cfg.patience
+    assert hist["best_val_loss"] == min(hist["val_loss"]) < hist["val_loss"][-1]
     assert reconstruction_mse(model, val) == pytest.approx(hist["best_val_loss"], rel=1e-6)
-    if hist["n_epochs"] < cfg.max_epochs:
-        assert hist["n_epochs"] - 1 - hist["best_epoch"] == cfg.patience
 
 
 def test_save_load_roundtrip(tmp_path) -> None:
@@ -176,14 +193,22 @@ def test_config_validation() -> None:
 
 def test_ablation_jobs_run(tmp_path) -> None:
     path = tmp_path / "graphs.npz"
-    splits = {"train": synthetic_graphs(9, 128), "val": synthetic_graphs(10, 32), "test": synthetic_graphs(11, 32)}
+    splits = {
+        "train": synthetic_graphs(9, 128),
+        "val": synthetic_graphs(10, 32),
+        "test": synthetic_graphs(11, 32),
+    }
     save_graph_splits(path, splits)
     jobs = ablation_jobs(path, replace(SMALL, max_epochs=2), model_dir=tmp_path)
     assert len(jobs) == 45 and len({(j.cfg.layer, j.cfg.pooling, j.run) for j in jobs}) == 45
     job = pickle.loads(pickle.dumps(jobs[7]))
-    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
     result = run_ablation_job(job)
-    assert torch.get_num_threads() == threads
-    assert (result["layer"], result["pooling"], result["run"]) == (job.cfg.layer, job.cfg.pooling, job.run)
+    assert torch.get_num_threads() == 2  # the job ran on one thread and restored the setting
+    assert (result["layer"], result["pooling"], result["run"]) == (
+        job.cfg.layer,
+        job.cfg.pooling,
+        job.run,
+    )
     model, _ = load_gfae(job.model_path)
     assert result["test_mse"] == pytest.approx(reconstruction_mse(model, splits["test"]), rel=1e-6)

@@ -33,6 +33,15 @@ F_IN, C, N_SLOTS = 13, 16, 11
 TOL = dict(atol=1e-5, rtol=1e-5)
 
 
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Tiny tensors: one intra-op thread is several times faster than two on a shared machine."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 def random_batch(seed: int, n_graphs: int = 24) -> tuple[torch.Tensor, torch.Tensor]:
     """Dense x (G, 11, F) and mask (G, 11); graph sizes 1..11 (both ends present), real nodes at
     random slots, padded slots filled with garbage that must not matter."""
@@ -63,6 +72,7 @@ def paired(dense: torch.nn.Module, make_pyg) -> torch.nn.Module:
     with torch.random.fork_rng(devices=[]):
         ref = make_pyg()
     ref.load_state_dict(dense.state_dict(), strict=True)
+    dense.load_state_dict(ref.state_dict(), strict=True)  # and back: the same parameter names
     return ref
 
 
