@@ -9,18 +9,22 @@ forward together with the privileged pedestrian model (``obs.state`` is the full
 :class:`~socialnav_lib.sim.SimState`; Social Force pedestrians react to the candidate robot,
 driven by the shared :class:`~socialnav_lib.sim.CarrotController`) and scored by
 
-    J = w_goal |p(H) - g| + w_lane |l(H)|                           progress, back to the route
+    J = w_goal (|p(H) - g| - tol)+ + w_lane |l(H)|                  progress, back to the route
       + sum_t dt [ w_comfort sum_k relu(c - d_k) + w_intimate sum_k relu(d_int - d_k)
                    + w_group relu(R_g + m_g - |p - c_g|) + w_wall relu(m_w - d_wall) ]
       + w_collision [min_t,k d_k < r_robot + m_c] + w_jerk sum_t |dv|^2 / dt
-      + w_change (|L - L_prev| + |v - v_prev|) + w_side s relu(-side L)
+      + w_change (|L - L_prev| + |v - v_prev|) + w_side s relu(-side L) + w_togo J_togo
 
 with d_k = |p - p_k| - r_ped (the metrics' distance), c the style's comfort distance, c_g / R_g
-a group's centre and radius. The best candidate's reference path is returned; the rollout drives
-the robot with the same controller. Deviation from the paper: a planner with foresight of the
-true pedestrian model replaces the human; each demonstration draws an operator *style*
+a group's centre and radius, and J_togo the social cost of driving on straight to the goal after
+the horizon past the people who hold their place (it makes the planner commit to a detour round
+a group early instead of creeping up to it). Costs stop once a candidate is within the goal
+tolerance (the episode ends there). The best candidate's reference path is returned; the rollout
+drives the robot with the same controller. Deviation from the paper: a planner with foresight of
+the true pedestrian model replaces the human; each demonstration draws an operator *style*
 (preferred speed, comfort distance, passing side) from its seed so that demonstrations differ.
-For speed the candidates are rolled out with a coarser planning step (``plan_dt``).
+For speed the candidates are rolled out with a coarser planning step (``plan_dt`` = 0.2 s, one
+pedestrian sub-step, vs 0.1 s and two in the world), so the prediction is close, not exact.
 """
 
 from __future__ import annotations
@@ -32,8 +36,14 @@ import numpy as np
 
 from socialnav_lib.records import Thresholds
 from socialnav_lib.seeding import rng
-from socialnav_lib.sim import CarrotController, ReferencePath, ScenarioConfig, SimState, Simulator
-from socialnav_lib.sim import WorldConfig
+from socialnav_lib.sim import (
+    CarrotController,
+    ReferencePath,
+    ScenarioConfig,
+    SimState,
+    Simulator,
+    WorldConfig,
+)
 
 
 @dataclass(frozen=True)
@@ -50,7 +60,7 @@ class DemonstratorConfig:
     """Pedestrian-model sub-steps per planning step."""
     ref_dt: float = 0.2
     """Spacing of the reference path's time stamps [s]."""
-    lanes: tuple[float, ...] = (0.0, 0.8, -0.8, 1.6, -1.6, 2.4, -2.4, 3.2, -3.2)
+    lanes: tuple[float, ...] = (0.0, 1.0, -1.0, 2.0, -2.0, 3.0, -3.0, 4.0, -4.0)
     """Lateral lane offsets L from the route, + = left of the direction of travel [m]."""
     speed_factors: tuple[float, ...] = (1.0, 0.7, 0.35)
     """Candidate speeds as fractions of the preferred speed (waiting, 0, is always added)."""
@@ -74,7 +84,7 @@ class DemonstratorConfig:
     """Distance from the robot's body to a wall below which the wall cost acts [m]."""
     w_goal: float = 1.0
     """Weight of the distance to the goal at the horizon's end [1/m]."""
-    w_lane: float = 0.15
+    w_lane: float = 0.05
     """Weight of the lateral distance to the route at the horizon's end [1/m]."""
     w_comfort: float = 4.0
     """Weight of comfort-distance intrusion [1/(m s)]."""
@@ -135,12 +145,6 @@ def draw_style(seed: int, cfg: DemonstratorConfig) -> Style:
     )
 
 
-def _take(state: SimState, idx: np.ndarray) -> SimState:
-    """The sub-state of environments ``idx``."""
-    arrays = {f.name: getattr(state, f.name)[idx] for f in fields(state)[1:]}
-    return SimState(t=state.t, **arrays)
-
-
 def _relu(x: np.ndarray) -> np.ndarray:
     return np.maximum(x, 0.0)
 
@@ -170,6 +174,8 @@ class Demonstrator:
 
     def reset(self, configs: Sequence[ScenarioConfig], world: WorldConfig) -> None:
         """Draw every environment's style and set up the planning world."""
+        if world.hall is None:
+            raise ValueError("world.hall: the demonstrator plans in a walled hall, got None")
         cfg = self.cfg
         self.configs = list(configs)
         self.world = world
@@ -204,10 +210,16 @@ class Demonstrator:
         v = f_grid[None] * self._v_pref[idx, None]
         return L, v
 
+    @property
+    def _tau(self) -> np.ndarray:
+        """(J,) reference time stamps relative to now: the horizon plus the carrot's lookahead."""
+        end = self.cfg.horizon + self.controller_lookahead + 0.5
+        return np.arange(0.0, end + 1e-9, self.cfg.ref_dt)
+
     def _paths(self, idx, s0, l0, L, v, t0) -> tuple[np.ndarray, np.ndarray]:
         """Reference time stamps (J,) and positions (A, K, J, 2) of the candidates."""
         cfg = self.cfg
-        tau = np.arange(0.0, cfg.horizon + self.controller_lookahead + 0.5 + 1e-9, cfg.ref_dt)
+        tau = self._tau
         s_g = self._length[idx, None, None]  # (A, 1, 1)
         s = np.minimum(s0[:, None, None] + v[..., None] * tau, s_g)  # (A, K, J)
         s = np.maximum(s, s0[:, None, None])  # never backwards (a robot past its goal holds)
@@ -222,9 +234,8 @@ class Demonstrator:
             + lat[..., None] * self._n[idx, None, None]
         )  # (A, K, J, 2)
         x0, y0, x1, y1 = self.world.hall
-        m = self.world.robot_radius + 0.05
-        xy = np.stack([np.clip(xy[..., 0], x0 + m, x1 - m), np.clip(xy[..., 1], y0 + m, y1 - m)], -1)
-        return t0 + tau, xy
+        m = self.world.robot_radius + 0.05  # keep the reference inside the hall
+        return t0 + tau, np.clip(xy, [x0 + m, y0 + m], [x1 - m, y1 - m])
 
     def _simulator(self, idx: np.ndarray) -> Simulator:
         key = tuple(int(i) for i in idx)
@@ -257,14 +268,14 @@ class Demonstrator:
         return onehot, count, np.where(count >= 2, radius, -np.inf)  # a "group" of 1 is none
 
     def _cost_to_go(self, st: SimState, goal, v_pref, comfort, groups) -> np.ndarray:
-        """Social cost of driving on from the horizon's end straight to the goal at v_pref for
-        ``togo_time`` seconds, with pedestrians extrapolated at constant velocity (walkers stop
-        at their goal): it values clearing the way before the horizon ends."""
+        """Social cost J_togo of driving on from the horizon's end straight to the goal at v_pref
+        (for ``togo_time`` seconds or until the goal tolerance) past the people who hold their
+        place (standing, conversational): it values a way round them before the horizon ends."""
         cfg = self.cfg
         n = int(round(cfg.togo_time / cfg.togo_dt))
         ahead = np.arange(1, n + 1) * cfg.togo_dt  # (S,) seconds after the horizon
         p = st.robot_pose[:, :2]
-        to_goal = goal - p
+        to_goal = goal - p  # (R, 2)
         dist = np.linalg.norm(to_goal, axis=1, keepdims=True)  # (R, 1)
         arrive = np.maximum(dist - self.tolerance, 0.0)  # the episode ends at the tolerance
         step = np.minimum(v_pref[:, None] * ahead, arrive)  # (R, S)
@@ -278,8 +289,7 @@ class Demonstrator:
             rep(comfort),
             tuple(rep(g) for g in groups),
         )
-        moving = step < arrive + 1e-9  # (R, S) samples up to the arrival count
-        moving[:, 1:] &= step[:, 1:] > step[:, :-1]
+        moving = np.diff(step, axis=1, prepend=0.0) > 0  # (R, S) samples until the arrival
         return cfg.w_togo * cfg.togo_dt * (rate.reshape(R, S) * moving).sum(1)
 
     def _score(self, idx, sub: SimState, ref_t, xy, L, v) -> np.ndarray:
@@ -318,7 +328,6 @@ class Demonstrator:
         cost += cfg.w_collision * (d_min < w.robot_radius + cfg.collision_margin)
         cost += self._cost_to_go(st, goal, kk(self._v_pref), comfort, groups)
         cost = cost.reshape(A, K)
-        self.last_d_min = d_min.reshape(A, K)  # diagnostics: predicted closest approach
         prev = self._prev[idx]
         cost += cfg.w_change * (np.abs(L - prev[:, :1]) + np.abs(v - prev[:, 1:]))
         return cost + cfg.w_side * _relu(-self._side[idx, None] * L)
@@ -327,7 +336,7 @@ class Demonstrator:
         """The best candidate's reference path for every active environment (others: hold)."""
         state = obs.state
         B = state.n_envs
-        tau = np.arange(0.0, self.cfg.horizon + self.controller_lookahead + 0.5 + 1e-9, self.cfg.ref_dt)
+        tau = self._tau
         ref_t = np.broadcast_to(state.t + tau, (B, len(tau))).copy()
         ref_xy = np.repeat(state.robot_pose[:, None, :2], len(tau), axis=1)  # hold in place
         idx = np.flatnonzero(obs.active)
@@ -337,7 +346,8 @@ class Demonstrator:
             l0 = np.einsum("bc,bc->b", rel, self._n[idx])  # (A,) left of the route
             L, v = self._candidates(idx, l0)
             t_c, xy = self._paths(idx, s0, l0, L, v, state.t)
-            cost = self._score(idx, _take(state, idx), t_c, xy, L, v)
+            sub = SimState(state.t, *(getattr(state, f.name)[idx] for f in fields(state)[1:]))
+            cost = self._score(idx, sub, t_c, xy, L, v)
             best = np.argmin(cost, axis=1)  # (A,)
             rows = np.arange(len(idx))
             ref_xy[idx] = xy[rows, best]

@@ -138,6 +138,9 @@ def planning_latency(
 
     The episode of ``config`` is driven as in :func:`rollout` (controller between plans), so a
     policy with a history sees the times it would; the first ``warmup`` calls are not timed.
+    A call that returns the very ReferencePath object of the previous call did not plan (a
+    policy called every step that re-plans every few calls, e.g. Diffusion Policy's action
+    horizon) and is not timed: the median is over ``n_calls`` calls that planned.
     The policy is reset afterwards by whoever uses it next (``rollout`` resets it).
     """
     if n_calls < 1 or warmup < 0:
@@ -148,16 +151,21 @@ def planning_latency(
     active = np.ones(1, dtype=bool)
     policy.reset([config], world)
     state = sim.reset()
-    ms = []
-    for i in range(warmup + n_calls):
+    ms: list[float] = []
+    ref = None
+    for i in range(100 * (warmup + n_calls)):  # bounded, for a policy that never re-plans
         obs = observe(state, active)
         start = time.perf_counter()
-        ref = policy.plan(obs)
-        if i >= warmup:
-            ms.append(1e3 * (time.perf_counter() - start))
+        new = policy.plan(obs)
+        elapsed = 1e3 * (time.perf_counter() - start)
+        if i >= warmup and new is not ref:
+            ms.append(elapsed)
+        ref = new
+        if len(ms) == n_calls:
+            break
         for _ in range(replan):
             state = sim.step(state, ctrl.command(state, ref))
-    return float(np.median(ms))
+    return float(np.median(ms)) if ms else float("nan")
 
 
 def records_path(out_dir: str | Path, method: str, run: int) -> Path:

@@ -11,7 +11,15 @@ restate a size.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+
+from socialnav_lib.bc import BCConfig
+from socialnav_lib.cnmp import CNMPConfig
+from socialnav_lib.dataset import DemoConfig
+from socialnav_lib.diffusion import DiffusionConfig
+from socialnav_lib.evaluation import EvalConfig
+from socialnav_lib.gfae import GFAEConfig
+from socialnav_lib.real_world_experiment import RealWorldConfig, smoke_real_world
 
 PROFILE_NAMES = ("smoke", "default", "paper")
 
@@ -26,14 +34,70 @@ class Profile:
     """Independent runs (seeds 0..n_runs-1) of every trained thing; the paper uses 5."""
     workers: int = 2
     """Local worker processes for independent jobs (runs x methods)."""
+    demos: DemoConfig = field(default_factory=DemoConfig)
+    """Demonstration dataset: 10 per sub-scenario, split 7/1/2 (paper Sec. IV-A)."""
+    gfae: GFAEConfig = field(default_factory=lambda: GFAEConfig(max_epochs=50, patience=8))
+    """GFAE size and training of the Table II ablation and the main GFAE (sized so the 45
+    default trainings take at most 15 min on 2 CPU cores with 2 workers)."""
+    gfae_stride: int = 3
+    """Every ``gfae_stride``-th control step of a demonstration is a GFAE training/val/test graph
+    (steps 0.1 s apart are nearly the same crowd; embeddings z_t are still made for every step)."""
+    tsne_points: int = 3000
+    """States in the t-SNE figure and its clustering numbers (``embeddings.TSNEConfig``)."""
+    cnmp: CNMPConfig = field(
+        default_factory=lambda: CNMPConfig(
+            hidden=128, n_targets=10, iterations=3500, eval_every=250, n_val_tasks=256
+        )
+    )
+    """GE+CNMP and its ablations: 5-layer MLPs as the paper, width 128 (paper: about 800K
+    parameters, width 256), 10 targets per sample and 3500 iterations, so that the 30 trainings
+    of stage ``train_policies`` fit 20 min on 2 cores."""
+    bc: BCConfig = field(default_factory=lambda: BCConfig(hidden=128, epochs=30))
+    """BC and GE+BC: 5-layer MLP of width 128, 30 epochs."""
+    diffusion: DiffusionConfig = field(
+        default_factory=lambda: DiffusionConfig(
+            down_dims=(32, 64), step_embed_dim=32, epochs=5, lr=1e-3, lr_warmup_steps=50
+        )
+    )
+    """Diffusion Policy: Chi et al.'s U-Net with FiLM at a CPU size (two levels of 32, 64
+    channels; Chi et al.: (256, 512, 1024)), 5 epochs (about 600 steps) at a larger learning
+    rate (1e-3, warm-up 50 steps; Chi et al.: 1e-4 over hundreds of epochs)."""
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    """Simulation protocol of Table I: 10 fresh configurations per sub-scenario, 60 s limit."""
+    real_world: RealWorldConfig = field(default_factory=RealWorldConfig)
+    """Real-world stage (Table III, Fig. 6): windows, GFAE / GE+CNMP / BC sizes, replay limit
+    (sized so both datasets x 5 runs take at most 8 min on 2 cores)."""
 
 
 def _profiles() -> dict[str, Profile]:
     default = Profile(name="default")
     return {
-        "smoke": replace(default, name="smoke", n_runs=2),
+        "smoke": replace(
+            default,
+            name="smoke",
+            n_runs=2,
+            demos=DemoConfig(per_sub_scenario=3, split=(1, 1, 1)),
+            gfae=GFAEConfig(hidden=16, decoder_hidden=32, max_epochs=3, patience=2),
+            gfae_stride=10,
+            tsne_points=1000,
+            cnmp=CNMPConfig(hidden=32, iterations=200, eval_every=100, n_val_tasks=64),
+            bc=BCConfig(hidden=32, epochs=3),
+            diffusion=DiffusionConfig(
+                down_dims=(16, 32), step_embed_dim=16, epochs=1, lr_warmup_steps=10
+            ),
+            eval=EvalConfig(per_sub_scenario=1, latency_calls=3),
+            real_world=smoke_real_world(),
+        ),
         "default": default,
-        "paper": replace(default, name="paper"),
+        "paper": replace(
+            default,
+            name="paper",
+            gfae=GFAEConfig(hidden=128, decoder_hidden=128, max_epochs=300, patience=20),
+            gfae_stride=1,
+            cnmp=CNMPConfig(),
+            bc=BCConfig(),
+            diffusion=DiffusionConfig.paper(),
+        ),
     }
 
 

@@ -135,7 +135,7 @@ def _demo_note(q: Mapping | None) -> str:
     if q is None:
         return not_run("demonstrations_quality.json", "demonstrations")
     o = field(q, "overall", "demonstrations_quality.json")
-    n, sec = q.get("n_demos", "?"), num(q.get("collect_seconds"))
+    n, sec = q.get("n_demos", "?"), num(q.get("collection_seconds"))
     check = ", ".join(f"{k} {num(o[k]):.2f}" for k in ("success", "collisions", "izic") if k in o)
     return (
         f"The Demonstrations row: our demonstrator's {n} demonstrations, collected in {sec:.0f} s "

@@ -1,0 +1,88 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Crowd embeddings z_t and their t-SNE (paper Fig. 5)
+#
+# Every control step of every demonstration is embedded with each run's GFAE (the
+# TransformerConv / max model of the ablation, `data/models/gfae_run{r}.safetensors`): the state
+# representation z_t of GE+BC and GE+CNMP. They are saved, with a manifest naming the GFAE and
+# the dataset, to `data/embeddings/run{r}.npz` (`socialnav_lib.embeddings.load_embeddings`).
+#
+# The paper shows t-SNE maps of the raw state space and of the graph-embedding space, coloured
+# by scenario, and says the states cluster by scenario only in the latter. Here: the same states
+# (the profile's `tsne_points`, evenly spaced over all steps of all demonstrations) in both spaces,
+# embedded by run 0's GFAE, and the claim made numbers: silhouette score and 5-NN scenario
+# accuracy of the scenario labels, on the full-dimensional spaces (`raw`, `gfae`: what the report
+# prints) and on the 2-D t-SNE coordinates (`raw_tsne2d`, `gfae_tsne2d`). Writes
+# `data/results/tsne.json` and `figures/tsne_raw_vs_gfae.png`.
+
+# %%
+import time
+from pathlib import Path
+
+from IPython.display import Image, display
+
+from socialnav_lib import dataset as demo_data
+from socialnav_lib import embeddings, plots
+from socialnav_lib.artefacts import digest
+from socialnav_lib.profiles import get_profile
+
+# %% tags=["parameters"]
+profile = "default"  # profile name, see socialnav_lib.profiles (sets the number of runs)
+seed = 0  # root seed of the t-SNE and of the k-NN cross-validation folds
+out_dir = "."  # project root where data/ and figures/ are written
+force = False  # recompute the embeddings even if stored ones match their GFAE and dataset
+
+# %%
+cfg = get_profile(profile)
+tsne_cfg = embeddings.TSNEConfig(n_points=cfg.tsne_points)
+out = Path(out_dir)
+data_dir = out / "data" / "demonstrations"
+tsne_path = out / "data" / "results" / "tsne.json"
+figure_path = out / "figures" / "tsne_raw_vs_gfae.png"
+print(f"profile {profile}: {cfg.n_runs} runs; {tsne_cfg}")
+
+# %%
+dataset = demo_data.load_dataset(data_dir)
+dataset_digest = digest(data_dir)
+for run in range(cfg.n_runs):
+    path, reused = embeddings.embed_dataset(out, dataset, dataset_digest, run, force)
+    print(f"{'reused' if reused else 'wrote'} {path.resolve()}")
+
+# %%
+start = time.perf_counter()
+zs = embeddings.load_embeddings(out, tsne_cfg.run, dataset.records)
+states = embeddings.tsne_states(
+    dataset.records, zs, tsne_cfg.n_points, embeddings.dataset_n_max(dataset)
+)
+tsne = embeddings.tsne_analysis(states, seed, tsne_cfg)
+tsne["scores"]["seconds"] = round(time.perf_counter() - start, 1)
+print(f"{len(states.scenario)} of {sum(len(z) for z in zs)} states, {tsne['scores']['seconds']} s")
+
+# %%
+demo_data.write_json(tsne_path, tsne["scores"])
+print(embeddings.tsne_table(tsne["scores"]))
+print(f"wrote {tsne_path.resolve()}")
+
+# %%
+notes = [
+    f"silhouette {tsne['scores'][k]['silhouette']:.2f}, "
+    f"{tsne_cfg.k}-NN accuracy {tsne['scores'][k]['knn_accuracy']:.2f} (full-dim)"
+    for k in ("raw", "gfae")
+]
+written = plots.plot_tsne(
+    tsne["raw_2d"], tsne["gfae_2d"], states.scenario, figure_path, notes=notes
+)
+print(f"wrote {written.resolve()}")
+display(Image(filename=str(written)))

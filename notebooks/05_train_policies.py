@@ -1,0 +1,79 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Training the navigation methods (paper Alg. 1 stage 2, Sec. IV-B "Baselines")
+#
+# Every method learns from the train split of the demonstrations, with validation-based model
+# selection on the validation split (the weights of lowest validation loss are kept):
+#
+# | method | model | state |
+# |:---|:---|:---|
+# | BC | 5-layer MLP -> p_{t+1} - p_t | [raw padded state, g] |
+# | Diffusion Policy | conditional 1D U-Net with FiLM, DDPM / DDIM | the BC state, T_o = 2 |
+# | GE+BC | 5-layer MLP -> p_{t+1} - p_t | [z_t, p_t, g] |
+# | GE+CNMP | CNMP: 5-layer MLP encoder and heads, L_traj + lambda L_state, lambda = 1 | (t, p_t, z_t, g) |
+# | GE+CNMP (lambda=0) | the same without the state loss (our ablation) | (t, p_t, z_t, g) |
+# | CNMP (raw states) | the same on raw padded states instead of z (our ablation) | (t, p_t, raw, g) |
+#
+# z_t is the embedding of run r's GFAE (`data/embeddings/run{r}.npz`, notebook 04). Each
+# (method, run) is one job through the profile's worker processes, seeded with seed + r, and an
+# artefact under `data/cache/policies/` keyed by its config, seed and the digests of the dataset
+# and the embeddings (an interrupted stage resumes). Sizes come from the profile
+# (`socialnav_lib/profiles.py`); `socialnav_lib/training.py` builds the data. Writes
+# `data/results/training.json`.
+
+# %%
+import time
+from pathlib import Path
+
+from socialnav_lib import training
+from socialnav_lib.dataset import write_json
+from socialnav_lib.profiles import get_profile
+
+# %% tags=["parameters"]
+profile = "default"  # profile name, see socialnav_lib.profiles (model sizes, runs, workers)
+seed = 0  # root seed: run r trains with seed seed + r (DESIGN.md 6: seeds 0..4)
+out_dir = "."  # project root where data/ and figures/ are written
+force = False  # retrain every job even if its artefact is cached
+
+# %%
+cfg = get_profile(profile)
+out = Path(out_dir)
+results_path = out / "data" / "results" / "training.json"
+print(
+    f"profile {profile}: {cfg.n_runs} runs x {len(training.METHODS)} methods, {cfg.workers} workers"
+)
+print(cfg.cnmp, cfg.bc, cfg.diffusion, sep="\n")
+
+# %%
+start = time.perf_counter()
+jobs = training.training_jobs(out, cfg.n_runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed, force=force)
+print(f"{len(jobs)} jobs, {sum(j.cached() for j in jobs)} cached")
+results = training.run_training(jobs, workers=cfg.workers)
+seconds = time.perf_counter() - start
+
+# %%
+summary = training.training_summary(results, seconds)
+write_json(results_path, summary)
+print(f"{summary['jobs_trained']} jobs trained in {seconds / 60:.1f} min")
+print(f"wrote {results_path.resolve()}")
+
+# %% [markdown]
+# ## Parameter counts, training time and the selected validation loss
+#
+# Validation losses are each family's own: Gaussian NLL + lambda MSE (CNMP; can be negative),
+# MSE of standardised displacements (BC), denoising MSE (Diffusion Policy).
+
+# %%
+print(training.training_table(summary))

@@ -1,0 +1,130 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Navigation in simulation (paper Table I, Fig. 3)
+#
+# Every trained method (notebook 05) drives the robot in closed loop among reactive Social Force
+# pedestrians, on the same fresh configurations for every method and run: `per_sub_scenario`
+# per sub-scenario (10 x 16 = 160 episodes per run at the default profile), drawn from the
+# evaluation seed range (disjoint from the demonstrations'), 60 s time limit. The policies plan
+# through one interface (`socialnav_lib/policies.py`: the CNMP, BC and Diffusion Policy
+# wrappers) and the shared carrot controller; the evaluation never looks at a method's name.
+# Each (method, run) rollout is an artefact under `data/cache/sim_eval/` keyed by the
+# checkpoint's digest and the protocol (an interrupted stage resumes).
+#
+# Table I: mean +- sample std over runs; bold per column the best and every method whose paired
+# t-test against it has p > 0.05, as in the paper; the Demonstrations row is our demonstrator.
+# Writes every episode to `data/episodes/simulation/<method>_run<r>.npz`,
+# `data/results/sim_eval.json`, `figures/snapshots_ge_cnmp.png` and
+# `figures/ge_cnmp_scenario{1..4}.gif`.
+
+# %%
+import json
+import time
+from pathlib import Path
+
+from IPython.display import Image, display
+
+from socialnav_lib import plots, training
+from socialnav_lib.dataset import write_json
+from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
+from socialnav_lib.metrics import success
+from socialnav_lib.profiles import get_profile
+from socialnav_lib.records import save_records
+from socialnav_lib.report_tables import table_i_section
+from socialnav_lib.scenarios import SCENARIOS
+from socialnav_lib.sim import WorldConfig
+from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
+
+# %% tags=["parameters"]
+profile = "default"  # profile name, see socialnav_lib.profiles (protocol, runs, workers)
+seed = 0  # root seed of the trained runs (as in notebook 05)
+out_dir = "."  # project root where data/ and figures/ are written
+force = False  # re-run every evaluation rollout even if its artefact is cached
+shown_method = "GE+CNMP"  # method of the snapshots and GIFs (paper Fig. 3: ours)
+shown_run = 0  # run of the shown episodes
+shown_n_peds = 7  # pedestrians in the shown episodes (the largest N if none has this many)
+
+# %%
+cfg = get_profile(profile)
+world = WorldConfig()
+out = Path(out_dir)
+episodes_dir = out / "data" / "episodes" / "simulation"
+results_path = out / "data" / "results" / "sim_eval.json"
+quality_path = out / "data" / "results" / "demonstrations_quality.json"
+snapshots_path = out / "figures" / "snapshots_ge_cnmp.png"
+gif_paths = {s: out / "figures" / f"ge_cnmp_scenario{s}.gif" for s in SCENARIOS}
+configs = eval_configs(cfg.eval, world)
+print(
+    f"profile {profile}: {cfg.n_runs} runs x {len(training.METHODS)} methods x {len(configs)} episodes"
+)
+
+# %%
+start = time.perf_counter()
+jobs = training.training_jobs(out, cfg.n_runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed)
+trained = training.load_trained(jobs)
+evals = training.run_evaluations(
+    training.eval_jobs(trained, out, cfg.eval, world, force=force), workers=cfg.workers
+)
+records = training.records_by_method_run(evals)
+for name, runs in records.items():
+    for run, recs in enumerate(runs):
+        save_records(records_path(episodes_dir, name, run), recs)
+print(f"{sum(not e['cached'] for e in evals)} rollouts run; episodes in {episodes_dir.resolve()}")
+
+# %% [markdown]
+# ## Parameters and planning latency (median ms of one planning call for one robot, run 0)
+
+# %%
+run0 = [r for r in trained if r["run"] == 0]
+param_counts = {r["method"]: r["parameter_count"] for r in run0}
+latency_config = next(c for c in configs if c.n_peds == max(x.n_peds for x in configs))
+latency_ms = training.planning_latencies(run0, out, world, latency_config, cfg.eval.latency_calls)
+for name in param_counts:
+    print(f"{name:22s} {param_counts[name]:>10,} parameters  {latency_ms[name]:8.2f} ms")
+
+# %%
+summary = summarise_runs(records, param_counts, latency_ms)
+summary["seconds"] = round(time.perf_counter() - start, 1)
+summary["rollout_seconds"] = {e["method"]: [] for e in evals}
+for e in evals:
+    summary["rollout_seconds"][e["method"]].append(e["seconds"])
+write_json(results_path, summary)
+print(f"wrote {results_path.resolve()} ({summary['seconds'] / 60:.1f} min)")
+
+# %% [markdown]
+# ## Table I, our extra rows and metrics, and the per-scenario breakdown
+
+# %%
+results = {"sim_eval.json": summary}
+if quality_path.is_file():
+    results["demonstrations_quality.json"] = json.loads(quality_path.read_text())
+paper_params = json.loads(PAPER_REFERENCE.read_text())["param_counts"]["approximate"]
+print(table_i_section(results, load_paper_reference(), paper_params))
+
+# %% [markdown]
+# ## Qualitative episodes (paper Fig. 3): one per scenario, time from left to right
+
+# %%
+shown = training.shown_episodes(records[shown_method][shown_run], shown_n_peds)
+for s, rec in shown.items():
+    print(f"scenario {s}: seed {rec.seed}, N = {rec.n_peds}, success {success(rec)}")
+written = plots.plot_snapshots(world, shown, snapshots_path)
+print(f"wrote {written.resolve()}")
+display(Image(filename=str(written)))
+
+# %%
+for s, gif in gif_paths.items():
+    plots.save_episode_gif(world, shown[s], gif)
+    print(f"wrote {gif.resolve()} ({gif.stat().st_size / 1e6:.2f} MB)")

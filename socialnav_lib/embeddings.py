@@ -1,0 +1,581 @@
+"""The GFAE experiments: Table II's ablation, the main GFAE per run, embeddings z_t, t-SNE.
+
+Stage ``gfae_ablation`` (paper Sec. IV-B "Results", Table II):
+
+1. the crowd graphs of every ``stride``-th control step of the train / val / test
+   demonstrations (:func:`graph_splits`), stored once as an artefact keyed by the dataset's
+   digest and the graph settings (:func:`cached_graph_splits`);
+2. 3 graph layers x 3 poolings x ``n_runs`` trainings (:func:`run_ablation`) through an
+   Executor, each job an artefact ``<cache>/gfae_ablation/<key>/`` (``result.json`` and
+   ``model.safetensors``) keyed by its config, its training seed and the graphs' digest, so an
+   interrupted ablation resumes without redoing finished jobs;
+3. the test-split reconstruction MSE per job in ``data/results/gfae_ablation.json``
+   (:func:`write_ablation_results`) and the (TransformerConv, max) model of run r copied to
+   ``data/models/gfae_run{r}.safetensors`` (:func:`export_main_gfae`): the GFAE every later
+   stage of run r uses (the paper's choice, Sec. IV-A).
+
+Stage ``embeddings_tsne`` (paper Fig. 5):
+
+4. z_t for every control step of every demonstration with each run's GFAE
+   (:func:`embed_records`), in ``data/embeddings/run{r}.npz`` with a manifest ``run{r}.json``
+   (:func:`save_embeddings`, :func:`load_embeddings`);
+5. t-SNE of raw padded states and of z (run 0) for the same evenly subsampled states, and how
+   well the scenario labels cluster in each space (:func:`tsne_analysis`).
+
+Run r trains with seed ``seed + r`` (:func:`run_seed`; DESIGN.md 6: seeds 0..4 for seed 0).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from socialnav_lib.artefacts import ArtefactStore, digest, key, sha256_file, verify
+from socialnav_lib.dataset import Dataset, write_json
+from socialnav_lib.executor import make_executor, map_jobs
+from socialnav_lib.gfae import (
+    GFAE,
+    AblationJob,
+    GFAEConfig,
+    ablation_jobs,
+    embed,
+    load_gfae,
+    run_ablation_job,
+)
+from socialnav_lib.graph_layers import LAYERS, POOLINGS
+from socialnav_lib.graphs import (
+    SIM_CENTRE,
+    SIM_SCALE,
+    CrowdGraphs,
+    graphs_from_records,
+    raw_states,
+    save_graph_splits,
+)
+from socialnav_lib.records import EpisodeRecord, _atomic_save_npz
+from socialnav_lib.seeding import seed_sequence
+from socialnav_lib.stats import clustering_scores
+
+GRAPHS_STAGE = "gfae_graphs"
+"""Artefact stage of the crowd-graph splits."""
+ABLATION_STAGE = "gfae_ablation"
+"""Artefact stage of one ablation job (``result.json`` + ``model.safetensors``)."""
+GRAPHS_FILE = "graphs.npz"
+"""File of the graph splits inside their artefact directory."""
+RESULT_FILE = "result.json"
+"""File of a job's result inside its artefact directory."""
+MODEL_FILE = "model.safetensors"
+"""File of a job's trained GFAE inside its artefact directory."""
+MAIN_LAYER, MAIN_POOLING = "transformer", "max"
+"""The GFAE used downstream: TransformerConv with max pooling (paper Sec. IV-A, Table II)."""
+
+
+def run_seed(seed: int, run: int) -> int:
+    """Training seed of run ``run`` under root ``seed``: seed + run (seeds 0..4 for seed 0)."""
+    if seed < 0 or run < 0:
+        raise ValueError(f"seed / run: expected >= 0, got {seed} / {run}")
+    return seed + run
+
+
+# --- crowd graphs ------------------------------------------------------------------------------
+
+
+def dataset_n_max(dataset: Dataset) -> int:
+    """Pedestrian slots n_max of the world that generated ``dataset`` (its generator config)."""
+    try:
+        return int(dataset.generator["world"]["n_max"])
+    except (KeyError, TypeError) as exc:
+        raise ValueError("dataset.generator: expected a field 'world.n_max'") from exc
+
+
+def graph_splits(dataset: Dataset, stride: int = 1) -> dict[str, CrowdGraphs]:
+    """Crowd graphs (graphs.py; DESIGN.md 5) of every ``stride``-th control step of the
+    demonstrations of each split: {'train', 'val', 'test'} -> CrowdGraphs, normalised with the
+    simulation hall's centre and scale."""
+    n_max = dataset_n_max(dataset)
+    return {
+        name: graphs_from_records(getattr(dataset, name), n_max, stride=stride)[0]
+        for name in ("train", "val", "test")
+    }
+
+
+def cached_graph_splits(
+    store: ArtefactStore,
+    dataset: Dataset,
+    dataset_digest: str,
+    stride: int,
+    force: bool = False,
+) -> Path:
+    """Path of the ``.npz`` with :func:`graph_splits` (``graphs.save_graph_splits`` format),
+    an artefact keyed by the graph settings and ``dataset_digest`` (``artefacts.digest`` of the
+    dataset directory). Its directory's digest is the input of every ablation job."""
+    config = {
+        "stride": int(stride),
+        "n_max": dataset_n_max(dataset),
+        "centre": SIM_CENTRE,
+        "scale": SIM_SCALE,
+    }
+
+    def compute(tmp: Path) -> None:
+        save_graph_splits(tmp / GRAPHS_FILE, graph_splits(dataset, stride))
+
+    entry = store.load_or_compute(GRAPHS_STAGE, config, [dataset_digest], compute, force)
+    return entry / GRAPHS_FILE
+
+
+# --- the ablation (Table II) -------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CachedJob:
+    """One ablation job and where its artefact lives; picklable (for worker processes)."""
+
+    job: AblationJob
+    """The training (its ``run`` is the training seed, :func:`run_seed`; no ``model_path``)."""
+    run: int
+    """Run index r (0..n_runs-1)."""
+    store_root: str
+    """Root directory of the :class:`~socialnav_lib.artefacts.ArtefactStore`."""
+    graphs_digest: str
+    """``artefacts.digest`` of the graph splits' artefact directory (the job's input)."""
+    force: bool = False
+    """Retrain even when the artefact exists."""
+
+    @property
+    def config(self) -> dict:
+        """What the job's key hashes: the GFAE config and the training seed (not the paths)."""
+        return {"gfae": self.job.cfg, "seed": self.job.run}
+
+    @property
+    def key(self) -> str:
+        """The artefact key (``artefacts.key`` of :attr:`config` and the graphs' digest)."""
+        return key(self.config, [self.graphs_digest])
+
+    @property
+    def entry(self) -> Path:
+        """The artefact directory (it may not exist yet)."""
+        return ArtefactStore(self.store_root).path_for(ABLATION_STAGE, self.key)
+
+    def cached(self) -> bool:
+        """Whether a complete, verified artefact of this job exists."""
+        return verify(self.entry) is not None and (self.entry / RESULT_FILE).is_file()
+
+
+def _read_result(cj: CachedJob, entry: Path, cached: bool) -> dict:
+    result = json.loads((entry / RESULT_FILE).read_text())
+    return result | {"run": cj.run, "seed": cj.job.run, "cached": cached, "artefact": str(entry)}
+
+
+def run_cached_job(cj: CachedJob, job_fn: Callable[[AblationJob], dict] = run_ablation_job) -> dict:
+    """Run one ablation job into its artefact (or reuse it) -> the job's result (the fields of
+    ``gfae.run_ablation_job``, ``cpu_seconds``: its CPU time, which unlike its wall ``seconds``
+    does not grow when other processes share the cores) with ``run``, ``seed``, ``cached`` and
+    ``artefact`` (its directory). ``job_fn`` trains (a picklable stand-in in tests)."""
+    computed = []
+
+    def compute(tmp: Path) -> None:
+        cpu = time.process_time()
+        result = job_fn(replace(cj.job, model_path=str(tmp / MODEL_FILE)))
+        result["cpu_seconds"] = time.process_time() - cpu  # this process's CPU time
+        (tmp / RESULT_FILE).write_text(json.dumps(result, indent=1, sort_keys=True))
+        computed.append(True)
+
+    store = ArtefactStore(cj.store_root)
+    entry = store.load_or_compute(ABLATION_STAGE, cj.config, [cj.graphs_digest], compute, cj.force)
+    return _read_result(cj, entry, cached=not computed)
+
+
+def ablation_cached_jobs(
+    store: ArtefactStore,
+    graphs_path: str | Path,
+    cfg: GFAEConfig,
+    n_runs: int,
+    seed: int = 0,
+    force: bool = False,
+    layers: Sequence[str] = LAYERS,
+    poolings: Sequence[str] = POOLINGS,
+) -> list[CachedJob]:
+    """The jobs of Table II (``gfae.ablation_jobs``: layer x pooling x run) on the graph splits
+    at ``graphs_path`` (in their artefact directory, whose digest keys every job)."""
+    graphs_digest = digest(Path(graphs_path).parent)
+    out = []
+    for job in ablation_jobs(graphs_path, cfg, n_runs, layers, poolings):
+        training = replace(job, run=run_seed(seed, job.run))
+        out.append(CachedJob(training, job.run, str(store.root), graphs_digest, force))
+    return out
+
+
+def run_ablation(
+    jobs: Sequence[CachedJob],
+    workers: int = 2,
+    address: str | None = None,
+    progress: bool = True,
+    job_fn: Callable[[AblationJob], dict] = run_ablation_job,
+) -> list[dict]:
+    """Run the ablation ``jobs`` (:func:`ablation_cached_jobs`) -> their results in job order.
+
+    Verified artefacts are read, not recomputed (unless a job has ``force``); the other jobs go
+    through ``executor.make_executor(workers, address)`` and each installs its artefact as soon
+    as it finishes, so after an interruption (or a failing job) a new call redoes only the
+    unfinished ones. ``job_fn`` must be picklable (a module-level function) for process pools.
+    """
+    pending = [i for i, cj in enumerate(jobs) if cj.force or not cj.cached()]
+    results: list = [None] * len(jobs)
+    for i in sorted(set(range(len(jobs))) - set(pending)):
+        results[i] = _read_result(jobs[i], jobs[i].entry, cached=True)
+    if pending:
+        fn = partial(run_cached_job, job_fn=job_fn)
+        with make_executor(workers, address) as executor:
+            done = map_jobs(
+                executor, fn, [jobs[i] for i in pending], "GFAE ablation", progress=progress
+            )
+        for i, result in zip(pending, done, strict=True):
+            results[i] = result
+    return results
+
+
+def ablation_runs(results: Sequence[dict]) -> dict[str, list[float]]:
+    """{"<layer>/<pooling>": [test MSE of run 0, 1, ...]} of ablation results (any order)."""
+    cells: dict[str, dict[int, float]] = {}
+    for r in results:
+        cells.setdefault(f"{r['layer']}/{r['pooling']}", {})[int(r["run"])] = float(r["test_mse"])
+    out = {}
+    for cell, by_run in cells.items():
+        if sorted(by_run) != list(range(len(by_run))):
+            raise ValueError(f"results: cell {cell} has runs {sorted(by_run)}, expected 0..n-1")
+        out[cell] = [by_run[r] for r in range(len(by_run))]
+    return out
+
+
+def write_ablation_results(path: str | Path, results: Sequence[dict], seconds: float) -> dict:
+    """Write ``gfae_ablation.json`` atomically and return what was written:
+    ``runs`` ({"<layer>/<pooling>": per-run test MSE}, read by ``report_tables``), ``seconds``
+    (wall time of the stage), ``jobs`` (each job's result without its local path) and
+    ``keys`` (the jobs' artefact keys), ``cpu_seconds`` (the jobs' total CPU time; divided by
+    the workers it is what the stage takes on otherwise idle cores).
+
+    When every job came from the cache and the file already holds the same keys, its
+    ``seconds`` (the run that trained them) is kept; ``seconds_this_call`` is this call's."""
+    path = Path(path)
+    keys = sorted(Path(r["artefact"]).name for r in results)
+    this_call = reported = float(seconds)
+    previous = None
+    if path.is_file():
+        try:
+            previous = json.loads(path.read_text())
+        except ValueError:
+            previous = None
+    all_cached = all(r["cached"] for r in results)
+    if all_cached and isinstance(previous, dict) and previous.get("keys") == keys:
+        reported = float(previous.get("seconds", this_call))
+    jobs = [{k: v for k, v in r.items() if k != "artefact"} for r in results]
+    cpu = [r.get("cpu_seconds") for r in results]
+    summary = {
+        "runs": ablation_runs(results),
+        "seconds": round(reported, 1),
+        "seconds_this_call": round(this_call, 1),
+        "jobs_trained": sum(not r["cached"] for r in results),
+        "cpu_seconds": None if None in cpu else round(sum(cpu), 1),
+        "jobs": jobs,
+        "keys": keys,
+    }
+    write_json(path, summary)
+    return summary
+
+
+def gfae_path(out_dir: str | Path, run: int) -> Path:
+    """``<out_dir>/data/models/gfae_run{run}.safetensors``: the GFAE of run ``run``."""
+    return Path(out_dir) / "data" / "models" / f"gfae_run{run}.safetensors"
+
+
+def export_main_gfae(out_dir: str | Path, results: Sequence[dict]) -> list[Path]:
+    """Copy the (TransformerConv, max) model of each run r to :func:`gfae_path` (atomically):
+    the GFAE of every later stage of run r. Returns the paths, by run."""
+    main = sorted(
+        (r for r in results if (r["layer"], r["pooling"]) == (MAIN_LAYER, MAIN_POOLING)),
+        key=lambda r: r["run"],
+    )
+    if not main:
+        raise ValueError(f"results: no {MAIN_LAYER}/{MAIN_POOLING} job to export")
+    paths = []
+    for r in main:
+        dst = gfae_path(out_dir, r["run"])
+        _atomic_copy(Path(r["artefact"]) / MODEL_FILE, dst)
+        paths.append(dst)
+    return paths
+
+
+def load_main_gfae(out_dir: str | Path, run: int) -> GFAE:
+    """The GFAE of run ``run`` (:func:`export_main_gfae`), in eval mode on the CPU."""
+    path = gfae_path(out_dir, run)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no GFAE of run {run} (run stage gfae_ablation first)")
+    return load_gfae(path)[0]
+
+
+def _atomic_copy(src: Path, dst: Path) -> None:
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=dst.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(src.read_bytes())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, dst)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+# --- embeddings z_t ----------------------------------------------------------------------------
+
+
+def embed_records(model: GFAE, records: Sequence[EpisodeRecord], n_max: int) -> list[np.ndarray]:
+    """z_t (T_i, d) float32 for every control step of every record (paper Alg. 1 line 7),
+    aligned with the records: element i, row j is the embedding of record i at step j."""
+    graphs, index = graphs_from_records(records, n_max, stride=1)
+    z = embed(model, graphs)  # (sum T_i, d), records one after the other
+    lengths = [len(r.t) for r in records]
+    if len(index) != sum(lengths):
+        raise ValueError(f"records: {len(index)} graphs for {sum(lengths)} steps")
+    return np.split(z, np.cumsum(lengths)[:-1]) if records else []
+
+
+def embeddings_paths(out_dir: str | Path, run: int) -> tuple[Path, Path]:
+    """(``data/embeddings/run{run}.npz``, its manifest ``run{run}.json``) under ``out_dir``."""
+    folder = Path(out_dir) / "data" / "embeddings"
+    return folder / f"run{run}.npz", folder / f"run{run}.json"
+
+
+def save_embeddings(out_dir: str | Path, run: int, zs: Sequence[np.ndarray], meta: dict) -> Path:
+    """Write run ``run``'s embeddings: ``z`` (sum T_i, d) float32 and ``offsets`` (n + 1,)
+    int64 (record i is ``z[offsets[i]:offsets[i + 1]]``), then the manifest (``meta`` plus the
+    file's SHA-256, the record lengths and d), each atomically. Returns the ``.npz`` path."""
+    npz, manifest = embeddings_paths(out_dir, run)
+    lengths = [int(len(z)) for z in zs]
+    d = int(zs[0].shape[1]) if zs else 0
+    z = np.concatenate(zs).astype(np.float32) if zs else np.zeros((0, d), np.float32)
+    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+    npz.parent.mkdir(parents=True, exist_ok=True)
+    manifest.unlink(missing_ok=True)  # no valid manifest while the array file is rewritten
+    _atomic_save_npz(npz, {"z": z, "offsets": offsets})
+    os.chmod(npz, 0o644)  # the temp file's 0600: make it readable like the other outputs
+    write_json(
+        manifest,
+        meta | {"run": run, "sha256": sha256_file(npz), "lengths": lengths, "embedding_dim": d},
+    )
+    return npz
+
+
+def read_embeddings_manifest(out_dir: str | Path, run: int) -> dict | None:
+    """The manifest of run ``run``'s embeddings, or None when absent or unreadable."""
+    try:
+        return json.loads(embeddings_paths(out_dir, run)[1].read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def load_embeddings(
+    out_dir: str | Path, run: int, records: Sequence[EpisodeRecord] | None = None
+) -> list[np.ndarray]:
+    """Run ``run``'s embeddings z_t, one (T_i, d) float32 array per dataset record, in the
+    dataset's record order. FileNotFoundError if missing; ValueError naming the file and field
+    for a checksum or shape mismatch, or (given ``records``) a length that is not T_i."""
+    npz, mpath = embeddings_paths(out_dir, run)
+    manifest = read_embeddings_manifest(out_dir, run)
+    if manifest is None or not npz.is_file():
+        raise FileNotFoundError(f"{mpath}: no embeddings of run {run} (run embeddings_tsne)")
+    if sha256_file(npz) != manifest.get("sha256"):
+        raise ValueError(f"{npz}: checksum mismatch with {mpath.name} field 'sha256'")
+    with np.load(npz, allow_pickle=False) as data:
+        z, offsets = data["z"], data["offsets"]
+    lengths = list(np.diff(offsets))
+    if lengths != manifest.get("lengths") or z.shape != (offsets[-1], manifest["embedding_dim"]):
+        raise ValueError(f"{npz}: fields 'z'/'offsets' disagree with {mpath.name} 'lengths'")
+    zs = [z[offsets[i] : offsets[i + 1]] for i in range(len(lengths))]
+    if records is not None:
+        steps = [len(r.t) for r in records]
+        if steps != lengths:
+            raise ValueError(
+                f"{mpath}: field 'lengths' does not match the records' steps (other dataset?)"
+            )
+    return zs
+
+
+def embed_dataset(
+    out_dir: str | Path,
+    dataset: Dataset,
+    dataset_digest: str,
+    run: int,
+    force: bool = False,
+) -> tuple[Path, bool]:
+    """Embeddings of every state of every demonstration with run ``run``'s GFAE, saved with
+    :func:`save_embeddings`; reused when the stored manifest names the same GFAE (SHA-256)
+    and dataset digest. Returns (the ``.npz`` path, whether it was reused)."""
+    model_path = gfae_path(out_dir, run)
+    if not model_path.is_file():
+        raise FileNotFoundError(f"{model_path}: no GFAE of run {run} (run gfae_ablation first)")
+    meta = {"model_sha256": sha256_file(model_path), "dataset_digest": dataset_digest}
+    stored = read_embeddings_manifest(out_dir, run)
+    npz = embeddings_paths(out_dir, run)[0]
+    if not force and stored is not None and all(stored.get(k) == v for k, v in meta.items()):
+        try:
+            load_embeddings(out_dir, run, dataset.records)
+            return npz, True
+        except (OSError, ValueError):
+            pass  # damaged: recompute
+    zs = embed_records(load_gfae(model_path)[0], dataset.records, dataset_n_max(dataset))
+    return save_embeddings(out_dir, run, zs, meta), False
+
+
+# --- t-SNE (Fig. 5) ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TSNEConfig:
+    """The t-SNE figure and the clustering numbers (our choices; the paper gives none)."""
+
+    n_points: int = 3000
+    """States shown: evenly spaced over all steps of all demonstrations, in record order."""
+    perplexity: float = 30.0
+    """t-SNE perplexity (sklearn's default)."""
+    k: int = 5
+    """Neighbours of the k-NN scenario classifier (``stats.clustering_scores``)."""
+    run: int = 0
+    """Run whose GFAE embeds the states."""
+
+    def __post_init__(self) -> None:
+        if self.n_points < 10 or self.k < 1 or not self.perplexity > 0:
+            raise ValueError(
+                f"TSNEConfig: expected n_points >= 10, k >= 1, perplexity > 0, got {self}"
+            )
+
+
+@dataclass(frozen=True)
+class TSNEStates:
+    """The states of the t-SNE, in both spaces (row p is the same state in each)."""
+
+    index: np.ndarray
+    """(P, 2) int64 (record i, step j) of each state."""
+    raw: np.ndarray
+    """(P, 2 (n_max + 1)) float32 raw padded states (``graphs.raw_states``)."""
+    z: np.ndarray
+    """(P, d) float32 GFAE embeddings of the same states."""
+    scenario: np.ndarray
+    """(P,) int scenario (1..4) of each state's demonstration: the colour."""
+
+    @property
+    def demo(self) -> np.ndarray:
+        """(P,) int the demonstration (record index) of each state."""
+        return self.index[:, 0]
+
+
+def tsne_states(
+    records: Sequence[EpisodeRecord], zs: Sequence[np.ndarray], n_points: int, n_max: int
+) -> TSNEStates:
+    """``n_points`` states evenly spaced (``np.linspace`` over the steps of all records, in
+    order) with their raw padded state and z; all states when there are fewer."""
+    if len(zs) != len(records) or any(len(z) != len(r.t) for z, r in zip(zs, records, strict=True)):
+        raise ValueError("zs: expected one (T_i, d) array per record, T_i its steps")
+    graphs, index = graphs_from_records(records, n_max, stride=1)
+    total = len(graphs)
+    pick = np.unique(np.linspace(0, total - 1, min(n_points, total)).round().astype(np.int64))
+    z_all = np.concatenate(zs)  # (sum T_i, d), the same order as the graphs
+    scenario = np.array([int(r.scenario) for r in records])[index[pick, 0]]
+    return TSNEStates(index[pick], raw_states(graphs.subset(pick)), z_all[pick], scenario)
+
+
+def tsne_2d(X: np.ndarray, seed: int, perplexity: float = 30.0) -> np.ndarray:
+    """2-D t-SNE coordinates (P, 2) of ``X`` (sklearn, PCA init, automatic learning rate),
+    ``random_state`` drawn from the seed stream ``(seed, 'tsne')``."""
+    from sklearn.manifold import TSNE
+
+    random_state = int(seed_sequence(seed, "tsne").generate_state(1)[0] >> 1)
+    tsne = TSNE(2, perplexity=perplexity, init="pca", random_state=random_state)
+    return tsne.fit_transform(np.asarray(X, dtype=np.float64))
+
+
+def knn_accuracy_by_demo(
+    X: np.ndarray, labels: np.ndarray, groups: np.ndarray, k: int = 5, seed: int = 0
+) -> float:
+    """k-NN scenario accuracy with the cross-validation folds split by demonstration
+    (``StratifiedGroupKFold``, up to 5 folds, shuffled with ``seed``): a state's neighbours never
+    come from its own demonstration. ``stats.clustering_scores``' folds split states, so the
+    near-identical states 0.1 s apart of one demonstration make any space score about 1."""
+    from sklearn.model_selection import StratifiedGroupKFold, cross_val_score
+    from sklearn.neighbors import KNeighborsClassifier
+
+    X, labels, groups = np.asarray(X, dtype=float), np.asarray(labels), np.asarray(groups)
+    if labels.shape != (len(X),) or groups.shape != (len(X),):
+        raise ValueError(f"labels / groups: expected shape ({len(X)},)")
+    demos_per_label = [len(np.unique(groups[labels == c])) for c in np.unique(labels)]
+    n_splits = min(5, min(demos_per_label))
+    if n_splits < 2:
+        raise ValueError(f"groups: need >= 2 demonstrations per label, got {demos_per_label}")
+    cv = StratifiedGroupKFold(n_splits=n_splits, shuffle=True, random_state=seed)
+    knn = KNeighborsClassifier(n_neighbors=k)
+    return float(cross_val_score(knn, X, labels, groups=groups, cv=cv).mean())
+
+
+def tsne_analysis(states: TSNEStates, seed: int, cfg: TSNEConfig = TSNEConfig()) -> dict:  # noqa: B008
+    """t-SNE of both spaces and how well the scenario labels cluster (the paper's Fig. 5 claim
+    made numbers) -> {"scores": JSON for ``tsne.json``, "raw_2d": (P, 2), "gfae_2d": (P, 2)}.
+
+    ``scores`` holds ``raw`` and ``gfae`` (``stats.clustering_scores`` on the full-dimensional
+    spaces: raw padded states and z; what ``report_tables`` prints), ``raw_tsne2d`` and
+    ``gfae_tsne2d`` (the same scores on the 2-D t-SNE coordinates), and the settings. Each
+    space also has ``knn_accuracy_by_demo`` (:func:`knn_accuracy_by_demo`)."""
+    labels = states.scenario
+    raw_2d = tsne_2d(states.raw, seed, cfg.perplexity)
+    gfae_2d = tsne_2d(states.z, seed, cfg.perplexity)
+    spaces = {"raw": states.raw, "gfae": states.z, "raw_tsne2d": raw_2d, "gfae_tsne2d": gfae_2d}
+    scores = {
+        name: clustering_scores(X, labels, k=cfg.k, seed=seed)
+        | {"knn_accuracy_by_demo": knn_accuracy_by_demo(X, labels, states.demo, cfg.k, seed)}
+        for name, X in spaces.items()
+    }
+    scores |= {
+        "spaces": {
+            "raw": f"raw padded states, {states.raw.shape[1]}-D (graphs.raw_states)",
+            "gfae": f"GFAE embedding z of run {cfg.run}, {states.z.shape[1]}-D",
+            "raw_tsne2d": "2-D t-SNE coordinates of the raw states",
+            "gfae_tsne2d": "2-D t-SNE coordinates of z",
+        },
+        "n_points": int(len(labels)),
+        "per_scenario": {str(s): int((labels == s).sum()) for s in np.unique(labels)},
+        "perplexity": cfg.perplexity,
+        "k": cfg.k,
+        "run": cfg.run,
+        "seed": seed,
+    }
+    return {"scores": scores, "raw_2d": raw_2d, "gfae_2d": gfae_2d}
+
+
+def tsne_table(scores: dict) -> str:
+    """Markdown table of :func:`tsne_analysis`'s scores, full-dimensional and 2-D spaces."""
+    names = {
+        "raw": "Raw padded states (full-dim)",
+        "gfae": "GFAE z (full-dim)",
+        "raw_tsne2d": "Raw states, 2-D t-SNE",
+        "gfae_tsne2d": "GFAE z, 2-D t-SNE",
+    }
+    lines = [
+        "| Space | Silhouette | k-NN scenario accuracy | k-NN, other demos only | Chance |",
+        "|:---|---:|---:|---:|---:|",
+    ]
+    for k, name in names.items():
+        s = scores[k]
+        cells = [s["silhouette"], s["knn_accuracy"], s["knn_accuracy_by_demo"], s["chance"]]
+        lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _fmt(x: float) -> str:
+    return "n/a" if math.isnan(x) else f"{x:.3f}"

@@ -1,0 +1,655 @@
+"""Training every navigation method, and evaluating the trained policies in simulation.
+
+Stage ``train_policies`` (paper Alg. 1 stage 2 and Sec. IV-B "Baselines"): for each run r and
+each method of :data:`METHODS`, one training job (:class:`TrainJob`, :func:`train_job`) on the
+train split with validation-based model selection (``learning.fit``), seeded with
+``embeddings.run_seed(seed, r)`` and, for the GE methods, on the embeddings z_t of run r's GFAE
+(``embeddings.load_embeddings``). Each job is an artefact ``<cache>/policies/<key>/``
+(``model.safetensors`` + ``info.json``) keyed by the method, its model config, the seed and the
+digests of its inputs (the dataset, and the embeddings of run r), so an interrupted stage
+resumes. Checkpoints are safetensors (``artefacts.save_state_dict``): loading reads weights
+only and never unpickles.
+
+Stage ``simulation_eval`` (Table I): each (method, run) is rolled out on the same evaluation
+configurations (:class:`EvalJob`, :func:`eval_job`), its episode records cached as an artefact
+``<cache>/sim_eval/<key>/records.npz`` keyed by the checkpoint's digest (and the GFAE's), the
+evaluation protocol and the policy settings. :func:`make_policy` builds the policy of a
+checkpoint from its ``info.json`` (the method family and crowd state it records), so the
+evaluation never looks at a method's name.
+
+The training data of every method come from the same demonstrations, in one normalised frame
+(``graphs.SIM_CENTRE`` / ``SIM_SCALE``, the GFAE's graph normalisation):
+p_t and g are the normalised robot position and goal, z_t is the GFAE embedding of run r (GE
+methods) or the raw padded state ``graphs.raw_states`` (BC, Diffusion Policy, CNMP on raw states).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from socialnav_lib import embeddings
+from socialnav_lib.artefacts import (
+    ArtefactStore,
+    canonical,
+    digest,
+    key,
+    load_state_dict,
+    save_state_dict,
+    verify,
+)
+from socialnav_lib.bc import BC, BCConfig, bc_episodes, bc_pairs, train_bc
+from socialnav_lib.cnmp import CNMP, CNMPConfig, train_cnmp
+from socialnav_lib.dataset import Dataset, load_dataset
+from socialnav_lib.diffusion import DiffusionConfig, DiffusionPolicy, train_diffusion
+from socialnav_lib.evaluation import EvalConfig, eval_configs, evaluate, planning_latency
+from socialnav_lib.executor import make_executor, map_jobs
+from socialnav_lib.gfae import GFAE, load_gfae
+from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
+from socialnav_lib.learning import Trajectories, parameter_count
+from socialnav_lib.metrics import success
+from socialnav_lib.policies import (
+    BCPlanConfig,
+    BCPolicy,
+    CNMPPlanConfig,
+    CNMPPolicy,
+    CrowdEncoder,
+    DiffusionPlanConfig,
+    DiffusionPolicyWrapper,
+)
+from socialnav_lib.records import EpisodeRecord, load_records, save_records
+from socialnav_lib.rollout import Policy
+from socialnav_lib.sim.state import ScenarioConfig
+from socialnav_lib.sim.world import WorldConfig
+
+TRAIN_STAGE = "policies"
+"""Artefact stage of one training job."""
+EVAL_STAGE = "sim_eval"
+"""Artefact stage of one (method, run) evaluation."""
+MODEL_FILE = "model.safetensors"
+"""Checkpoint inside a training artefact."""
+INFO_FILE = "info.json"
+"""What a checkpoint is (method, family, sizes, frame) and how its training went."""
+RECORDS_FILE = "records.npz"
+"""Episode records inside an evaluation artefact."""
+FORMAT = 1
+"""Version of the training data and artefact layout; part of every key (bump on a change)."""
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """One navigation method: which model family, on which crowd state."""
+
+    name: str
+    """Method name (Table I row; written into every episode record)."""
+    family: str
+    """Model family: "cnmp", "bc" or "diffusion"."""
+    crowd: str
+    """Crowd state z: "gfae" (the run's GFAE embedding) or "raw" (padded raw positions)."""
+    lambda_state: float | None = None
+    """CNMP only: lambda of L_state for this method (None: the profile's CNMPConfig)."""
+
+    def __post_init__(self) -> None:
+        if self.family not in ("cnmp", "bc", "diffusion"):
+            raise ValueError(
+                f"MethodSpec.family: expected cnmp, bc or diffusion, got {self.family!r}"
+            )
+        if self.crowd not in ("gfae", "raw"):
+            raise ValueError(f"MethodSpec.crowd: expected 'gfae' or 'raw', got {self.crowd!r}")
+
+    @property
+    def include_p(self) -> bool:
+        """BC family: the state holds p_t beside z (GE+BC: [z, p, g]); the raw state already
+        holds the robot position (BC: [raw state, g])."""
+        return self.crowd == "gfae"
+
+
+METHODS: dict[str, MethodSpec] = {
+    m.name: m
+    for m in (
+        MethodSpec("BC", "bc", "raw"),
+        MethodSpec("Diffusion Policy", "diffusion", "raw"),
+        MethodSpec("GE+BC", "bc", "gfae"),
+        MethodSpec("GE+CNMP", "cnmp", "gfae"),
+        MethodSpec("GE+CNMP (lambda=0)", "cnmp", "gfae", lambda_state=0.0),
+        MethodSpec("CNMP (raw states)", "cnmp", "raw"),
+    )
+}
+"""Table I's four methods (paper order) and our two GE+CNMP ablations."""
+COST_ORDER = ("diffusion", "cnmp", "bc")
+"""Families from the slowest to train to the fastest (pending jobs are submitted in this order,
+so that the long jobs do not end up last on one worker)."""
+
+
+# --- training data -----------------------------------------------------------------------------
+
+
+def normalise(xy: np.ndarray, centre: Sequence[float] = SIM_CENTRE, scale: float = SIM_SCALE):
+    """World positions [m] -> the models' frame (p - centre) / scale (the graphs' normalisation)."""
+    return (np.asarray(xy, dtype=np.float64) - np.asarray(centre, dtype=np.float64)) / scale
+
+
+def raw_crowd_states(records: Sequence[EpisodeRecord], n_max: int) -> list[np.ndarray]:
+    """Raw padded states (T_i, 2 (n_max + 1)) of every step of every record (robot first, absent
+    pedestrians 0; ``graphs.raw_states``), aligned with the records."""
+    graphs, _ = graphs_from_records(records, n_max, stride=1)
+    states = raw_states(graphs)
+    return np.split(states, np.cumsum([len(r.t) for r in records])[:-1]) if records else []
+
+
+def demo_trajectories(records: Sequence[EpisodeRecord], zs: Sequence[np.ndarray]) -> Trajectories:
+    """:class:`~socialnav_lib.learning.Trajectories` of ``records``: t, normalised p_t and g,
+    and crowd states ``zs`` (one (T_i, d) array per record, e.g. z_t or raw states)."""
+    if len(zs) != len(records):
+        raise ValueError(f"zs: expected one array per record ({len(records)}), got {len(zs)}")
+    return Trajectories(
+        t=tuple(np.asarray(r.t) for r in records),
+        p=tuple(normalise(r.robot_pose[:, :2]) for r in records),
+        z=tuple(zs),
+        g=np.stack([normalise(r.robot_goal) for r in records]) if records else np.zeros((0, 2)),
+    )
+
+
+def step_dt(records: Sequence[EpisodeRecord]) -> float:
+    """The demonstrations' step [s] (one BC / Diffusion action); ValueError unless uniform."""
+    steps = np.concatenate([np.diff(r.t) for r in records])
+    if steps.size == 0 or np.ptp(steps) > 1e-9:
+        raise ValueError("records: expected a uniform time step in every demonstration")
+    return float(steps[0])
+
+
+# --- training jobs -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TrainJob:
+    """One (method, run) training; picklable (for worker processes)."""
+
+    method: str
+    """A key of :data:`METHODS`."""
+    run: int
+    """Run index r: the GE methods use run r's GFAE embeddings."""
+    seed: int
+    """Training seed (``embeddings.run_seed(root seed, run)``)."""
+    model_cfg: CNMPConfig | BCConfig | DiffusionConfig
+    """The model's config (for CNMP with this method's lambda)."""
+    out_dir: str
+    """Project root: ``data/demonstrations``, ``data/embeddings`` and the cache ``data/cache``."""
+    n_max: int
+    """Pedestrian slots of the demonstrations' world."""
+    inputs: tuple[str, ...]
+    """Digests of the inputs: the dataset directory, and (GE methods) run r's embeddings."""
+    force: bool = False
+    """Retrain even if the artefact exists."""
+
+    @property
+    def spec(self) -> MethodSpec:
+        """The method's :class:`MethodSpec`."""
+        return METHODS[self.method]
+
+    @property
+    def config(self) -> dict:
+        """What the key hashes (everything that determines the checkpoint, no paths)."""
+        return {
+            "format": FORMAT,
+            "method": dataclasses.asdict(self.spec),
+            "seed": self.seed,
+            "model": self.model_cfg,
+            "frame": {"n_max": self.n_max, "centre": SIM_CENTRE, "scale": SIM_SCALE},
+        }
+
+    @property
+    def entry(self) -> Path:
+        """The artefact directory (it may not exist yet)."""
+        store = ArtefactStore(cache_root(self.out_dir))
+        return store.path_for(TRAIN_STAGE, key(self.config, list(self.inputs)))
+
+    def cached(self) -> bool:
+        """Whether a complete, verified artefact of this job exists."""
+        return not self.force and verify(self.entry) is not None
+
+
+def cache_root(out_dir: str | Path) -> Path:
+    """``<out_dir>/data/cache``: the artefact store of every stage."""
+    return Path(out_dir) / "data" / "cache"
+
+
+def model_config(spec: MethodSpec, cnmp: CNMPConfig, bc: BCConfig, diffusion: DiffusionConfig):
+    """The model config of ``spec``'s family (CNMP with the method's lambda, if it sets one)."""
+    if spec.family == "cnmp":
+        if spec.lambda_state is None:
+            return cnmp
+        return dataclasses.replace(cnmp, lambda_state=spec.lambda_state)
+    return bc if spec.family == "bc" else diffusion
+
+
+def training_jobs(
+    out_dir: str | Path,
+    n_runs: int,
+    cnmp: CNMPConfig,
+    bc: BCConfig,
+    diffusion: DiffusionConfig,
+    seed: int = 0,
+    methods: Sequence[str] = tuple(METHODS),
+    force: bool = False,
+) -> list[TrainJob]:
+    """The jobs of every run and method (run-major, methods in ``methods`` order). Reads the
+    dataset's manifest (n_max) and digests the dataset and each run's embeddings (GE methods)."""
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise ValueError(f"methods: unknown {unknown}; expected names of {list(METHODS)}")
+    data_dir = Path(out_dir) / "data" / "demonstrations"
+    dataset_digest = digest(data_dir)
+    n_max = embeddings.dataset_n_max(load_dataset(data_dir))
+    jobs = []
+    for run in range(n_runs):
+        emb_digest = None
+        for name in methods:
+            spec = METHODS[name]
+            inputs = [dataset_digest]
+            if spec.crowd == "gfae":
+                if emb_digest is None:
+                    emb_digest = digest(embeddings.embeddings_paths(out_dir, run)[0])
+                inputs.append(emb_digest)
+            cfg = model_config(spec, cnmp, bc, diffusion)
+            run_seed = embeddings.run_seed(seed, run)
+            jobs.append(
+                TrainJob(name, run, run_seed, cfg, str(out_dir), n_max, tuple(inputs), force)
+            )
+    return jobs
+
+
+def _train(job: TrainJob, dataset: Dataset, zs: Sequence[np.ndarray], progress: bool):
+    """(model, TrainHistory, extra info) of one job on the train / val splits."""
+    spec, cfg = job.spec, job.model_cfg
+    trajs = {
+        split: demo_trajectories(
+            [dataset.records[i] for i in dataset.split[split]],
+            [zs[i] for i in dataset.split[split]],
+        )
+        for split in ("train", "val")
+    }
+    train, val = trajs["train"], trajs["val"]
+    if spec.family == "cnmp":
+        model, hist = train_cnmp(cfg, train, val, job.seed, progress=progress)
+        return model, hist, {"z_dim": train.z_dim}
+    if spec.family == "bc":
+        states, actions = bc_pairs(train, spec.include_p)
+        v_states, v_actions = bc_pairs(val, spec.include_p)
+        model, hist = train_bc(cfg, states, actions, v_states, v_actions, job.seed, progress)
+        return model, hist, {"state_dim": int(states.shape[1]), "include_p": spec.include_p}
+    episodes = bc_episodes(train, include_p=False)
+    model, hist = train_diffusion(cfg, episodes, bc_episodes(val, False), job.seed, progress)
+    return model, hist, {"obs_dim": model.obs_dim, "act_dim": model.act_dim}
+
+
+def crowd_states(job_crowd: str, out_dir: str | Path, run: int, dataset: Dataset, n_max: int):
+    """The crowd state of every step of every record: run ``run``'s embeddings ("gfae") or raw
+    padded states ("raw"), aligned with ``dataset.records``."""
+    if job_crowd == "gfae":
+        return embeddings.load_embeddings(out_dir, run, dataset.records)
+    return raw_crowd_states(dataset.records, n_max)
+
+
+def train_job(job: TrainJob, progress: bool = False) -> dict:
+    """Train one job into its artefact, or reuse it -> its ``info.json`` contents plus
+    ``artefact`` (the directory) and ``cached`` (True when nothing was trained). Runs on one
+    torch thread (jobs run in parallel processes, one core each)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    computed = []
+    try:
+
+        def compute(tmp: Path) -> None:
+            dataset = load_dataset(Path(job.out_dir) / "data" / "demonstrations")
+            zs = crowd_states(job.spec.crowd, job.out_dir, job.run, dataset, job.n_max)
+            start = time.perf_counter()
+            model, hist, extra = _train(job, dataset, zs, progress)
+            seconds = time.perf_counter() - start
+            model.requires_grad_(True)  # the EMA copy of Diffusion Policy is frozen: count it
+            info = {
+                "method": job.method,
+                "family": job.spec.family,
+                "crowd": job.spec.crowd,
+                "run": job.run,
+                "seed": job.seed,
+                "model_config": canonical(job.model_cfg),
+                "n_max": job.n_max,
+                "centre": list(SIM_CENTRE),
+                "scale": SIM_SCALE,
+                "step_dt": step_dt(dataset.train),
+                "parameter_count": parameter_count(model),
+                "seconds": round(seconds, 2),
+                "best_val_loss": hist.best_val_loss,
+                "best_step": hist.best_step,
+                "history": dataclasses.asdict(hist),
+                "inputs": list(job.inputs),
+            } | extra
+            save_state_dict(tmp / MODEL_FILE, model.state_dict(), job.config)
+            (tmp / INFO_FILE).write_text(json.dumps(info, indent=1, sort_keys=True))
+            computed.append(True)
+
+        store = ArtefactStore(cache_root(job.out_dir))
+        entry = store.load_or_compute(TRAIN_STAGE, job.config, list(job.inputs), compute, job.force)
+    finally:
+        torch.set_num_threads(threads)
+    info = json.loads((entry / INFO_FILE).read_text())
+    return info | {"artefact": str(entry), "cached": not computed}
+
+
+def run_training(
+    jobs: Sequence[TrainJob], workers: int = 2, address: str | None = None, progress: bool = True
+) -> list[dict]:
+    """Results of ``jobs`` in job order: cached artefacts are read; the others go through
+    ``executor.make_executor(workers, address)``, the slowest families first
+    (:data:`COST_ORDER`), each installing its artefact as soon as it finishes."""
+    results: list = [None] * len(jobs)
+    pending = []
+    for i, job in enumerate(jobs):
+        if job.cached():
+            results[i] = train_job(job)
+        else:
+            pending.append(i)
+    pending.sort(key=lambda i: COST_ORDER.index(jobs[i].spec.family))
+    if pending:
+        with make_executor(workers, address) as executor:
+            done = map_jobs(
+                executor, train_job, [jobs[i] for i in pending], "train policies", progress
+            )
+        for i, result in zip(pending, done, strict=True):
+            results[i] = result
+    return results
+
+
+def load_trained(jobs: Sequence[TrainJob]) -> list[dict]:
+    """The results of ``jobs`` from their artefacts, without training; FileNotFoundError naming
+    the first job that has none (run stage ``train_policies`` first)."""
+    missing = [j for j in jobs if verify(j.entry) is None]
+    if missing:
+        j = missing[0]
+        raise FileNotFoundError(
+            f"{j.entry}: no trained {j.method} of run {j.run} ({len(missing)} of {len(jobs)} "
+            "jobs missing; run stage train_policies with the same profile and seed first)"
+        )
+    return [train_job(dataclasses.replace(j, force=False)) for j in jobs]  # reads, never trains
+
+
+def training_summary(results: Sequence[dict], seconds: float) -> dict:
+    """``training.json``: per method and run the training seconds, best validation loss,
+    parameter count and best step, plus the stage's wall time and how many jobs were trained."""
+    methods: dict[str, dict[str, list]] = {}
+    for r in sorted(results, key=lambda r: (r["method"], r["run"])):
+        m = methods.setdefault(
+            r["method"],
+            {"seconds": [], "best_val_loss": [], "parameter_count": [], "best_step": []},
+        )
+        for k in m:
+            m[k].append(r[k])
+    return {
+        "methods": methods,
+        "seconds": round(float(seconds), 1),
+        "jobs": len(results),
+        "jobs_trained": sum(not r["cached"] for r in results),
+        "keys": sorted(Path(r["artefact"]).name for r in results),
+    }
+
+
+def training_table(summary: Mapping) -> str:
+    """Markdown table of :func:`training_summary`: mean seconds, validation loss, parameters."""
+    lines = [
+        "| Method | Parameters | Train time per run (s) | Best validation loss (mean over runs) |",
+        "|:---|---:|---:|---:|",
+    ]
+    for name, m in summary["methods"].items():
+        loss = np.mean([np.nan if v is None else v for v in m["best_val_loss"]])
+        lines.append(
+            f"| {name} | {int(m['parameter_count'][0]):,} | {np.mean(m['seconds']):.1f} | {loss:.4f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+# --- checkpoints -> policies -------------------------------------------------------------------
+
+
+def _config_from_json(cls: type, data: Mapping[str, Any]):
+    """A config dataclass from its canonical JSON (lists back to tuples where the field is one)."""
+    values = {}
+    for f in dataclasses.fields(cls):
+        if f.name in data:
+            v = data[f.name]
+            default = f.default if f.default is not dataclasses.MISSING else None
+            values[f.name] = tuple(v) if isinstance(default, tuple) and isinstance(v, list) else v
+    return cls(**values)
+
+
+def read_info(entry: str | Path) -> dict:
+    """The ``info.json`` of a training artefact."""
+    path = Path(entry) / INFO_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no training info (not a policies artefact?)")
+    return json.loads(path.read_text())
+
+
+def load_model(entry: str | Path) -> tuple[torch.nn.Module, dict]:
+    """(model in eval mode on the CPU, info) of a training artefact; the weights are read from
+    safetensors (weights only, nothing unpickled) into a model built from ``info.json``."""
+    info = read_info(entry)
+    state, _ = load_state_dict(Path(entry) / MODEL_FILE)
+    family, cfg_json = info["family"], info["model_config"]
+    if family == "cnmp":
+        model = CNMP(_config_from_json(CNMPConfig, cfg_json), info["z_dim"])
+    elif family == "bc":
+        model = BC(_config_from_json(BCConfig, cfg_json), info["state_dim"])
+    elif family == "diffusion":
+        cfg = dataclasses.replace(_config_from_json(DiffusionConfig, cfg_json), device="cpu")
+        model = DiffusionPolicy(cfg, info["obs_dim"], info["act_dim"])
+    else:
+        raise ValueError(f"{Path(entry) / INFO_FILE}: field 'family' is {family!r}")
+    model.load_state_dict(state)
+    return model.eval(), info
+
+
+@dataclass(frozen=True)
+class PlanConfigs:
+    """How the wrappers plan (``policies``); part of every evaluation key."""
+
+    cnmp: CNMPPlanConfig = CNMPPlanConfig()
+    """GE+CNMP and its ablations."""
+    bc: BCPlanConfig = BCPlanConfig()
+    """BC and GE+BC."""
+    diffusion: DiffusionPlanConfig = DiffusionPlanConfig()
+    """Diffusion Policy."""
+
+
+def make_policy(
+    entry: str | Path,
+    gfae: GFAE | None,
+    plans: PlanConfigs = PlanConfigs(),  # noqa: B008
+) -> Policy:
+    """The :class:`~socialnav_lib.rollout.Policy` of a training artefact: the wrapper of its
+    family on its crowd state (``gfae``, required when the checkpoint was trained on GFAE
+    embeddings, else ignored). Diffusion Policy samples from the run's training seed stream."""
+    model, info = load_model(entry)
+    if info["crowd"] == "gfae" and gfae is None:
+        raise ValueError(f"gfae: {info['method']} needs its run's GFAE, got None")
+    encoder = CrowdEncoder(
+        gfae if info["crowd"] == "gfae" else None, info["n_max"], info["centre"], info["scale"]
+    )
+    name, family = info["method"], info["family"]
+    if family == "cnmp":
+        return CNMPPolicy(name, model, encoder, plans.cnmp)
+    if family == "bc":
+        return BCPolicy(name, model, encoder, info["include_p"], info["step_dt"], plans.bc)
+    return DiffusionPolicyWrapper(
+        name, model, encoder, info["step_dt"], info["seed"], plans.diffusion
+    )
+
+
+# --- evaluation jobs ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class EvalJob:
+    """One (method, run) closed-loop evaluation; picklable."""
+
+    method: str
+    """Method name."""
+    run: int
+    """Run index r."""
+    checkpoint: str
+    """The training artefact directory."""
+    gfae_path: str | None
+    """Run r's GFAE (``embeddings.gfae_path``) for the GE methods, else None."""
+    eval_cfg: EvalConfig
+    """The protocol (configurations, time limit)."""
+    world: WorldConfig
+    """The simulated world."""
+    out_dir: str
+    """Project root (the cache is ``data/cache``)."""
+    plans: PlanConfigs = PlanConfigs()
+    """Planning settings of the wrappers."""
+    force: bool = False
+    """Re-evaluate even if the artefact exists."""
+
+    @property
+    def inputs(self) -> list[str]:
+        """Digests of the checkpoint and (GE methods) of the GFAE."""
+        out = [digest(self.checkpoint)]
+        return out + ([digest(self.gfae_path)] if self.gfae_path is not None else [])
+
+    @property
+    def config(self) -> dict:
+        """What the key hashes besides the inputs."""
+        return {
+            "format": FORMAT,
+            "method": self.method,
+            "eval": self.eval_cfg,
+            "world": self.world,
+            "plans": self.plans,
+        }
+
+
+def eval_jobs(
+    train_results: Sequence[dict],
+    out_dir: str | Path,
+    eval_cfg: EvalConfig,
+    world: WorldConfig,
+    plans: PlanConfigs = PlanConfigs(),  # noqa: B008
+    force: bool = False,
+) -> list[EvalJob]:
+    """One :class:`EvalJob` per training result (:func:`run_training`), in that order."""
+    jobs = []
+    for r in train_results:
+        gfae = str(embeddings.gfae_path(out_dir, r["run"])) if r["crowd"] == "gfae" else None
+        jobs.append(
+            EvalJob(
+                r["method"],
+                r["run"],
+                r["artefact"],
+                gfae,
+                eval_cfg,
+                world,
+                str(out_dir),
+                plans,
+                force,
+            )
+        )
+    return jobs
+
+
+def eval_job(job: EvalJob, progress: bool = False) -> dict:
+    """Roll out one (method, run) on ``eval_configs(job.eval_cfg, job.world)`` into its
+    artefact, or reuse it -> {method, run, artefact, seconds, cached}. One torch thread."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    computed = []
+    try:
+
+        def compute(tmp: Path) -> None:
+            gfae = load_gfae(job.gfae_path)[0] if job.gfae_path is not None else None
+            policy = make_policy(job.checkpoint, gfae, job.plans)
+            configs = eval_configs(job.eval_cfg, job.world)
+            start = time.perf_counter()
+            records = evaluate(
+                policy, job.world, configs, time_limit=job.eval_cfg.time_limit, progress=progress
+            )
+            seconds = time.perf_counter() - start
+            save_records(tmp / RECORDS_FILE, records)
+            (tmp / INFO_FILE).write_text(json.dumps({"seconds": round(seconds, 2)}))
+            computed.append(True)
+
+        store = ArtefactStore(cache_root(job.out_dir))
+        entry = store.load_or_compute(EVAL_STAGE, job.config, job.inputs, compute, job.force)
+    finally:
+        torch.set_num_threads(threads)
+    info = json.loads((entry / INFO_FILE).read_text())
+    return {
+        "method": job.method,
+        "run": job.run,
+        "artefact": str(entry),
+        "seconds": info["seconds"],
+        "cached": not computed,
+    }
+
+
+def run_evaluations(
+    jobs: Sequence[EvalJob], workers: int = 2, address: str | None = None, progress: bool = True
+) -> list[dict]:
+    """:func:`eval_job` of every job through ``executor.make_executor``, in job order."""
+    with make_executor(workers, address) as executor:
+        return map_jobs(executor, eval_job, list(jobs), "evaluate policies", progress)
+
+
+def planning_latencies(
+    train_results: Sequence[dict],
+    out_dir: str | Path,
+    world: WorldConfig,
+    config: ScenarioConfig,
+    n_calls: int,
+    plans: PlanConfigs = PlanConfigs(),  # noqa: B008
+) -> dict[str, float]:
+    """{method: median ms of one planning call for one robot} (``evaluation.planning_latency``
+    on ``config``) of the checkpoints ``train_results`` (one per method, e.g. run 0), on one
+    torch thread as in the evaluation jobs."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        out = {}
+        for r in train_results:
+            path = embeddings.gfae_path(out_dir, r["run"]) if r["crowd"] == "gfae" else None
+            gfae = load_gfae(path)[0] if path is not None else None
+            policy = make_policy(r["artefact"], gfae, plans)
+            out[r["method"]] = planning_latency(policy, world, config, n_calls=n_calls)
+        return out
+    finally:
+        torch.set_num_threads(threads)
+
+
+def shown_episodes(records: Sequence[EpisodeRecord], n_peds: int) -> dict[int, EpisodeRecord]:
+    """One episode per scenario for figures: of those with ``n_peds`` pedestrians (else the
+    largest N of that scenario), the first successful one, else the first."""
+    out = {}
+    for s in sorted({int(r.scenario) for r in records}):
+        in_s = [r for r in records if r.scenario == s]
+        n = n_peds if any(r.n_peds == n_peds for r in in_s) else max(r.n_peds for r in in_s)
+        candidates = [r for r in in_s if r.n_peds == n]
+        out[s] = next((r for r in candidates if success(r)), candidates[0])
+    return out
+
+
+def records_by_method_run(results: Sequence[dict]) -> dict[str, list[list[EpisodeRecord]]]:
+    """{method: [records of run 0, run 1, ...]} from :func:`run_evaluations`' results."""
+    out: dict[str, dict[int, list[EpisodeRecord]]] = {}
+    for r in results:
+        out.setdefault(r["method"], {})[int(r["run"])] = load_records(
+            Path(r["artefact"]) / RECORDS_FILE
+        )
+    return {m: [runs[k] for k in sorted(runs)] for m, runs in out.items()}

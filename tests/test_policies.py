@@ -1,0 +1,225 @@
+"""The policy wrappers: valid reference paths for mixed batches, finished envs held, the same
+seed the same episodes, one outcome per episode, and the online crowd embedding equal to the
+offline one of the same state."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from socialnav_lib import evaluation, metrics, scenarios
+from socialnav_lib.bc import BC, BCConfig, bc_pairs, train_bc
+from socialnav_lib.cnmp import CNMP, CNMPConfig
+from socialnav_lib.diffusion import DiffusionConfig, DiffusionPolicy
+from socialnav_lib.embeddings import embed_records
+from socialnav_lib.gfae import GFAE, GFAEConfig
+from socialnav_lib.learning import Affine, init_weights_
+from socialnav_lib.policies import (
+    BCPlanConfig,
+    BCPolicy,
+    CNMPPlanConfig,
+    CNMPPolicy,
+    CrowdEncoder,
+    DiffusionPolicyWrapper,
+)
+from socialnav_lib.rollout import Observation, ReferencePath, observe, rollout
+from socialnav_lib.seeding import torch_generator
+from socialnav_lib.sim import Simulator, WorldConfig
+from socialnav_lib.training import demo_trajectories, raw_crowd_states
+
+WORLD = WorldConfig()
+N_MAX = WORLD.n_max
+RAW_DIM = 2 * (N_MAX + 1)
+
+
+class StraightLine:
+    """A stand-in demonstrator: a straight line to the goal at 0.7 m/s (ignores people)."""
+
+    name = "straight"
+    replan_period = 0.5
+
+    def reset(self, configs, world):
+        pass
+
+    def plan(self, obs: Observation) -> ReferencePath:
+        start, goal = obs.robot_pose[:, :2], obs.goal
+        dist = np.linalg.norm(goal - start, axis=1, keepdims=True)
+        s = np.linspace(0.1, 4.0, 40)
+        frac = np.minimum(1.0, 0.7 * s[None] / np.maximum(dist, 1e-9))  # (B, K)
+        xy = start[:, None] + frac[..., None] * (goal - start)[:, None]
+        return ReferencePath(t=obs.t + np.broadcast_to(s, frac.shape), xy=xy)
+
+
+def mixed_configs():
+    """Three configurations with N = 4, 7 and 5 pedestrians (evaluation seed range)."""
+    base = scenarios.EVAL_SEED_BASE
+    return [
+        scenarios.make_config(s, n, scenarios.config_seed(s, n, 0, base), WORLD)
+        for s, n in ((1, 4), (2, 7), (4, 5))
+    ]
+
+
+def tiny_gfae(seed: int = 0) -> GFAE:
+    return GFAE(GFAEConfig(hidden=8, decoder_hidden=8), N_MAX + 1, torch_generator(seed, "gfae"))
+
+
+def tiny_cnmp(z_dim: int, seed: int = 0) -> CNMP:
+    model = CNMP(CNMPConfig(hidden=16), z_dim)
+    return init_weights_(model, torch_generator(seed, "cnmp")).eval()
+
+
+def tiny_bc(state_dim: int, seed: int = 0) -> BC:
+    # small action scale: a random net then moves the robot by a few cm per step
+    model = BC(
+        BCConfig(hidden=16), state_dim, action_norm=Affine(torch.zeros(2), 0.01 * torch.ones(2))
+    )
+    return init_weights_(model, torch_generator(seed, "bc")).eval()
+
+
+def tiny_diffusion(seed: int = 0) -> DiffusionPolicy:
+    cfg = DiffusionConfig(down_dims=(8, 16), step_embed_dim=8)
+    model = DiffusionPolicy(cfg, RAW_DIM + 2, act_norm=Affine(torch.zeros(2), 0.01 * torch.ones(2)))
+    return init_weights_(model, torch_generator(seed, "diffusion")).eval()
+
+
+def all_policies():
+    gfae = tiny_gfae()
+    ge, raw = CrowdEncoder(gfae, N_MAX), CrowdEncoder(None, N_MAX)
+    d = gfae.cfg.embedding_dim
+    return [
+        CNMPPolicy("GE+CNMP", tiny_cnmp(d), ge),
+        CNMPPolicy("CNMP (raw states)", tiny_cnmp(RAW_DIM), raw, CNMPPlanConfig(n_context=3)),
+        BCPolicy("BC", tiny_bc(RAW_DIM + 2), raw, include_p=False, step_dt=WORLD.dt),
+        BCPolicy("GE+BC", tiny_bc(d + 4), ge, include_p=True, step_dt=WORLD.dt),
+        DiffusionPolicyWrapper("Diffusion Policy", tiny_diffusion(), raw, WORLD.dt, seed=3),
+    ]
+
+
+@pytest.fixture(scope="module")
+def policies():
+    return all_policies()
+
+
+@pytest.mark.parametrize("k", range(5))
+def test_reference_path_is_valid_for_mixed_batches_and_holds_finished_envs(policies, k):
+    policy = policies[k]
+    configs = mixed_configs()
+    sim = Simulator(WORLD, configs)
+    state = sim.reset()
+    for _ in range(7):  # move the pedestrians away from their starts
+        state = sim.step(state, np.tile([0.5, 0.0], (len(configs), 1)))
+    active = np.array([True, False, True])
+    policy.reset(configs, WORLD)
+    obs = observe(state, active)
+    ref = policy.plan(obs)
+    assert isinstance(ref, ReferencePath) and ref.t.shape[0] == len(configs)
+    assert ref.xy.shape == ref.t.shape + (2,) and ref.t.shape[1] >= 10
+    assert np.isfinite(ref.t).all() and np.isfinite(ref.xy).all()
+    assert np.all(np.diff(ref.t, axis=1) > 0) and np.all(ref.t[:, 0] > obs.t)
+    # the finished env holds still, the others move away from the robot
+    np.testing.assert_allclose(ref.xy[1], np.repeat(obs.robot_pose[1:2, :2], ref.t.shape[1], 0))
+    moved = np.linalg.norm(ref.xy[[0, 2], -1] - obs.robot_pose[[0, 2], :2], axis=1)
+    assert np.all(moved > 1e-4)
+    # nothing to do when every env has finished (after a reset: a fresh plan)
+    policy.reset(configs, WORLD)
+    done = policy.plan(observe(state, np.zeros(3, dtype=bool)))
+    np.testing.assert_allclose(done.xy, np.repeat(obs.robot_pose[:, None, :2], done.t.shape[1], 1))
+
+
+def test_same_policy_and_seed_give_the_same_episodes(policies):
+    configs = mixed_configs()
+    for policy in policies:
+        a = evaluation.evaluate(policy, WORLD, configs, time_limit=3.0, progress=False)
+        b = evaluation.evaluate(policy, WORLD, configs, time_limit=3.0, progress=False)
+        for ra, rb in zip(a, b, strict=True):
+            assert ra.method == policy.name
+            np.testing.assert_array_equal(ra.robot_pose, rb.robot_pose)
+            np.testing.assert_array_equal(ra.ped_pos, rb.ped_pos)
+
+
+def test_diffusion_noise_depends_on_the_seed():
+    raw = CrowdEncoder(None, N_MAX)
+    model = tiny_diffusion()
+    configs = mixed_configs()[:1]
+    runs = [
+        evaluation.evaluate(
+            DiffusionPolicyWrapper("DP", model, raw, WORLD.dt, seed=s),
+            WORLD,
+            configs,
+            time_limit=2.0,
+            progress=False,
+        )[0].robot_pose
+        for s in (0, 1)
+    ]
+    assert not np.array_equal(runs[0], runs[1])
+
+
+def test_diffusion_wrapper_samples_every_action_horizon_calls():
+    policy = all_policies()[-1]
+    configs = mixed_configs()
+    sim = Simulator(WORLD, configs)
+    state = sim.reset()
+    policy.reset(configs, WORLD)
+    refs = []
+    for _ in range(17):
+        refs.append(policy.plan(observe(state, np.ones(3, dtype=bool))))
+        state = sim.step(state, np.tile([0.5, 0.0], (3, 1)))
+    fresh = [i for i in range(17) if i == 0 or refs[i] is not refs[i - 1]]
+    assert fresh == [0, 8, 16]  # T_a = 8
+    # the path covers the 15 predicted actions from now on and 1 s of extension
+    assert refs[0].t.shape[1] == 15 + 10
+    ms = evaluation.planning_latency(policy, WORLD, configs[0], n_calls=2, warmup=0)
+    assert np.isfinite(ms) and ms > 0
+
+
+@pytest.fixture(scope="module")
+def straight_records():
+    base = scenarios.DEMO_SEED_BASE
+    configs = [
+        scenarios.make_config(s, n, scenarios.config_seed(s, n, i, base), WORLD)
+        for s, n in ((1, 4), (2, 6), (3, 7), (4, 5))
+        for i in range(3)
+    ]
+    return rollout(WORLD, configs, StraightLine(), time_limit=40.0, progress=False)
+
+
+def test_every_episode_ends_in_exactly_one_of_success_or_timeout(straight_records):
+    trajs = demo_trajectories(straight_records, raw_crowd_states(straight_records, N_MAX))
+    states, actions = bc_pairs(trajs, include_p=False)
+    model, _ = train_bc(
+        BCConfig(hidden=32, epochs=15, lr=3e-3), states, actions, None, None, 0, False
+    )
+    policy = BCPolicy("BC", model, CrowdEncoder(None, N_MAX), False, WORLD.dt, BCPlanConfig())
+    limit = 40.0
+    records = evaluation.evaluate(policy, WORLD, mixed_configs(), time_limit=limit, progress=False)
+    outcomes = []
+    for rec in records:
+        ok = metrics.success(rec)
+        timeout = rec.t[-1] >= limit - 1e-9
+        assert ok != timeout, (rec.scenario, rec.n_peds, rec.t[-1])
+        outcomes.append(ok)
+    assert any(outcomes), "a BC trained on straight lines should reach some goals"
+
+
+def test_policy_embedding_equals_the_offline_embedding_of_the_same_state():
+    gfae = tiny_gfae(seed=1)
+    d = gfae.cfg.embedding_dim
+
+    class Spy(CNMPPolicy):
+        seen: list
+
+        def plan(self, obs):
+            ref = super().plan(obs)
+            self.seen.append((obs.t, obs.active.copy(), self._z[:, -1].copy()))
+            return ref
+
+    spy = Spy("GE+CNMP", tiny_cnmp(d), CrowdEncoder(gfae, N_MAX))
+    spy.seen = []
+    records = rollout(WORLD, mixed_configs(), spy, time_limit=3.0, progress=False)
+    offline = embed_records(gfae, records, N_MAX)  # the embeddings stage's z_t
+    assert len(spy.seen) == 6  # plans at t = 0, 0.5, ..., 2.5 s
+    for t, active, z in spy.seen:
+        step = int(round(t / WORLD.dt))
+        for b in np.flatnonzero(active):
+            np.testing.assert_allclose(z[b], offline[b][step], rtol=0, atol=1e-6)

@@ -1,0 +1,164 @@
+"""Training and evaluation jobs: aligned training data, cached (resumable) jobs, weights-only
+checkpoints that rebuild the policy, cached evaluation rollouts, the training.json summary."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+from safetensors import safe_open
+
+from socialnav_lib import embeddings, training
+from socialnav_lib.artefacts import load_state_dict
+from socialnav_lib.bc import BCConfig
+from socialnav_lib.cnmp import CNMPConfig
+from socialnav_lib.dataset import Dataset, save_dataset, split_indices
+from socialnav_lib.diffusion import DiffusionConfig
+from socialnav_lib.evaluation import EvalConfig
+from socialnav_lib.gfae import GFAE, GFAEConfig, load_gfae, save_gfae
+from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
+from socialnav_lib.learning import parameter_count
+from socialnav_lib.rollout import Observation, ReferencePath, rollout
+from socialnav_lib.scenarios import DEMO_SEED_BASE, config_seed, make_config
+from socialnav_lib.seeding import torch_generator
+from socialnav_lib.sim import WorldConfig
+
+WORLD = WorldConfig()
+CNMP_CFG = CNMPConfig(hidden=16, iterations=60, eval_every=30, n_val_tasks=32)
+BC_CFG = BCConfig(hidden=16, epochs=2)
+DIFF_CFG = DiffusionConfig(
+    down_dims=(8, 16), step_embed_dim=8, epochs=1, lr_warmup_steps=2, n_val_windows=64
+)
+
+
+class StraightLine:
+    """Stand-in demonstrator: a straight line to the goal at 0.7 m/s."""
+
+    name = "straight"
+    replan_period = 0.5
+
+    def reset(self, configs, world):
+        pass
+
+    def plan(self, obs: Observation) -> ReferencePath:
+        start, goal = obs.robot_pose[:, :2], obs.goal
+        dist = np.linalg.norm(goal - start, axis=1, keepdims=True)
+        s = np.linspace(0.1, 4.0, 40)
+        frac = np.minimum(1.0, 0.7 * s[None] / np.maximum(dist, 1e-9))
+        xy = start[:, None] + frac[..., None] * (goal - start)[:, None]
+        return ReferencePath(t=obs.t + np.broadcast_to(s, frac.shape), xy=xy)
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory):
+    """A project root with a tiny dataset (2 sub-scenarios x 3, split 1/1/1, 20 s episodes),
+    run 0's GFAE and its embeddings, laid out as the notebooks 02-04 write them."""
+    out = tmp_path_factory.mktemp("project")
+    configs = [
+        make_config(s, n, config_seed(s, n, i, DEMO_SEED_BASE), WORLD)
+        for s, n in ((1, 4), (3, 7))
+        for i in range(3)
+    ]
+    records = rollout(WORLD, configs, StraightLine(), time_limit=20.0, progress=False)
+    generator = {"world": {"n_max": WORLD.n_max}, "demos": "test"}
+    dataset = Dataset(records, split_indices(records, (1, 1, 1)), generator)
+    save_dataset(out / "data" / "demonstrations", dataset)
+    cfg = GFAEConfig(hidden=8, decoder_hidden=8)
+    gfae = GFAE(cfg, WORLD.n_max + 1, torch_generator(0, "gfae"))
+    save_gfae(embeddings.gfae_path(out, 0), gfae, cfg)
+    zs = embeddings.embed_records(gfae, records, WORLD.n_max)
+    embeddings.save_embeddings(out, 0, zs, {"test": True})
+    return out, dataset
+
+
+@pytest.fixture(scope="module")
+def trained(project):
+    out, _ = project
+    jobs = training.training_jobs(out, 1, CNMP_CFG, BC_CFG, DIFF_CFG)
+    first = training.run_training(jobs, workers=0, progress=False)
+    return jobs, first
+
+
+def test_training_data_are_aligned_with_the_records(project):
+    out, dataset = project
+    raw = training.raw_crowd_states(dataset.records, WORLD.n_max)
+    rec = dataset.records[4]
+    expected = raw_states(graphs_from_records([rec], WORLD.n_max)[0])
+    np.testing.assert_array_equal(raw[4], expected)
+    trajs = training.demo_trajectories(dataset.records, raw)
+    np.testing.assert_allclose(trajs.p[4], (rec.robot_pose[:, :2] - SIM_CENTRE) / SIM_SCALE)
+    np.testing.assert_allclose(trajs.p[4], raw[4][:, :2], atol=1e-6)  # robot first in the state
+    np.testing.assert_allclose(trajs.g[4], (rec.robot_goal - SIM_CENTRE) / SIM_SCALE)
+    assert training.step_dt(dataset.records) == pytest.approx(WORLD.dt)
+    zs = training.crowd_states("gfae", out, 0, dataset, WORLD.n_max)
+    assert [len(z) for z in zs] == [len(r.t) for r in dataset.records]
+
+
+def test_jobs_cover_every_method_and_their_keys_follow_config_and_inputs(project, trained):
+    out, _ = project
+    jobs, _ = trained
+    assert [j.method for j in jobs] == list(training.METHODS)
+    assert len({j.entry for j in jobs}) == len(jobs)
+    ge = next(j for j in jobs if j.method == "GE+CNMP")
+    ablation = next(j for j in jobs if j.method == "GE+CNMP (lambda=0)")
+    assert ge.model_cfg.lambda_state == 1.0 and ablation.model_cfg.lambda_state == 0.0
+    assert len(ge.inputs) == 2 and len(next(j for j in jobs if j.method == "BC").inputs) == 1
+    assert replace(ge, model_cfg=replace(CNMP_CFG, hidden=24)).entry != ge.entry
+    assert replace(ge, seed=7).entry != ge.entry
+    with pytest.raises(ValueError, match="unknown"):
+        training.training_jobs(out, 1, CNMP_CFG, BC_CFG, DIFF_CFG, methods=("GE+MPC",))
+
+
+def test_training_jobs_are_cached_and_checkpoints_load_weights_only(trained):
+    jobs, first = trained
+    assert not any(r["cached"] for r in first)
+    threads = torch.get_num_threads()
+    again = training.run_training(jobs, workers=0, progress=False)
+    assert torch.get_num_threads() == threads
+    assert all(r["cached"] for r in again)
+    assert [r["artefact"] for r in again] == [r["artefact"] for r in first]
+    for r in first:
+        path = f"{r['artefact']}/{training.MODEL_FILE}"
+        with safe_open(path, framework="pt") as f:  # safetensors: tensors only, no pickle
+            assert all(torch.is_tensor(f.get_tensor(k)) for k in f.keys())
+        state, _ = load_state_dict(path)
+        model, info = training.load_model(r["artefact"])
+        assert info["method"] == r["method"] and info["parameter_count"] > 0
+        assert sum(p.numel() for p in model.parameters()) == info["parameter_count"]
+        for k, v in model.state_dict().items():
+            torch.testing.assert_close(v, state[k], rtol=0, atol=0)
+
+
+def test_training_summary_has_one_value_per_run(trained):
+    _, results = trained
+    summary = training.training_summary(results, seconds=1.0)
+    assert set(summary["methods"]) == set(training.METHODS)
+    for m in summary["methods"].values():
+        assert all(len(v) == 1 for v in m.values())
+    json.dumps(summary)  # JSON-able
+    assert "| GE+CNMP |" in training.training_table(summary)
+
+
+def test_every_checkpoint_becomes_a_policy_and_evaluations_are_cached(project, trained):
+    out, _ = project
+    _, results = trained
+    gfae = load_gfae(embeddings.gfae_path(out, 0))[0]
+    with pytest.raises(ValueError, match="gfae"):
+        training.make_policy(next(r for r in results if r["crowd"] == "gfae")["artefact"], None)
+    for r in results:
+        policy = training.make_policy(r["artefact"], gfae)
+        assert policy.name == r["method"]
+        assert parameter_count(policy.model.requires_grad_(True)) == r["parameter_count"]
+    cfg = EvalConfig(per_sub_scenario=1, time_limit=1.0)
+    jobs = training.eval_jobs(results[:3], out, cfg, WORLD)
+    first = training.run_evaluations(jobs, workers=0, progress=False)
+    again = training.run_evaluations(jobs, workers=0, progress=False)
+    assert not any(r["cached"] for r in first) and all(r["cached"] for r in again)
+    by_method = training.records_by_method_run(again)
+    assert list(by_method) == [r["method"] for r in results[:3]]
+    for name, runs in by_method.items():
+        assert len(runs) == 1 and len(runs[0]) == cfg.episodes_per_run
+        assert all(rec.method == name for rec in runs[0])
