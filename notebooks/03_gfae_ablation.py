@@ -57,9 +57,10 @@ print(cfg.gfae)
 
 # %%
 start = time.perf_counter()
+dataset_digest = digest(data_dir)
 dataset = demo_data.load_dataset(data_dir)
 graphs_path = embeddings.cached_graph_splits(
-    store, dataset, digest(data_dir), cfg.gfae_stride, force=force
+    store, dataset, dataset_digest, cfg.gfae_stride, force=force
 )
 splits = load_graph_splits(graphs_path)
 print({name: len(g) for name, g in splits.items()}, "graphs in", graphs_path)
@@ -71,12 +72,23 @@ results = embeddings.run_ablation(jobs, workers=cfg.workers)
 seconds = time.perf_counter() - start
 
 # %%
-summary = embeddings.write_ablation_results(results_path, results, seconds)
+provenance = {
+    "profile": profile,
+    "gfae": cfg.gfae,
+    "gfae_stride": cfg.gfae_stride,
+    "dataset_digest": dataset_digest,
+    "graphs": {name: len(g) for name, g in splits.items()},
+}
+summary = embeddings.write_ablation_results(results_path, results, seconds, provenance)
 models = embeddings.export_main_gfae(out, results)
 print(f"{summary['jobs_trained']} jobs trained, this call took {seconds:.0f} s")
 print(f"wrote {results_path.resolve()}")
 for path in models:
     print(f"wrote {path.resolve()}")
 
+# %% [markdown]
+# ## Table II: ours with 5 decimals (the MSEs are about 1e-3), then beside the paper's
+
 # %%
+print(embeddings.table_ii(summary))
 print(table_ii_section({"gfae_ablation.json": summary}, load_paper_reference()))

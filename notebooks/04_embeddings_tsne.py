@@ -21,10 +21,12 @@
 #
 # The paper shows t-SNE maps of the raw state space and of the graph-embedding space, coloured
 # by scenario, and says the states cluster by scenario only in the latter. Here: the same states
-# (the profile's `tsne_points`, evenly spaced over all steps of all demonstrations) in both spaces,
-# embedded by run 0's GFAE, and the claim made numbers: silhouette score and 5-NN scenario
-# accuracy of the scenario labels, on the full-dimensional spaces (`raw`, `gfae`: what the report
-# prints) and on the 2-D t-SNE coordinates (`raw_tsne2d`, `gfae_tsne2d`). Writes
+# (the profile's `tsne_points`, evenly spaced over all steps of all demonstrations) in both
+# spaces, z from run 0's GFAE, and the claim made numbers: silhouette score and 5-NN scenario
+# accuracy, on the full-dimensional spaces (`raw`, `gfae`: what the report prints) and on the
+# 2-D t-SNE coordinates (`raw_tsne2d`, `gfae_tsne2d`). States 0.1 s apart are near-duplicates,
+# so the 5-NN accuracy with folds over states is close to 1 in any space;
+# `knn_accuracy_by_demo` keeps a state's own demonstration out of its neighbours. Writes
 # `data/results/tsne.json` and `figures/tsne_raw_vs_gfae.png`.
 
 # %%
@@ -54,8 +56,8 @@ figure_path = out / "figures" / "tsne_raw_vs_gfae.png"
 print(f"profile {profile}: {cfg.n_runs} runs; {tsne_cfg}")
 
 # %%
-dataset = demo_data.load_dataset(data_dir)
 dataset_digest = digest(data_dir)
+dataset = demo_data.load_dataset(data_dir)
 for run in range(cfg.n_runs):
     path, reused = embeddings.embed_dataset(out, dataset, dataset_digest, run, force)
     print(f"{'reused' if reused else 'wrote'} {path.resolve()}")
@@ -77,8 +79,9 @@ print(f"wrote {tsne_path.resolve()}")
 
 # %%
 notes = [
-    f"silhouette {tsne['scores'][k]['silhouette']:.2f}, "
-    f"{tsne_cfg.k}-NN accuracy {tsne['scores'][k]['knn_accuracy']:.2f} (full-dim)"
+    f"full-dim: silhouette {tsne['scores'][k]['silhouette']:.2f}, {tsne_cfg.k}-NN accuracy "
+    f"{tsne['scores'][k]['knn_accuracy']:.2f} (other demos only: "
+    f"{tsne['scores'][k]['knn_accuracy_by_demo']:.2f})"
     for k in ("raw", "gfae")
 ]
 written = plots.plot_tsne(

@@ -71,7 +71,8 @@ outcomes = rwe.run_experiment(
 )
 seconds = time.perf_counter() - start
 results = {d: rwe.results_json(o, cfg, seconds) for d, o in outcomes.items()}
-print(f"real-world stage computed in {seconds / 60:.1f} min")
+n_computed = sum(bool(j["computed"]) for o in outcomes.values() for j in o.jobs)
+print(f"real-world stage in {seconds / 60:.1f} min ({n_computed} jobs computed, others cached)")
 
 # %% [markdown]
 # ## Table III per dataset (bold: significantly better, paired t-test over runs, p < 0.05)

@@ -39,7 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
-from socialnav_lib.artefacts import ArtefactStore, digest, key, sha256_file, verify
+from socialnav_lib import report_tables
+from socialnav_lib.artefacts import ArtefactStore, canonical, digest, key, sha256_file, verify
 from socialnav_lib.dataset import Dataset, write_json
 from socialnav_lib.executor import make_executor, map_jobs
 from socialnav_lib.gfae import (
@@ -62,7 +63,7 @@ from socialnav_lib.graphs import (
 )
 from socialnav_lib.records import EpisodeRecord, _atomic_save_npz
 from socialnav_lib.seeding import seed_sequence
-from socialnav_lib.stats import clustering_scores
+from socialnav_lib.stats import bold_set, clustering_scores, format_table, summarise
 
 GRAPHS_STAGE = "gfae_graphs"
 """Artefact stage of the crowd-graph splits."""
@@ -255,12 +256,15 @@ def ablation_runs(results: Sequence[dict]) -> dict[str, list[float]]:
     return out
 
 
-def write_ablation_results(path: str | Path, results: Sequence[dict], seconds: float) -> dict:
+def write_ablation_results(
+    path: str | Path, results: Sequence[dict], seconds: float, provenance: dict | None = None
+) -> dict:
     """Write ``gfae_ablation.json`` atomically and return what was written:
     ``runs`` ({"<layer>/<pooling>": per-run test MSE}, read by ``report_tables``), ``seconds``
     (wall time of the stage), ``jobs`` (each job's result without its local path) and
     ``keys`` (the jobs' artefact keys), ``cpu_seconds`` (the jobs' total CPU time; divided by
-    the workers it is what the stage takes on otherwise idle cores).
+    the workers it is what the stage takes on otherwise idle cores) and ``provenance`` (e.g. the
+    profile, the dataset digest and the graph counts, as given).
 
     When every job came from the cache and the file already holds the same keys, its
     ``seconds`` (the run that trained them) is kept; ``seconds_this_call`` is this call's."""
@@ -286,9 +290,28 @@ def write_ablation_results(path: str | Path, results: Sequence[dict], seconds: f
         "cpu_seconds": None if None in cpu else round(sum(cpu), 1),
         "jobs": jobs,
         "keys": keys,
+        "provenance": canonical(provenance or {}, "provenance"),
     }
     write_json(path, summary)
     return summary
+
+
+def table_ii(summary: dict, digits: int = 5) -> str:
+    """Table II of ``gfae_ablation.json``'s ``summary`` as markdown, mean ± sample std over
+    runs with ``digits`` decimals (the report prints the paper's 3, too few for MSEs of about
+    1e-3), bold over all 9 cells by ``stats.bold_set`` (the lowest and every cell whose paired
+    t-test against it has p > 0.05), as the paper."""
+    runs = report_tables.ablation_runs({"gfae_ablation.json": summary})  # {(row, pooling): MSEs}
+    cells = {k: summarise(v) for k, v in runs.items()}
+    return format_table(
+        list(report_tables.LAYERS.values()),
+        report_tables.POOLINGS,
+        cells,
+        bold_set(runs, higher_is_better=False),
+        digits,
+        row_label="Graph Layer",
+        column_names={c: c.capitalize() for c in report_tables.POOLINGS},
+    )
 
 
 def gfae_path(out_dir: str | Path, run: int) -> Path:

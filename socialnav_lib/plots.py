@@ -497,7 +497,7 @@ def plot_real_world_samples(
             ax, rec = axes[i, j], records[m][i]
             th = rec.thresholds
             k, s = np.nonzero(w.peds_present[steps])  # (circles,) step index, slot
-            shade = 0.85 - 0.65 * np.clip(w.t[steps][k] / t_max, 0.0, 1.0)
+            shade = 0.9 - 0.8 * np.clip(w.t[steps][k] / t_max, 0.0, 1.0)  # dark .. light
             d = 2 * th.ped_radius * np.ones(len(k))
             ax.add_collection(
                 EllipseCollection(

@@ -139,7 +139,8 @@ class CNMPPlanConfig:
     """Observations conditioning the CNMP: the current one and the last n_context - 1 of this
     episode (at previous plans). 1 = the paper's inference."""
     anchor: bool = True
-    """Shift the predicted path so that it starts at the robot (mu(t) -> p_t)."""
+    """Shift the predicted path so that it starts at the robot: p_t + mu(t + tau) - mu(t)
+    (False: the plain mean mu(t + tau), the paper's inference)."""
 
     def __post_init__(self) -> None:
         if not (self.replan_period > 0 and self.query_dt > 0 and self.horizon >= self.query_dt):
@@ -203,11 +204,8 @@ class CNMPPolicy:
             self._t[idx], self._p[idx], self._z[idx], g, np.tile(query, (idx.size, 1)), mask
         )
         mu = _as_numpy(mean).astype(np.float64)  # (n, K + 1, 2)
-        if cfg.anchor:
-            mu = mu[:, 1:] - mu[:, :1] + p[:, None]
-        else:
-            mu = mu[:, 1:]
-        xy[idx] = self.encoder.denormalise(mu)
+        offset = p - mu[:, 0] if cfg.anchor else np.zeros_like(p)  # (n, 2), p_t - mu(t)
+        xy[idx] = self.encoder.denormalise(mu[:, 1:] + offset[:, None])
         return ReferencePath(t_ref, xy)
 
 

@@ -118,14 +118,17 @@ TRAIN_STAGE = "real_world_policies"
 EVAL_STAGE = "real_world_eval"
 """Artefact stage of one replay evaluation (``records.npz`` + ``info.json``)."""
 WINDOWS_FILE = "windows.npz"
+"""The windows inside their artefact (:func:`save_windows`)."""
 GFAE_FILE = "gfae.safetensors"
+"""The GFAE inside its artefact (``gfae.save_gfae``)."""
 RECORDS_FILE = "records.npz"
+"""The replay episodes inside an evaluation artefact (``records.save_records``)."""
 FORMAT = 1
 """Version of the data layout and training recipe; part of every key (bump on a change)."""
 
 
 def _default_gfae() -> GFAEConfig:
-    return GFAEConfig(hidden=32, decoder_hidden=32, batch_size=256, max_epochs=20, patience=5)
+    return GFAEConfig(hidden=32, decoder_hidden=32, batch_size=256, max_epochs=12, patience=4)
 
 
 def _default_cnmp() -> CNMPConfig:
@@ -142,13 +145,14 @@ def _default_cnmp() -> CNMPConfig:
 
 
 def _default_bc() -> BCConfig:
-    return BCConfig(hidden=64, batch_size=256, lr=1e-3, epochs=10)
+    return BCConfig(hidden=64, batch_size=256, lr=1e-3, epochs=6)
 
 
 @dataclass(frozen=True)
 class RealWorldConfig:
-    """Sizes of the real-world stage (defaults: the ``default`` profile, about 4 minutes for
-    both datasets and 5 runs on 2 CPU cores); runs and workers come from the profile."""
+    """Sizes of the real-world stage (defaults: the ``default`` profile: both datasets x 5 runs
+    took 7.9 min wall, 5.6 min CPU, on the 2-core machine while other jobs loaded it to 4-5);
+    runs and workers come from the profile."""
 
     windows: WindowConfig = field(default_factory=WindowConfig)
     """How windows are cut: 5 s at 20 Hz, 10 nearest humans within 10 m, 60 test windows
@@ -161,7 +165,7 @@ class RealWorldConfig:
     """20 Hz window samples per model step (2: 10 Hz = the 0.1 s control step; ours)."""
     gfae: GFAEConfig = field(default_factory=_default_gfae)
     """GFAE (TransformerConv + max pooling, the paper's choice) sized for the stage's budget."""
-    gfae_max_graphs: int = 10_000
+    gfae_max_graphs: int = 6000
     """At most this many training graphs (evenly spaced over the train windows' model steps) per
     GFAE training; validation graphs likewise (ours, for the time budget)."""
     cnmp: CNMPConfig = field(default_factory=_default_cnmp)

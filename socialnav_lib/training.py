@@ -257,7 +257,12 @@ def training_jobs(
             inputs = [dataset_digest]
             if spec.crowd == "gfae":
                 if emb_digest is None:
-                    emb_digest = digest(embeddings.embeddings_paths(out_dir, run)[0])
+                    path = embeddings.embeddings_paths(out_dir, run)[0]
+                    if not path.is_file():
+                        raise FileNotFoundError(
+                            f"{path}: no embeddings of run {run} (run stage embeddings_tsne first)"
+                        )
+                    emb_digest = digest(path)
                 inputs.append(emb_digest)
             cfg = model_config(spec, cnmp, bc, diffusion)
             run_seed = embeddings.run_seed(seed, run)
@@ -348,22 +353,26 @@ def train_job(job: TrainJob, progress: bool = False) -> dict:
 def run_training(
     jobs: Sequence[TrainJob], workers: int = 2, address: str | None = None, progress: bool = True
 ) -> list[dict]:
-    """Results of ``jobs`` in job order: cached artefacts are read; the others go through
-    ``executor.make_executor(workers, address)``, the slowest families first
-    (:data:`COST_ORDER`), each installing its artefact as soon as it finishes."""
+    """:func:`train_job` of every job, in job order (:func:`run_cached`)."""
+    return run_cached(jobs, train_job, workers, address, "train policies", progress)
+
+
+def run_cached(jobs, fn, workers: int, address: str | None, desc: str, progress: bool) -> list:
+    """``[fn(job) for job in jobs]``: jobs whose artefact is cached (``job.cached()``) are read
+    here; the others go through ``executor.make_executor(workers, address)``, the slowest
+    method families first (:data:`COST_ORDER`, so that the long jobs do not end up last on one
+    worker), each installing its artefact as soon as it finishes (an interrupted call resumes)."""
     results: list = [None] * len(jobs)
     pending = []
     for i, job in enumerate(jobs):
         if job.cached():
-            results[i] = train_job(job)
+            results[i] = fn(job)
         else:
             pending.append(i)
-    pending.sort(key=lambda i: COST_ORDER.index(jobs[i].spec.family))
+    pending.sort(key=lambda i: COST_ORDER.index(METHODS[jobs[i].method].family))
     if pending:
         with make_executor(workers, address) as executor:
-            done = map_jobs(
-                executor, train_job, [jobs[i] for i in pending], "train policies", progress
-            )
+            done = map_jobs(executor, fn, [jobs[i] for i in pending], desc, progress)
         for i, result in zip(pending, done, strict=True):
             results[i] = result
     return results
@@ -536,6 +545,16 @@ class EvalJob:
             "plans": self.plans,
         }
 
+    @property
+    def entry(self) -> Path:
+        """The artefact directory (it may not exist yet)."""
+        store = ArtefactStore(cache_root(self.out_dir))
+        return store.path_for(EVAL_STAGE, key(self.config, self.inputs))
+
+    def cached(self) -> bool:
+        """Whether a complete, verified artefact of this evaluation exists."""
+        return not self.force and verify(self.entry) is not None
+
 
 def eval_jobs(
     train_results: Sequence[dict],
@@ -603,9 +622,8 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
 def run_evaluations(
     jobs: Sequence[EvalJob], workers: int = 2, address: str | None = None, progress: bool = True
 ) -> list[dict]:
-    """:func:`eval_job` of every job through ``executor.make_executor``, in job order."""
-    with make_executor(workers, address) as executor:
-        return map_jobs(executor, eval_job, list(jobs), "evaluate policies", progress)
+    """:func:`eval_job` of every job, in job order (:func:`run_cached`)."""
+    return run_cached(jobs, eval_job, workers, address, "evaluate policies", progress)
 
 
 def planning_latencies(

@@ -154,6 +154,10 @@ def test_results_file_and_main_gfae(tmp_path, graphs_path, dataset) -> None:
     assert on_disk == summary and on_disk["seconds"] == 12.0 and on_disk["jobs_trained"] == 18
     runs = ablation_runs({"gfae_ablation.json": on_disk})  # what the report reads
     assert len(runs) == 9 and all(len(v) == 2 for v in runs.values())
+    table = emb.table_ii(on_disk)
+    best = min(runs, key=lambda k: np.mean(runs[k]))
+    row = next(line for line in table.splitlines() if line.startswith(f"| {best[0]} "))
+    assert f"**{np.mean(runs[best]):.5f} ±" in row and len(table.splitlines()) == 5
     tm = [r for r in results if (r["layer"], r["pooling"]) == ("transformer", "max")]
     assert on_disk["runs"]["transformer/max"] == [r["test_mse"] for r in tm]
     cached = emb.run_ablation(_jobs(tmp_path, graphs_path, n_runs=2), workers=0, progress=False)

@@ -223,3 +223,26 @@ def test_policy_embedding_equals_the_offline_embedding_of_the_same_state():
         step = int(round(t / WORLD.dt))
         for b in np.flatnonzero(active):
             np.testing.assert_allclose(z[b], offline[b][step], rtol=0, atol=1e-6)
+
+
+def test_cnmp_anchor_shifts_the_mean_path_to_start_at_the_robot():
+    configs = mixed_configs()
+    state = Simulator(WORLD, configs).reset()
+    obs = observe(state, np.ones(3, dtype=bool))
+    model, encoder = tiny_cnmp(RAW_DIM), CrowdEncoder(None, N_MAX)
+    paths = {}
+    for anchor in (True, False):
+        policy = CNMPPolicy("CNMP", model, encoder, CNMPPlanConfig(anchor=anchor))
+        policy.reset(configs, WORLD)
+        paths[anchor] = policy.plan(obs).xy
+    shift = paths[True] - paths[False]  # (B, K, 2): p_t - mu(t), the same at every k
+    np.testing.assert_allclose(shift, np.repeat(shift[:, :1], shift.shape[1], 1), atol=1e-9)
+    p = encoder.normalise(obs.robot_pose[:, :2])
+    mu_t = model.predict(
+        np.full((3, 1), obs.t),
+        p[:, None],
+        encoder(obs.robot_pose[:, :2], obs.ped_pos, obs.ped_mask)[:, None],
+        encoder.normalise(obs.goal),
+        np.full((3, 1), obs.t),
+    )[0][:, 0].numpy()
+    np.testing.assert_allclose(shift[:, 0], (p - mu_t) * encoder.scale, atol=1e-5)

@@ -162,3 +162,15 @@ def test_every_checkpoint_becomes_a_policy_and_evaluations_are_cached(project, t
     for name, runs in by_method.items():
         assert len(runs) == 1 and len(runs[0]) == cfg.episodes_per_run
         assert all(rec.method == name for rec in runs[0])
+    shown = training.shown_episodes(by_method[results[0]["method"]][0], n_peds=7)
+    assert sorted(shown) == [1, 2, 3, 4] and all(r.n_peds == 7 for r in shown.values())
+    assert all(r.scenario == s for s, r in shown.items())
+
+
+def test_planning_latencies_are_positive(project, trained):
+    out, _ = project
+    _, results = trained
+    config = make_config(1, 7, config_seed(1, 7, 0, DEMO_SEED_BASE), WORLD)
+    ms = training.planning_latencies(results, out, WORLD, config, n_calls=2)
+    assert list(ms) == [r["method"] for r in results]
+    assert all(np.isfinite(v) and v > 0 for v in ms.values())
