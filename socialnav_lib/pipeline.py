@@ -132,6 +132,37 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
     return timings
 
 
+TIMING_KEYS = ("seconds", "latency_ms", "cached")
+"""Results keys that measure the machine, not the method (ignored by :func:`compare_results`):
+any key equal to or ending in one of these."""
+
+
+def _strip_timing(obj):
+    if isinstance(obj, dict):
+        return {k: _strip_timing(v) for k, v in obj.items() if not str(k).endswith(TIMING_KEYS)}
+    if isinstance(obj, list):
+        return [_strip_timing(v) for v in obj]
+    return obj
+
+
+def compare_results(dir_a: Path, dir_b: Path) -> list[str]:
+    """Differences between two runs' ``data/results/*.json``, wall times and the machine
+    description left out; an empty list means the runs gave identical results."""
+    skip = ("environment.json", "timings_")
+    res_a, res_b = (Path(d) / "data" / "results" for d in (dir_a, dir_b))
+    names = sorted({p.name for r in (res_a, res_b) for p in r.glob("*.json")})
+    diffs = []
+    for name in names:
+        if name.startswith(skip):
+            continue
+        a, b = res_a / name, res_b / name
+        if not (a.is_file() and b.is_file()):
+            diffs.append(f"{name}: only in {res_a if a.is_file() else res_b}")
+        elif _strip_timing(json.loads(a.read_text())) != _strip_timing(json.loads(b.read_text())):
+            diffs.append(f"{name}: differs between {res_a} and {res_b}")
+    return diffs
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(prog="python -m socialnav_lib.pipeline", description=__doc__)
@@ -140,12 +171,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="+", metavar="STAGE", help="run only these stages")
     parser.add_argument("--force", action="store_true", help="recompute even if cached")
     parser.add_argument("--seed", type=int, default=0, help="root seed of the whole run")
+    parser.add_argument(
+        "--compare", type=Path, metavar="DIR", help="then check the results equal those in DIR"
+    )
     args = parser.parse_args(argv)
     if args.profile not in PROFILE_NAMES:
         parser.error(
             f"unknown profile {args.profile!r}; expected one of {', '.join(PROFILE_NAMES)}"
         )
     run(args.profile, args.out_dir, args.only, args.force, args.seed)
+    if args.compare is not None:
+        diffs = compare_results(args.out_dir, args.compare)
+        for line in diffs:
+            print(f"[pipeline] not reproduced: {line}")
+        if diffs:
+            return 1
+        print(f"[pipeline] results identical to those in {args.compare}")
     return 0
 
 
