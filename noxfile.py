@@ -23,6 +23,18 @@ def install(session: nox.Session, *extras: str) -> None:
     session.install("-e", spec)
 
 
+SHARED_DATA = Path("..") / "shared" / "data"  # the real-world data folder beside the checkout
+
+
+def fetch_real_world(session: nox.Session) -> None:
+    """Fill data/real_world/ (checksums verified) from the local data folder when there is one;
+    otherwise the real-world stage stops with an error that names the fetch command."""
+    if SHARED_DATA.is_dir():
+        session.run("python", "-m", "socialnav_lib.real_world", "fetch", "--from", str(SHARED_DATA))
+    else:
+        session.warn(f"{SHARED_DATA} not found: run `python -m socialnav_lib.real_world fetch`")
+
+
 @nox.session(python=PYTHON)
 def tests(session: nox.Session) -> None:
     """Run the unit tests."""
@@ -43,6 +55,7 @@ def lint(session: nox.Session) -> None:
 def smoke(session: nox.Session) -> None:
     """Run the whole pipeline at toy size into a temporary folder."""
     install(session)
+    fetch_real_world(session)
     out = session.create_tmp()
     session.run(
         "python",
@@ -60,6 +73,7 @@ def smoke(session: nox.Session) -> None:
 def replicate(session: nox.Session) -> None:
     """Run the full replication (default profile) and write data/, figures/, paper_results.md."""
     install(session)
+    fetch_real_world(session)
     session.run("python", "-m", "socialnav_lib.pipeline", "--out-dir", ".", *session.posargs)
 
 

@@ -93,7 +93,7 @@ def _write_json_atomic(path: Path, obj: dict) -> None:
 
 def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: int) -> dict:
     """Run the selected stages; returns {stage: wall seconds}."""
-    from socialnav_lib.notebook_runner import run_notebook
+    from socialnav_lib.notebook_runner import NotebookError, run_notebook
     from socialnav_lib.report import build_report, write_report
 
     get_profile(profile)  # fails early on an unknown profile
@@ -111,17 +111,23 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
         out_dir / "data" / "results" / "environment.json", environment(profile, seed)
     )
     start_all = time.perf_counter()
+    failed = []
     for stage in STAGES:
         if stage.name not in selected:
             continue
         print(f"[pipeline] stage {stage.name}: notebooks/{stage.notebook} (profile {profile})")
         start = time.perf_counter()
-        run_notebook(
-            NOTEBOOKS / stage.notebook,
-            out_dir / "data" / "executed" / profile / stage.notebook.replace(".py", ".ipynb"),
-            {"profile": profile, "seed": seed, "out_dir": str(out_dir), "force": force},
-            cwd=ROOT,
-        )
+        try:
+            run_notebook(
+                NOTEBOOKS / stage.notebook,
+                out_dir / "data" / "executed" / profile / stage.notebook.replace(".py", ".ipynb"),
+                {"profile": profile, "seed": seed, "out_dir": str(out_dir), "force": force},
+                cwd=ROOT,
+            )
+        except NotebookError as exc:  # keep what the other stages give; fail at the end
+            print(f"[pipeline] stage {stage.name} FAILED:\n{exc}")
+            failed.append(stage.name)
+            continue
         timings[stage.name] = time.perf_counter() - start
         _write_json_atomic(timings_path, timings)
         print(f"[pipeline] stage {stage.name} done in {timings[stage.name] / 60:.1f} min")
@@ -129,6 +135,8 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
     print(f"[pipeline] {len(selected)} stage(s) in {total / 60:.1f} min; timings in {timings_path}")
     report_path = write_report(out_dir, build_report(out_dir))
     print(f"[pipeline] wrote {report_path}")
+    if failed:
+        raise RuntimeError(f"stage(s) failed: {', '.join(failed)} (see the errors above)")
     return timings
 
 
