@@ -27,6 +27,7 @@ Run r trains with seed ``seed + r`` (:func:`run_seed`; DESIGN.md 6: seeds 0..4 f
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -336,6 +337,22 @@ def export_main_gfae(out_dir: str | Path, results: Sequence[dict]) -> list[Path]
     return paths
 
 
+def model_digest(path: str | Path) -> str:
+    """Content digest of a safetensors file: SHA-256 over its metadata items and its tensors
+    (name, dtype, shape, bytes) in sorted order. Not the file's SHA-256: safetensors writes the
+    metadata in no fixed order, so equal models saved twice can differ in their bytes."""
+    from safetensors import safe_open
+
+    h = hashlib.sha256()
+    with safe_open(str(path), framework="np") as f:
+        h.update(json.dumps(sorted((f.metadata() or {}).items())).encode("utf-8"))
+        for name in sorted(f.keys()):
+            t = np.ascontiguousarray(f.get_tensor(name))
+            h.update(f"{name}|{t.dtype}|{t.shape}|".encode())
+            h.update(t.tobytes())
+    return "sha256:" + h.hexdigest()
+
+
 def load_main_gfae(out_dir: str | Path, run: int) -> GFAE:
     """The GFAE of run ``run`` (:func:`export_main_gfae`), in eval mode on the CPU."""
     path = gfae_path(out_dir, run)
@@ -389,7 +406,6 @@ def save_embeddings(out_dir: str | Path, run: int, zs: Sequence[np.ndarray], met
     npz.parent.mkdir(parents=True, exist_ok=True)
     manifest.unlink(missing_ok=True)  # no valid manifest while the array file is rewritten
     _atomic_save_npz(npz, {"z": z, "offsets": offsets})
-    os.chmod(npz, 0o644)  # the temp file's 0600: make it readable like the other outputs
     write_json(
         manifest,
         meta | {"run": run, "sha256": sha256_file(npz), "lengths": lengths, "embedding_dim": d},
@@ -440,12 +456,12 @@ def embed_dataset(
     force: bool = False,
 ) -> tuple[Path, bool]:
     """Embeddings of every state of every demonstration with run ``run``'s GFAE, saved with
-    :func:`save_embeddings`; reused when the stored manifest names the same GFAE (SHA-256)
-    and dataset digest. Returns (the ``.npz`` path, whether it was reused)."""
+    :func:`save_embeddings`; reused when the stored manifest names the same GFAE
+    (:func:`model_digest`) and dataset digest. Returns (the ``.npz`` path, whether it was reused)."""
     model_path = gfae_path(out_dir, run)
     if not model_path.is_file():
         raise FileNotFoundError(f"{model_path}: no GFAE of run {run} (run gfae_ablation first)")
-    meta = {"model_sha256": sha256_file(model_path), "dataset_digest": dataset_digest}
+    meta = {"model_digest": model_digest(model_path), "dataset_digest": dataset_digest}
     stored = read_embeddings_manifest(out_dir, run)
     npz = embeddings_paths(out_dir, run)[0]
     if not force and stored is not None and all(stored.get(k) == v for k, v in meta.items()):

@@ -53,8 +53,8 @@ CLAIMS = (
 RULE_1 = (
     "Among the Table I methods, per metric IZIC, PZIC, MDTP: GE+CNMP is *best* if its mean is the "
     "best (ties count), *bold* if it is best or its paired t-test against the best has p > 0.05 "
-    "(`stats.bold_set`). Replicated: best on all three. Partly replicated: bold on at least one "
-    "but not best on all three. Not replicated: bold on none."
+    "(`stats.bold_set`). Replicated: best on all three. Partly replicated: best on one or two. "
+    "Not replicated: best on none (being bold, i.e. not significantly worse, is not beating)."
 )
 RULE_2 = (
     "Over the six Table I metrics, GE+BC against BC. Replicated: GE+BC significantly better "
@@ -122,7 +122,7 @@ def claim_1(results: Mapping, t: PaperTable) -> Verdict:
         return Verdict(
             1, "not tested yet", RULE_1, ("sim_eval.json with GE+CNMP and a baseline not run yet",)
         )
-    ev, n_best, n_bold = [f"methods compared: {', '.join(methods)}"], 0, 0
+    ev, n_best = [f"methods compared: {', '.join(methods)}"], 0
     for c in SOCIAL:
         table = {m: runs[m][c] for m in methods if c in runs[m]}
         means = {m: float(np.mean(v)) for m, v in table.items()}
@@ -133,16 +133,18 @@ def claim_1(results: Mapping, t: PaperTable) -> Verdict:
             continue
         is_best = means["GE+CNMP"] == means[leader]
         is_bold = "GE+CNMP" in bold_set(table, t.higher_is_better[c])
-        n_best, n_bold = n_best + is_best, n_bold + is_bold
+        n_best += is_best
         _, p = paired_ttest(table["GE+CNMP"], table[rival])
         status = (
-            "best" if is_best else ("bold" if is_bold else f"significantly worse than {leader}")
+            "best"
+            if is_best
+            else ("bold but worse by mean" if is_bold else f"significantly worse than {leader}")
         )
         ev.append(
             f"{t.column_names[c]}: GE+CNMP {means['GE+CNMP']:.3f}, best other {rival} "
             f"{means[rival]:.3f} (p = {_p(p)}): GE+CNMP {status}"
         )
-    verdict = "replicated" if n_best == 3 else "partly replicated" if n_bold else "not replicated"
+    verdict = "replicated" if n_best == 3 else "partly replicated" if n_best else "not replicated"
     return Verdict(1, verdict, RULE_1, tuple(ev))
 
 

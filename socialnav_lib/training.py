@@ -316,9 +316,9 @@ def train_job(job: TrainJob, progress: bool = False) -> dict:
         def compute(tmp: Path) -> None:
             dataset = load_dataset(Path(job.out_dir) / "data" / "demonstrations")
             zs = crowd_states(job.spec.crowd, job.out_dir, job.run, dataset, job.n_max)
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             model, hist, extra = _train(job, dataset, zs, progress)
-            seconds = time.perf_counter() - start
+            seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
             model.requires_grad_(True)  # the EMA copy of Diffusion Policy is frozen: count it
             info = {
                 "method": job.method,
@@ -333,6 +333,7 @@ def train_job(job: TrainJob, progress: bool = False) -> dict:
                 "step_dt": step_dt(dataset.train),
                 "parameter_count": parameter_count(model),
                 "seconds": round(seconds, 2),
+                "cpu_seconds": round(cpu, 2),
                 "best_val_loss": hist.best_val_loss,
                 "best_step": hist.best_step,
                 "history": dataclasses.asdict(hist),
@@ -392,16 +393,15 @@ def load_trained(jobs: Sequence[TrainJob]) -> list[dict]:
 
 
 def training_summary(results: Sequence[dict], seconds: float) -> dict:
-    """``training.json``: per method and run the training seconds, best validation loss,
-    parameter count and best step, plus the stage's wall time and how many jobs were trained."""
+    """``training.json``: per method and run the training seconds (wall and process CPU), best
+    validation loss, parameter count and best step, plus the stage's wall time and how many jobs
+    were trained."""
+    fields = ("seconds", "cpu_seconds", "best_val_loss", "parameter_count", "best_step")
     methods: dict[str, dict[str, list]] = {}
     for r in sorted(results, key=lambda r: (r["method"], r["run"])):
-        m = methods.setdefault(
-            r["method"],
-            {"seconds": [], "best_val_loss": [], "parameter_count": [], "best_step": []},
-        )
-        for k in m:
-            m[k].append(r[k])
+        m = methods.setdefault(r["method"], {k: [] for k in fields})
+        for k in fields:
+            m[k].append(r.get(k))
     return {
         "methods": methods,
         "seconds": round(float(seconds), 1),
@@ -586,7 +586,8 @@ def eval_jobs(
 
 def eval_job(job: EvalJob, progress: bool = False) -> dict:
     """Roll out one (method, run) on ``eval_configs(job.eval_cfg, job.world)`` into its
-    artefact, or reuse it -> {method, run, artefact, seconds, cached}. One torch thread."""
+    artefact, or reuse it -> {method, run, artefact, seconds, cpu_seconds, cached} (wall and
+    process CPU seconds of the rollout). One torch thread."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     computed = []
@@ -596,13 +597,14 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
             gfae = load_gfae(job.gfae_path)[0] if job.gfae_path is not None else None
             policy = make_policy(job.checkpoint, gfae, job.plans)
             configs = eval_configs(job.eval_cfg, job.world)
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             records = evaluate(
                 policy, job.world, configs, time_limit=job.eval_cfg.time_limit, progress=progress
             )
-            seconds = time.perf_counter() - start
+            seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
             save_records(tmp / RECORDS_FILE, records)
-            (tmp / INFO_FILE).write_text(json.dumps({"seconds": round(seconds, 2)}))
+            times = {"seconds": round(seconds, 2), "cpu_seconds": round(cpu, 2)}
+            (tmp / INFO_FILE).write_text(json.dumps(times))
             computed.append(True)
 
         store = ArtefactStore(cache_root(job.out_dir))
@@ -615,6 +617,7 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
         "run": job.run,
         "artefact": str(entry),
         "seconds": info["seconds"],
+        "cpu_seconds": info.get("cpu_seconds"),
         "cached": not computed,
     }
 

@@ -140,7 +140,7 @@ def test_same_seed_same_records_whatever_the_batching(tiny):
 
 def test_quality_table_has_the_six_metrics(tiny):
     q = ds.quality(list(tiny.records))
-    assert set(q["by_scenario"]) == {"1", "4"} and q["overall"]["n_episodes"] == 6
+    assert set(q["per_scenario"]) == {"1", "4"} and q["overall"]["n_episodes"] == 6
     table = ds.quality_table(q)
     for name in ("IZIC", "PZIC", "MDTP", "Collisions", "Navigation Time", "Success"):
         assert name in table

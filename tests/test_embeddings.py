@@ -8,12 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from socialnav_lib import embeddings as emb
 from socialnav_lib.artefacts import ArtefactStore, digest
 from socialnav_lib.dataset import Dataset, split_indices
 from socialnav_lib.executor import JobError
-from socialnav_lib.gfae import GFAEConfig, embed, load_gfae, run_ablation_job
+from socialnav_lib.gfae import GFAEConfig, embed, load_gfae, run_ablation_job, save_gfae
 from socialnav_lib.graphs import crowd_graphs, graphs_from_records, raw_states
 from socialnav_lib.plots import plot_tsne
 from socialnav_lib.records import EpisodeRecord
@@ -190,6 +191,12 @@ def test_embeddings_aligned_and_deterministic(tmp_path, graphs_path, dataset) ->
     loaded = emb.load_embeddings(tmp_path, 0, dataset.records)
     assert all(np.array_equal(a, b) for a, b in zip(zs, loaded, strict=True))
     assert emb.embed_dataset(tmp_path, dataset, "sha256:d", run=0) == (path, True)
+    save_gfae(emb.gfae_path(tmp_path, 0), model, model.cfg)  # the same model, saved again
+    assert emb.embed_dataset(tmp_path, dataset, "sha256:d", run=0) == (path, True)
+    with torch.no_grad():
+        next(model.parameters())[0] += 1e-3
+    save_gfae(emb.gfae_path(tmp_path, 0), model, model.cfg)  # another model
+    assert emb.embed_dataset(tmp_path, dataset, "sha256:d", run=0) == (path, False)
     assert emb.embed_dataset(tmp_path, dataset, "sha256:e", run=0) == (path, False)
     with pytest.raises(ValueError, match="lengths"):
         emb.load_embeddings(tmp_path, 0, dataset.records[1:] + dataset.records[:1])
