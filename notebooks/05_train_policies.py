@@ -64,9 +64,11 @@ results = training.run_training(jobs, workers=cfg.workers)
 seconds = time.perf_counter() - start
 
 # %%
-summary = training.training_summary(results, seconds)
+summary = training.training_summary(results, seconds, results_path)
 write_json(results_path, summary)
-print(f"{summary['jobs_trained']} jobs trained in {seconds / 60:.1f} min")
+print(
+    f"{summary['jobs_trained']} jobs trained in {seconds / 60:.1f} min (stage: {summary['seconds'] / 60:.1f} min)"
+)
 print(f"wrote {results_path.resolve()}")
 
 # %% [markdown]

@@ -96,12 +96,10 @@ for name in param_counts:
 
 # %%
 summary = summarise_runs(records, param_counts, latency_ms)
-summary["seconds"] = round(time.perf_counter() - start, 1)
-summary["rollout_seconds"] = {e["method"]: [] for e in evals}
-for e in evals:
-    summary["rollout_seconds"][e["method"]].append(e["seconds"])
+summary |= training.stage_seconds(results_path, evals, time.perf_counter() - start)
+summary["rollout_seconds"] = {m: [e["seconds"] for e in evals if e["method"] == m] for m in records}
 write_json(results_path, summary)
-print(f"wrote {results_path.resolve()} ({summary['seconds'] / 60:.1f} min)")
+print(f"wrote {results_path.resolve()} (stage: {summary['seconds'] / 60:.1f} min)")
 
 # %% [markdown]
 # ## Table I, our extra rows and metrics, and the per-scenario breakdown

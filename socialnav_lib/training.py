@@ -392,10 +392,29 @@ def load_trained(jobs: Sequence[TrainJob]) -> list[dict]:
     return [train_job(dataclasses.replace(j, force=False)) for j in jobs]  # reads, never trains
 
 
-def training_summary(results: Sequence[dict], seconds: float) -> dict:
-    """``training.json``: per method and run the training seconds (wall and process CPU), best
-    validation loss, parameter count and best step, plus the stage's wall time and how many jobs
-    were trained."""
+def stage_seconds(
+    path: str | Path, results: Sequence[dict], seconds: float
+) -> dict[str, float | list[str]]:
+    """``seconds`` (the stage's wall time), ``seconds_this_call`` and ``keys`` (the artefacts of
+    ``results``) for a results file. When every result came from the cache and the file at
+    ``path`` already names the same artefacts, its ``seconds`` (of the call that computed them)
+    is kept, so a resumed or repeated stage still reports what the computation took."""
+    keys = sorted(Path(r["artefact"]).name for r in results)
+    reported = this_call = round(float(seconds), 1)
+    try:
+        previous = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        previous = None
+    if all(r["cached"] for r in results) and isinstance(previous, dict):
+        if previous.get("keys") == keys and previous.get("seconds") is not None:
+            reported = previous["seconds"]
+    return {"seconds": reported, "seconds_this_call": this_call, "keys": keys}
+
+
+def training_summary(results: Sequence[dict], seconds: float, path: str | Path) -> dict:
+    """``training.json`` (to be written at ``path``): per method and run the training seconds
+    (wall and process CPU), best validation loss, parameter count and best step; the stage's
+    wall time (:func:`stage_seconds`) and how many jobs were trained."""
     fields = ("seconds", "cpu_seconds", "best_val_loss", "parameter_count", "best_step")
     methods: dict[str, dict[str, list]] = {}
     for r in sorted(results, key=lambda r: (r["method"], r["run"])):
@@ -404,11 +423,9 @@ def training_summary(results: Sequence[dict], seconds: float) -> dict:
             m[k].append(r.get(k))
     return {
         "methods": methods,
-        "seconds": round(float(seconds), 1),
         "jobs": len(results),
         "jobs_trained": sum(not r["cached"] for r in results),
-        "keys": sorted(Path(r["artefact"]).name for r in results),
-    }
+    } | stage_seconds(path, results, seconds)
 
 
 def training_table(summary: Mapping) -> str:

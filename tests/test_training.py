@@ -132,14 +132,19 @@ def test_training_jobs_are_cached_and_checkpoints_load_weights_only(trained):
             torch.testing.assert_close(v, state[k], rtol=0, atol=0)
 
 
-def test_training_summary_has_one_value_per_run(trained):
+def test_training_summary_has_one_value_per_run_and_keeps_the_computing_time(trained, tmp_path):
     _, results = trained
-    summary = training.training_summary(results, seconds=1.0)
-    assert set(summary["methods"]) == set(training.METHODS)
+    path = tmp_path / "training.json"
+    summary = training.training_summary(results, 100.0, path)
+    assert set(summary["methods"]) == set(training.METHODS) and summary["seconds"] == 100.0
     for m in summary["methods"].values():
         assert all(len(v) == 1 for v in m.values())
-    json.dumps(summary)  # JSON-able
     assert "| GE+CNMP |" in training.training_table(summary)
+    path.write_text(json.dumps(summary))  # JSON-able
+    cached = [r | {"cached": True} for r in results]
+    again = training.training_summary(cached, 2.0, path)
+    assert again["seconds"] == 100.0 and again["seconds_this_call"] == 2.0
+    assert training.training_summary(cached[1:], 2.0, path)["seconds"] == 2.0  # other artefacts
 
 
 def test_every_checkpoint_becomes_a_policy_and_evaluations_are_cached(project, trained):
