@@ -12,45 +12,12 @@ from PIL import Image
 
 from socialnav_lib import evaluation, metrics, plots, scenarios
 from socialnav_lib.records import load_records, save_records
-from socialnav_lib.rollout import Observation, ReferencePath
 from socialnav_lib.sim import WorldConfig
+from tests.stand_ins import StandStill, StraightLine
 
 WORLD = WorldConfig()
 TIME_LIMIT = 35.0  # s: a straight line at 0.8 m/s needs about 22 s
 CFG = evaluation.EvalConfig(per_sub_scenario=1, time_limit=TIME_LIMIT)
-
-
-class StraightLine:
-    """Plans a straight line from the robot to its goal at ``speed`` [m/s] (ignores people)."""
-
-    replan_period = 0.5
-
-    def __init__(self, speed: float = 0.8, name: str = "straight"):
-        self.speed, self.name = speed, name
-
-    def reset(self, configs, world):
-        pass
-
-    def plan(self, obs: Observation) -> ReferencePath:
-        start, goal = obs.robot_pose[:, :2], obs.goal  # (B, 2) each
-        dist = np.linalg.norm(goal - start, axis=1, keepdims=True)  # (B, 1)
-        s = np.linspace(0.0, 4.0, 9)  # 4 s horizon
-        frac = np.minimum(1.0, self.speed * s[None] / np.maximum(dist, 1e-9))  # (B, K)
-        xy = start[:, None] + frac[..., None] * (goal - start)[:, None]  # (B, K, 2)
-        return ReferencePath(t=obs.t + np.broadcast_to(s, frac.shape), xy=xy)
-
-
-class StandStill:
-    """Plans to stay where the robot is."""
-
-    name = "stand still"
-    replan_period = 1.0
-
-    def reset(self, configs, world):
-        pass
-
-    def plan(self, obs: Observation) -> ReferencePath:
-        return ReferencePath(t=np.full((len(obs.goal), 1), obs.t), xy=obs.robot_pose[:, None, :2])
 
 
 @pytest.fixture(scope="module")

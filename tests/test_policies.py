@@ -23,32 +23,15 @@ from socialnav_lib.policies import (
     CrowdEncoder,
     DiffusionPolicyWrapper,
 )
-from socialnav_lib.rollout import Observation, ReferencePath, observe, rollout
+from socialnav_lib.rollout import ReferencePath, observe, rollout
 from socialnav_lib.seeding import torch_generator
 from socialnav_lib.sim import Simulator, WorldConfig
 from socialnav_lib.training import demo_trajectories, raw_crowd_states
+from tests.stand_ins import StraightLine
 
 WORLD = WorldConfig()
 N_MAX = WORLD.n_max
 RAW_DIM = 2 * (N_MAX + 1)
-
-
-class StraightLine:
-    """A stand-in demonstrator: a straight line to the goal at 0.7 m/s (ignores people)."""
-
-    name = "straight"
-    replan_period = 0.5
-
-    def reset(self, configs, world):
-        pass
-
-    def plan(self, obs: Observation) -> ReferencePath:
-        start, goal = obs.robot_pose[:, :2], obs.goal
-        dist = np.linalg.norm(goal - start, axis=1, keepdims=True)
-        s = np.linspace(0.1, 4.0, 40)
-        frac = np.minimum(1.0, 0.7 * s[None] / np.maximum(dist, 1e-9))  # (B, K)
-        xy = start[:, None] + frac[..., None] * (goal - start)[:, None]
-        return ReferencePath(t=obs.t + np.broadcast_to(s, frac.shape), xy=xy)
 
 
 def mixed_configs():
@@ -181,7 +164,13 @@ def straight_records():
         for s, n in ((1, 4), (2, 6), (3, 7), (4, 5))
         for i in range(3)
     ]
-    return rollout(WORLD, configs, StraightLine(), time_limit=40.0, progress=False)
+    return rollout(
+        WORLD,
+        configs,
+        StraightLine(speed=0.7, times=np.linspace(0.1, 4.0, 40)),
+        time_limit=40.0,
+        progress=False,
+    )
 
 
 def test_every_episode_ends_in_exactly_one_of_success_or_timeout(straight_records):

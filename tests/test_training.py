@@ -21,10 +21,11 @@ from socialnav_lib.evaluation import EvalConfig
 from socialnav_lib.gfae import GFAE, GFAEConfig, load_gfae, save_gfae
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
 from socialnav_lib.learning import parameter_count
-from socialnav_lib.rollout import Observation, ReferencePath, rollout
+from socialnav_lib.rollout import rollout
 from socialnav_lib.scenarios import DEMO_SEED_BASE, config_seed, make_config
 from socialnav_lib.seeding import torch_generator
 from socialnav_lib.sim import WorldConfig
+from tests.stand_ins import StraightLine
 
 WORLD = WorldConfig()
 CNMP_CFG = CNMPConfig(hidden=16, iterations=60, eval_every=30, n_val_tasks=32)
@@ -32,24 +33,6 @@ BC_CFG = BCConfig(hidden=16, epochs=2)
 DIFF_CFG = DiffusionConfig(
     down_dims=(8, 16), step_embed_dim=8, epochs=1, lr_warmup_steps=2, n_val_windows=64
 )
-
-
-class StraightLine:
-    """Stand-in demonstrator: a straight line to the goal at 0.7 m/s."""
-
-    name = "straight"
-    replan_period = 0.5
-
-    def reset(self, configs, world):
-        pass
-
-    def plan(self, obs: Observation) -> ReferencePath:
-        start, goal = obs.robot_pose[:, :2], obs.goal
-        dist = np.linalg.norm(goal - start, axis=1, keepdims=True)
-        s = np.linspace(0.1, 4.0, 40)
-        frac = np.minimum(1.0, 0.7 * s[None] / np.maximum(dist, 1e-9))
-        xy = start[:, None] + frac[..., None] * (goal - start)[:, None]
-        return ReferencePath(t=obs.t + np.broadcast_to(s, frac.shape), xy=xy)
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +45,13 @@ def project(tmp_path_factory):
         for s, n in ((1, 4), (3, 7))
         for i in range(3)
     ]
-    records = rollout(WORLD, configs, StraightLine(), time_limit=20.0, progress=False)
+    records = rollout(
+        WORLD,
+        configs,
+        StraightLine(speed=0.7, times=np.linspace(0.1, 4.0, 40)),
+        time_limit=20.0,
+        progress=False,
+    )
     generator = {"world": {"n_max": WORLD.n_max}, "demos": "test"}
     dataset = Dataset(records, split_indices(records, (1, 1, 1)), generator)
     save_dataset(out / "data" / "demonstrations", dataset)
