@@ -89,9 +89,10 @@ from socialnav_lib.records import (
     save_records,
 )
 from socialnav_lib.report_tables import DATASETS as DATASET_NAMES
+from socialnav_lib.report_tables import table_iii_markdown
 from socialnav_lib.rollout import Policy, rollout
 from socialnav_lib.sim.world import WorldConfig
-from socialnav_lib.stats import bold_if_significant, format_table, load_paper_reference, summarise
+from socialnav_lib.stats import load_paper_reference
 from socialnav_lib.training import INFO_FILE, MODEL_FILE, PlanConfigs, cache_root, make_policy
 from socialnav_lib.training import METHODS as METHOD_SPECS
 from socialnav_lib.windows import (
@@ -823,20 +824,7 @@ def table_iii(results: Mapping) -> str:
         for m in t.rows
         if m in results["methods"]
     }
-    bold = set()
-    for c in t.columns:
-        table = {m: runs[m][c] for m in t.compared_rows if m in runs}
-        bold |= {(m, c) for m in bold_if_significant(table, t.higher_is_better[c])}
-    cells = {(m, c): summarise(runs[m][c]) for m in runs for c in t.columns}
-    return format_table(
-        t.rows,
-        t.columns,
-        cells,
-        bold,
-        t.digits,
-        row_label=t.row_label,
-        column_names=t.column_names,
-    )
+    return table_iii_markdown(runs, t)[0]
 
 
 def samples(outcome: DatasetOutcome, n: int, run: int = 0) -> tuple[list, dict]:

@@ -341,6 +341,21 @@ def real_world_runs(results: Mapping, dataset: str) -> dict[str, dict[str, np.nd
     }
 
 
+def table_iii_markdown(runs: Mapping, t: PaperTable) -> tuple[str, dict, set]:
+    """One dataset's Table III from per-run values ``runs[method][metric]``: the markdown
+    (bold only where the better of BC and GE+CNMP is significantly better, p < 0.05), the cells
+    and the bold set."""
+    bold = set()
+    for c in t.columns:
+        table = {m: runs[m][c] for m in t.compared_rows if m in runs and c in runs[m]}
+        bold |= {(m, c) for m in bold_if_significant(table, t.higher_is_better[c])}
+    cells = _cells(runs, t.rows, t.columns)
+    text = format_table(
+        t.rows, t.columns, cells, bold, t.digits, row_label=t.row_label, column_names=t.column_names
+    )
+    return text, cells, bold
+
+
 def table_iii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
     """Table III per dataset: bold only where the best is significantly better (p < 0.05), with
     the paper's SCAND numbers beside."""
@@ -358,23 +373,9 @@ def table_iii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
         if runs is None:
             out += [not_run(f"real_world_{key}.json", "real_world"), _paper_only(t)]
             continue
-        bold = set()
-        for c in t.columns:
-            table = {m: runs[m][c] for m in t.compared_rows if m in runs and c in runs[m]}
-            bold |= {(m, c) for m in bold_if_significant(table, t.higher_is_better[c])}
-        cells = _cells(runs, t.rows, t.columns)
         n = results[f"real_world_{key}.json"].get("n_test_windows", "?")
         out.append(f"{n} test windows per run.\n\n")
-        out.append(
-            format_table(
-                t.rows,
-                t.columns,
-                cells,
-                bold,
-                t.digits,
-                row_label=t.row_label,
-                column_names=t.column_names,
-            )
-        )
+        text, cells, bold = table_iii_markdown(runs, t)
+        out.append(text)
         out += [f"\nPaper (SCAND) vs ours ({title}):\n\n", side_by_side(t, cells, bold)]
     return "".join(out)
