@@ -74,20 +74,29 @@ def _better(a: float, b: float, higher_is_better: bool) -> bool:
     return a > b if higher_is_better else a < b
 
 
+def _best_by_mean(table: Mapping, higher_is_better: bool) -> tuple[Hashable | None, list]:
+    """The method with the best finite mean (the first of equals), and the methods with finite
+    means; (None, []) when there is none."""
+    means = {m: float(np.mean(v)) for m, v in table.items()}
+    valid = [m for m in table if np.isfinite(means[m])]
+    if not valid:
+        return None, []
+    best = valid[0]
+    for m in valid[1:]:
+        if _better(means[m], means[best], higher_is_better):
+            best = m
+    return best, valid
+
+
 def bold_set(
     table: Mapping[Hashable, Sequence[float]], higher_is_better: bool, alpha: float = 0.05
 ) -> set:
     """Methods bold in Tables I and II: the best by mean and every method whose paired t-test
     against it has p > ``alpha``. Identical runs, or an undefined test (nan p, e.g. a single
     run), count as not different (bold). A method with a nan mean is never bold."""
-    means = {m: float(np.mean(v)) for m, v in table.items()}
-    valid = [m for m in table if np.isfinite(means[m])]
-    if not valid:
+    best, valid = _best_by_mean(table, higher_is_better)
+    if best is None:
         return set()
-    best = valid[0]
-    for m in valid[1:]:
-        if _better(means[m], means[best], higher_is_better):
-            best = m
     bold = {best}
     for m in valid:
         if m != best:
@@ -110,14 +119,9 @@ def bold_if_significant(
 ) -> set:
     """Table III's rule: {best} if the best by mean is significantly better than every other
     method (:func:`significantly_better`), else the empty set."""
-    means = {m: float(np.mean(v)) for m, v in table.items()}
-    valid = [m for m in table if np.isfinite(means[m])]
-    if not valid:
+    best, _ = _best_by_mean(table, higher_is_better)
+    if best is None:
         return set()
-    best = valid[0]
-    for m in valid[1:]:
-        if _better(means[m], means[best], higher_is_better):
-            best = m
     others = [m for m in table if m != best]
     ok = all(significantly_better(table[best], table[m], higher_is_better, alpha) for m in others)
     return {best} if ok else set()
