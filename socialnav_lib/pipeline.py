@@ -140,9 +140,10 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
     return timings
 
 
-TIMING_KEYS = ("seconds", "latency_ms", "cached")
-"""Results keys that measure the machine, not the method (ignored by :func:`compare_results`):
-any key equal to or ending in one of these."""
+TIMING_KEYS = ("seconds", "seconds_this_call", "latency_ms", "cached", "keys", "provenance")
+"""Results keys that describe the machine or the artefact cache, not the method (wall times,
+cache keys, which depend on the output folder): ignored by :func:`compare_results`, any key
+equal to or ending in one of these."""
 
 
 def _strip_timing(obj):
