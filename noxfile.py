@@ -1,10 +1,12 @@
-"""Sessions: install, test, lint, smoke run, full replication, benchmarks and report.
+"""Sessions: install, test, lint, smoke run (and its reproducibility check), full replication,
+benchmarks and report.
 
 Quickstart (README): ``pip install nox && nox -s replicate`` and ``pip install nox && nox -s tests``.
 """
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import nox
@@ -51,22 +53,32 @@ def lint(session: nox.Session) -> None:
     session.run("ruff", "format", "--check", *paths)
 
 
+def run_smoke(session: nox.Session, out: Path, *args: str) -> None:
+    """The whole pipeline at toy size into ``out`` (created empty)."""
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    pipeline = ["python", "-m", "socialnav_lib.pipeline", "--profile", "smoke"]
+    session.run(*pipeline, "--out-dir", str(out), *args)
+
+
 @nox.session(python=PYTHON, default=False)
 def smoke(session: nox.Session) -> None:
     """Run the whole pipeline at toy size into a temporary folder."""
     install(session)
     fetch_real_world(session)
-    out = session.create_tmp()
-    session.run(
-        "python",
-        "-m",
-        "socialnav_lib.pipeline",
-        "--profile",
-        "smoke",
-        "--out-dir",
-        out,
-        *session.posargs,
-    )
+    run_smoke(session, Path(session.create_tmp()) / "smoke", *session.posargs)
+
+
+@nox.session(python=PYTHON, default=False)
+def reproduce(session: nox.Session) -> None:
+    """Run the smoke pipeline twice from nothing with the same seed and fail unless the two
+    runs' results files are identical (wall times and cache keys left out)."""
+    install(session)
+    fetch_real_world(session)
+    tmp = Path(session.create_tmp())
+    run_smoke(session, tmp / "run_a", *session.posargs)
+    run_smoke(session, tmp / "run_b", *session.posargs, "--compare", str(tmp / "run_a"))
 
 
 @nox.session(python=PYTHON, default=False)
