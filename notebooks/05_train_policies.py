@@ -40,6 +40,7 @@ from pathlib import Path
 from socialnav_lib import training
 from socialnav_lib.dataset import write_json
 from socialnav_lib.profiles import get_profile
+from socialnav_lib.report_tables import training_table
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (model sizes, runs, workers)
@@ -78,4 +79,4 @@ print(f"wrote {results_path.resolve()}")
 # MSE of standardised displacements (BC), denoising MSE (Diffusion Policy).
 
 # %%
-print(training.training_table(summary))
+print(training_table(summary))

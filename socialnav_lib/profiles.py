@@ -46,22 +46,24 @@ class Profile:
     """States in the t-SNE figure and its clustering numbers (``embeddings.TSNEConfig``)."""
     cnmp: CNMPConfig = field(
         default_factory=lambda: CNMPConfig(
-            hidden=128, n_targets=10, iterations=3500, eval_every=250, n_val_tasks=256
+            hidden=128, n_targets=10, iterations=5000, eval_every=250, n_val_tasks=256
         )
     )
     """GE+CNMP and its ablations: 5-layer MLPs as the paper, width 128 (paper: about 800K
-    parameters, width 256), 10 targets per sample and 3500 iterations, so that the 30 trainings
-    of stage ``train_policies`` fit 20 min on 2 cores."""
+    parameters, width 256), 10 targets per sample and 5000 iterations (at 3500 the best
+    validation step was often the last)."""
     bc: BCConfig = field(default_factory=lambda: BCConfig(hidden=128, epochs=30))
     """BC and GE+BC: 5-layer MLP of width 128, 30 epochs."""
     diffusion: DiffusionConfig = field(
         default_factory=lambda: DiffusionConfig(
-            down_dims=(32, 64), step_embed_dim=32, epochs=5, lr=1e-3, lr_warmup_steps=50
+            down_dims=(32, 64), step_embed_dim=32, epochs=20, lr=1e-3, lr_warmup_steps=50
         )
     )
     """Diffusion Policy: Chi et al.'s U-Net with FiLM at a CPU size (two levels of 32, 64
-    channels; Chi et al.: (256, 512, 1024)), 5 epochs (about 600 steps) at a larger learning
-    rate (1e-3, warm-up 50 steps; Chi et al.: 1e-4 over hundreds of epochs)."""
+    channels; Chi et al.: (256, 512, 1024)), 20 epochs (about 2300 steps; at 5 epochs the
+    validation loss was still falling) at a larger learning rate (1e-3, warm-up 50 steps;
+    Chi et al.: 1e-4 over hundreds of epochs). The 30 trainings of stage ``train_policies``
+    take about 20 min on 2 idle cores."""
     eval: EvalConfig = field(default_factory=EvalConfig)
     """Simulation protocol of Table I: 10 fresh configurations per sub-scenario, 60 s limit."""
     real_world: RealWorldConfig = field(default_factory=RealWorldConfig)

@@ -30,6 +30,7 @@ from socialnav_lib.report_tables import (
     table_i_section,
     table_ii_section,
     table_iii_section,
+    training_section,
     tsne_section,
 )
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
@@ -199,6 +200,7 @@ def build_report(out_dir: str | Path, reference: str | Path = PAPER_REFERENCE) -
         table_ii_section(results, paper),
         tsne_section(results),
         table_iii_section(results, paper),
+        training_section(results),
         claims_section(evaluate_claims(results, paper)),
         _figures(out_dir),
         _deviations(results),

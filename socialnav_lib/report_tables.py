@@ -281,6 +281,44 @@ def ablation_runs(results: Mapping) -> dict[tuple[str, str], np.ndarray] | None:
     return out
 
 
+def training_table(summary: Mapping) -> str:
+    """Markdown table of :func:`training_summary`: parameters, mean seconds and validation
+    loss, the mean best step against the steps trained, and how many runs kept their last
+    check (a sign that longer training would still lower the validation loss)."""
+    lines = [
+        "| Method | Parameters | Train time per run (s) | Best validation loss (mean over runs)"
+        " | Best step / steps (mean) | Runs best at the last check |",
+        "|:---|---:|---:|---:|---:|---:|",
+    ]
+    for name, m in summary["methods"].items():
+        loss = np.mean([np.nan if v is None else v for v in m["best_val_loss"]])
+        steps = m.get("steps") or [None] * len(m["best_step"])
+        if any(s is None for s in steps):
+            best, last = f"{np.mean(m['best_step']):.0f} / —", "—"
+        else:
+            best = f"{np.mean(m['best_step']):.0f} / {np.mean(steps):.0f}"
+            at_last = sum(b == s for b, s in zip(m["best_step"], steps, strict=True))
+            last = f"{at_last} of {len(steps)}"
+        lines.append(
+            f"| {name} | {int(m['parameter_count'][0]):,} | {np.mean(m['seconds']):.1f}"
+            f" | {loss:.4f} | {best} | {last} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def training_section(results: Mapping) -> str:
+    """How the policies of Table I were trained (``training.json``): :func:`training_table`."""
+    head = "## Training of the Table I policies\n\n"
+    if "training.json" not in results:
+        return head + not_run("training.json", "train_policies")
+    intro = (
+        "Per method, over its runs: the model selected is the one of lowest validation loss"
+        " (checked every epoch, or every `eval_every` CNMP iterations); where it is the last"
+        " check, longer training would likely still have helped.\n\n"
+    )
+    return head + intro + training_table(results["training.json"])
+
+
 def table_ii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
     """Table II: the GFAE ablation, bold over the 9 cells (best and p > 0.05), side by side."""
     t = paper["table_II"]

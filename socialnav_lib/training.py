@@ -413,33 +413,21 @@ def stage_seconds(
 
 def training_summary(results: Sequence[dict], seconds: float, path: str | Path) -> dict:
     """``training.json`` (to be written at ``path``): per method and run the training seconds
-    (wall and process CPU), best validation loss, parameter count and best step; the stage's
-    wall time (:func:`stage_seconds`) and how many jobs were trained."""
+    (wall and process CPU), best validation loss, parameter count, best step and the number of
+    optimiser steps; the stage's wall time (:func:`stage_seconds`) and how many jobs were
+    trained."""
     fields = ("seconds", "cpu_seconds", "best_val_loss", "parameter_count", "best_step")
     methods: dict[str, dict[str, list]] = {}
     for r in sorted(results, key=lambda r: (r["method"], r["run"])):
-        m = methods.setdefault(r["method"], {k: [] for k in fields})
+        m = methods.setdefault(r["method"], {k: [] for k in (*fields, "steps")})
         for k in fields:
             m[k].append(r.get(k))
+        m["steps"].append(r["history"]["step"][-1] if r.get("history") else None)
     return {
         "methods": methods,
         "jobs": len(results),
         "jobs_trained": sum(not r["cached"] for r in results),
     } | stage_seconds(path, results, seconds)
-
-
-def training_table(summary: Mapping) -> str:
-    """Markdown table of :func:`training_summary`: mean seconds, validation loss, parameters."""
-    lines = [
-        "| Method | Parameters | Train time per run (s) | Best validation loss (mean over runs) |",
-        "|:---|---:|---:|---:|",
-    ]
-    for name, m in summary["methods"].items():
-        loss = np.mean([np.nan if v is None else v for v in m["best_val_loss"]])
-        lines.append(
-            f"| {name} | {int(m['parameter_count'][0]):,} | {np.mean(m['seconds']):.1f} | {loss:.4f} |"
-        )
-    return "\n".join(lines) + "\n"
 
 
 # --- checkpoints -> policies -------------------------------------------------------------------

@@ -235,3 +235,23 @@ def test_check_mode_and_determinism(tmp_path, capsys):
     assert report.main(["--out-dir", str(tmp_path), "--check"]) == 1
     assert "1 line(s) -, 1 line(s) +" in capsys.readouterr().out
     assert path.read_text() != text  # --check wrote nothing
+
+
+def test_training_section_shows_convergence_and_old_files_without_steps(tmp_path):
+    m = {"seconds": [10.0, 12.0], "best_val_loss": [0.5, 0.7], "parameter_count": [100, 100]}
+    results = full_results() | {
+        "training.json": {
+            "methods": {
+                "BC": m | {"best_step": [40, 100], "steps": [100, 100]},
+                "GE+CNMP": m | {"best_step": [30, 50]},  # written before "steps" existed
+            }
+        }
+    }
+    write(tmp_path, results)
+    text = build_report(tmp_path)
+    assert "| BC | 100 | 11.0 | 0.6000 | 70 / 100 | 1 of 2 |" in text
+    assert "| GE+CNMP | 100 | 11.0 | 0.6000 | 40 / — | — |" in text
+    write(tmp_path / "none", full_results())
+    assert "`data/results/training.json` is missing (stage `train_policies`)" in build_report(
+        tmp_path / "none"
+    )

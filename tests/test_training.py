@@ -21,6 +21,7 @@ from socialnav_lib.evaluation import EvalConfig
 from socialnav_lib.gfae import GFAE, GFAEConfig, load_gfae, save_gfae
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
 from socialnav_lib.learning import parameter_count
+from socialnav_lib.report_tables import training_table
 from socialnav_lib.rollout import rollout
 from socialnav_lib.scenarios import DEMO_SEED_BASE, config_seed, make_config
 from socialnav_lib.seeding import torch_generator
@@ -128,7 +129,14 @@ def test_training_summary_has_one_value_per_run_and_keeps_the_computing_time(tra
     assert set(summary["methods"]) == set(training.METHODS) and summary["seconds"] == 100.0
     for m in summary["methods"].values():
         assert all(len(v) == 1 for v in m.values())
-    assert "| GE+CNMP |" in training.training_table(summary)
+    by_method = {r["method"]: r for r in results}
+    for name, m in summary["methods"].items():
+        assert m["steps"] == [by_method[name]["history"]["step"][-1]]
+        assert 0 < m["best_step"][0] <= m["steps"][0]
+    table = training_table(summary)
+    cnmp = summary["methods"]["GE+CNMP"]
+    last = int(cnmp["best_step"][0] == cnmp["steps"][0])
+    assert f"| {cnmp['best_step'][0]} / {cnmp['steps'][0]} | {last} of 1 |" in table
     path.write_text(json.dumps(summary))  # JSON-able
     cached = [r | {"cached": True} for r in results]
     again = training.training_summary(cached, 2.0, path)
