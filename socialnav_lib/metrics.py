@@ -18,7 +18,8 @@ The episode ends at the first step where the robot is within ``goal_tolerance`` 
 ``t <= time_limit``), or at the last step with ``t <= time_limit``; steps after that end (present
 only if a record was not trimmed by the rollout) are ignored by every metric.
 
-Extras beyond the paper: path length and time in the personal zone.
+Extras beyond the paper: path length, time in the personal zone, and (for failure analysis)
+the closest approach to the goal.
 """
 
 from __future__ import annotations
@@ -127,6 +128,12 @@ def path_length(rec: EpisodeRecord) -> float:
     """Length of the robot's polyline path [m] until the episode's end (extra, not in the paper)."""
     xy = rec.robot_pose[: _end(rec), :2]
     return float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=-1)))
+
+
+def closest_goal_approach(rec: EpisodeRecord) -> float:
+    """Smallest distance of the robot's centre to its goal until the episode's end [m] (extra:
+    how far a failed episode missed the goal by)."""
+    return float(np.min(_goal_distance(rec)[: _end(rec)]))
 
 
 def _time_inside(d: np.ndarray, present: np.ndarray, t: np.ndarray, threshold: float) -> float:

@@ -259,7 +259,35 @@ def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_par
     if sim.get("per_scenario"):
         out.append("\n### Per scenario (mean over runs)\n\n")
         out.append(_per_scenario(sim, results.get("demonstrations_quality.json"), t))
+    if sim.get("failures"):
+        out.append("\n### How the episodes failed (not in the paper)\n\n")
+        out.append(_failures(sim["failures"]))
     return "".join(out)
+
+
+def _failures(failures: Mapping[str, Mapping]) -> str:
+    """Table of ``evaluation.failure_analysis`` per method (over all runs' episodes)."""
+    scenarios = sorted({s for f in failures.values() for s in f["per_scenario"]}, key=int)
+    lines = [
+        "Unsuccessful episodes over all runs: how many, in which scenario, the median of their"
+        " closest approach to the goal, and the near misses (closest approach below 2 m: the"
+        " robot came near the goal but never within the 0.75 m success radius).\n",
+        "| Method | Failures | "
+        + " | ".join(f"Scenario {s}" for s in scenarios)
+        + " | Closest approach to the goal (median, m) | Near misses |",
+        "|:---|---:|" + "---:|" * len(scenarios) + "---:|---:|",
+    ]
+    for name in ordered(failures):
+        f = failures[name]
+        closest = f["closest_goal_approach_median"]
+        cells = [
+            f"{f['n_failures']} of {f['n_episodes']}",
+            *(str(f["per_scenario"].get(s, 0)) for s in scenarios),
+            "—" if closest is None else f"{closest:.2f}",
+            str(f["near_misses"]),
+        ]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 # --- Table II --------------------------------------------------------------------------------

@@ -118,6 +118,7 @@ def test_summarise_runs_gives_the_sim_eval_structure(configs, straight, still):
         "param_counts",
         "latency_ms",
         "per_scenario",
+        "failures",
         "n_runs",
         "episodes_per_run",
     }
@@ -134,6 +135,15 @@ def test_summarise_runs_gives_the_sim_eval_structure(configs, straight, still):
     runs = [evaluation.per_scenario_metrics(r)[3]["izic"] for r in (straight, slow)]
     assert per["3"]["izic"] == pytest.approx(np.mean(runs))
     assert out["latency_ms"] == {"straight": 0.1, "stand still": 0.01}
+    still_fails = out["failures"]["stand still"]  # never moves: every episode fails, far away
+    assert still_fails["n_failures"] == still_fails["n_episodes"] == 32
+    assert still_fails["per_scenario"] == {"1": 8, "2": 8, "3": 8, "4": 8}
+    assert still_fails["near_misses"] == 0
+    assert still_fails["closest_goal_approach_median"] == pytest.approx(
+        np.median([metrics.closest_goal_approach(r) for r in still])
+    )
+    n_failed = sum(not metrics.success(r) for r in straight + slow)
+    assert out["failures"]["straight"]["n_failures"] == n_failed
     with pytest.raises(ValueError, match="stand still"):  # unpaired episodes
         evaluation.summarise_runs({"straight": [straight], "stand still": [still[::-1]]}, {}, {})
 

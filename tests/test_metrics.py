@@ -177,3 +177,12 @@ def test_aggregate_means_success_percent_and_nav_time_over_successes():
     assert list(by) == [1] and by[1]["success"] == agg["success"]
     with pytest.raises(ValueError, match="empty"):
         metrics.aggregate([])
+
+
+def test_closest_goal_approach_stops_at_the_episode_end():
+    robot = np.array([[0.0, 1.0], [3.0, 1.0], [5.0, 0.5], [8.0, 0.0]])  # goal (5, 0)
+    peds = np.full((4, 1, 2), 50.0)
+    rec = make_record(robot, peds, goal=(5.0, 0.0))
+    assert metrics.closest_goal_approach(rec) == pytest.approx(0.5)  # arrives at step 2
+    late = make_record(robot, peds, goal=(8.0, 0.0), thresholds=Thresholds(time_limit=0.25))
+    assert metrics.closest_goal_approach(late) == pytest.approx(math.hypot(3.0, 0.5))

@@ -255,3 +255,19 @@ def test_training_section_shows_convergence_and_old_files_without_steps(tmp_path
     assert "`data/results/training.json` is missing (stage `train_policies`)" in build_report(
         tmp_path / "none"
     )
+
+
+def test_failure_table_lists_every_method_and_scenario(tmp_path):
+    results = full_results()
+    f = {"n_episodes": 800, "per_scenario": {"1": 3, "4": 40}, "near_misses": 41}
+    results["sim_eval.json"]["failures"] = {
+        "GE+CNMP": f | {"n_failures": 43, "closest_goal_approach_median": 1.234},
+        "BC": {"n_episodes": 800, "n_failures": 0, "per_scenario": {"1": 0, "4": 0},
+               "near_misses": 0, "closest_goal_approach_median": None},
+    }  # fmt: skip
+    write(tmp_path, results)
+    text = build_report(tmp_path)
+    assert "| Method | Failures | Scenario 1 | Scenario 4 |" in text
+    assert "| BC | 0 of 800 | 0 | 0 | — | 0 |" in text
+    assert "| GE+CNMP | 43 of 800 | 3 | 40 | 1.23 | 41 |" in text
+    assert text.index("| BC | 0 of 800") < text.index("| GE+CNMP | 43 of 800")  # paper's order
