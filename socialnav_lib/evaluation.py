@@ -220,15 +220,11 @@ def _check_paired(records_by_method_run: Mapping[str, Sequence[Sequence[EpisodeR
     return len(runs0), len(keys0)
 
 
-NEAR_MISS = 2.0
-"""A failed episode whose closest approach to the goal is below this [m] is a near miss."""
-
-
 def failure_analysis(runs: Sequence[Sequence[EpisodeRecord]]) -> dict:
     """How one method's unsuccessful episodes (over all its runs) failed: how many
     (``n_failures`` of ``n_episodes``), per scenario, the median closest approach to the goal
     (``metrics.closest_goal_approach``; None without failures) and how many were near misses
-    (closest approach below :data:`NEAR_MISS`)."""
+    (closest approach below ``metrics.NEAR_MISS``)."""
     failed = [r for records in runs for r in records if not metrics.success(r)]
     closest = [metrics.closest_goal_approach(r) for r in failed]
     scenarios = sorted({int(r.scenario) for records in runs for r in records})
@@ -237,7 +233,7 @@ def failure_analysis(runs: Sequence[Sequence[EpisodeRecord]]) -> dict:
         "n_failures": len(failed),
         "per_scenario": {str(s): sum(int(r.scenario) == s for r in failed) for s in scenarios},
         "closest_goal_approach_median": _json_float(np.median(closest)) if closest else None,
-        "near_misses": sum(c < NEAR_MISS for c in closest),
+        "near_misses": sum(c < metrics.NEAR_MISS for c in closest),
     }
 
 
@@ -250,7 +246,8 @@ def summarise_runs(
 
     Returns ``{"methods": {name: {metric: [value per run]}}, "param_counts": {name: int},
     "latency_ms": {name: float}, "per_scenario": {name: {"1": {metric: mean over runs}}},
-    "failures": {name: failure_analysis(runs)}, "n_runs": int, "episodes_per_run": int}``, JSON-serialisable (nan and inf -> None). Metric
+    "failures": {name: failure_analysis(runs)}, "n_runs": int, "episodes_per_run": int}``,
+    JSON-serialisable (nan and inf -> None). Metric
     values are :func:`run_metrics` over ``metrics.METRIC_KEYS`` (``n_episodes`` goes into
     ``episodes_per_run``); a per-scenario mean over runs skips nan runs (e.g. the navigation
     time of a run without a success in that scenario). Every run of every method must hold the

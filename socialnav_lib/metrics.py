@@ -130,6 +130,10 @@ def path_length(rec: EpisodeRecord) -> float:
     return float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=-1)))
 
 
+NEAR_MISS = 2.0
+"""A failed episode whose :func:`closest_goal_approach` is below this [m] is a near miss."""
+
+
 def closest_goal_approach(rec: EpisodeRecord) -> float:
     """Smallest distance of the robot's centre to its goal until the episode's end [m] (extra:
     how far a failed episode missed the goal by)."""

@@ -14,6 +14,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from socialnav_lib.metrics import NEAR_MISS
+from socialnav_lib.records import Thresholds
 from socialnav_lib.stats import (
     PaperTable,
     bold_if_significant,
@@ -23,6 +25,8 @@ from socialnav_lib.stats import (
     summarise,
 )
 
+GOAL_TOLERANCE = Thresholds().goal_tolerance
+"""Success radius [m] named in the failure table (the records' default threshold)."""
 MAIN_METHODS = ("BC", "Diffusion Policy", "GE+BC", "GE+CNMP")
 """Table I's methods, in the paper's order; only these take part in the bolding."""
 EXTRA_METHODS = ("GE+CNMP (lambda=0)", "CNMP (raw states)")
@@ -270,8 +274,9 @@ def _failures(failures: Mapping[str, Mapping]) -> str:
     scenarios = sorted({s for f in failures.values() for s in f["per_scenario"]}, key=int)
     lines = [
         "Unsuccessful episodes over all runs: how many, in which scenario, the median of their"
-        " closest approach to the goal, and the near misses (closest approach below 2 m: the"
-        " robot came near the goal but never within the 0.75 m success radius).\n",
+        f" closest approach to the goal, and the near misses (closest approach below {NEAR_MISS:g}"
+        f" m: the robot came near the goal but never within the {GOAL_TOLERANCE:g} m success"
+        " radius).\n",
         "| Method | Failures | "
         + " | ".join(f"Scenario {s}" for s in scenarios)
         + " | Closest approach to the goal (median, m) | Near misses |",
@@ -310,7 +315,7 @@ def ablation_runs(results: Mapping) -> dict[tuple[str, str], np.ndarray] | None:
 
 
 def training_table(summary: Mapping) -> str:
-    """Markdown table of :func:`training_summary`: parameters, mean seconds and validation
+    """Markdown table of ``training.training_summary``: parameters, mean seconds and validation
     loss, the mean best step against the steps trained, and how many runs kept their last
     check (a sign that longer training would still lower the validation loss)."""
     lines = [
