@@ -26,18 +26,21 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from socialnav_lib import __version__
 from socialnav_lib.artefacts import canonical
 from socialnav_lib.demonstrator import Demonstrator, DemonstratorConfig
 from socialnav_lib.metrics import aggregate, aggregate_by
 from socialnav_lib.records import EpisodeRecord, load_records, save_records
-from socialnav_lib.rollout import rollout
+from socialnav_lib.rollout import Ending, rollout
 from socialnav_lib.scenarios import DEMO_SEED_BASE, SUB_SCENARIOS, config_seed, make_config
 from socialnav_lib.sim import WorldConfig
 from socialnav_lib.stats import format_table
 
-SCHEMA_VERSION = 1
-"""Version of the on-disk layout; bump it when the manifest or the records change meaning."""
+SCHEMA_VERSION = 2
+"""Version of the on-disk layout; bump it when the manifest or the records change meaning
+(2: a demonstration ends standing on its goal and is recorded on for ``hold_time``)."""
 RECORDS_FILE = "records.npz"
 """File of the episode records inside a dataset directory."""
 MANIFEST_FILE = "manifest.json"
@@ -60,12 +63,26 @@ class DemoConfig:
     """Seed range of the demonstration configurations (``scenarios.config_seed``)."""
     time_limit: float = 60.0
     """Episode time limit [s] (DESIGN.md 6)."""
+    stop_radius: float = 0.1
+    """A demonstration arrives when the robot stands (v = omega = 0) within this distance of
+    its goal [m], as a teleoperator stops on the goal (the success radius of 0.75 m scores
+    episodes; it is never the end of a recording)."""
+    hold_time: float = 10.0
+    """Seconds recorded after the arrival with the robot standing on its goal [s]: the longest
+    hold the validation study compares (``validation.HOLD_TIMES``); a method trained with a
+    shorter hold sees each demonstration cut (:meth:`Dataset.with_hold`)."""
     batch_size: int = 160
     """Environments per batched rollout (all at once by default; results do not depend on it)."""
     demonstrator: DemonstratorConfig = field(default_factory=DemonstratorConfig)
     """The planner's constants."""
     sub_scenarios: tuple[tuple[int, int], ...] = tuple(SUB_SCENARIOS)
     """(scenario, N) pairs to collect (all 16 of the paper; a subset for tests)."""
+
+    @property
+    def ending(self) -> Ending:
+        """How a demonstration's rollout ends: standing within ``stop_radius`` of the goal,
+        then ``hold_time`` seconds more."""
+        return Ending(radius=self.stop_radius, at_rest=True, hold=self.hold_time)
 
     def __post_init__(self) -> None:
         if self.per_sub_scenario < 1:
@@ -79,6 +96,11 @@ class DemoConfig:
             )
         if self.batch_size < 1 or self.time_limit <= 0:
             raise ValueError("DemoConfig.batch_size / time_limit: expected positive values")
+        if not self.stop_radius > 0 or not self.hold_time >= 0:
+            raise ValueError(
+                f"DemoConfig.stop_radius / hold_time: expected > 0 m and >= 0 s, got "
+                f"{self.stop_radius} and {self.hold_time}"
+            )
         object.__setattr__(self, "sub_scenarios", tuple(tuple(p) for p in self.sub_scenarios))
         unknown = [p for p in self.sub_scenarios if p not in SUB_SCENARIOS]
         if unknown or not self.sub_scenarios:
@@ -133,6 +155,34 @@ class Dataset:
         """Test demonstrations."""
         return [self.records[i] for i in self.split["test"]]
 
+    @property
+    def ending(self) -> Ending:
+        """The :class:`~socialnav_lib.rollout.Ending` the demonstrations were recorded with
+        (from the generator's ``demos.stop_radius`` and ``demos.hold_time``)."""
+        demos = self.generator.get("demos")
+        if not isinstance(demos, dict) or not {"stop_radius", "hold_time"} <= set(demos):
+            raise ValueError(
+                "Dataset.generator: field 'demos' lacks 'stop_radius' / 'hold_time' (a dataset "
+                "of schema 1, recorded to the success circle; recollect it)"
+            )
+        return Ending(radius=demos["stop_radius"], at_rest=True, hold=demos["hold_time"])
+
+    def with_hold(self, hold: float) -> list[EpisodeRecord]:
+        """Every demonstration cut ``hold`` seconds after its arrival (the robot standing on its
+        goal; ``hold`` at most the recorded ``hold_time``), aligned with ``records``. A record
+        that never arrived is kept whole."""
+        ending = self.ending
+        if not 0 <= hold <= ending.hold + 1e-9:
+            raise ValueError(
+                f"hold: expected 0 .. {ending.hold} s (the recorded hold time), got {hold}"
+            )
+        out = []
+        for rec in self.records:
+            i = ending.arrival_index(rec)
+            steps = round(hold / float(np.diff(rec.t[:2])[0])) if len(rec.t) > 1 else 0
+            out.append(rec if i is None else rec.head(i + steps + 1))
+        return out
+
 
 def _sub(rec: EpisodeRecord) -> tuple[int, int]:
     return (int(rec.scenario), int(rec.n_peds))
@@ -177,6 +227,7 @@ def collect_demonstrations(cfg: DemoConfig, world: WorldConfig, progress: bool =
             time_limit=cfg.time_limit,
             progress=progress,
             desc=f"demonstrations {k + 1}/{len(batches)}",
+            ending=cfg.ending,
         )
     seconds = round(time.perf_counter() - start, 1)
     split = split_indices(records, cfg.split)

@@ -19,8 +19,11 @@ with d_k = |p - p_k| - r_ped (the metrics' distance), c the style's comfort dist
 a group's centre and radius, and J_togo the social cost of driving on straight to the goal after
 the horizon past the people who hold their place (it makes the planner commit to a detour round
 a group early instead of creeping up to it). Costs stop once a candidate is within the goal
-tolerance (the episode ends there). The best candidate's reference path is returned; the rollout
-drives the robot with the same controller. Deviation from the paper: a planner with foresight of
+tolerance. The best candidate's reference path is returned; the rollout drives the robot with
+the same controller. Within ``final_approach`` (the success radius) of its goal the operator
+drives straight onto the goal and stops there: the reference is the goal itself (a
+demonstration is recorded on until the robot stands on its goal, then for a hold time:
+``rollout.Ending``). Deviation from the paper: a planner with foresight of
 the true pedestrian model replaces the human; each demonstration draws an operator *style*
 (preferred speed, comfort distance, passing side) from its seed so that demonstrations differ.
 For speed the candidates are rolled out with a coarser planning step (``plan_dt`` = 0.2 s, one
@@ -108,6 +111,10 @@ class DemonstratorConfig:
     """Time the cost-to-go looks beyond the horizon [s]."""
     togo_dt: float = 0.5
     """Time step of the cost-to-go samples [s]."""
+    final_approach: float = 0.75
+    """Within this distance of its goal the operator drives straight onto it: the reference is
+    the goal itself, and the shared controller brings the robot to a stop there [m] (the
+    success radius; a demonstration ends on the goal, not on the success circle)."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -333,13 +340,18 @@ class Demonstrator:
         return cost + cfg.w_side * _relu(-self._side[idx, None] * L)
 
     def plan(self, obs) -> ReferencePath:
-        """The best candidate's reference path for every active environment (others: hold)."""
+        """The best candidate's reference path for every active environment that is not yet
+        within ``final_approach`` of its goal; the goal itself for those that are (others:
+        hold in place)."""
         state = obs.state
         B = state.n_envs
         tau = self._tau
         ref_t = np.broadcast_to(state.t + tau, (B, len(tau))).copy()
         ref_xy = np.repeat(state.robot_pose[:, None, :2], len(tau), axis=1)  # hold in place
-        idx = np.flatnonzero(obs.active)
+        to_goal = np.linalg.norm(state.robot_pose[:, :2] - self._goal, axis=1)  # (B,)
+        final = obs.active & (to_goal < self.cfg.final_approach)
+        ref_xy[final] = self._goal[final, None]  # drive straight onto the goal and stop
+        idx = np.flatnonzero(obs.active & ~final)
         if len(idx):
             rel = state.robot_pose[idx, :2] - self._origin[idx]
             s0 = np.einsum("bc,bc->b", rel, self._u[idx])  # (A,) along the route

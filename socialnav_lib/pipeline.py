@@ -40,9 +40,10 @@ STAGES = (
     Stage("demonstrations", "02_demonstrations.py"),
     Stage("gfae_ablation", "03_gfae_ablation.py"),
     Stage("embeddings_tsne", "04_embeddings_tsne.py"),
-    Stage("train_policies", "05_train_policies.py"),
-    Stage("simulation_eval", "06_simulation_eval.py"),
-    Stage("real_world", "07_real_world.py"),
+    Stage("choose_settings", "05_choose_settings.py"),
+    Stage("train_policies", "06_train_policies.py"),
+    Stage("simulation_eval", "07_simulation_eval.py"),
+    Stage("real_world", "08_real_world.py"),
 )
 """Stages in pipeline order; names are the keys of ``timings_<profile>.json``."""
 

@@ -444,7 +444,7 @@ def plot_tsne(
     return save_figure(fig, path)
 
 
-# --- Real-world samples (paper Fig. 6; notebooks/07_real_world.py) --------------------------
+# --- Real-world samples (paper Fig. 6; notebooks/08_real_world.py) --------------------------
 
 
 def _time_coloured_path(ax, t: np.ndarray, xy: np.ndarray, cmap: str, t_max: float, lw: float):

@@ -14,12 +14,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from socialnav_lib.bc import BCConfig
+from socialnav_lib.choices import ChoiceStudyConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.dataset import DemoConfig
 from socialnav_lib.diffusion import DiffusionConfig
 from socialnav_lib.evaluation import EvalConfig
 from socialnav_lib.gfae import GFAEConfig
 from socialnav_lib.real_world_experiment import RealWorldConfig, smoke_real_world
+from socialnav_lib.scenarios import VALIDATION_SEED_BASE
 
 PROFILE_NAMES = ("smoke", "default", "paper")
 
@@ -66,6 +68,9 @@ class Profile:
     take about 20 min on 2 idle cores."""
     eval: EvalConfig = field(default_factory=EvalConfig)
     """Simulation protocol of Table I: 10 fresh configurations per sub-scenario, 60 s limit."""
+    choices: ChoiceStudyConfig = field(default_factory=ChoiceStudyConfig)
+    """The validation study of the choices the paper leaves open: runs 0 and 1 of each
+    candidate on 10 validation configurations per sub-scenario (``choices``)."""
     real_world: RealWorldConfig = field(default_factory=RealWorldConfig)
     """Real-world stage (Table III, Fig. 6): windows, GFAE / GE+CNMP / BC sizes, replay limit
     (sized so both datasets x 5 runs take at most 8 min on 2 cores)."""
@@ -88,6 +93,9 @@ def _profiles() -> dict[str, Profile]:
                 down_dims=(16, 32), step_embed_dim=16, epochs=1, lr_warmup_steps=10
             ),
             eval=EvalConfig(per_sub_scenario=1, latency_calls=3),
+            choices=ChoiceStudyConfig(
+                runs=(0,), eval=EvalConfig(per_sub_scenario=1, seed_base=VALIDATION_SEED_BASE)
+            ),
             real_world=smoke_real_world(),
         ),
         "default": default,

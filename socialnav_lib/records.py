@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +33,8 @@ class Thresholds:
     """Episode time limit [s]."""
 
 
+_PER_STEP = ("t", "robot_pose", "robot_vel", "ped_pos", "ped_vel", "ped_present")
+"""The per-step arrays of a record (first axis T)."""
 _ARRAYS = (
     "t",
     "robot_pose",
@@ -107,6 +109,13 @@ class EpisodeRecord:
     def duration(self) -> float:
         """Recorded time span [s]."""
         return float(self.t[-1] - self.t[0])
+
+    def head(self, n_steps: int) -> EpisodeRecord:
+        """The record of its first ``n_steps`` steps (all of it if it is shorter)."""
+        if n_steps < 1:
+            raise ValueError(f"n_steps: expected >= 1, got {n_steps}")
+        cut = {name: getattr(self, name)[:n_steps] for name in _PER_STEP}
+        return replace(self, **cut)
 
 
 def _atomic_save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:

@@ -25,8 +25,10 @@ from pathlib import Path
 
 from socialnav_lib.report_claims import claims_section, evaluate_claims
 from socialnav_lib.report_tables import (
+    choices_section,
     field,
     not_run,
+    open_loop_section,
     table_i_section,
     table_ii_section,
     table_iii_section,
@@ -41,6 +43,7 @@ STAGES = (
     "demonstrations",
     "gfae_ablation",
     "embeddings_tsne",
+    "choose_settings",
     "train_policies",
     "simulation_eval",
     "real_world",
@@ -196,7 +199,9 @@ def build_report(out_dir: str | Path, reference: str | Path = PAPER_REFERENCE) -
     sections = [
         _intro(results),
         _environment(results),
+        choices_section(results),
         table_i_section(results, paper, params),
+        open_loop_section(results),
         table_ii_section(results, paper),
         tsne_section(results),
         table_iii_section(results, paper),

@@ -29,8 +29,14 @@ GOAL_TOLERANCE = Thresholds().goal_tolerance
 """Success radius [m] named in the failure table (the records' default threshold)."""
 MAIN_METHODS = ("BC", "Diffusion Policy", "GE+BC", "GE+CNMP")
 """Table I's methods, in the paper's order; only these take part in the bolding."""
-EXTRA_METHODS = ("GE+CNMP (lambda=0)", "CNMP (raw states)")
-"""Our extra rows (ablations of GE+CNMP, not in the paper)."""
+EXTRA_METHODS = (
+    "GE+CNMP (plain mean)",
+    "GE+CNMP (anchored)",
+    "GE+CNMP (lambda=0)",
+    "CNMP (raw states)",
+)
+"""Our extra rows (ablations of GE+CNMP, not in the paper): the other anchoring of its mean
+path than the one picked on validation, no state loss, raw states."""
 LAYERS = {"gcn": "GCNConv", "gatv2": "GATv2Conv", "transformer": "TransformerConv"}
 """Layer key in ``gfae_ablation.json`` -> Table II row."""
 POOLINGS = ("mean", "max", "attention")
@@ -450,3 +456,122 @@ def table_iii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
         out.append(text)
         out += [f"\nPaper (SCAND) vs ours ({title}):\n\n", side_by_side(t, cells, bold)]
     return "".join(out)
+
+
+# --- choices the paper leaves open, and the open-loop check ------------------------------------
+
+CHOICE_METRICS = {
+    "success": "Success Rate (%)",
+    "pzic": "PZIC",
+    "izic": "IZIC",
+    "mdtp": "MDTP (m)",
+    "collisions": "Collisions",
+    "navigation_time": "Navigation Time (s)",
+}
+"""Columns of the validation table (``choices.json``)."""
+
+
+def choices_table(study: Mapping) -> str:
+    """The validation study (``choices.run_study``): the picked setting of every method, then
+    every candidate's validation metrics (mean over the study's runs), the picked in bold."""
+    where = "choices.json"
+    picked = field(study, "picked", where)
+    inherited = study.get("inherited", {})
+    lines = ["| Method | Picked setting | Chosen by |", "|:---|:---|:---|"]
+    for m in ordered(picked):
+        by = f"taken from {inherited[m]}" if m in inherited else "the rule, on validation"
+        lines.append(f"| {m} | {field(picked[m], 'label', where)} | {by} |")
+    out = ["\n".join(lines) + "\n"]
+    candidates = field(study, "candidates", where)
+    for m in ordered({c["choice"]["method"] for c in candidates}):
+        rows = [c for c in candidates if c["choice"]["method"] == m]
+        cells, bold = {}, set()
+        for c in rows:
+            label = c["choice"]["label"]
+            for k in CHOICE_METRICS:
+                x = floats(c["metrics"][k], f"{where}: candidates {m} {label} {k}")
+                cells[(label, k)] = (
+                    float(np.nanmean(x)) if np.isfinite(x).any() else math.nan,
+                    math.nan,
+                )
+            if label == picked[m]["label"]:
+                bold |= {(label, k) for k in CHOICE_METRICS}
+        labels = [c["choice"]["label"] for c in rows]
+        digits = {k: 2 for k in CHOICE_METRICS}
+        out.append(f"\n{m}:\n\n")
+        out.append(
+            format_table(
+                labels,
+                list(CHOICE_METRICS),
+                cells,
+                bold,
+                digits,
+                row_label="Setting",
+                column_names=CHOICE_METRICS,
+            )
+        )
+    return "".join(out)
+
+
+def choices_section(results: Mapping) -> str:
+    """Every choice the paper leaves open, compared on validation episodes (``choices.json``)."""
+    head = "## Choices the paper leaves open\n\n"
+    if "choices.json" not in results:
+        return head + not_run("choices.json", "choose_settings")
+    s = results["choices.json"]
+    runs = ", ".join(str(r) for r in field(s, "runs", "choices.json"))
+    intro = (
+        f"Compared on validation episodes only: runs {runs} of each candidate, "
+        f"{s.get('episodes_per_run', '?')} closed-loop episodes each, drawn from the validation "
+        f"seed range (from {s.get('seed_base', '?')}; disjoint from the demonstrations' and "
+        "from Table I's, whose episodes are never used for choosing). The rule, fixed in "
+        f"`socialnav_lib/choices.py` before the comparison ran: {field(s, 'rule', 'choices.json')}."
+        " Every run of Table I uses the picked setting. Bold: the picked candidate; values are "
+        "means over the study's runs.\n\n"
+    )
+    return head + intro + choices_table(s)
+
+
+OPEN_LOOP_COLUMNS = {
+    "end": "Mean path's end to goal (m)",
+    "after": "10 s later (m)",
+    "closest": "Closest approach (m)",
+    "within": "Ends within 0.75 m (%)",
+}
+"""Columns of the open-loop table (``open_loop.json``)."""
+
+
+def open_loop_table(check: Mapping) -> str:
+    """``open_loop.check_checkpoints``' summary: one row per scenario and conditioning
+    fraction."""
+    per = field(check, "per_scenario", "open_loop.json")
+    rows = [(s, f) for s in sorted(per, key=int) for f in sorted(per[s], key=float)]
+    cells = {((s, f), k): (num(per[s][f][k]), math.nan) for s, f in rows for k in OPEN_LOOP_COLUMNS}
+    names = {(s, f): f"{s} / {100 * float(f):.0f} %" for s, f in rows}
+    return format_table(
+        rows,
+        list(OPEN_LOOP_COLUMNS),
+        cells,
+        digits={"end": 2, "after": 2, "closest": 2, "within": 1},
+        row_label="Scenario / conditioned at",
+        row_names=names,
+        column_names=OPEN_LOOP_COLUMNS,
+    )
+
+
+def open_loop_section(results: Mapping) -> str:
+    """The open-loop check of GE+CNMP's mean path (``open_loop.json``)."""
+    head = "## Open-loop check: where GE+CNMP's mean path ends (not in the paper)\n\n"
+    if "open_loop.json" not in results:
+        return head + not_run("open_loop.json", "simulation_eval")
+    c = results["open_loop.json"]
+    intro = (
+        f"{c.get('method', 'GE+CNMP')} of each of {c.get('n_runs', '?')} runs, conditioned on one "
+        f"observation of each of the {c.get('n_demos', '?')} held-out (test split) "
+        "demonstrations at 20 %, 50 % and 80 % of its way to the goal: the distance of the "
+        "predicted mean path to the goal at the demonstration's end (its arrival plus the hold "
+        f"it was trained with) and {num(c.get('after_seconds')):g} s later, and its closest "
+        "approach (means over runs and demonstrations). A model whose mean path does not end on "
+        "the goal cannot reach it in closed loop either.\n\n"
+    )
+    return head + intro + open_loop_table(c)

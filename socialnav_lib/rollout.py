@@ -22,7 +22,46 @@ from socialnav_lib.sim.simulator import Simulator
 from socialnav_lib.sim.state import ScenarioConfig, SimState
 from socialnav_lib.sim.world import WorldConfig
 
-__all__ = ["Observation", "Policy", "ReferencePath", "observe", "rollout"]
+__all__ = ["Ending", "Observation", "Policy", "ReferencePath", "observe", "rollout"]
+
+
+@dataclass(frozen=True)
+class Ending:
+    """When an environment's episode ends and how long its recording goes on after that.
+
+    The default is the evaluation protocol: the episode ends at the first step with the robot
+    within the success radius (``Thresholds.goal_tolerance``, 0.75 m) of its goal. A
+    demonstration ends as a teleoperated one does: on the goal (``radius`` 0.1 m) with the
+    robot standing (``at_rest``), then the recording goes on for ``hold`` seconds with the
+    robot held there (zero commands) while the pedestrians move on.
+    """
+
+    radius: float | None = None
+    """Arrival radius around the goal [m]; None: the records' success radius (0.75 m)."""
+    at_rest: bool = False
+    """Arrival also needs the robot standing (v = omega = 0)."""
+    hold: float = 0.0
+    """Seconds recorded after the arrival, the robot standing (commands zero) [s]."""
+
+    def __post_init__(self) -> None:
+        if self.radius is not None and not self.radius > 0:
+            raise ValueError(f"Ending.radius: expected > 0 m or None, got {self.radius}")
+        if not (np.isfinite(self.hold) and self.hold >= 0):
+            raise ValueError(f"Ending.hold: expected >= 0 s, got {self.hold}")
+
+    def arrived(self, distance: np.ndarray, vel: np.ndarray, tolerance: float) -> np.ndarray:
+        """Which environments have arrived: ``distance`` (...,) to the goal [m] within the
+        radius (``tolerance`` when it is None; ``<=``, as ``metrics.success`` counts it) and,
+        if ``at_rest``, velocity ``vel`` (..., 2) exactly zero."""
+        radius = tolerance if self.radius is None else self.radius
+        ok = np.asarray(distance) <= radius
+        return ok & np.all(np.asarray(vel) == 0.0, axis=-1) if self.at_rest else ok
+
+    def arrival_index(self, rec: EpisodeRecord) -> int | None:
+        """The first step of ``rec`` at which it has arrived (:meth:`arrived`), or None."""
+        dist = np.linalg.norm(rec.robot_pose[:, :2] - rec.robot_goal, axis=-1)
+        hit = self.arrived(dist, rec.robot_vel, rec.thresholds.goal_tolerance)
+        return int(np.argmax(hit)) if hit.any() else None
 
 
 @dataclass(frozen=True)
@@ -101,15 +140,18 @@ def rollout(
     controller: CarrotController | None = None,
     progress: bool = True,
     desc: str | None = None,
+    ending: Ending = Ending(),  # noqa: B008
 ) -> list[EpisodeRecord]:
     """Run one closed-loop episode per config, all environments stepped together.
 
     Every ``round(replan_period / dt)`` steps the policy plans for all environments; between
     plans the controller (default :class:`CarrotController`) follows the latest reference.
-    Every control step, t = 0 included, is recorded. An environment ends at the first step
-    where its robot is within ``Thresholds.goal_tolerance`` of its goal (its record ends there,
-    and its robot gets zero commands thereafter) or at ``time_limit``; the loop stops when all
-    have ended. Returns one :class:`EpisodeRecord` per config, in order.
+    Every control step, t = 0 included, is recorded. An environment's episode ends at the first
+    step where it has arrived (``ending``; by default within ``Thresholds.goal_tolerance`` of
+    its goal) or at ``time_limit``; after an arrival its robot gets zero commands and the
+    policy sees it inactive, and its record goes on for ``ending.hold`` seconds (0 by default:
+    it ends there). The loop stops when every record has ended. Returns one
+    :class:`EpisodeRecord` per config, in order.
     """
     configs = list(configs)
     sim = Simulator(world, configs)
@@ -119,14 +161,16 @@ def rollout(
     )
     replan = _replan_steps(policy, world.dt)
     n_steps = int(round(time_limit / world.dt))
+    n_hold = int(round(ending.hold / world.dt))
+    n_total = n_steps + n_hold  # a late arrival still gets its whole hold
     B, M = sim.n_envs, world.n_max
 
-    # Preallocated histories, (n_steps + 1, B, ...).
-    robot_pose = np.zeros((n_steps + 1, B, 3))
-    robot_vel = np.zeros((n_steps + 1, B, 2))
-    ped_pos = np.zeros((n_steps + 1, B, M, 2))
-    ped_vel = np.zeros((n_steps + 1, B, M, 2))
-    ped_mask = np.zeros((n_steps + 1, B, M), dtype=bool)
+    # Preallocated histories, (n_total + 1, B, ...).
+    robot_pose = np.zeros((n_total + 1, B, 3))
+    robot_vel = np.zeros((n_total + 1, B, 2))
+    ped_pos = np.zeros((n_total + 1, B, M, 2))
+    ped_vel = np.zeros((n_total + 1, B, M, 2))
+    ped_mask = np.zeros((n_total + 1, B, M), dtype=bool)
     end = np.full(B, n_steps)  # index of each env's last recorded step
     active = np.ones(B, dtype=bool)
 
@@ -134,27 +178,28 @@ def rollout(
     state = sim.reset()
     ref: ReferencePath | None = None
     bar = tqdm(total=n_steps, desc=desc or f"rollout {policy.name}", disable=not progress)
-    for k in range(n_steps + 1):
+    for k in range(n_total + 1):
         robot_pose[k], robot_vel[k] = state.robot_pose, state.robot_vel
         ped_pos[k], ped_vel[k], ped_mask[k] = state.ped_pos, state.ped_vel, state.ped_mask
         dist = np.hypot(*(state.robot_pose[:, :2] - state.robot_goal).T)
-        arrived = active & (dist < thresholds.goal_tolerance)
-        end[arrived] = k
-        active &= ~arrived
-        if k == n_steps or not active.any():
+        arrived = active & (k <= n_steps)
+        arrived &= ending.arrived(dist, state.robot_vel, thresholds.goal_tolerance)
+        end[arrived] = k + n_hold
+        active &= ~arrived & (k < n_steps)  # past the time limit nobody is active
+        if k >= end.max() and not active.any():
             break
         if k % replan == 0:
             ref = policy.plan(observe(state, active))
         cmd = ctrl.command(state, ref)
         cmd[~active] = 0.0
         state = sim.step(state, cmd)
-        bar.update(1)
+        bar.update(int(k < n_steps))
         bar.set_postfix(active=int(active.sum()), refresh=False)
     bar.close()
 
     info_of = getattr(policy, "episode_info", None)
     records = []
-    t = np.arange(n_steps + 1) * world.dt
+    t = np.arange(n_total + 1) * world.dt
     for b, c in enumerate(configs):
         T, N = end[b] + 1, c.n_peds
         records.append(

@@ -62,7 +62,10 @@ SIGMA = 0.2
 DEMO_SEED_BASE = 0
 """First seed of the demonstration configurations."""
 EVAL_SEED_BASE = 1_000_000
-"""First seed of the evaluation configurations (disjoint from the demonstrations')."""
+"""First seed of the evaluation configurations of Table I (disjoint from the demonstrations')."""
+VALIDATION_SEED_BASE = 2_000_000
+"""First seed of the validation configurations, on which the choices the paper leaves open
+are made (``choices``); disjoint from the demonstrations' and from Table I's."""
 SEEDS_PER_SUB_SCENARIO = 10_000
 """Seed stride between sub-scenarios: index in [0, 10000) keeps ranges disjoint."""
 
@@ -315,7 +318,8 @@ def config_seed(scenario: int, n_peds: int, index: int, base: int) -> int:
     """Seed of configuration ``index`` of sub-scenario (scenario, n_peds) in the range ``base``.
 
     base + SEEDS_PER_SUB_SCENARIO * position in SUB_SCENARIOS + index, so the 16 sub-scenarios
-    and the demo / eval ranges (DEMO_SEED_BASE, EVAL_SEED_BASE) never share a seed.
+    and the demo / eval / validation ranges (DEMO_SEED_BASE, EVAL_SEED_BASE,
+    VALIDATION_SEED_BASE) never share a seed.
     """
     _check_sub_scenario(scenario, n_peds)
     if not 0 <= index < SEEDS_PER_SUB_SCENARIO:

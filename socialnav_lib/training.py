@@ -187,6 +187,9 @@ class TrainJob:
     """Pedestrian slots of the demonstrations' world."""
     inputs: tuple[str, ...]
     """Digests of the inputs: the dataset directory, and (GE methods) run r's embeddings."""
+    hold: float = 0.0
+    """Seconds of each demonstration kept after its arrival on the goal (``Dataset.with_hold``;
+    a choice made on validation episodes, ``choices``)."""
     force: bool = False
     """Retrain even if the artefact exists."""
 
@@ -194,6 +197,11 @@ class TrainJob:
     def spec(self) -> MethodSpec:
         """The method's :class:`MethodSpec`."""
         return METHODS[self.method]
+
+    @property
+    def family(self) -> str:
+        """The model family trained."""
+        return self.spec.family
 
     @property
     def config(self) -> dict:
@@ -204,6 +212,7 @@ class TrainJob:
             "seed": self.seed,
             "model": self.model_cfg,
             "frame": {"n_max": self.n_max, "centre": SIM_CENTRE, "scale": SIM_SCALE},
+            "hold": self.hold,
         }
 
     @property
@@ -233,24 +242,28 @@ def model_config(spec: MethodSpec, cnmp: CNMPConfig, bc: BCConfig, diffusion: Di
 
 def training_jobs(
     out_dir: str | Path,
-    n_runs: int,
+    n_runs: int | Sequence[int],
     cnmp: CNMPConfig,
     bc: BCConfig,
     diffusion: DiffusionConfig,
     seed: int = 0,
     methods: Sequence[str] = tuple(METHODS),
     force: bool = False,
+    holds: Mapping[str, Sequence[float]] | None = None,
 ) -> list[TrainJob]:
-    """The jobs of every run and method (run-major, methods in ``methods`` order). Reads the
-    dataset's manifest (n_max) and digests the dataset and each run's embeddings (GE methods)."""
+    """The jobs of every run (``range(n_runs)``, or the runs listed), method and hold time
+    (run-major, methods in ``methods`` order, then ``holds[method]``, default ``(0.0,)``).
+    Reads the dataset's manifest (n_max) and digests the dataset and each run's embeddings (GE
+    methods)."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods: unknown {unknown}; expected names of {list(METHODS)}")
+    holds = holds or {}
     data_dir = Path(out_dir) / "data" / "demonstrations"
     dataset_digest = digest(data_dir)
     n_max = embeddings.dataset_n_max(load_dataset(data_dir))
     jobs = []
-    for run in range(n_runs):
+    for run in range(n_runs) if isinstance(n_runs, int) else n_runs:
         emb_digest = None
         for name in methods:
             spec = METHODS[name]
@@ -266,19 +279,22 @@ def training_jobs(
                 inputs.append(emb_digest)
             cfg = model_config(spec, cnmp, bc, diffusion)
             run_seed = embeddings.run_seed(seed, run)
-            jobs.append(
-                TrainJob(name, run, run_seed, cfg, str(out_dir), n_max, tuple(inputs), force)
-            )
+            jobs += [
+                TrainJob(name, run, run_seed, cfg, str(out_dir), n_max, tuple(inputs), h, force)
+                for h in holds.get(name, (0.0,))
+            ]
     return jobs
 
 
 def _train(job: TrainJob, dataset: Dataset, zs: Sequence[np.ndarray], progress: bool):
-    """(model, TrainHistory, extra info) of one job on the train / val splits."""
+    """(model, TrainHistory, extra info) of one job on the train / val splits, each
+    demonstration cut ``job.hold`` seconds after its arrival on the goal."""
     spec, cfg = job.spec, job.model_cfg
+    records = dataset.with_hold(job.hold)
     trajs = {
         split: demo_trajectories(
-            [dataset.records[i] for i in dataset.split[split]],
-            [zs[i] for i in dataset.split[split]],
+            [records[i] for i in dataset.split[split]],
+            [zs[i][: len(records[i].t)] for i in dataset.split[split]],
         )
         for split in ("train", "val")
     }
@@ -324,6 +340,7 @@ def train_job(job: TrainJob, progress: bool = False) -> dict:
                 "method": job.method,
                 "family": job.spec.family,
                 "crowd": job.spec.crowd,
+                "hold": job.hold,
                 "run": job.run,
                 "seed": job.seed,
                 "model_config": canonical(job.model_cfg),
@@ -361,7 +378,7 @@ def run_training(
 def run_cached(jobs, fn, workers: int, address: str | None, desc: str, progress: bool) -> list:
     """``[fn(job) for job in jobs]``: jobs whose artefact is cached (``job.cached()``) are read
     here; the others go through ``executor.make_executor(workers, address)``, the slowest
-    method families first (:data:`COST_ORDER`, so that the long jobs do not end up last on one
+    method families first (``job.family`` in :data:`COST_ORDER`, so that the long jobs do not end up last on one
     worker), each installing its artefact as soon as it finishes (an interrupted call resumes)."""
     results: list = [None] * len(jobs)
     pending = []
@@ -370,7 +387,7 @@ def run_cached(jobs, fn, workers: int, address: str | None, desc: str, progress:
             results[i] = fn(job)
         else:
             pending.append(i)
-    pending.sort(key=lambda i: COST_ORDER.index(METHODS[jobs[i].method].family))
+    pending.sort(key=lambda i: COST_ORDER.index(jobs[i].family))
     if pending:
         with make_executor(workers, address) as executor:
             done = map_jobs(executor, fn, [jobs[i] for i in pending], desc, progress)
@@ -487,17 +504,19 @@ def make_policy(
     entry: str | Path,
     gfae: GFAE | None,
     plans: PlanConfigs = PlanConfigs(),  # noqa: B008
+    name: str | None = None,
 ) -> Policy:
     """The :class:`~socialnav_lib.rollout.Policy` of a training artefact: the wrapper of its
     family on its crowd state (``gfae``, required when the checkpoint was trained on GFAE
-    embeddings, else ignored). Diffusion Policy samples from the run's training seed stream."""
+    embeddings, else ignored), named ``name`` (default: the trained method's name). Diffusion
+    Policy samples from the run's training seed stream."""
     model, info = load_model(entry)
     if info["crowd"] == "gfae" and gfae is None:
         raise ValueError(f"gfae: {info['method']} needs its run's GFAE, got None")
     encoder = CrowdEncoder(
         gfae if info["crowd"] == "gfae" else None, info["n_max"], info["centre"], info["scale"]
     )
-    name, family = info["method"], info["family"]
+    name, family = name or info["method"], info["family"]
     if family == "cnmp":
         return CNMPPolicy(name, model, encoder, plans.cnmp)
     if family == "bc":
@@ -534,6 +553,11 @@ class EvalJob:
     """Re-evaluate even if the artefact exists."""
 
     @property
+    def family(self) -> str:
+        """The model family of the checkpoint (from its ``info.json``)."""
+        return read_info(self.checkpoint)["family"]
+
+    @property
     def inputs(self) -> list[str]:
         """Digests of the checkpoint and (GE methods) of the GFAE."""
         out = [digest(self.checkpoint)]
@@ -561,32 +585,54 @@ class EvalJob:
         return not self.force and verify(self.entry) is not None
 
 
-def eval_jobs(
-    train_results: Sequence[dict],
+def eval_job_for(
+    result: Mapping[str, Any],
     out_dir: str | Path,
     eval_cfg: EvalConfig,
     world: WorldConfig,
     plans: PlanConfigs = PlanConfigs(),  # noqa: B008
     force: bool = False,
+    name: str | None = None,
+) -> EvalJob:
+    """The :class:`EvalJob` of one training result (:func:`run_training`) with ``plans``,
+    named ``name`` (default: the trained method's; another name makes an evaluation-only
+    variant of the same checkpoint, e.g. another way of planning)."""
+    run = result["run"]
+    gfae = str(embeddings.gfae_path(out_dir, run)) if result["crowd"] == "gfae" else None
+    return EvalJob(
+        name or result["method"],
+        run,
+        result["artefact"],
+        gfae,
+        eval_cfg,
+        world,
+        str(out_dir),
+        plans,
+        force,
+    )
+
+
+def eval_jobs(
+    train_results: Sequence[dict],
+    out_dir: str | Path,
+    eval_cfg: EvalConfig,
+    world: WorldConfig,
+    plans: PlanConfigs | Mapping[str, PlanConfigs] = PlanConfigs(),  # noqa: B008
+    force: bool = False,
 ) -> list[EvalJob]:
-    """One :class:`EvalJob` per training result (:func:`run_training`), in that order."""
-    jobs = []
-    for r in train_results:
-        gfae = str(embeddings.gfae_path(out_dir, r["run"])) if r["crowd"] == "gfae" else None
-        jobs.append(
-            EvalJob(
-                r["method"],
-                r["run"],
-                r["artefact"],
-                gfae,
-                eval_cfg,
-                world,
-                str(out_dir),
-                plans,
-                force,
-            )
+    """One :class:`EvalJob` per training result (:func:`run_training`), in that order, with
+    ``plans`` (one for all, or one per method name)."""
+    return [
+        eval_job_for(
+            r,
+            out_dir,
+            eval_cfg,
+            world,
+            plans if isinstance(plans, PlanConfigs) else plans[r["method"]],
+            force,
         )
-    return jobs
+        for r in train_results
+    ]
 
 
 def eval_job(job: EvalJob, progress: bool = False) -> dict:
@@ -600,7 +646,7 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
 
         def compute(tmp: Path) -> None:
             gfae = load_gfae(job.gfae_path)[0] if job.gfae_path is not None else None
-            policy = make_policy(job.checkpoint, gfae, job.plans)
+            policy = make_policy(job.checkpoint, gfae, job.plans, job.method)
             configs = eval_configs(job.eval_cfg, job.world)
             start, cpu = time.perf_counter(), time.process_time()
             records = evaluate(
@@ -640,11 +686,12 @@ def planning_latencies(
     world: WorldConfig,
     config: ScenarioConfig,
     n_calls: int,
-    plans: PlanConfigs = PlanConfigs(),  # noqa: B008
+    plans: PlanConfigs | Mapping[str, PlanConfigs] = PlanConfigs(),  # noqa: B008
 ) -> dict[str, float]:
     """{method: median ms of one planning call for one robot} (``evaluation.planning_latency``
-    on ``config``) of the checkpoints ``train_results`` (one per method, e.g. run 0), on one
-    torch thread as in the evaluation jobs."""
+    on ``config``) of the checkpoints ``train_results`` (one per method, e.g. run 0) with
+    ``plans`` (one for all, or one per method), on one torch thread as in the evaluation
+    jobs."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -652,7 +699,8 @@ def planning_latencies(
         for r in train_results:
             path = embeddings.gfae_path(out_dir, r["run"]) if r["crowd"] == "gfae" else None
             gfae = load_gfae(path)[0] if path is not None else None
-            policy = make_policy(r["artefact"], gfae, plans)
+            plan = plans if isinstance(plans, PlanConfigs) else plans[r["method"]]
+            policy = make_policy(r["artefact"], gfae, plan)
             out[r["method"]] = planning_latency(policy, world, config, n_calls=n_calls)
         return out
     finally:

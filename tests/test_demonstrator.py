@@ -149,3 +149,35 @@ def test_same_seed_same_episode_whatever_the_batch(episodes):
     batched = episodes["pair"]
     for name in ("t", "robot_pose", "robot_vel", "ped_pos", "ped_vel"):
         np.testing.assert_array_equal(getattr(alone, name), getattr(batched, name), err_msg=name)
+
+
+def test_a_demonstration_ends_standing_on_its_goal_for_the_hold_time():
+    from socialnav_lib.dataset import DemoConfig, Dataset, generator_config, split_indices
+    from socialnav_lib.rollout import Ending
+
+    cfg = DemoConfig(hold_time=2.0)
+    assert cfg.ending == Ending(radius=0.1, at_rest=True, hold=2.0)
+    configs = [CASES["standing"], CASES["slow"], CASES["crossing"]]
+    records = rollout(WORLD, configs, Demonstrator(), time_limit=40.0, progress=False,
+                      ending=cfg.ending)  # fmt: skip
+    hold_steps = round(cfg.hold_time / WORLD.dt)
+    for rec in records:
+        i = cfg.ending.arrival_index(rec)
+        assert i is not None and len(rec.t) == i + hold_steps + 1
+        last = rec.robot_pose[i:, :2]  # the arrival and the hold
+        assert np.all(np.linalg.norm(last - rec.robot_goal, axis=1) <= 0.1)
+        assert np.all(rec.robot_vel[i:] == 0.0)
+        assert np.any(rec.robot_vel[i - 1] != 0.0)  # it drove onto the goal, then stopped
+        m = episode_metrics(rec)  # scored as before: success at the 0.75 m circle
+        assert m["success"] == 1.0 and m["navigation_time"] < rec.t[i]
+    # the cut of a shorter hold keeps the arrival and hold seconds after it
+    dataset = Dataset(
+        records * 3, split_indices(records * 3, (1, 1, 1)), generator_config(cfg, WORLD)
+    )
+    for hold in (0.0, 1.0, 2.0):
+        for rec, cut in zip(dataset.records, dataset.with_hold(hold), strict=True):
+            i = cfg.ending.arrival_index(rec)
+            assert len(cut.t) == i + round(hold / WORLD.dt) + 1
+            np.testing.assert_array_equal(cut.robot_pose, rec.robot_pose[: len(cut.t)])
+    with pytest.raises(ValueError, match="recorded hold time"):
+        dataset.with_hold(2.5)

@@ -235,3 +235,26 @@ def test_cnmp_anchor_shifts_the_mean_path_to_start_at_the_robot():
         np.full((3, 1), obs.t),
     )[0][:, 0].numpy()
     np.testing.assert_allclose(shift[:, 0], (p - mu_t) * encoder.scale, atol=1e-5)
+
+
+def test_cnmp_plain_mean_hands_the_controller_exactly_mu_at_the_query_times():
+    configs = mixed_configs()
+    state = Simulator(WORLD, configs).reset()
+    state = Simulator(WORLD, configs).step(state, np.zeros((3, 2)))  # t = 0.1 s, not 0
+    obs = observe(state, np.ones(3, dtype=bool))
+    model, encoder = tiny_cnmp(RAW_DIM), CrowdEncoder(None, N_MAX)
+    cfg = CNMPPlanConfig(anchor=False, horizon=2.0, query_dt=0.1)
+    policy = CNMPPolicy("CNMP", model, encoder, cfg)
+    policy.reset(configs, WORLD)
+    ref = policy.plan(obs)
+    k = np.arange(1, cfg.n_queries + 1)
+    np.testing.assert_allclose(ref.t, np.tile(obs.t + k * cfg.query_dt, (3, 1)), atol=1e-12)
+    robot = obs.robot_pose[:, :2]
+    mu, _ = model.predict(
+        np.full((3, 1), obs.t),
+        encoder.normalise(robot)[:, None],
+        encoder(robot, obs.ped_pos, obs.ped_mask)[:, None],
+        encoder.normalise(obs.goal),
+        ref.t,
+    )
+    np.testing.assert_allclose(ref.xy, encoder.denormalise(mu.numpy()), rtol=0, atol=1e-5)

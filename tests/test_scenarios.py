@@ -160,3 +160,28 @@ def test_plot_scenarios_writes_png(tmp_path):
     )
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert [p.name for p in tmp_path.iterdir()] == ["s.png"]  # no temp file left
+
+
+def test_validation_table_i_and_demonstration_configurations_share_no_seed():
+    from socialnav_lib.evaluation import eval_configs
+    from socialnav_lib.profiles import get_profile
+
+    for name in ("smoke", "default"):
+        p = get_profile(name)
+        demo = {
+            scenarios.config_seed(s, n, i, p.demos.seed_base)
+            for s, n in p.demos.sub_scenarios
+            for i in range(p.demos.per_sub_scenario)
+        }
+        table_i = {c.seed for c in eval_configs(p.eval)}
+        validation = {c.seed for c in eval_configs(p.choices.eval)}
+        assert len(table_i) == p.eval.episodes_per_run
+        assert len(validation) == p.choices.eval.episodes_per_run
+        assert demo.isdisjoint(table_i) and demo.isdisjoint(validation)
+        assert table_i.isdisjoint(validation)
+    # whole ranges, not only the configurations drawn: Table I's largest seed lies below the
+    # validation range
+    last = scenarios.SEEDS_PER_SUB_SCENARIO - 1
+    assert scenarios.config_seed(4, 7, last, scenarios.EVAL_SEED_BASE) < (
+        scenarios.VALIDATION_SEED_BASE
+    )

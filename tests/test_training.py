@@ -53,7 +53,7 @@ def project(tmp_path_factory):
         time_limit=20.0,
         progress=False,
     )
-    generator = {"world": {"n_max": WORLD.n_max}, "demos": "test"}
+    generator = {"world": {"n_max": WORLD.n_max}, "demos": {"stop_radius": 0.1, "hold_time": 10.0}}
     dataset = Dataset(records, split_indices(records, (1, 1, 1)), generator)
     save_dataset(out / "data" / "demonstrations", dataset)
     cfg = GFAEConfig(hidden=8, decoder_hidden=8)

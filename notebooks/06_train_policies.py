@@ -26,7 +26,10 @@
 # | GE+CNMP (lambda=0) | the same without the state loss (our ablation) | (t, p_t, z_t, g) |
 # | CNMP (raw states) | the same on raw padded states instead of z (our ablation) | (t, p_t, raw, g) |
 #
-# z_t is the embedding of run r's GFAE (`data/embeddings/run{r}.npz`, notebook 04). Each
+# Each method learns from the demonstrations cut at the hold time picked for it on validation
+# episodes (notebook 05, `data/results/choices.json`): the seconds recorded after the robot has
+# stopped on its goal. z_t is the embedding of run r's GFAE (`data/embeddings/run{r}.npz`,
+# notebook 04). Each
 # (method, run) is one job through the profile's worker processes, seeded with seed + r, and an
 # artefact under `data/cache/policies/` keyed by its config, seed and the digests of the dataset
 # and the embeddings (an interrupted stage resumes). Sizes come from the profile
@@ -37,7 +40,7 @@
 import time
 from pathlib import Path
 
-from socialnav_lib import training
+from socialnav_lib import choices, training
 from socialnav_lib.dataset import write_json
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_tables import training_table
@@ -56,10 +59,15 @@ print(
     f"profile {profile}: {cfg.n_runs} runs x {len(training.METHODS)} methods, {cfg.workers} workers"
 )
 print(cfg.cnmp, cfg.bc, cfg.diffusion, sep="\n")
+picks = choices.load_picks(out)
+holds = {m: (picks[m].hold,) for m in training.METHODS}
+print("hold times (s):", {m: h[0] for m, h in holds.items()})
 
 # %%
 start = time.perf_counter()
-jobs = training.training_jobs(out, cfg.n_runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed, force=force)
+jobs = training.training_jobs(
+    out, cfg.n_runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed, force=force, holds=holds
+)
 print(f"{len(jobs)} jobs, {sum(j.cached() for j in jobs)} cached")
 results = training.run_training(jobs, workers=cfg.workers)
 seconds = time.perf_counter() - start

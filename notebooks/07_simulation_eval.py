@@ -14,19 +14,23 @@
 # %% [markdown]
 # # Navigation in simulation (paper Table I, Fig. 3)
 #
-# Every trained method (notebook 05) drives the robot in closed loop among reactive Social Force
+# Every trained method (notebook 06) drives the robot in closed loop among reactive Social Force
 # pedestrians, on the same fresh configurations for every method and run: `per_sub_scenario`
 # per sub-scenario (10 x 16 = 160 episodes per run at the default profile), drawn from the
 # evaluation seed range (disjoint from the demonstrations'), 60 s time limit. The policies plan
 # through one interface (`socialnav_lib/policies.py`: the CNMP, BC and Diffusion Policy
 # wrappers) and the shared carrot controller; the evaluation never looks at a method's name.
+# Each method plans with the settings picked for it on validation episodes (notebook 05,
+# `data/results/choices.json`); GE+CNMP is evaluated once more with the other anchoring of its
+# mean path, as an ablation row.
 # Each (method, run) rollout is an artefact under `data/cache/sim_eval/` keyed by the
 # checkpoint's digest and the protocol (an interrupted stage resumes).
 #
 # Table I: mean +- sample std over runs; bold per column the best and every method whose paired
 # t-test against it has p > 0.05, as in the paper; the Demonstrations row is our demonstrator.
 # Writes every episode to `data/episodes/simulation/<method>_run<r>.npz`,
-# `data/results/sim_eval.json`, `figures/snapshots_ge_cnmp.png` and
+# `data/results/sim_eval.json`, `data/results/open_loop.json` (the open-loop check of GE+CNMP's
+# mean path on the held-out demonstrations), `figures/snapshots_ge_cnmp.png` and
 # `figures/ge_cnmp_scenario{1..4}.gif`.
 
 # %%
@@ -36,20 +40,20 @@ from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib import plots, training
-from socialnav_lib.dataset import write_json
+from socialnav_lib import choices, open_loop, plots, training
+from socialnav_lib.dataset import load_dataset, write_json
 from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
 from socialnav_lib.metrics import success
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.records import save_records
-from socialnav_lib.report_tables import table_i_section
+from socialnav_lib.report_tables import open_loop_table, table_i_section
 from socialnav_lib.scenarios import SCENARIOS
 from socialnav_lib.sim import WorldConfig
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (protocol, runs, workers)
-seed = 0  # root seed of the trained runs (as in notebook 05)
+seed = 0  # root seed of the trained runs (as in notebook 06)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # re-run every evaluation rollout even if its artefact is cached
 shown_method = "GE+CNMP"  # method of the snapshots and GIFs (paper Fig. 3: ours)
@@ -63,6 +67,7 @@ out = Path(out_dir)
 episodes_dir = out / "data" / "episodes" / "simulation"
 results_path = out / "data" / "results" / "sim_eval.json"
 quality_path = out / "data" / "results" / "demonstrations_quality.json"
+open_loop_path = out / "data" / "results" / "open_loop.json"
 snapshots_path = out / "figures" / "snapshots_ge_cnmp.png"
 gif_paths = {s: out / "figures" / f"ge_cnmp_scenario{s}.gif" for s in SCENARIOS}
 configs = eval_configs(cfg.eval, world)
@@ -72,10 +77,12 @@ print(
 
 # %%
 start = time.perf_counter()
-jobs = training.training_jobs(out, cfg.n_runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed)
+picks = choices.load_picks(out)
+holds = {m: (picks[m].hold,) for m in training.METHODS}
+jobs = training.training_jobs(out, cfg.n_runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed, holds=holds)
 trained = training.load_trained(jobs)
 evals = training.run_evaluations(
-    training.eval_jobs(trained, out, cfg.eval, world, force=force), workers=cfg.workers
+    choices.table_i_eval_jobs(trained, picks, out, cfg.eval, world, force), workers=cfg.workers
 )
 records = training.records_by_method_run(evals)
 for name, runs in records.items():
@@ -90,7 +97,10 @@ print(f"{sum(not e['cached'] for e in evals)} rollouts run; episodes in {episode
 run0 = [r for r in trained if r["run"] == 0]
 param_counts = {r["method"]: r["parameter_count"] for r in run0}
 latency_config = next(c for c in configs if c.n_peds == max(x.n_peds for x in configs))
-latency_ms = training.planning_latencies(run0, out, world, latency_config, cfg.eval.latency_calls)
+plans = {m: choices.plan_configs(picks[m]) for m in param_counts}
+latency_ms = training.planning_latencies(
+    run0, out, world, latency_config, cfg.eval.latency_calls, plans
+)
 for name in param_counts:
     print(f"{name:22s} {param_counts[name]:>10,} parameters  {latency_ms[name]:8.2f} ms")
 
@@ -110,6 +120,20 @@ if quality_path.is_file():
     results["demonstrations_quality.json"] = json.loads(quality_path.read_text())
 paper_params = json.loads(PAPER_REFERENCE.read_text())["param_counts"]["approximate"]
 print(table_i_section(results, load_paper_reference(), paper_params))
+
+# %% [markdown]
+# ## Open-loop check: where does GE+CNMP's mean path end?
+#
+# Conditioned on one observation of each held-out (test split) demonstration at 20 %, 50 % and
+# 80 % of its way to the goal, the distance of the predicted mean path to the goal at the
+# demonstration's end and 10 s later, and its closest approach (every run's GE+CNMP).
+
+# %%
+dataset = load_dataset(out / "data" / "demonstrations")
+check = open_loop.check_checkpoints([r for r in trained if r["method"] == "GE+CNMP"], out, dataset)
+write_json(open_loop_path, check)
+print(open_loop_table(check))
+print(f"wrote {open_loop_path.resolve()}")
 
 # %% [markdown]
 # ## Qualitative episodes (paper Fig. 3): one per scenario, time from left to right

@@ -1,0 +1,71 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Choices the paper leaves open, made on validation episodes
+#
+# The paper does not say how long a demonstration goes on after the robot has stopped on its
+# goal, whether GE+CNMP's mean trajectory is handed to the controller as it is (the paper's
+# wording) or anchored at the robot, how many observations condition it, or how often each
+# method re-plans. Each candidate is trained (runs 0 and 1 at the default profile) and driven in
+# closed loop on **validation configurations**: 10 per sub-scenario from a seed range disjoint
+# from the demonstrations' and from Table I's. The rule that picks one candidate per method was
+# written in `socialnav_lib/choices.py` before this comparison ran: the highest success rate
+# (within one percentage point counts as equal), then the lowest PZIC, IZIC, the highest MDTP;
+# remaining ties go to the paper's own inference, the shorter hold, the longer re-planning
+# period. Diffusion Policy takes BC's hold time; the GE+CNMP ablations take GE+CNMP's choices.
+#
+# Training and evaluation jobs are cached artefacts (the picked checkpoints are the ones Table
+# I's runs 0 and 1 reuse). Writes `data/results/choices.json`.
+
+# %%
+import time
+from pathlib import Path
+
+from socialnav_lib import choices, training
+from socialnav_lib.dataset import write_json
+from socialnav_lib.profiles import get_profile
+from socialnav_lib.report_tables import choices_table
+from socialnav_lib.sim import WorldConfig
+
+# %% tags=["parameters"]
+profile = "default"  # profile name, see socialnav_lib.profiles (study runs, episodes, sizes)
+seed = 0  # root seed: run r trains with seed seed + r (as in the training stage)
+out_dir = "."  # project root where data/ and figures/ are written
+force = False  # retrain and re-evaluate every candidate even if its artefact is cached
+
+# %%
+cfg = get_profile(profile)
+world = WorldConfig()
+out = Path(out_dir)
+results_path = out / "data" / "results" / choices.RESULTS_FILE
+n_candidates = sum(len(choices.candidates(m, cfg.choices.hold_times)) for m in choices.STUDIED)
+print(
+    f"profile {profile}: {n_candidates} candidates of {list(choices.STUDIED)} x runs "
+    f"{cfg.choices.runs} on {cfg.choices.eval.episodes_per_run} validation episodes each"
+)
+
+# %%
+start = time.perf_counter()
+study, jobs = choices.run_study(
+    out, cfg.choices, cfg.cnmp, cfg.bc, cfg.diffusion, world, seed, cfg.workers, force
+)
+study |= training.stage_seconds(results_path, jobs, time.perf_counter() - start)
+write_json(results_path, study)
+print(f"wrote {results_path.resolve()} ({study['seconds'] / 60:.1f} min)")
+
+# %% [markdown]
+# ## The candidates on the validation episodes, and the picked settings
+
+# %%
+print(choices_table(study))
