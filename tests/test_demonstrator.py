@@ -152,7 +152,7 @@ def test_same_seed_same_episode_whatever_the_batch(episodes):
 
 
 def test_a_demonstration_ends_standing_on_its_goal_for_the_hold_time():
-    from socialnav_lib.dataset import DemoConfig, Dataset, generator_config, split_indices
+    from socialnav_lib.dataset import Dataset, DemoConfig, generator_config, split_indices
     from socialnav_lib.rollout import Ending
 
     cfg = DemoConfig(hold_time=2.0)
