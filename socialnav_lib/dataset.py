@@ -352,15 +352,30 @@ def load_dataset(directory: str | Path) -> Dataset:
         raise ValueError(f"{mpath}: field 'split': {exc}") from exc
 
 
-def quality(records: list[EpisodeRecord]) -> dict:
+def quality(records: list[EpisodeRecord], ending: Ending | None = None) -> dict:
     """The demonstrations' quality, scored like a method's (the "Demonstrations" row):
-    :func:`~socialnav_lib.metrics.aggregate` over all records and per scenario."""
-    return {
+    :func:`~socialnav_lib.metrics.aggregate` over all records and per scenario. With the
+    ``ending`` they were recorded with, ``stop`` says how they end: how many stand on their
+    goal (``arrived``), the mean time of that stop [s], the largest distance of a last recorded
+    position to its goal [m], and the stop radius and hold time."""
+    out = {
         "method": records[0].method if records else "",
         "overall": aggregate(records),
         "per_scenario": {str(s): row for s, row in aggregate_by(records).items()},
         "n_demos": len(records),
     }
+    if ending is not None:
+        stops = [ending.arrival_index(r) for r in records]
+        times = [float(r.t[i]) for r, i in zip(records, stops, strict=True) if i is not None]
+        last = [float(np.linalg.norm(r.robot_pose[-1, :2] - r.robot_goal)) for r in records]
+        out["stop"] = {
+            "radius": ending.radius,
+            "hold_time": ending.hold,
+            "arrived": len(times),
+            "mean_stop_time": float(np.mean(times)) if times else None,
+            "max_final_distance": max(last) if last else None,
+        }
+    return out
 
 
 def quality_table(q: dict) -> str:

@@ -18,12 +18,14 @@ on: the GFAE embedding of the crowd graph (``graphs.crowd_graphs`` with the trai
 normalisation ``SIM_CENTRE`` / ``SIM_SCALE``) or the raw padded state (``graphs.raw_states``).
 Positions enter the models in the same normalised frame, p_n = (p - centre) / scale.
 
-Choices the paper leaves open (listed in the README "Deviations"):
+Choices the paper leaves open (listed in the README "Deviations"; the values Table I uses are
+picked on validation episodes, ``socialnav_lib.choices``):
 
-- CNMP: the predicted path is anchored at the robot, xy(t + k dt) = p_t + mu(t + k dt) - mu(t),
-  so that a small error of mu at the conditioning time does not make the controller jump
-  (``anchor``); ``n_context`` > 1 adds the last observations of the episode (at previous
-  plans) as extra conditioning points (default 1: the current one, as in the paper).
+- CNMP: the plain mean mu(t + k dt) by default (the paper's inference), or anchored at the robot,
+  xy(t + k dt) = p_t + mu(t + k dt) - mu(t), so that an error of mu at the conditioning time
+  does not make the controller jump (``anchor``); ``n_context`` > 1 adds the last observations
+  of the episode (at previous plans) as extra conditioning points (default 1: the current one,
+  as in the paper); the re-planning period.
 - BC: the crowd is moved by its observed velocities during the forward roll (constant-velocity
   prediction; ``crowd_motion="hold"`` keeps it at its observed positions), and the state is
   re-built (for GE+BC: re-embedded) at every predicted robot position.
@@ -138,7 +140,7 @@ class CNMPPlanConfig:
     n_context: int = 1
     """Observations conditioning the CNMP: the current one and the last n_context - 1 of this
     episode (at previous plans). 1 = the paper's inference."""
-    anchor: bool = True
+    anchor: bool = False
     """Shift the predicted path so that it starts at the robot: p_t + mu(t + tau) - mu(t)
     (False: the plain mean mu(t + tau), the paper's inference)."""
 

@@ -41,9 +41,12 @@ class Profile:
     gfae: GFAEConfig = field(default_factory=lambda: GFAEConfig(max_epochs=50, patience=8))
     """GFAE size and training of the Table II ablation and the main GFAE (sized so the 45
     default trainings take at most 15 min on 2 CPU cores with 2 workers)."""
-    gfae_stride: int = 3
+    gfae_stride: int = 4
     """Every ``gfae_stride``-th control step of a demonstration is a GFAE training/val/test graph
-    (steps 0.1 s apart are nearly the same crowd; embeddings z_t are still made for every step)."""
+    (steps 0.1 s apart are nearly the same crowd; embeddings z_t are still made for every step).
+    4 since the demonstrations end on the goal and hold there (about 390 steps each, was 265 to
+    the success circle at stride 3): about as many graphs as before, and the 45 trainings of
+    the ablation keep their budget."""
     tsne_points: int = 3000
     """States in the t-SNE figure and its clustering numbers (``embeddings.TSNEConfig``)."""
     cnmp: CNMPConfig = field(
@@ -58,14 +61,14 @@ class Profile:
     """BC and GE+BC: 5-layer MLP of width 128, 30 epochs."""
     diffusion: DiffusionConfig = field(
         default_factory=lambda: DiffusionConfig(
-            down_dims=(32, 64), step_embed_dim=32, epochs=20, lr=1e-3, lr_warmup_steps=50
+            down_dims=(32, 64), step_embed_dim=32, epochs=16, lr=1e-3, lr_warmup_steps=50
         )
     )
     """Diffusion Policy: Chi et al.'s U-Net with FiLM at a CPU size (two levels of 32, 64
-    channels; Chi et al.: (256, 512, 1024)), 20 epochs (about 2300 steps; at 5 epochs the
-    validation loss was still falling) at a larger learning rate (1e-3, warm-up 50 steps;
-    Chi et al.: 1e-4 over hundreds of epochs). The 30 trainings of stage ``train_policies``
-    take about 20 min on 2 idle cores."""
+    channels; Chi et al.: (256, 512, 1024)), 16 epochs (2000 to 2800 steps by the hold time of
+    its demonstrations; at 5 epochs the validation loss was still falling) at a larger learning
+    rate (1e-3, warm-up 50 steps; Chi et al.: 1e-4 over hundreds of epochs). The 30 trainings
+    of stage ``train_policies`` take about 20 min on 2 idle cores."""
     eval: EvalConfig = field(default_factory=EvalConfig)
     """Simulation protocol of Table I: 10 fresh configurations per sub-scenario, 60 s limit."""
     choices: ChoiceStudyConfig = field(default_factory=ChoiceStudyConfig)

@@ -38,8 +38,9 @@ Choices the paper leaves open (README "Deviations"):
   that case more lowered the end-point error further (0.43 m).
 - **GE+CNMP inference** (``policies.CNMPPolicy``): conditioned on the current observation only,
   queried 2 s ahead every 0.5 s, the mean trajectory handed to the controller as it is
-  (``anchor=False``, the paper's inference; the simulation default shifts it to start at the
-  robot, which made the robot stop short of g more often here). BC (``policies.BCPolicy``):
+  (``anchor=False``, the paper's inference; anchoring it at the robot made the robot stop
+  short of g more often here; in simulation the anchoring is picked on validation episodes,
+  ``choices``). BC (``policies.BCPolicy``):
   15 steps of 0.1 s rolled forward every 0.2 s, the crowd moved at its observed velocities.
 - **Replay evaluation.** The simulated robot (``sim``, replay mode, no walls, 10 pedestrian
   slots) starts at rest at the ego's start with the ego's initial heading and is driven by the

@@ -147,10 +147,21 @@ def _demo_note(q: Mapping | None) -> str:
     o = field(q, "overall", "demonstrations_quality.json")
     n, sec = q.get("n_demos", "?"), num(q.get("collection_seconds"))
     check = ", ".join(f"{k} {num(o[k]):.2f}" for k in ("success", "collisions", "izic") if k in o)
+    stop = q.get("stop")
+    ends = ""
+    if stop:
+        ends = (
+            f" {stop['arrived']} of {n} end standing within {num(stop['radius']):g} m of their goal"
+            f" (after {num(stop['mean_stop_time']):.1f} s on average; the largest final distance "
+            f"is {num(stop['max_final_distance']):.2f} m) and are recorded on for "
+            f"{num(stop['hold_time']):g} s with the robot standing there; each method trains on "
+            'the hold picked for it ("Choices the paper leaves open"). The metrics score every '
+            "episode up to the 0.75 m success radius."
+        )
     return (
         f"The Demonstrations row: our demonstrator's {n} demonstrations, collected in {sec:.0f} s "
         "(one value per metric, not bolded). DESIGN.md section 4 asks it to reach every goal, "
-        f"never collide and rarely enter intimate zones: {check}.\n"
+        f"never collide and rarely enter intimate zones: {check}.{ends}\n"
     )
 
 
@@ -321,13 +332,14 @@ def ablation_runs(results: Mapping) -> dict[tuple[str, str], np.ndarray] | None:
 
 
 def training_table(summary: Mapping) -> str:
-    """Markdown table of ``training.training_summary``: parameters, mean seconds and validation
-    loss, the mean best step against the steps trained, and how many runs kept their last
-    check (a sign that longer training would still lower the validation loss)."""
+    """Markdown table of ``training.training_summary``: the hold time of the demonstrations,
+    parameters, mean seconds and validation loss, the mean best step against the steps trained,
+    and how many runs kept their last check (a sign that longer training would still lower the
+    validation loss)."""
     lines = [
-        "| Method | Parameters | Train time per run (s) | Best validation loss (mean over runs)"
-        " | Best step / steps (mean) | Runs best at the last check |",
-        "|:---|---:|---:|---:|---:|---:|",
+        "| Method | Hold (s) | Parameters | Train time per run (s) | Best validation loss (mean "
+        "over runs) | Best step / steps (mean) | Runs best at the last check |",
+        "|:---|---:|---:|---:|---:|---:|---:|",
     ]
     for name, m in summary["methods"].items():
         loss = np.mean([np.nan if v is None else v for v in m["best_val_loss"]])
@@ -338,8 +350,10 @@ def training_table(summary: Mapping) -> str:
             best = f"{np.mean(m['best_step']):.0f} / {np.mean(steps):.0f}"
             at_last = sum(b == s for b, s in zip(m["best_step"], steps, strict=True))
             last = f"{at_last} of {len(steps)}"
+        holds = sorted({h for h in m.get("hold", []) if h is not None})
+        hold = ", ".join(f"{h:g}" for h in holds) or "—"
         lines.append(
-            f"| {name} | {int(m['parameter_count'][0]):,} | {np.mean(m['seconds']):.1f}"
+            f"| {name} | {hold} | {int(m['parameter_count'][0]):,} | {np.mean(m['seconds']):.1f}"
             f" | {loss:.4f} | {best} | {last} |"
         )
     return "\n".join(lines) + "\n"

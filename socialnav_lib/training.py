@@ -433,7 +433,7 @@ def training_summary(results: Sequence[dict], seconds: float, path: str | Path) 
     (wall and process CPU), best validation loss, parameter count, best step and the number of
     optimiser steps; the stage's wall time (:func:`stage_seconds`) and how many jobs were
     trained."""
-    fields = ("seconds", "cpu_seconds", "best_val_loss", "parameter_count", "best_step")
+    fields = ("seconds", "cpu_seconds", "best_val_loss", "parameter_count", "best_step", "hold")
     methods: dict[str, dict[str, list]] = {}
     for r in sorted(results, key=lambda r: (r["method"], r["run"])):
         m = methods.setdefault(r["method"], {k: [] for k in (*fields, "steps")})
