@@ -66,7 +66,8 @@ DEVIATIONS = (
     (
         "160 demonstrations by a human teleoperator",
         "160 demonstrations by a socially compliant planner with privileged foresight, with "
-        "per-demonstration operator style variation",
+        "per-demonstration operator style variation; each ends standing on its goal and is "
+        "recorded on for a hold time, as a teleoperated one ends",
         "no human is available; the demonstrator must be good enough that learning from it is "
         "meaningful",
     ),

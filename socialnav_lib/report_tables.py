@@ -533,9 +533,10 @@ def choices_section(results: Mapping) -> str:
     if "choices.json" not in results:
         return head + not_run("choices.json", "choose_settings")
     s = results["choices.json"]
-    runs = ", ".join(str(r) for r in field(s, "runs", "choices.json"))
+    runs = [str(r) for r in field(s, "runs", "choices.json")]
     intro = (
-        f"Compared on validation episodes only: runs {runs} of each candidate, "
+        f"Compared on validation episodes only: run{'s' if len(runs) > 1 else ''} "
+        f"{' and '.join(runs)} of each candidate, "
         f"{s.get('episodes_per_run', '?')} closed-loop episodes each, drawn from the validation "
         f"seed range (from {s.get('seed_base', '?')}; disjoint from the demonstrations' and "
         "from Table I's, whose episodes are never used for choosing). The rule, fixed in "

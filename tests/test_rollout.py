@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from socialnav_lib.records import EpisodeRecord
-from socialnav_lib.rollout import Observation, Policy, ReferencePath, rollout
+from socialnav_lib.rollout import Ending, Observation, Policy, ReferencePath, rollout
 from socialnav_lib.sim import Kind, ScenarioConfig, WorldConfig
 
 WORLD = WorldConfig()
@@ -85,3 +85,14 @@ def test_rollout_rejects_a_replan_period_that_is_not_a_multiple_of_dt():
     policy.replan_period = 0.15
     with pytest.raises(ValueError, match="replan_period"):
         rollout(WORLD, [config(1)], policy, time_limit=1.0, progress=False)
+
+
+def test_ending_counts_the_radius_itself_and_needs_rest_only_when_asked():
+    dist = np.array([0.75, 0.7500001, 0.05, 0.05])
+    vel = np.array([[0.3, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.1]])
+    np.testing.assert_array_equal(Ending().arrived(dist, vel, 0.75), [True, False, True, True])
+    at_rest = Ending(radius=0.1, at_rest=True)
+    np.testing.assert_array_equal(at_rest.arrived(dist, vel, 0.75), [False, False, True, False])
+    for bad in ({"radius": 0.0}, {"hold": -1.0}, {"hold": float("nan")}):
+        with pytest.raises(ValueError, match="Ending"):
+            Ending(**bad)

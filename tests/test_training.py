@@ -98,6 +98,15 @@ def test_jobs_cover_every_method_and_their_keys_follow_config_and_inputs(project
     assert len(ge.inputs) == 2 and len(next(j for j in jobs if j.method == "BC").inputs) == 1
     assert replace(ge, model_cfg=replace(CNMP_CFG, hidden=24)).entry != ge.entry
     assert replace(ge, seed=7).entry != ge.entry
+    assert ge.hold == 0.0 and replace(ge, hold=5.0).entry != ge.entry
+    held = training.training_jobs(
+        out, [0], CNMP_CFG, BC_CFG, DIFF_CFG, methods=("BC", "GE+CNMP"),
+        holds={"GE+CNMP": (0.0, 5.0, 10.0)},
+    )  # fmt: skip
+    assert [(j.method, j.hold) for j in held] == [
+        ("BC", 0.0), ("GE+CNMP", 0.0), ("GE+CNMP", 5.0), ("GE+CNMP", 10.0)
+    ]  # fmt: skip
+    assert held[1].entry == ge.entry
     with pytest.raises(ValueError, match="unknown"):
         training.training_jobs(out, 1, CNMP_CFG, BC_CFG, DIFF_CFG, methods=("GE+MPC",))
 
