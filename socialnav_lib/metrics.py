@@ -1,7 +1,8 @@
 """Social navigation metrics: pure functions of an :class:`~socialnav_lib.records.EpisodeRecord`.
 
 The paper (Sec. IV-A "Evaluation", after Hall 1966) reports IZIC, PZIC, MDTP, collisions,
-navigation time and success rate; DESIGN.md 6 fixes what it leaves open. All distances are
+navigation time and success rate; docs/protocol.md (Metrics) fixes what it leaves open. All
+distances are
 
     d_k(t) = |p_robot(t) - p_k(t)| - r_ped            (SEAN's convention)
 
@@ -18,6 +19,11 @@ The episode ends at the first step where the robot is within ``goal_tolerance`` 
 ``t <= time_limit``), or at the last step with ``t <= time_limit``; steps after that end (present
 only if a record was not trimmed by the rollout) are ignored by every metric.
 
+MDTP is the minimum of d_k(t) over the episode's steps and present pedestrians; an episode with
+no pedestrian present at any of its steps has none (``nan``, left out of a run's mean and
+counted in ``n_mdtp_undefined``), rather than an infinite distance that would make the mean
+infinite.
+
 Extras beyond the paper: path length, time in the personal zone, and (for failure analysis)
 the closest approach to the goal.
 """
@@ -28,7 +34,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from socialnav_lib.records import EpisodeRecord
+from socialnav_lib.records import EpisodeRecord, at_goal
 
 METRIC_KEYS = (
     "izic",
@@ -49,9 +55,10 @@ def _goal_distance(rec: EpisodeRecord) -> np.ndarray:
 
 
 def _arrival_index(rec: EpisodeRecord) -> int | None:
-    """First step with goal distance <= goal_tolerance and t <= time_limit, or None."""
+    """First step with the robot at its goal (``records.at_goal``: distance <= goal_tolerance)
+    and t <= time_limit, or None."""
     th = rec.thresholds
-    arrived = (_goal_distance(rec) <= th.goal_tolerance) & (rec.t <= th.time_limit)
+    arrived = at_goal(_goal_distance(rec), th.goal_tolerance) & (rec.t <= th.time_limit)
     return int(np.argmax(arrived)) if arrived.any() else None
 
 
@@ -104,13 +111,19 @@ def collisions(rec: EpisodeRecord) -> int:
     return zone_entries(d, present, rec.thresholds.robot_radius)
 
 
+def _min_distance(d: np.ndarray, present: np.ndarray) -> float:
+    """min of ``d`` (T, N) where ``present``; ``nan`` if nobody is present at any step."""
+    return float(np.min(d, where=present, initial=np.inf)) if present.any() else float("nan")
+
+
 def mdtp(rec: EpisodeRecord) -> float:
     """Minimum Distance To Pedestrians [m]: min of d_k(t) over steps and present pedestrians.
 
-    ``inf`` if no pedestrian is ever present during the episode.
+    An episode in which no pedestrian is present at any of its steps has no MDTP: ``nan``
+    (:func:`aggregate` leaves it out of the run's mean and counts it).
     """
     d, present = distances(rec)
-    return float(np.min(d, initial=np.inf, where=present))
+    return _min_distance(d, present)
 
 
 def success(rec: EpisodeRecord) -> bool:
@@ -163,7 +176,7 @@ def episode_metrics(rec: EpisodeRecord) -> dict[str, float]:
     return {
         "izic": float(zone_entries(d, present, th.intimate)),
         "pzic": float(zone_entries(d, present, th.personal)),
-        "mdtp": float(np.min(d, initial=np.inf, where=present)),
+        "mdtp": _min_distance(d, present),
         "collisions": float(zone_entries(d, present, th.robot_radius)),
         "navigation_time": float("nan") if i is None else float(rec.t[i] - rec.t[0]),
         "success": float(i is not None),
@@ -173,11 +186,13 @@ def episode_metrics(rec: EpisodeRecord) -> dict[str, float]:
 
 
 def aggregate(records: Sequence[EpisodeRecord]) -> dict[str, float]:
-    """One run's values for the tables (DESIGN.md 6): means over its episodes.
+    """One run's values for the tables (docs/protocol.md, Statistics): means over its episodes.
 
     ``success`` is a percentage; ``navigation_time`` is averaged over successful episodes only
-    (``nan`` if none succeeded); every other key is the plain mean over episodes. ``n_episodes``
-    is added.
+    (``nan`` if none succeeded); ``mdtp`` over the episodes that have one (a pedestrian present
+    at some step; ``nan`` if none has), and then ``n_mdtp_undefined`` counts the episodes left
+    out (the key is present only when that count is > 0); every other key is the plain mean over
+    episodes. ``n_episodes`` is added.
     """
     if len(records) == 0:
         raise ValueError("aggregate: records is empty; expected at least one EpisodeRecord")
@@ -189,6 +204,10 @@ def aggregate(records: Sequence[EpisodeRecord]) -> dict[str, float]:
     out["navigation_time"] = (
         float(np.mean(table["navigation_time"][ok])) if ok.any() else float("nan")
     )
+    defined = ~np.isnan(table["mdtp"])
+    if not defined.all():
+        out["mdtp"] = float(np.mean(table["mdtp"][defined])) if defined.any() else float("nan")
+        out["n_mdtp_undefined"] = float(np.count_nonzero(~defined))
     out["n_episodes"] = float(len(records))
     return out
 

@@ -7,6 +7,7 @@ It carries its own thresholds, so a record scored later is scored as it was defi
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -17,7 +18,12 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Thresholds:
-    """Distances and limits that define the metrics (paper Sec. IV-A "Evaluation"; DESIGN.md 6)."""
+    """Distances and limits that define the metrics (paper Sec. IV-A "Evaluation";
+    docs/protocol.md, Metrics).
+
+    Every value must be finite and > 0, with ``intimate <= personal``; ValueError naming the
+    field otherwise.
+    """
 
     ped_radius: float = 0.2
     """Pedestrian body radius r_ped [m]; d_k = |p_robot - p_k| - r_ped (SEAN's convention)."""
@@ -31,6 +37,26 @@ class Thresholds:
     """Success radius around the goal [m] (paper: 0.75 m)."""
     time_limit: float = 60.0
     """Episode time limit [s]."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+                raise ValueError(f"Thresholds.{f.name}: expected a number, got {value!r}")
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"Thresholds.{f.name}: expected a finite value > 0, got {value}")
+        if not self.intimate <= self.personal:
+            raise ValueError(
+                f"Thresholds.intimate: expected <= personal ({self.personal} m; the intimate "
+                f"zone lies inside the personal one), got {self.intimate}"
+            )
+
+
+def at_goal(distance: np.ndarray, radius: float) -> np.ndarray:
+    """Which distances to the goal [m] count as arrived: ``distance <= radius`` (a robot exactly
+    on the radius has arrived). The one arrival rule: ``metrics`` (success, navigation time,
+    the episode's end) and ``rollout.Ending`` (when an episode stops) both use it."""
+    return np.asarray(distance) <= radius
 
 
 _PER_STEP = ("t", "robot_pose", "robot_vel", "ped_pos", "ped_vel", "ped_present")

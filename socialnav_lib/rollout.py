@@ -16,7 +16,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from tqdm.auto import tqdm
 
-from socialnav_lib.records import EpisodeRecord, Thresholds
+from socialnav_lib.records import EpisodeRecord, Thresholds, at_goal
 from socialnav_lib.sim.controller import CarrotController, ReferencePath
 from socialnav_lib.sim.simulator import Simulator
 from socialnav_lib.sim.state import ScenarioConfig, SimState
@@ -51,10 +51,10 @@ class Ending:
 
     def arrived(self, distance: np.ndarray, vel: np.ndarray, tolerance: float) -> np.ndarray:
         """Which environments have arrived: ``distance`` (...,) to the goal [m] within the
-        radius (``tolerance`` when it is None; ``<=``, as ``metrics.success`` counts it) and,
-        if ``at_rest``, velocity ``vel`` (..., 2) exactly zero."""
+        radius (``tolerance`` when it is None; ``records.at_goal``, the rule ``metrics.success``
+        uses) and, if ``at_rest``, velocity ``vel`` (..., 2) exactly zero."""
         radius = tolerance if self.radius is None else self.radius
-        ok = np.asarray(distance) <= radius
+        ok = at_goal(distance, radius)
         return ok & np.all(np.asarray(vel) == 0.0, axis=-1) if self.at_rest else ok
 
     def arrival_index(self, rec: EpisodeRecord) -> int | None:

@@ -72,7 +72,7 @@ def test_absent_pedestrian_inside_does_not_count():
     rec = make_record(robot, ped, present=np.zeros((4, 1), dtype=bool))
     assert metrics.izic(rec) == 0
     assert metrics.collisions(rec) == 0
-    assert metrics.mdtp(rec) == math.inf
+    assert math.isnan(metrics.mdtp(rec))  # nobody present: no MDTP
 
 
 def test_pedestrian_appearing_inside_counts_once_per_appearance():
@@ -186,3 +186,47 @@ def test_closest_goal_approach_stops_at_the_episode_end():
     assert metrics.closest_goal_approach(rec) == pytest.approx(0.5)  # arrives at step 2
     late = make_record(robot, peds, goal=(8.0, 0.0), thresholds=Thresholds(time_limit=0.25))
     assert metrics.closest_goal_approach(late) == pytest.approx(math.hypot(3.0, 0.5))
+
+
+def test_episode_without_a_present_pedestrian_has_no_mdtp_and_is_left_out_of_the_mean():
+    robot = np.zeros((3, 2))
+    ped = np.array([[[0.5, 0.0]], [[3.0, 0.0]], [[2.0, 0.0]]])
+    alone = make_record(robot, ped, present=np.zeros((3, 1), dtype=bool))
+    assert math.isnan(metrics.mdtp(alone))
+    assert math.isnan(metrics.episode_metrics(alone)["mdtp"])
+    crowded = make_record(robot, ped)  # MDTP 0.5 - 0.2 = 0.3 m
+    agg = metrics.aggregate([crowded, alone, crowded])
+    assert agg["mdtp"] == pytest.approx(0.3)  # finite: the mean of the two that have one
+    assert agg["n_mdtp_undefined"] == 1.0
+    assert "n_mdtp_undefined" not in metrics.aggregate([crowded, crowded])
+    only_alone = metrics.aggregate([alone])
+    assert math.isnan(only_alone["mdtp"]) and only_alone["n_mdtp_undefined"] == 1.0
+
+
+def test_robot_exactly_on_the_success_radius_has_arrived_in_metrics_and_rollout():
+    from socialnav_lib.rollout import Ending
+
+    th = Thresholds(goal_tolerance=0.5)  # 0.5 is exact in binary: the distance is exactly 0.5
+    robot = np.array([[0.0, 0.0], [5.0, 0.0], [9.5, 0.0]])
+    rec = make_record(robot, np.full((3, 1, 2), 50.0), goal=(10.0, 0.0), thresholds=th)
+    assert np.linalg.norm(rec.robot_pose[2, :2] - rec.robot_goal) == th.goal_tolerance
+    assert metrics.success(rec)
+    assert Ending().arrival_index(rec) == 2
+    assert bool(Ending().arrived(np.array(0.5), np.zeros(2), tolerance=0.5))
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"intimate": -0.45}, "intimate"),
+        ({"personal": float("nan")}, "personal"),
+        ({"goal_tolerance": 0.0}, "goal_tolerance"),
+        ({"time_limit": -60.0}, "time_limit"),
+        ({"ped_radius": float("inf")}, "ped_radius"),
+        ({"robot_radius": "0.25"}, "robot_radius"),
+        ({"intimate": 2.0}, "intimate"),  # outside the personal zone (1.2 m)
+    ],
+)
+def test_bad_thresholds_raise_naming_the_field(change, field):
+    with pytest.raises(ValueError, match=rf"Thresholds\.{field}"):
+        Thresholds(**change)
