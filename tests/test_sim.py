@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -67,6 +68,9 @@ def test_world_validate_names_the_field():
         ({"lambda_fov": 1.5}, "lambda_fov"),
         ({"dt": float("nan")}, "dt"),
         ({"hall": (0.0, 0.0, -1.0, 10.0)}, "hall"),
+        ({"ped_radius": 3.0}, "ped_radius"),  # a 6 m wide person in the 10 m wide hall
+        ({"robot_radius": 1.5}, "robot_radius"),
+        ({"hall": (0.0, 0.0, 22.0, 0.8)}, "hall"),  # narrower than robot + pedestrian (0.9 m)
     ]:
         with pytest.raises(ValueError, match=field):
             WorldConfig(**kwargs)
@@ -258,6 +262,12 @@ def standing(n):
         ({"ped_goal": [[5, 5], [6, 5], [7, 5]]}, "ped_goal"),  # 3 goals for 2 pedestrians
         ({"ped_speed": [1.0]}, "ped_speed"),
         ({"ped_group": [0, -1]}, "ped_group"),  # a walker in a group
+        ({"scenario": 99}, "scenario"),
+        ({"scenario": 1.0}, "scenario"),
+        ({"ped_start": [[5, 5], [5, 5]]}, "ped_start"),  # two pedestrians at the same point
+        ({"ped_start": [[5, 5], [5.3, 5]]}, "ped_start"),  # bodies overlap (0.3 < 0.4 m)
+        ({"robot_start": [5.0, 5.0]}, "robot_start"),  # the robot starts on pedestrian 0
+        ({"robot_start": [4.6, 5.0]}, "robot_start"),  # 0.4 m < 0.2 + 0.25 m
     ],
 )
 def test_bad_scenario_config_raises_naming_the_field(change, field):
@@ -321,3 +331,14 @@ def test_bad_replay_tracks_raise_naming_the_field():
     cfg = make_config([Kind.WALKING], [[0, 0]], [[1, 1]], [1], replay=tracks)
     with pytest.raises(ValueError, match="ReplayTracks.xy"):
         cfg.validate(world)
+
+
+def test_replayed_crowds_may_start_close_to_the_robot_and_to_each_other():
+    """Recorded people walk in close pairs: only reactive configurations are checked."""
+    world = WorldConfig(hall=None, n_max=10)
+    t = np.arange(3) * 0.1
+    xy = np.zeros((3, 2, 2)) + [[[1.0, 1.0], [1.1, 1.0]]]  # 0.1 m apart, 0.1 m from the robot
+    tracks = ReplayTracks(t=t, xy=xy, present=np.ones((3, 2), dtype=bool))
+    cfg = make_config([Kind.WALKING] * 2, xy[0], xy[-1], [1, 1], robot=(1.0, 1.1), replay=tracks)
+    cfg = dataclasses.replace(cfg, scenario=0)
+    cfg.validate(world)  # no error

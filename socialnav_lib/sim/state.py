@@ -11,7 +11,7 @@ from socialnav_lib.sim.world import WorldConfig
 
 
 class Kind(IntEnum):
-    """Pedestrian behaviour (DESIGN.md 4)."""
+    """Pedestrian behaviour (docs/protocol.md, Simulator)."""
 
     WALKING = 0
     """Walks from its start to its goal at its desired speed, then holds there."""
@@ -24,7 +24,12 @@ class Kind(IntEnum):
 
 
 CONVERSATIONAL_SIZES = (2, 3, 4)
-"""Allowed sizes of a conversational group (DESIGN.md 4)."""
+"""Allowed sizes of a conversational group (docs/protocol.md, Simulator)."""
+REAL_WORLD_SCENARIO = 0
+"""Scenario label of a real-world window (replayed crowd)."""
+SCENARIO_LABELS = (REAL_WORLD_SCENARIO, 1, 2, 3, 4)
+"""Every scenario label a configuration may carry: a real-world window and the paper's four
+scenarios (``scenarios.SCENARIOS``); a new scenario adds its label here."""
 
 
 def _as_array(owner: object, name: str, dtype: type) -> None:
@@ -86,7 +91,7 @@ class ScenarioConfig:
     """
 
     scenario: int
-    """Scenario 1..4 (0 for a real-world window)."""
+    """Scenario 1..4 (0 for a real-world window): one of :data:`SCENARIO_LABELS`."""
     ped_kind: np.ndarray
     """(N,) int, :class:`Kind` values."""
     ped_start: np.ndarray
@@ -123,6 +128,15 @@ class ScenarioConfig:
         """Raise ValueError naming the field if this configuration does not fit ``world``."""
         own = "ScenarioConfig"
         N = self.n_peds
+        label = self.scenario
+        if (
+            not isinstance(label, (int, np.integer))
+            or isinstance(label, bool)
+            or label not in SCENARIO_LABELS
+        ):
+            raise ValueError(
+                f"{own}.scenario: expected a label in {SCENARIO_LABELS}, got {self.scenario!r}"
+            )
         if self.ped_kind.ndim != 1:
             raise ValueError(f"{own}.ped_kind: expected shape (N,), got {self.ped_kind.shape}")
         if not 1 <= N <= world.n_max:
@@ -154,6 +168,29 @@ class ScenarioConfig:
                     )
         if self.replay is not None:
             self.replay.validate(N)
+        else:
+            self._validate_no_overlap(world)
+
+    def _validate_no_overlap(self, world: WorldConfig) -> None:
+        """Reactive pedestrians start with no two bodies overlapping (centre distance at least
+        the sum of the radii), the robot's included: a Social Force between coincident bodies
+        has no direction. Replayed crowds are recorded data and are not checked."""
+        gaps = np.linalg.norm(self.ped_start[:, None] - self.ped_start[None], axis=-1)  # (N, N)
+        i, j = np.nonzero(np.triu(gaps < 2 * world.ped_radius, k=1))
+        if len(i):
+            raise ValueError(
+                f"ScenarioConfig.ped_start: pedestrians {i[0]} and {j[0]} start "
+                f"{gaps[i[0], j[0]]:.3f} m apart, expected >= 2 ped_radius = "
+                f"{2 * world.ped_radius} m (bodies must not overlap)"
+            )
+        to_robot = np.linalg.norm(self.ped_start - self.robot_start, axis=-1)  # (N,)
+        clearance = world.ped_radius + world.robot_radius
+        if np.any(to_robot < clearance):
+            k = int(np.argmin(to_robot))
+            raise ValueError(
+                f"ScenarioConfig.robot_start: {to_robot[k]:.3f} m from pedestrian {k}'s start, "
+                f"expected >= ped_radius + robot_radius = {clearance} m (bodies must not overlap)"
+            )
 
     def _validate_groups(self) -> None:
         kind, group = self.ped_kind, self.ped_group

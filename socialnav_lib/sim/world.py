@@ -32,6 +32,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+MAX_BODY_RADIUS = 1.0
+"""Largest body radius accepted for a pedestrian or the robot [m]. A person's body radius is
+about 0.2 to 0.3 m (Helbing & Molnar 1995 use 0.3 m) and an indoor service robot's well under
+1 m; a larger value is a unit or diameter mistake (``ped_radius=3.0`` would fill a third of the
+10 m hall's width)."""
+
 
 @dataclass(frozen=True)
 class WorldConfig:
@@ -39,17 +45,18 @@ class WorldConfig:
 
     hall: tuple[float, float, float, float] | None = (0.0, 0.0, 22.0, 10.0)
     """(x_min, y_min, x_max, y_max) of the walled hall [m]; None = no walls (replay of real data).
-    22 x 10 m gives the robot an ~18 m route along +x (DESIGN.md 4)."""
+    22 x 10 m gives the robot an ~18 m route along +x (docs/protocol.md, Simulator)."""
     dt: float = 0.1
-    """Control step [s] (DESIGN.md 4)."""
+    """Control step [s] (docs/protocol.md, Simulator)."""
     substeps: int = 2
     """Semi-implicit Euler sub-steps of the pedestrian model per control step (h = dt/substeps)."""
     n_max: int = 7
-    """Pedestrian slots M per environment (7 in simulation, 10 for real data; DESIGN.md 5)."""
+    """Pedestrian slots M per environment (7 in simulation, 10 for real data; docs/protocol.md,
+    Simulator)."""
     ped_radius: float = 0.2
-    """Pedestrian body radius r_i [m] (DESIGN.md 4)."""
+    """Pedestrian body radius r_i [m] (docs/protocol.md, Simulator); at most MAX_BODY_RADIUS."""
     robot_radius: float = 0.25
-    """Robot body radius r_R [m] (DESIGN.md 4)."""
+    """Robot body radius r_R [m] (docs/protocol.md, Simulator); at most MAX_BODY_RADIUS."""
     tau: float = 0.5
     """Relaxation time of the driving force [s] (Helbing & Molnar 1995)."""
     A_ped: float = 7.0
@@ -88,9 +95,9 @@ class WorldConfig:
     """Distance to the centroid beyond which the attraction acts [m]; it ramps up linearly over
     the next metre (a continuous version of Moussaid et al.'s threshold)."""
     v_max: float = 0.8
-    """Robot linear speed limit [m/s]; v in [0, v_max], no reversing (DESIGN.md 4)."""
+    """Robot linear speed limit [m/s]; v in [0, v_max], no reversing (docs/protocol.md, Simulator)."""
     omega_max: float = 1.5
-    """Robot angular speed limit [rad/s] (DESIGN.md 4)."""
+    """Robot angular speed limit [rad/s] (docs/protocol.md, Simulator)."""
     a_max: float = 1.0
     """Robot linear acceleration limit [m/s^2] (ours: a typical indoor differential drive)."""
     alpha_max: float = 3.0
@@ -123,6 +130,12 @@ class WorldConfig:
         for name in non_negative + ("group_cohesion", "group_cohesion_dist"):
             if getattr(self, name) < 0:
                 raise ValueError(f"WorldConfig.{name}: expected >= 0, got {getattr(self, name)}")
+        for name in ("ped_radius", "robot_radius"):
+            if getattr(self, name) > MAX_BODY_RADIUS:
+                raise ValueError(
+                    f"WorldConfig.{name}: expected a body radius <= {MAX_BODY_RADIUS} m, got "
+                    f"{getattr(self, name)}"
+                )
         for name in ("substeps", "n_max"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
@@ -140,8 +153,9 @@ class WorldConfig:
                     f"or None, got {self.hall!r}"
                 )
             x0, y0, x1, y1 = self.hall
-            if x1 - x0 <= 2 * self.robot_radius or y1 - y0 <= 2 * self.robot_radius:
+            width = 2 * (self.robot_radius + self.ped_radius)
+            if x1 - x0 <= width or y1 - y0 <= width:
                 raise ValueError(
-                    f"WorldConfig.hall: expected x_max > x_min and y_max > y_min (wider than the "
-                    f"robot), got {self.hall!r}"
+                    f"WorldConfig.hall: expected x_max > x_min and y_max > y_min, wider than the "
+                    f"robot and a pedestrian side by side ({width} m), got {self.hall!r}"
                 )
