@@ -95,6 +95,33 @@ def _draw_pedestrians(ax, config: ScenarioConfig, path: np.ndarray, world: World
             ax.plot(*path[0, members].T, c="tab:purple", lw=2, alpha=0.6, zorder=3)
 
 
+GRID_COLUMNS = 2
+"""Panels per row of the per-scenario figures (the paper's four scenarios make a 2 x 2 grid)."""
+
+
+def _scenario_axes(fig: Figure, n_panels: int) -> np.ndarray:
+    """(n_rows * GRID_COLUMNS,) axes of a grid with one panel per scenario, as many rows as the
+    ``n_panels`` scenarios need (a fifth scenario adds a row, it is never dropped); panels
+    beyond ``n_panels`` are hidden, the bottom panel of each column gets the x label and the
+    first column the y label."""
+    if n_panels < 1:
+        raise ValueError(f"n_panels: expected at least one scenario to draw, got {n_panels}")
+    n_rows = -(-n_panels // GRID_COLUMNS)  # ceil
+    axes = np.asarray(fig.subplots(n_rows, GRID_COLUMNS, squeeze=False)).ravel()
+    for ax in axes[n_panels:]:
+        ax.set_axis_off()
+    for ax in axes[:n_panels][-GRID_COLUMNS:]:
+        ax.set_xlabel("x [m]")
+    for ax in axes[::GRID_COLUMNS]:
+        ax.set_ylabel("y [m]")
+    return axes
+
+
+def _grid_height(n_panels: int, row_height: float) -> float:
+    """Figure height [in] of a scenario grid: ``row_height`` per row of GRID_COLUMNS panels."""
+    return row_height * -(-n_panels // GRID_COLUMNS)
+
+
 def plot_scenarios(
     world: WorldConfig,
     configs_by_scenario: Mapping[int, ScenarioConfig],
@@ -103,7 +130,8 @@ def plot_scenarios(
     titles: Mapping[int, str] | None = None,
     robot_paths_by_scenario: Mapping[int, np.ndarray] | None = None,
 ) -> Path:
-    """The scenario overview (paper Fig. 2): one panel per scenario in a 2 x 2 grid.
+    """The scenario overview (paper Fig. 2): one panel per scenario, two per row (a 2 x 2 grid
+    for the paper's four scenarios; more scenarios add rows).
 
     ``paths_by_scenario[s]`` is the (T, N, 2) pedestrian paths of ``configs_by_scenario[s]``
     (e.g. from ``scenarios.preview_paths``); ``robot_paths_by_scenario[s]`` (T, 2) optionally the
@@ -114,9 +142,10 @@ def plot_scenarios(
     """
     if world.hall is None:
         raise ValueError("world.hall: plot_scenarios needs a walled hall, got None")
-    fig = Figure(figsize=(14, 8.0), layout="constrained")
+    n = len(configs_by_scenario)
+    fig = Figure(figsize=(14, _grid_height(n, 4.0)), layout="constrained")
     fig.get_layout_engine().set(hspace=0.1)
-    axes = fig.subplots(2, 2).ravel()
+    axes = _scenario_axes(fig, n)
     for ax, s in zip(axes, sorted(configs_by_scenario), strict=False):
         config = configs_by_scenario[s]
         _draw_hall(ax, world)
@@ -127,12 +156,6 @@ def plot_scenarios(
         if titles and s in titles:
             title += f"\n{titles[s]}"
         ax.set_title(title, fontsize=10)
-    for ax in axes[len(configs_by_scenario) :]:
-        ax.set_axis_off()
-    for ax in axes[2:]:
-        ax.set_xlabel("x [m]")
-    for ax in axes[::2]:
-        ax.set_ylabel("y [m]")
     handles = [
         Line2D([], [], marker="o", ls="-", c=c, mec="k", label=label)
         for c, label in KIND_STYLE.values()
@@ -153,7 +176,7 @@ N_COLOURS = {4: "tab:blue", 5: "tab:orange", 6: "tab:green", 7: "tab:red"}
 
 
 def plot_demonstrations(world: WorldConfig, records, path: str | Path) -> Path:
-    """All demonstrations, one panel per scenario in a 2 x 2 grid: the robot's paths (coloured
+    """All demonstrations, one panel per scenario (two per row): the robot's paths (coloured
     by the number of pedestrians N) over every demonstration's pedestrian paths (thin, by kind;
     standing and conversational people as dots at their places). Saved atomically; returns
     ``path``. ``records`` are :class:`~socialnav_lib.records.EpisodeRecord` objects."""
@@ -162,8 +185,8 @@ def plot_demonstrations(world: WorldConfig, records, path: str | Path) -> Path:
     by_scenario: dict[int, list] = {}
     for rec in records:
         by_scenario.setdefault(int(rec.scenario), []).append(rec)
-    fig = Figure(figsize=(14, 7.6), layout="constrained")
-    axes = fig.subplots(2, 2).ravel()
+    fig = Figure(figsize=(14, _grid_height(len(by_scenario), 3.8)), layout="constrained")
+    axes = _scenario_axes(fig, len(by_scenario))
     for ax, s in zip(axes, sorted(by_scenario), strict=False):
         _draw_hall(ax, world)
         for rec in by_scenario[s]:
@@ -181,12 +204,6 @@ def plot_demonstrations(world: WorldConfig, records, path: str | Path) -> Path:
         ax.add_patch(Circle(goal, 0.75, fill=False, ls="--", ec="k", lw=0.8))
         ax.plot(*goal, marker="*", ms=14, c="gold", mec="k", zorder=5)
         ax.set_title(f"Scenario {s}: {len(by_scenario[s])} demonstrations", fontsize=10)
-    for ax in axes[len(by_scenario) :]:
-        ax.set_axis_off()
-    for ax in axes[2:]:
-        ax.set_xlabel("x [m]")
-    for ax in axes[::2]:
-        ax.set_ylabel("y [m]")
     handles = [Line2D([], [], c=c, lw=2, label=f"robot, N = {n}") for n, c in N_COLOURS.items()]
     handles += [Line2D([], [], c=c, lw=1, label=label) for c, label in KIND_STYLE.values()]
     handles.append(Line2D([], [], marker="*", ls="", c="gold", mec="k", ms=12, label="goal"))
