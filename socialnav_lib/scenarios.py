@@ -1,8 +1,9 @@
 """The paper's four social scenarios (Fig. 2) with sub-scenarios of N = 4..7 pedestrians.
 
 The robot drives along +x through the 22 x 10 m hall from ``ROBOT_START`` = (2, 5) to
-``ROBOT_GOAL`` = (20, 5) (route 18 m), heading 0. Its start and goal are fixed (no noise; DESIGN.md
-4 allows either), so configurations differ by the pedestrians only. The robot's right is -y.
+``ROBOT_GOAL`` = (20, 5) (route 18 m), heading 0. Its start and goal are fixed (no noise; the
+protocol allows either, docs/protocol.md, Scenarios), so configurations differ by the pedestrians
+only. The robot's right is -y.
 Every pedestrian's nominal start and goal (:func:`nominal_layout`) get Gaussian noise with
 ``SIGMA`` = 0.2 m (paper Sec. IV-A); standing and conversational pedestrians draw one place
 (start = goal). Desired speeds are uniform per pedestrian (one draw per walking group).
@@ -218,7 +219,17 @@ def _scenario_4(n, hall):
 _LAYOUTS = {1: _scenario_1, 2: _scenario_2, 3: _scenario_3, 4: _scenario_4}
 
 
+def _check_int(name: str, value: object) -> None:
+    """TypeError naming parameter ``name`` unless ``value`` is an integer (bool and float
+    excluded: ``n_peds=4.0`` or ``seed='7'`` is a caller's mistake, not a number to round)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name}: expected an int, got {type(value).__name__} {value!r}")
+
+
 def _check_sub_scenario(scenario: int, n_peds: int) -> None:
+    """TypeError / ValueError naming the parameter unless (scenario, n_peds) is a sub-scenario."""
+    _check_int("scenario", scenario)
+    _check_int("n_peds", n_peds)
     if scenario not in SCENARIOS:
         raise ValueError(f"scenario: expected one of {SCENARIOS}, got {scenario!r}")
     if n_peds not in N_RANGE:
@@ -273,7 +284,12 @@ def make_config(
     Noise N(0, SIGMA^2 I) on every nominal start and goal, speeds uniform in each pedestrian's
     range; all from ``seeding.rng(seed, 'scenario')``. Same arguments, same configuration.
     ``world`` defaults to ``WorldConfig()``, whose 22 x 10 m hall the layouts are made for.
+    TypeError naming the parameter if ``scenario``, ``n_peds`` or ``seed`` is not an int,
+    ValueError if it is out of range.
     """
+    _check_int("seed", seed)
+    if seed < 0:
+        raise ValueError(f"seed: expected a non-negative int, got {seed}")
     world = world or WorldConfig()
     peds = nominal_layout(scenario, n_peds, world)
     gen = rng(seed, "scenario")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from socialnav_lib import plots, scenarios
+from socialnav_lib.records import EpisodeRecord
 from socialnav_lib.sim import Kind, WorldConfig
 
 WORLD = WorldConfig()
@@ -148,6 +149,30 @@ def test_bad_arguments_raise():
         scenarios.make_config(5, 4, 0)
     with pytest.raises(ValueError, match="n_peds"):
         scenarios.make_config(1, 8, 0)
+    with pytest.raises(ValueError, match="seed"):
+        scenarios.make_config(1, 4, -1)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"seed": "7"}, "seed"),
+        ({"seed": 7.0}, "seed"),
+        ({"seed": True}, "seed"),
+        ({"n_peds": 4.0}, "n_peds"),
+        ({"scenario": "1"}, "scenario"),
+    ],
+)
+def test_make_config_names_a_parameter_of_the_wrong_type(kwargs, name):
+    args = {"scenario": 1, "n_peds": 4, "seed": 0, **kwargs}
+    with pytest.raises(TypeError, match=rf"^{name}: expected an int"):
+        scenarios.make_config(**args)
+
+
+def test_scenario_labels_are_known_to_the_simulator():
+    from socialnav_lib.sim.state import REAL_WORLD_SCENARIO, SCENARIO_LABELS
+
+    assert set(scenarios.SCENARIOS) | {REAL_WORLD_SCENARIO} == set(SCENARIO_LABELS)
     with pytest.raises(ValueError, match="index"):
         scenarios.config_seed(1, 4, scenarios.SEEDS_PER_SUB_SCENARIO, 0)
 
@@ -185,3 +210,45 @@ def test_validation_table_i_and_demonstration_configurations_share_no_seed():
     assert scenarios.config_seed(4, 7, last, scenarios.EVAL_SEED_BASE) < (
         scenarios.VALIDATION_SEED_BASE
     )
+
+
+def _drawn_figure(monkeypatch):
+    """Make ``plots.save_figure`` keep the figure it is given (returned list) instead of saving."""
+    figures = []
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path: figures.append(fig) or path)
+    return figures
+
+
+def _panel_titles(fig):
+    return [ax.get_title() for ax in fig.axes if ax.axison]
+
+
+def test_a_fifth_scenario_gets_its_own_panel_in_the_scenario_grids(monkeypatch, tmp_path):
+    figures = _drawn_figure(monkeypatch)
+    base = scenarios.make_config(1, 4, 0)
+    configs = {s: base for s in range(1, 6)}  # five scenarios (the fifth drawn like the first)
+    paths = {s: np.repeat(base.ped_start[None], 3, axis=0) for s in configs}  # (T, N, 2)
+    plots.plot_scenarios(WORLD, configs, paths, tmp_path / "s.png")
+    titles = _panel_titles(figures[-1])
+    assert len(titles) == 5 and titles[-1].startswith("Scenario 5"), titles
+    records = [
+        EpisodeRecord(
+            t=np.array([0.0, 0.1]),
+            robot_pose=np.zeros((2, 3)) + [2.0, 5.0, 0.0],
+            robot_vel=np.zeros((2, 2)),
+            ped_pos=np.zeros((2, 1, 2)) + 9.0,
+            ped_vel=np.zeros((2, 1, 2)),
+            ped_present=np.ones((2, 1), dtype=bool),
+            ped_kind=np.zeros(1, dtype=int),
+            robot_goal=np.array([20.0, 5.0]),
+            scenario=s,
+            n_peds=1,
+            seed=0,
+            method="demonstrator",
+        )
+        for s in range(5)  # labels 0..4: five panels
+    ]
+    plots.plot_demonstrations(WORLD, records, tmp_path / "d.png")
+    assert len(_panel_titles(figures[-1])) == 5
+    with pytest.raises(ValueError, match="n_panels"):
+        plots.plot_demonstrations(WORLD, [], tmp_path / "none.png")
