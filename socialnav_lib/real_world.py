@@ -98,18 +98,22 @@ class Tracks:
 
     def __post_init__(self) -> None:
         T, A = len(self.t), len(self.agent_ids)
+        own = f"{self.source}: Tracks"  # every error names the file the table was read from
         if np.ndim(self.t) != 1 or T < 2:
-            raise ValueError(f"Tracks.t: expected shape (T,) with T >= 2, got {np.shape(self.t)}")
+            raise ValueError(
+                f"{own}.t: expected at least 2 distinct time samples (a track needs a motion), "
+                f"got shape {np.shape(self.t)}"
+            )
         if self.t[0] != 0.0 or not np.all(np.diff(self.t) > 0):
-            raise ValueError("Tracks.t: expected strictly increasing times starting at 0")
+            raise ValueError(f"{own}.t: expected strictly increasing times starting at 0")
         for name, shape in (("xy", (T, A, 2)), ("present", (T, A))):
             if np.shape(getattr(self, name)) != shape:
                 got = np.shape(getattr(self, name))
-                raise ValueError(f"Tracks.{name}: expected shape {shape}, got {got}")
+                raise ValueError(f"{own}.{name}: expected shape {shape}, got {got}")
         if not np.all(np.isfinite(self.xy[self.present])):
-            raise ValueError(f"Tracks.xy ({self.source}): non-finite position where present")
+            raise ValueError(f"{own}.xy: non-finite position where present")
         if self.ego is not None and not 0 <= self.ego < A:
-            raise ValueError(f"Tracks.ego: expected a column in 0..{A - 1} or None, got {self.ego}")
+            raise ValueError(f"{own}.ego: expected a column in 0..{A - 1} or None, got {self.ego}")
 
     @property
     def duration(self) -> float:
@@ -141,6 +145,22 @@ def _number(path: Path, row: int, column: str, text: str) -> float:
     return value
 
 
+def _read_text(path: Path) -> str:
+    """The UTF-8 text of data file ``path``; FileNotFoundError naming the fetch command if it is
+    missing, ValueError naming the file and the row of the first byte that is not UTF-8."""
+    if not path.is_file():
+        raise _missing(path, "real-world data file")
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        row = data[: exc.start].count(b"\n") + 1
+        raise ValueError(
+            f"{path}, row {row}: not UTF-8 text (byte {exc.start}: {exc.reason}); expected a "
+            "plain-text table"
+        ) from None
+
+
 def _read_fields(path: Path, columns: Sequence[str], sep: str | None, header: bool) -> list:
     """Rows of a text table as ``(line_number, fields)``, the fields ordered as ``columns``.
 
@@ -148,27 +168,24 @@ def _read_fields(path: Path, columns: Sequence[str], sep: str | None, header: bo
     ``columns``; without, the rows have exactly ``len(columns)`` fields. ``sep=None`` splits on
     any whitespace. Line numbers are 1-based; empty lines are skipped.
     """
-    if not path.is_file():
-        raise _missing(path, "real-world data file")
     rows = []
-    with path.open(encoding="utf-8") as f:
-        order, n_expected = list(range(len(columns))), len(columns)
-        for line_no, line in enumerate(f, start=1):
-            if header and line_no == 1:
-                names = [c.strip() for c in line.strip().split(",")]
-                lacking = [c for c in columns if c not in names]
-                if lacking:
-                    raise ValueError(f"{path}, row 1: header lacks columns {lacking}; got {names}")
-                order, n_expected = [names.index(c) for c in columns], len(names)
-                continue
-            if not line.strip():
-                continue
-            fields = line.strip().split(sep) if sep else line.split()
-            if len(fields) != n_expected:
-                raise ValueError(
-                    f"{path}, row {line_no}: expected {n_expected} columns, got {len(fields)}"
-                )
-            rows.append((line_no, [fields[i].strip() for i in order]))
+    order, n_expected = list(range(len(columns))), len(columns)
+    for line_no, line in enumerate(_read_text(path).splitlines(), start=1):
+        if header and line_no == 1:
+            names = [c.strip() for c in line.strip().split(",")]
+            lacking = [c for c in columns if c not in names]
+            if lacking:
+                raise ValueError(f"{path}, row 1: header lacks columns {lacking}; got {names}")
+            order, n_expected = [names.index(c) for c in columns], len(names)
+            continue
+        if not line.strip():
+            continue
+        fields = line.strip().split(sep) if sep else line.split()
+        if len(fields) != n_expected:
+            raise ValueError(
+                f"{path}, row {line_no}: expected {n_expected} columns, got {len(fields)}"
+            )
+        rows.append((line_no, [fields[i].strip() for i in order]))
     if not rows:
         raise ValueError(f"{path}: no data rows")
     return rows
@@ -219,12 +236,17 @@ def read_navwareset(path: str | Path, scene: str = "scene_13") -> Tracks:
 
 
 def _read_frames(path: Path, columns: Sequence[str], sep: str | None) -> np.ndarray:
-    """(R, len(columns)) rows of an ETH/UCY file, checked: frames non-decreasing, no duplicate."""
+    """(R, len(columns)) rows of an ETH/UCY file, checked: integer pedestrian ids, frames
+    non-decreasing, no pedestrian twice in a frame."""
     rows = _read_fields(path, columns, sep=sep, header=False)
     a = _numbers(path, rows, columns)
     seen: set[tuple[float, float]] = set()
     for k, (line_no, _) in enumerate(rows):
         frame, ped = a[k, 0], a[k, 1]
+        if ped != round(ped):
+            raise ValueError(
+                f"{path}, row {line_no}, column 'ped': {ped:g} is not an integer pedestrian id"
+            )
         if k and frame < a[k - 1, 0]:
             raise ValueError(
                 f"{path}, row {line_no}: frame {frame:g} comes after frame {a[k - 1, 0]:g} "

@@ -258,6 +258,7 @@ def test_navwareset_reader_rejects_malformed_rows(tmp_path, lines, row, what):
         (["0\t1\t1.0\t2.0", "10\t1\tNaN\t2.0"], 2, "not finite"),
         (["0\t1\t1.0\t2.0", "10\t1\t1.0\t2.0", "0\t2\t1.0\t2.0"], 3, "must not decrease"),
         (["0\t1\t1.0\t2.0", "0\t1\t1.0\t2.5"], 2, "twice in frame"),
+        (["0\t1\t1.0\t2.0", "10\t1.5\t1.0\t2.5"], 2, "column 'ped': 1.5 is not an integer"),
     ],
 )
 def test_eth_ucy_reader_rejects_malformed_rows(tmp_path, lines, row, what):
@@ -266,6 +267,23 @@ def test_eth_ucy_reader_rejects_malformed_rows(tmp_path, lines, row, what):
     with pytest.raises(ValueError, match=what) as err:
         rw.read_eth_ucy(path)
     assert str(path) in str(err.value) and f"row {row}" in str(err.value)
+
+
+def test_readers_name_the_file_of_invalid_utf8_and_of_a_one_row_table(tmp_path):
+    nav = tmp_path / "13_robot_and_participants.csv"
+    nav.write_bytes((NAV_HEADER + "\n" + nav_row(100) + "\n").encode() + b"\xff\xfe,1\n")
+    eth = tmp_path / "students003.txt"
+    eth.write_bytes(b"0\t1\t1.0\t2.0\n10\t1\t1.0\t\xe92.0\n")
+    for read, path, row in ((rw.read_navwareset, nav, 3), (rw.read_eth_ucy, eth, 2)):
+        with pytest.raises(ValueError, match="not UTF-8") as err:
+            read(path)
+        assert str(path) in str(err.value) and f"row {row}" in str(err.value)
+    nav.write_text(NAV_HEADER + "\n" + nav_row(100) + "\n")  # one sample
+    eth.write_text("0\t1\t1.0\t2.0\n0\t2\t3.0\t2.0\n")  # two people, one frame
+    for read, path in ((rw.read_navwareset, nav), (rw.read_eth_ucy, eth)):
+        with pytest.raises(ValueError, match="at least 2 distinct time samples") as err:
+            read(path)
+        assert str(path) in str(err.value)
 
 
 def test_obsmat_reader_rejects_nan_and_reads_time_from_frames(tmp_path):
