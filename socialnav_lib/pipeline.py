@@ -33,19 +33,61 @@ class Stage:
     """Short name used by ``--only``."""
     notebook: str
     """File name under ``notebooks/``."""
+    needs: tuple[str, ...] = ()
+    """Names of the earlier stages whose artefacts this stage reads directly."""
 
 
 STAGES = (
     Stage("scenarios", "01_scenarios.py"),
     Stage("demonstrations", "02_demonstrations.py"),
-    Stage("gfae_ablation", "03_gfae_ablation.py"),
-    Stage("embeddings_tsne", "04_embeddings_tsne.py"),
-    Stage("choose_settings", "05_choose_settings.py"),
-    Stage("train_policies", "06_train_policies.py"),
-    Stage("simulation_eval", "07_simulation_eval.py"),
+    Stage("gfae_ablation", "03_gfae_ablation.py", ("demonstrations",)),
+    Stage("embeddings_tsne", "04_embeddings_tsne.py", ("demonstrations", "gfae_ablation")),
+    Stage("choose_settings", "05_choose_settings.py", ("demonstrations", "embeddings_tsne")),
+    Stage(
+        "train_policies",
+        "06_train_policies.py",
+        ("demonstrations", "embeddings_tsne", "choose_settings"),
+    ),
+    Stage(
+        "simulation_eval",
+        "07_simulation_eval.py",
+        ("demonstrations", "choose_settings", "train_policies"),
+    ),
     Stage("real_world", "08_real_world.py"),
 )
 """Stages in pipeline order; names are the keys of ``timings_<profile>.json``."""
+
+
+def prerequisites(name: str) -> list[str]:
+    """Every stage that must have run before stage ``name`` (what it needs, and what those
+    need), in pipeline order; ValueError naming the stage if it is unknown."""
+    by_name = {s.name: s for s in STAGES}
+    if name not in by_name:
+        raise ValueError(f"unknown stage {name!r}; expected one of {', '.join(by_name)}")
+    needed, todo = set(), list(by_name[name].needs)
+    while todo:
+        stage = todo.pop()
+        if stage not in needed:
+            needed.add(stage)
+            todo.extend(by_name[stage].needs)
+    return [s.name for s in STAGES if s.name in needed]
+
+
+def missing_input_hint(name: str, exception: str, selected: list[str]) -> str:
+    """What to run first when stage ``name`` failed with ``exception`` (``"Name: message"``)
+    because an input is missing (a FileNotFoundError): the prerequisite stages that were not
+    selected in this call, as a command line. An empty string for any other failure or when
+    every prerequisite was selected."""
+    if not exception.startswith("FileNotFoundError"):
+        return ""
+    first = [s for s in prerequisites(name) if s not in selected]
+    if not first:
+        return ""
+    return (
+        f"stage {name} reads what stage(s) {', '.join(first)} write; run them first with the "
+        f"same profile, seed and output folder: python -m socialnav_lib.pipeline --only "
+        f"{' '.join(first)}"
+    )
 
 
 def stage_names() -> list[str]:
@@ -126,8 +168,9 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
                 cwd=ROOT,
             )
         except NotebookError as exc:  # keep what the other stages give; fail at the end
-            print(f"[pipeline] stage {stage.name} FAILED:\n{exc}")
-            failed.append(stage.name)
+            hint = missing_input_hint(stage.name, exc.exception, selected)
+            print(f"[pipeline] stage {stage.name} FAILED:\n{exc}" + (f"\n{hint}" if hint else ""))
+            failed.append(f"{stage.name} ({hint})" if hint else stage.name)
             continue
         timings[stage.name] = time.perf_counter() - start
         _write_json_atomic(timings_path, timings)

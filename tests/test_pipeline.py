@@ -111,3 +111,40 @@ def test_a_killed_stage_resumes_without_redoing_finished_jobs(tmp_path):
     assert resumed.stdout == fresh.stdout == "0\n1\n4\n9\n"
     # jobs 0 and 1 ran once; job 2 ran again after the kill; job 3 once
     assert (tmp_path / "log").read_text().split() == ["0", "1", "2", "2", "3"]
+
+
+def test_prerequisites_follow_what_each_stage_reads_in_pipeline_order():
+    assert pipeline.prerequisites("train_policies") == [
+        "demonstrations",
+        "gfae_ablation",
+        "embeddings_tsne",
+        "choose_settings",
+    ]
+    assert pipeline.prerequisites("scenarios") == []
+    names = [s.name for s in pipeline.STAGES]
+    for stage in pipeline.STAGES:  # a stage only needs earlier stages
+        assert all(names.index(n) < names.index(stage.name) for n in stage.needs), stage.name
+    with pytest.raises(ValueError, match="'tables'"):
+        pipeline.prerequisites("tables")
+
+
+def test_a_stage_missing_its_inputs_names_the_stages_to_run_first(tmp_path, monkeypatch):
+    from socialnav_lib import notebook_runner
+
+    missing = "FileNotFoundError: data/results/choices.json: no choices made yet"
+    hint = pipeline.missing_input_hint("train_policies", missing, ["train_policies"])
+    assert hint.endswith("--only demonstrations gfae_ablation embeddings_tsne choose_settings"), (
+        hint
+    )
+    assert (
+        pipeline.missing_input_hint("train_policies", "ValueError: bad", ["train_policies"]) == ""
+    )
+    assert pipeline.missing_input_hint("demonstrations", missing, ["demonstrations"]) == ""
+
+    def fail(path_py, *args, **kwargs):  # what notebook 06 raises on an empty folder
+        raise notebook_runner.NotebookError(path_py, 3, "picks = ...", missing, None)
+
+    monkeypatch.setattr(notebook_runner, "run_notebook", fail)
+    with pytest.raises(RuntimeError, match="run them first") as err:
+        pipeline.run("smoke", tmp_path, ["train_policies"], False, 0)
+    assert "choose_settings" in str(err.value) and "demonstrations" in str(err.value)
