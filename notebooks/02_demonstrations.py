@@ -18,8 +18,8 @@
 # x 4 to 7 pedestrians), split per sub-scenario into train / validation / test. Here a socially
 # compliant receding-horizon planner with foresight of the pedestrian model stands in for the
 # teleoperator, with an operator style (preferred speed, comfort distance, passing side) drawn per
-# demonstration (`socialnav_lib/demonstrator.py`; DESIGN.md 2). Its quality is scored with the
-# metrics of Table I, like a method's ("Demonstrations" row).
+# demonstration (`socialnav_lib/demonstrator.py`; docs/protocol.md, Demonstrations). Its quality
+# is scored with the metrics of Table I, like a method's ("Demonstrations" row).
 #
 # Reuses `data/demonstrations/` under `out_dir` when its manifest was written by the same
 # generator config (else, or with `force`, collects anew). Writes

@@ -47,7 +47,7 @@ from socialnav_lib.report_tables import training_table
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (model sizes, runs, workers)
-seed = 0  # root seed: run r trains with seed seed + r (DESIGN.md 6: seeds 0..4)
+seed = 0  # root seed: run r trains with seed seed + r (docs/protocol.md, Evaluation protocol)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain every job even if its artefact is cached
 

@@ -18,7 +18,8 @@
 # 20 Hz, the nearest 10 humans within 10 m, goal = the window's last robot position) and tests
 # them by replaying the recorded people around a simulated robot. SCAND's tracks are not
 # obtainable here: NavWareSet scene 13 (a real robot among 5 people) and ETH/UCY `students003`
-# (one pedestrian taken as the ego) stand in (DESIGN.md 2, `socialnav_lib/real_world.py`).
+# (one pedestrian taken as the ego) stand in (docs/protocol.md, Real-world protocol;
+# `socialnav_lib/real_world.py`).
 #
 # For each dataset and run r (seed `seed + r`): a GFAE on the train windows' crowd graphs,
 # GE+CNMP and BC trained on the train windows (validation windows for model selection), and a

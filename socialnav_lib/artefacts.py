@@ -1,4 +1,4 @@
-"""Hashed, atomic, resumable artefact cache (DESIGN.md section 7).
+"""Hashed, atomic, resumable artefact cache (docs/protocol.md, Pipeline and artefacts).
 
 An artefact (demonstrations, a checkpoint, embeddings, episode records) is a directory
 ``<root>/<stage>/<key>/`` where ``key`` hashes the config that produced it and the digests of its

@@ -6,7 +6,8 @@ the robot, in the caller's normalised position units, one demonstration step ahe
 - BC: s_t = [padded raw state (2 (N_max + 1) positions, robot first, absent pedestrians masked), g]
 - GE+BC: s_t = [z_t, p_t, g] with z_t the GFAE crowd embedding.
 
-The goal g is part of both states (DESIGN.md 5; the paper conditions every method on the goal).
+The goal g is part of both states (docs/protocol.md, Models; the paper conditions every method
+on the goal).
 Conditioning: states are standardised per feature and the network predicts the standardised
 action (a - mean_a) / std_a, both statistics fitted on the training data and stored as buffers;
 one demonstration step moves the robot by a few cm, so unscaled targets would be ~1e-3.

@@ -3,7 +3,7 @@
 Paper Sec. IV-A "Data Collection": 10 demonstrations per sub-scenario (4 scenarios x N = 4..7),
 split per sub-scenario into train / validation / test so that every split holds every
 sub-scenario. Here the demonstrations come from :class:`~socialnav_lib.demonstrator.Demonstrator`
-(DESIGN.md 2); all of them are collected in batched rollouts.
+(docs/protocol.md, Demonstrations); all of them are collected in batched rollouts.
 
 On disk (``save_dataset`` / ``load_dataset``) a dataset is a directory with
 
@@ -62,7 +62,7 @@ class DemoConfig:
     seed_base: int = DEMO_SEED_BASE
     """Seed range of the demonstration configurations (``scenarios.config_seed``)."""
     time_limit: float = 60.0
-    """Episode time limit [s] (DESIGN.md 6)."""
+    """Episode time limit [s] (docs/protocol.md, Evaluation protocol)."""
     stop_radius: float = 0.1
     """A demonstration arrives when the robot stands (v = omega = 0) within this distance of
     its goal [m], as a teleoperator stops on the goal (the success radius of 0.75 m scores

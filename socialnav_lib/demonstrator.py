@@ -1,5 +1,5 @@
 """The demonstrator: a socially compliant receding-horizon planner standing in for the paper's
-human teleoperator (paper Sec. IV-A "Data Collection"; DESIGN.md 2 and 4).
+human teleoperator (paper Sec. IV-A "Data Collection"; docs/protocol.md, Demonstrations).
 
 Every ``replan_period`` it builds, for every active environment, K candidate time-stamped
 reference paths over a horizon: a lateral *lane* offset from the route (the line from the robot's
@@ -51,7 +51,8 @@ from socialnav_lib.sim import (
 
 @dataclass(frozen=True)
 class DemonstratorConfig:
-    """Planner constants (ours; tuned so the demonstrations meet DESIGN.md 4's quality bar)."""
+    """Planner constants (ours; tuned so the demonstrations meet the quality bar of
+    docs/protocol.md, Demonstrations)."""
 
     replan_period: float = 0.5
     """Seconds between plans [s] (a multiple of the world's dt)."""

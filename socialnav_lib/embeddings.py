@@ -22,7 +22,8 @@ Stage ``embeddings_tsne`` (paper Fig. 5):
 5. t-SNE of raw padded states and of z (run 0) for the same evenly subsampled states, and how
    well the scenario labels cluster in each space (:func:`tsne_analysis`).
 
-Run r trains with seed ``seed + r`` (:func:`run_seed`; DESIGN.md 6: seeds 0..4 for seed 0).
+Run r trains with seed ``seed + r`` (:func:`run_seed`; docs/protocol.md, Evaluation protocol:
+seeds 0..4 for seed 0).
 """
 
 from __future__ import annotations
@@ -99,7 +100,7 @@ def dataset_n_max(dataset: Dataset) -> int:
 
 
 def graph_splits(dataset: Dataset, stride: int = 1) -> dict[str, CrowdGraphs]:
-    """Crowd graphs (graphs.py; DESIGN.md 5) of every ``stride``-th control step of the
+    """Crowd graphs (graphs.py; docs/protocol.md, Models) of every ``stride``-th control step of the
     demonstrations of each split: {'train', 'val', 'test'} -> CrowdGraphs, normalised with the
     simulation hall's centre and scale."""
     n_max = dataset_n_max(dataset)

@@ -1,4 +1,4 @@
-"""Closed-loop evaluation in simulation (paper Table I; DESIGN.md 6).
+"""Closed-loop evaluation in simulation (paper Table I; docs/protocol.md, Evaluation protocol).
 
 Every method is evaluated on the SAME fresh scenario configurations (drawn from the seed range
 ``EVAL_SEED_BASE``, disjoint from the demonstrations'), for every run, so that the runs of two
@@ -49,7 +49,8 @@ __all__ = [
 
 @dataclass(frozen=True)
 class EvalConfig:
-    """The simulation protocol of Table I (DESIGN.md 6); the smoke profile shrinks it."""
+    """The simulation protocol of Table I (docs/protocol.md, Evaluation protocol); the smoke
+    profile shrinks it."""
 
     per_sub_scenario: int = 10
     """Fresh configurations per sub-scenario (paper: 10 x 16 sub-scenarios = 160 episodes per
@@ -58,7 +59,8 @@ class EvalConfig:
     """First seed of the evaluation configurations; disjoint from ``DEMO_SEED_BASE``'s range
     (``scenarios.config_seed``)."""
     time_limit: float = 60.0
-    """Episode time limit [s] (DESIGN.md 6); an episode that has not arrived by then fails."""
+    """Episode time limit [s] (docs/protocol.md, Evaluation protocol); an episode that has not
+    arrived by then fails."""
     latency_calls: int = 20
     """Timed ``plan()`` calls for the planning latency (after warm-up calls)."""
 

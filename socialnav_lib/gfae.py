@@ -270,7 +270,7 @@ class AblationJob:
     cfg: GFAEConfig
     """Full config (its ``layer`` and ``pooling`` are this job's)."""
     run: int
-    """Run index r; also the training seed (DESIGN.md 6: seeds 0..4)."""
+    """Run index r; also the training seed (docs/protocol.md, Evaluation protocol: seeds 0..4)."""
     graphs_path: str
     """``.npz`` from ``graphs.save_graph_splits`` with splits 'train', 'val' and 'test'."""
     model_path: str | None = None

@@ -1,4 +1,5 @@
-"""Crowd graphs: the GFAE's input, built densely with a node mask (paper Sec. III-A; DESIGN.md 5).
+"""Crowd graphs: the GFAE's input, built densely with a node mask (paper Sec. III-A;
+docs/protocol.md, Models).
 
 The crowd at one instant is a complete graph over the robot and the pedestrians present. Node
 slot 0 is the robot and slot k+1 pedestrian slot k, so a batch has n_max + 1 node slots; slots of

@@ -1,7 +1,7 @@
 """Real-world trajectory data: sources, fetch, and readers into one trajectory table per scene.
 
 The paper's real-world test (Sec. IV-B) uses SCAND with DR-SPAAM detections, which are not
-obtainable here. DESIGN.md 2 replaces them with two public datasets:
+obtainable here. docs/protocol.md (Real-world protocol) replaces them with two public datasets:
 
 - **NavWareSet scene 13** (``navwareset``): a real robot (Toyota HSR) among 5 tracked people,
   250 s at 10 Hz; the robot is the ego agent, as in SCAND.

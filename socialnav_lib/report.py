@@ -83,7 +83,7 @@ DEVIATIONS = (
         "a 67M U-Net does not train to convergence on 2 CPU cores",
     ),
 )
-"""The deviations table of DESIGN.md section 2: (paper, here, why)."""
+"""The deviations table of docs/protocol.md, Deviations from the paper: (paper, here, why)."""
 
 
 def load_results(out_dir: str | Path) -> dict[str, dict]:

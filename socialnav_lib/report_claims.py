@@ -1,4 +1,4 @@
-"""Verdicts on the paper's five claims (DESIGN.md section 2), computed from the results files.
+"""Verdicts on the paper's five claims (docs/protocol.md, Claims), computed from the results files.
 
 Every claim has an explicit decision rule (the ``RULE_*`` strings, printed in the report) and a
 verdict in :data:`VERDICTS`. A claim whose results file is missing is "not tested yet". All
@@ -48,7 +48,7 @@ CLAIMS = (
     "On real data GE+CNMP beats BC (MDTP, collisions, success) and comes close to the "
     "demonstrations.",
 )
-"""The claims as DESIGN.md section 2 states them."""
+"""The claims as docs/protocol.md (Claims) states them."""
 
 RULE_1 = (
     "Among the Table I methods, per metric IZIC, PZIC, MDTP: GE+CNMP is *best* if its mean is the "
@@ -89,7 +89,7 @@ class Verdict:
     """The verdict on one claim."""
 
     claim: int
-    """Claim number (1..5, DESIGN.md section 2)."""
+    """Claim number (1..5, docs/protocol.md, Claims)."""
     verdict: str
     """One of :data:`VERDICTS`."""
     rule: str
@@ -99,7 +99,7 @@ class Verdict:
 
     @property
     def text(self) -> str:
-        """The claim as DESIGN.md states it."""
+        """The claim as docs/protocol.md (Claims) states it."""
         return CLAIMS[self.claim - 1]
 
 
@@ -297,7 +297,7 @@ def claims_section(verdicts: list[Verdict]) -> str:
     out = [
         "## Claims\n\n",
         "A claim that does not replicate is a result: each verdict follows the stated rule.\n\n",
-        "| # | Claim (DESIGN.md section 2) | Verdict |\n|---:|:---|:---|\n",
+        "| # | Claim (docs/protocol.md, Claims) | Verdict |\n|---:|:---|:---|\n",
     ]
     out += [f"| {v.claim} | {v.text} | **{v.verdict}** |\n" for v in verdicts]
     for v in verdicts:

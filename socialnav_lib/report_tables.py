@@ -141,7 +141,8 @@ def _demo_row(results: Mapping) -> dict[str, float]:
 
 
 def _demo_note(q: Mapping | None) -> str:
-    """What the Demonstrations row is, and the demonstrator's quality check (DESIGN.md 4)."""
+    """What the Demonstrations row is, and the demonstrator's quality check (docs/protocol.md,
+    Demonstrations)."""
     if q is None:
         return not_run("demonstrations_quality.json", "demonstrations")
     o = field(q, "overall", "demonstrations_quality.json")
@@ -149,8 +150,8 @@ def _demo_note(q: Mapping | None) -> str:
     check = ", ".join(f"{k} {num(o[k]):.2f}" for k in ("success", "collisions", "izic") if k in o)
     return (
         f"The Demonstrations row: our demonstrator's {n} demonstrations, collected in {sec:.0f} s "
-        "(one value per metric, not bolded). DESIGN.md section 4 asks it to reach every goal, "
-        f"never collide and rarely enter intimate zones: {check}.\n"
+        "(one value per metric, not bolded). docs/protocol.md (Demonstrations) asks it to reach "
+        f"every goal, never collide and rarely enter intimate zones: {check}.\n"
     )
 
 

@@ -1,9 +1,10 @@
 """Statistics over runs, the paper's bolding rules, markdown tables, clustering scores.
 
-Protocol (DESIGN.md section 6): a run's value is the mean over its episodes; a table cell shows
-mean +- sample standard deviation over the runs. Tables I and II bold the best method and every
-method not significantly different from it (paired t-test over runs, ``scipy.stats.ttest_rel``,
-p > 0.05); Table III bolds the best only if it is significantly better (p < 0.05).
+Protocol (docs/protocol.md, Statistics): a run's value is the mean over its episodes; a table
+cell shows mean +- sample standard deviation over the runs. Tables I and II bold the best method
+and every method not significantly different from it (paired t-test over runs,
+``scipy.stats.ttest_rel``, p > 0.05); Table III bolds the best only if it is significantly better
+(p < 0.05).
 The paper's own numbers are in ``paper_reference.json`` (:func:`load_paper_reference`).
 """
 

@@ -1,4 +1,5 @@
-"""5 s real-world windows as in the paper's SCAND protocol (Sec. IV-B; DESIGN.md 6).
+"""5 s real-world windows as in the paper's SCAND protocol (Sec. IV-B; docs/protocol.md,
+Real-world protocol).
 
 A window is 5 s of one ego agent (NavWareSet: the robot; ETH/UCY: one pedestrian) and the
 crowd around it, resampled to 20 Hz, with the goal g = the ego's position at the window's end.
@@ -69,7 +70,8 @@ class WindowConfig:
     """Time left out between consecutive split blocks [s] (ours: one window)."""
     max_ego_speed: float = 0.8
     """Windows whose ego start-goal distance exceeds ``max_ego_speed * duration`` are dropped
-    [m/s] (ours: the robot's v_max, DESIGN.md 4, so the robot can reach g in the window's time)."""
+    [m/s] (ours: the robot's v_max, docs/protocol.md, Simulator, so the robot can reach g in the
+    window's time)."""
     heading_distance: float = 0.2
     """The ego's initial heading points to its first sample this far from the start [m]."""
 
