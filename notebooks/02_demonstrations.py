@@ -18,17 +18,13 @@
 # x 4 to 7 pedestrians), split per sub-scenario into train / validation / test. Here a socially
 # compliant receding-horizon planner with foresight of the pedestrian model stands in for the
 # teleoperator, with an operator style (preferred speed, comfort distance, passing side) drawn per
-<<<<<<< HEAD
-# demonstration (`socialnav_lib/demonstrator.py`; DESIGN.md 2). Its quality is scored with the
-# metrics of Table I, like a method's ("Demonstrations" row). As a teleoperated demonstration,
-# each ends on its goal: inside the success radius the planner drives straight onto the goal and
-# stops (within 0.1 m, speed zero), and the recording goes on for a hold time with the robot
-# standing there (each method trains on the hold picked for it on validation episodes, notebook
-# 05). The metrics score the episode up to the 0.75 m success radius, as for every method.
-=======
 # demonstration (`socialnav_lib/demonstrator.py`; docs/protocol.md, Demonstrations). Its quality
-# is scored with the metrics of Table I, like a method's ("Demonstrations" row).
->>>>>>> issue13-docs-defects
+# is scored with the metrics of Table I, like a method's ("Demonstrations" row). As a
+# teleoperated demonstration, each ends on its goal: inside the success radius the planner drives
+# straight onto the goal and stops (within 0.1 m, speed zero), and the recording goes on for a
+# hold time with the robot standing there (each method trains on the hold picked for it on
+# validation episodes, notebook 05). The metrics score the episode up to the 0.75 m success
+# radius, as for every method.
 #
 # Reuses `data/demonstrations/` under `out_dir` when its manifest was written by the same
 # generator config (else, or with `force`, collects anew). Writes
