@@ -242,15 +242,15 @@ def test_training_section_shows_convergence_and_old_files_without_steps(tmp_path
     results = full_results() | {
         "training.json": {
             "methods": {
-                "BC": m | {"best_step": [40, 100], "steps": [100, 100]},
-                "GE+CNMP": m | {"best_step": [30, 50]},  # written before "steps" existed
+                "BC": m | {"best_step": [40, 100], "steps": [100, 100], "hold": [5.0, 5.0]},
+                "GE+CNMP": m | {"best_step": [30, 50]},  # written before "steps" and "hold"
             }
         }
     }
     write(tmp_path, results)
     text = build_report(tmp_path)
-    assert "| BC | 100 | 11.0 | 0.6000 | 70 / 100 | 1 of 2 |" in text
-    assert "| GE+CNMP | 100 | 11.0 | 0.6000 | 40 / — | — |" in text
+    assert "| BC | 5 | 100 | 11.0 | 0.6000 | 70 / 100 | 1 of 2 |" in text
+    assert "| GE+CNMP | — | 100 | 11.0 | 0.6000 | 40 / — | — |" in text
     write(tmp_path / "none", full_results())
     assert "`data/results/training.json` is missing (stage `train_policies`)" in build_report(
         tmp_path / "none"
