@@ -38,6 +38,7 @@ from IPython.display import Image, display
 
 from socialnav_lib import dataset as demo_data
 from socialnav_lib import plots
+from socialnav_lib.artefacts import write_json
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.scenarios import SCENARIOS
 from socialnav_lib.sim import WorldConfig
@@ -79,7 +80,7 @@ print({name: len(getattr(dataset, name)) for name in demo_data.SPLITS})
 # %%
 quality = demo_data.quality(list(dataset.records), dataset.ending)
 quality["collection_seconds"] = dataset.collection_seconds
-demo_data.write_json(quality_path, quality)
+write_json(quality_path, quality)
 print(demo_data.quality_table(quality))
 print(f"wrote {quality_path.resolve()}")
 

@@ -37,7 +37,7 @@ from IPython.display import Image, display
 
 from socialnav_lib import dataset as demo_data
 from socialnav_lib import embeddings, plots
-from socialnav_lib.artefacts import digest
+from socialnav_lib.artefacts import digest, write_json
 from socialnav_lib.profiles import get_profile
 
 # %% tags=["parameters"]
@@ -73,7 +73,7 @@ tsne["scores"]["seconds"] = round(time.perf_counter() - start, 1)
 print(f"{len(states.scenario)} of {sum(len(z) for z in zs)} states, {tsne['scores']['seconds']} s")
 
 # %%
-demo_data.write_json(tsne_path, tsne["scores"])
+write_json(tsne_path, tsne["scores"])
 print(embeddings.tsne_table(tsne["scores"]))
 print(f"wrote {tsne_path.resolve()}")
 

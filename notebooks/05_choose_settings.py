@@ -33,7 +33,7 @@ import time
 from pathlib import Path
 
 from socialnav_lib import choices, training
-from socialnav_lib.dataset import write_json
+from socialnav_lib.artefacts import write_json
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_tables import choices_table
 from socialnav_lib.sim import WorldConfig

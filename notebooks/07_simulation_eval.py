@@ -41,7 +41,8 @@ from pathlib import Path
 from IPython.display import Image, display
 
 from socialnav_lib import choices, open_loop, plots, training
-from socialnav_lib.dataset import load_dataset, write_json
+from socialnav_lib.artefacts import write_json
+from socialnav_lib.dataset import load_dataset
 from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
 from socialnav_lib.metrics import success
 from socialnav_lib.profiles import get_profile

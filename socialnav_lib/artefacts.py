@@ -21,9 +21,11 @@ import json
 import os
 import shutil
 import sys
+import tempfile
 import time
 import uuid
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path, PurePath
@@ -35,6 +37,41 @@ META = "meta.json"
 #: Arrays with more elements than this enter a key by their SHA-256 instead of their values.
 _MAX_INLINE = 1000
 _KEY_CHARS = 16
+
+
+@contextmanager
+def atomic_path(path: str | Path, mode: int = 0o644) -> Iterator[Path]:
+    """The one atomic writer: yields a temporary path beside ``path`` to write to, which is
+    renamed onto ``path`` (permissions ``mode``) when the block ends, and removed if it raises.
+    So ``path`` is always either what it was or the complete new file, never a partial one."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f"{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.chmod(tmp, mode)  # mkstemp makes 0600; outputs are ordinary readable files
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (:func:`atomic_path`); returns the path."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`atomic_path`); returns the path."""
+    return write_bytes(path, text.encode("utf-8"))
+
+
+def write_json(path: str | Path, obj: Any, indent: int = 1) -> Path:
+    """Write ``obj`` as JSON (sorted keys) to ``path`` atomically; returns the path."""
+    return write_text(path, json.dumps(obj, indent=indent, sort_keys=True))
 
 
 def canonical(obj: Any, where: str = "config") -> Any:
@@ -271,14 +308,8 @@ def save_state_dict(path: str | Path, state_dict: Mapping[str, Any], config: Any
         if not isinstance(value, torch.Tensor):
             raise TypeError(f"state_dict[{name!r}] must be a tensor, got {type(value).__name__}")
         tensors[name] = value.detach().to("cpu").contiguous().clone()  # clone: no shared storage
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
+    with atomic_path(path) as tmp:
         save_file(tensors, str(tmp), metadata={"config": _dumps(canonical(config))})
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def load_state_dict(path: str | Path) -> tuple[dict[str, Any], dict]:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from socialnav_lib import __version__
-from socialnav_lib.artefacts import canonical
+from socialnav_lib.artefacts import canonical, write_json
 from socialnav_lib.demonstrator import Demonstrator, DemonstratorConfig
 from socialnav_lib.metrics import aggregate, aggregate_by
 from socialnav_lib.records import EpisodeRecord, load_records, save_records
@@ -240,22 +239,6 @@ def _sha256(path: Path) -> str:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
-
-
-def write_json(path: str | Path, obj: dict) -> Path:
-    """Write ``obj`` as JSON to ``path`` atomically (temp file, then rename); returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(obj, f, indent=1, sort_keys=True)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-        return path
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def save_dataset(directory: str | Path, dataset: Dataset) -> Path:

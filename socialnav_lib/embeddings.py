@@ -31,8 +31,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -42,8 +40,17 @@ from pathlib import Path
 import numpy as np
 
 from socialnav_lib import report_tables
-from socialnav_lib.artefacts import ArtefactStore, canonical, digest, key, sha256_file, verify
-from socialnav_lib.dataset import Dataset, write_json
+from socialnav_lib.artefacts import (
+    ArtefactStore,
+    canonical,
+    digest,
+    key,
+    sha256_file,
+    verify,
+    write_bytes,
+    write_json,
+)
+from socialnav_lib.dataset import Dataset
 from socialnav_lib.executor import make_executor, map_jobs
 from socialnav_lib.gfae import (
     GFAE,
@@ -63,7 +70,7 @@ from socialnav_lib.graphs import (
     raw_states,
     save_graph_splits,
 )
-from socialnav_lib.records import EpisodeRecord, _atomic_save_npz
+from socialnav_lib.records import EpisodeRecord, save_npz
 from socialnav_lib.seeding import seed_sequence
 from socialnav_lib.stats import bold_set, clustering_scores, format_table, summarise
 
@@ -333,7 +340,7 @@ def export_main_gfae(out_dir: str | Path, results: Sequence[dict]) -> list[Path]
     paths = []
     for r in main:
         dst = gfae_path(out_dir, r["run"])
-        _atomic_copy(Path(r["artefact"]) / MODEL_FILE, dst)
+        write_bytes(dst, (Path(r["artefact"]) / MODEL_FILE).read_bytes())
         paths.append(dst)
     return paths
 
@@ -360,19 +367,6 @@ def load_main_gfae(out_dir: str | Path, run: int) -> GFAE:
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no GFAE of run {run} (run stage gfae_ablation first)")
     return load_gfae(path)[0]
-
-
-def _atomic_copy(src: Path, dst: Path) -> None:
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=dst.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(src.read_bytes())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, dst)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 # --- embeddings z_t ----------------------------------------------------------------------------
@@ -406,7 +400,7 @@ def save_embeddings(out_dir: str | Path, run: int, zs: Sequence[np.ndarray], met
     offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
     npz.parent.mkdir(parents=True, exist_ok=True)
     manifest.unlink(missing_ok=True)  # no valid manifest while the array file is rewritten
-    _atomic_save_npz(npz, {"z": z, "offsets": offsets})
+    save_npz(npz, {"z": z, "offsets": offsets})
     write_json(
         manifest,
         meta | {"run": run, "sha256": sha256_file(npz), "lengths": lengths, "embedding_dim": d},

@@ -17,8 +17,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import os
-import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
@@ -31,6 +29,7 @@ from safetensors.torch import save_file
 from torch import Tensor, nn
 from tqdm import tqdm
 
+from socialnav_lib.artefacts import atomic_path
 from socialnav_lib.graph_layers import LAYERS, POOLINGS, make_layer, make_pooling, reset_linear
 from socialnav_lib.graphs import POS_DIM, CrowdGraphs, load_graph_splits
 from socialnav_lib.seeding import torch_generator
@@ -231,18 +230,10 @@ _FORMAT = "socialnav_lib.gfae/1"
 
 def save_gfae(path: str | Path, model: GFAE, cfg: GFAEConfig) -> None:
     """Write weights (safetensors) with the config and slot count as metadata, atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
     meta = {"format": _FORMAT, "config": json.dumps(asdict(cfg)), "n_slots": str(model.n_slots)}
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    os.close(fd)
-    try:
-        save_file(state, tmp, metadata=meta)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp:
+        save_file(state, str(tmp), metadata=meta)
 
 
 def load_gfae(path: str | Path, device: str | torch.device = "cpu") -> tuple[GFAE, GFAEConfig]:

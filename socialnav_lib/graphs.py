@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from socialnav_lib.records import EpisodeRecord, _atomic_save_npz
+from socialnav_lib.records import EpisodeRecord, save_npz
 
 POS_DIM = 2
 """Position features per node (x, y); node features are [position, one-hot index]."""
@@ -163,7 +163,7 @@ def save_graph_splits(path: str | Path, splits: dict[str, CrowdGraphs]) -> None:
         if "/" in name:
             raise ValueError(f"splits: name {name!r} must not contain '/'")
         arrays[f"{name}/x"], arrays[f"{name}/mask"] = g.x, g.mask
-    _atomic_save_npz(Path(path), arrays)
+    save_npz(path, arrays)
 
 
 def load_graph_splits(path: str | Path) -> dict[str, CrowdGraphs]:

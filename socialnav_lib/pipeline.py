@@ -14,11 +14,11 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from socialnav_lib.artefacts import write_json
 from socialnav_lib.profiles import PROFILE_NAMES, get_profile
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -126,14 +126,6 @@ def environment(profile: str, seed: int) -> dict:
     }
 
 
-def _write_json_atomic(path: Path, obj: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(obj, f, indent=2, sort_keys=True)
-    os.replace(tmp, path)
-
-
 def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: int) -> dict:
     """Run the selected stages; returns {stage: wall seconds}."""
     from socialnav_lib.notebook_runner import NotebookError, run_notebook
@@ -150,9 +142,7 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
     out_dir = out_dir.resolve()
     timings_path = out_dir / "data" / "results" / f"timings_{profile}.json"
     timings = json.loads(timings_path.read_text()) if timings_path.is_file() else {}
-    _write_json_atomic(
-        out_dir / "data" / "results" / "environment.json", environment(profile, seed)
-    )
+    write_json(out_dir / "data" / "results" / "environment.json", environment(profile, seed), 2)
     start_all = time.perf_counter()
     failed = []
     for stage in STAGES:
@@ -173,7 +163,7 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
             failed.append(f"{stage.name} ({hint})" if hint else stage.name)
             continue
         timings[stage.name] = time.perf_counter() - start
-        _write_json_atomic(timings_path, timings)
+        write_json(timings_path, timings, indent=2)
         print(f"[pipeline] stage {stage.name} done in {timings[stage.name] / 60:.1f} min")
     total = time.perf_counter() - start_all
     print(f"[pipeline] {len(selected)} stage(s) in {total / 60:.1f} min; timings in {timings_path}")

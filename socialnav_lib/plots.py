@@ -4,8 +4,6 @@ global state, Agg rendering) and writes the file atomically (temp file, then ``o
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -15,6 +13,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 
+from socialnav_lib.artefacts import atomic_path
 from socialnav_lib.records import EpisodeRecord
 from socialnav_lib.sim.state import Kind, ScenarioConfig
 from socialnav_lib.sim.world import WorldConfig
@@ -33,16 +32,8 @@ DPI = 150
 def save_figure(fig: Figure, path: str | Path) -> Path:
     """Save ``fig`` to ``path`` atomically (format from the suffix); returns the path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    os.close(fd)
-    os.chmod(tmp, 0o644)  # mkstemp makes 0600; a figure is readable by all
-    try:
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=DPI, format=path.suffix.lstrip(".") or "png", bbox_inches="tight")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 
@@ -343,11 +334,7 @@ def plot_snapshots(
 def _save_gif(frames: list, path: str | Path, fps: int) -> Path:
     """Write PIL ``frames`` as a looping GIF at ``fps``, atomically; returns the path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    os.close(fd)
-    os.chmod(tmp, 0o644)
-    try:
+    with atomic_path(path) as tmp:
         frames[0].save(
             tmp,
             format="GIF",
@@ -357,10 +344,6 @@ def _save_gif(frames: list, path: str | Path, fps: int) -> Path:
             loop=0,
             optimize=True,
         )
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

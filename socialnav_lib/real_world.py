@@ -39,9 +39,7 @@ import argparse
 import hashlib
 import json
 import math
-import os
 import sys
-import tempfile
 import urllib.error
 import urllib.request
 from collections.abc import Sequence
@@ -50,6 +48,8 @@ from pathlib import Path
 
 import numpy as np
 from tqdm.auto import tqdm
+
+from socialnav_lib.artefacts import write_bytes
 
 DEFAULT_DEST = "data/real_world"
 """Where the fetched files go, relative to the project root (ignored by git)."""
@@ -424,19 +424,6 @@ def _check_digest(origin: str | Path, data: bytes, source: SourceFile) -> None:
         )
 
 
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _download(url: str, timeout: float = 30.0) -> bytes:
     """The bytes at ``url`` (urllib; raises OSError / URLError on network failure)."""
     with urllib.request.urlopen(url, timeout=timeout) as response:  # noqa: S310 (https only)
@@ -484,7 +471,7 @@ def fetch(
                     "the folder holding navwareset/ and eth_ucy/)"
                 ) from exc
         _check_digest(origin, data, src)
-        _atomic_write_bytes(target, data)
+        write_bytes(target, data)
         written.append(target)
     return written
 

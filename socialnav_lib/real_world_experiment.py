@@ -72,10 +72,10 @@ from socialnav_lib.artefacts import (
     save_state_dict,
     sha256_file,
     verify,
+    write_json,
 )
 from socialnav_lib.bc import BCConfig, bc_pairs, train_bc
 from socialnav_lib.cnmp import CNMPConfig, train_cnmp
-from socialnav_lib.dataset import write_json
 from socialnav_lib.executor import make_executor, map_jobs
 from socialnav_lib.gfae import GFAEConfig, load_gfae, save_gfae, train_gfae
 from socialnav_lib.graphs import CrowdGraphs
@@ -85,8 +85,8 @@ from socialnav_lib.real_world import DEFAULT_DEST, EXPERIMENT_SCENES, FETCH_COMM
 from socialnav_lib.records import (
     EpisodeRecord,
     Thresholds,
-    _atomic_save_npz,
     load_records,
+    save_npz,
     save_records,
 )
 from socialnav_lib.report_tables import DATASETS as DATASET_NAMES
@@ -303,7 +303,7 @@ def save_windows(path: str | Path, windows: Mapping[str, Sequence[Window]]) -> N
         arrays[f"{name}/ego_id"] = np.array([w.ego_id for w in ws], dtype=np.int64)
         meta[name] = [{"dataset": w.dataset, "scene": w.scene, "info": w.info} for w in ws]
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
-    _atomic_save_npz(Path(path), arrays)
+    save_npz(path, arrays)
 
 
 def load_windows(path: str | Path) -> dict[str, list[Window]]:

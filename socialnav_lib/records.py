@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
+
+from socialnav_lib.artefacts import atomic_path
 
 
 @dataclass(frozen=True)
@@ -144,17 +144,11 @@ class EpisodeRecord:
         return replace(self, **cut)
 
 
-def _atomic_save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **arrays)
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600; records are ordinary data files
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def save_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
+    """Write ``arrays`` to one compressed ``.npz`` file, atomically; returns the path."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        np.savez_compressed(f, **arrays)
+    return Path(path)
 
 
 def save_records(path: str | Path, records: list[EpisodeRecord]) -> None:
@@ -175,7 +169,7 @@ def save_records(path: str | Path, records: list[EpisodeRecord]) -> None:
             }
         )
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
-    _atomic_save_npz(Path(path), arrays)
+    save_npz(path, arrays)
 
 
 def load_records(path: str | Path) -> list[EpisodeRecord]:

@@ -18,11 +18,10 @@ from __future__ import annotations
 import argparse
 import difflib
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
 
+from socialnav_lib.artefacts import write_text
 from socialnav_lib.report_claims import claims_section, evaluate_claims
 from socialnav_lib.report_tables import (
     choices_section,
@@ -217,17 +216,7 @@ def build_report(out_dir: str | Path, reference: str | Path = PAPER_REFERENCE) -
 
 def write_report(out_dir: str | Path, text: str) -> Path:
     """Write ``text`` to ``out_dir/paper_results.md`` atomically (temporary file + rename)."""
-    path = Path(out_dir) / REPORT_NAME
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text(Path(out_dir) / REPORT_NAME, text)
 
 
 def check_report(out_dir: str | Path, text: str, max_lines: int = 40) -> tuple[bool, str]:

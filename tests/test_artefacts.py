@@ -156,3 +156,18 @@ def test_state_dict_round_trip(tmp_path):
     with pytest.raises(TypeError, match=r"state_dict\['step'\]"):
         save_state_dict(path, {"step": 3}, {})
     assert json.loads(json.dumps(config)) == config
+
+
+def test_the_atomic_writer_leaves_the_old_file_or_the_whole_new_one(tmp_path):
+    from socialnav_lib.artefacts import atomic_path, write_json
+
+    path = tmp_path / "sub" / "results.json"
+    write_json(path, {"b": 1, "a": [1, 2]})
+    assert path.read_text() == '{\n "a": [\n  1,\n  2\n ],\n "b": 1\n}'
+    assert path.stat().st_mode & 0o777 == 0o644
+    with pytest.raises(RuntimeError, match="interrupted"):
+        with atomic_path(path) as tmp:
+            tmp.write_text("{ partial")
+            raise RuntimeError("interrupted")
+    assert json.loads(path.read_text()) == {"a": [1, 2], "b": 1}
+    assert sorted(p.name for p in path.parent.iterdir()) == ["results.json"]  # no temp left
