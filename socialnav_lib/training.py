@@ -378,8 +378,9 @@ def run_training(
 def run_cached(jobs, fn, workers: int, address: str | None, desc: str, progress: bool) -> list:
     """``[fn(job) for job in jobs]``: jobs whose artefact is cached (``job.cached()``) are read
     here; the others go through ``executor.make_executor(workers, address)``, the slowest
-    method families first (``job.family`` in :data:`COST_ORDER`, so that the long jobs do not end up last on one
-    worker), each installing its artefact as soon as it finishes (an interrupted call resumes)."""
+    method families first (``job.family`` in :data:`COST_ORDER`, so that the long jobs do not
+    end up last on one worker), each installing its artefact as soon as it finishes (an
+    interrupted call resumes)."""
     results: list = [None] * len(jobs)
     pending = []
     for i, job in enumerate(jobs):
