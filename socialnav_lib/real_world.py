@@ -8,6 +8,11 @@ obtainable here. docs/protocol.md (Real-world protocol) replaces them with two p
 - **ETH/UCY** (``eth_ucy``): pedestrians seen from above, no robot; one pedestrian of each
   window is taken as the ego agent (``socialnav_lib.windows``).
 
+Issue 12 adds **NavWareSet's robot clips** (:data:`TRACKS_DIR`, :func:`read_navwareset_clip`):
+481 short clips of 34 scenes, HSR or Jackal, compliant or not (labels in
+``socialnav_lib.navwareset_scenes``), pinned and fetched like the rest; not yet part of
+Table III.
+
 Which ETH/UCY scene the experiment uses (:data:`EXPERIMENT_SCENES`): ``students003`` (UCY
 "UNIV", a standard ETH/UCY test scene). Why:
 
@@ -201,6 +206,22 @@ def _numbers(path: Path, rows: list, columns: Sequence[str]) -> np.ndarray:
     )
 
 
+def _stamps_ns(rows: list) -> np.ndarray:
+    """(R,) int64 Unix time stamps [ns] of ``rows`` whose first field is the (checked) timestamp.
+
+    Nanosecond stamps exceed float64's exact integer range: they stay integers, and times are
+    taken as integer differences."""
+    return np.array([int(f[0]) if f[0].isdigit() else int(float(f[0])) for _, f in rows])
+
+
+def _not_later(path: Path, row: int, stamp: int, previous: int) -> None:
+    """Raise the ValueError of a time stamp that does not come after the one before it."""
+    raise ValueError(
+        f"{path}, row {row}, column 'timestamp': {stamp} is not later than the previous row's "
+        f"{previous} (time must increase)"
+    )
+
+
 def read_navwareset(path: str | Path, scene: str = "scene_13") -> Tracks:
     """Read NavWareSet's ``<scene>_robot_and_participants.csv`` (robot pose and 5 people, 10 Hz).
 
@@ -213,14 +234,10 @@ def read_navwareset(path: str | Path, scene: str = "scene_13") -> Tracks:
     columns = ["timestamp", "robot_x", "robot_y", *(f"{a}{k}" for k in range(1, 6) for a in "xy")]
     rows = _read_fields(path, columns, sep=",", header=True)
     values = _numbers(path, rows, columns)  # (T, 13); checks every field, NaN included
-    # ns stamps exceed float64's exact integer range: take differences in integers.
-    stamps = np.array([int(f[0]) if f[0].isdigit() else int(float(f[0])) for _, f in rows])
+    stamps = _stamps_ns(rows)
     for k in range(1, len(rows)):
         if stamps[k] <= stamps[k - 1]:
-            raise ValueError(
-                f"{path}, row {rows[k][0]}: timestamp {stamps[k]} is not later than the "
-                f"previous row's {stamps[k - 1]} (time must increase)"
-            )
+            _not_later(path, rows[k][0], stamps[k], stamps[k - 1])
     t = (stamps - stamps[0]).astype(np.float64) * 1e-9  # (T,) s
     xy = values[:, 1:].reshape(len(rows), 6, 2)  # (T, robot + 5 people, 2)
     return Tracks(
@@ -233,6 +250,100 @@ def read_navwareset(path: str | Path, scene: str = "scene_13") -> Tracks:
         scene=scene,
         source=str(path),
     )
+
+
+TRACKS_DIR = "navwareset_tracks"
+"""Folder of NavWareSet's robot clips under the data root: ``NN_poses/*.csv``, 34 scenes."""
+_ROBOT_POSE = ("robot_x", "robot_y", "robot_yaw_rad")
+LONG_COLUMNS = ("timestamp", "x", "y", "column", *_ROBOT_POSE)
+"""Header of the long clip format: one row per tracked participant (``column`` 1..5) and time."""
+WIDE_COLUMNS = ("timestamp", *_ROBOT_POSE, *(f"{a}{k}" for k in range(1, 6) for a in "xy"))
+"""Header of the wide clip format: one row per time stamp, all five participants."""
+
+
+def _clip_format(path: Path) -> str:
+    """``long`` or ``wide``, told by the header (row 1) of clip ``path``; ValueError if neither."""
+    lines = _read_text(path).splitlines()
+    names = [c.strip() for c in lines[0].split(",")] if lines else []
+    if "column" in names:
+        return "long"
+    if "x1" in names:
+        return "wide"
+    raise ValueError(
+        f"{path}, row 1: header {names} is neither NavWareSet clip format; expected "
+        f"{','.join(LONG_COLUMNS)} or {','.join(WIDE_COLUMNS)}"
+    )
+
+
+def _robot_pose_agrees(path: Path, rows: list, values: np.ndarray, first: np.ndarray) -> None:
+    """ValueError naming the row and column where a long clip's robot position differs from the
+    one in the first row of the same time stamp (``first``: (R,) index of that row)."""
+    for c, name in ((4, "robot_x"), (5, "robot_y")):
+        bad = np.flatnonzero(values[:, c] != values[first, c])
+        if len(bad):
+            k = bad[0]
+            raise ValueError(
+                f"{path}, row {rows[k][0]}, column {name!r}: {values[k, c]:g} differs from "
+                f"row {rows[first[k]][0]}'s {values[first[k], c]:g} at the same timestamp"
+            )
+
+
+def _long_clip(path: Path, rows: list, values: np.ndarray) -> tuple:
+    """Long rows (t [s], agent id, xy [m]) of a long-format clip, checked: participant ids
+    1..5, time stamps never decreasing and increasing for each participant, one robot position
+    per time stamp. The robot (id 0) takes its position from each time stamp's first row."""
+    stamps, latest = _stamps_ns(rows), {}  # participant -> its last time stamp
+    for k, (line_no, _) in enumerate(rows):
+        pid = values[k, 3]
+        if pid not in range(1, 6):
+            raise ValueError(
+                f"{path}, row {line_no}, column 'column': {pid:g} is not a participant id 1..5"
+            )
+        if k and stamps[k] < stamps[k - 1]:
+            _not_later(path, line_no, stamps[k], stamps[k - 1])
+        if latest.get(pid) == stamps[k]:
+            raise ValueError(
+                f"{path}, row {line_no}, column 'timestamp': participant {pid:g} twice at "
+                f"timestamp {stamps[k]}"
+            )
+        latest[pid] = stamps[k]
+    _, first, group = np.unique(stamps, return_index=True, return_inverse=True)
+    _robot_pose_agrees(path, rows, values, first[group])
+    t = (stamps - stamps[0]) / 1e9  # (R,) s; exact division: 5e9 ns is exactly 5.0 s
+    ids = np.r_[np.zeros(len(first)), values[:, 3]].astype(np.int64)
+    return np.r_[t[first], t], ids, np.r_[values[first, 4:6], values[:, 1:3]]
+
+
+def _wide_clip(path: Path, rows: list, values: np.ndarray) -> tuple:
+    """Long rows (t [s], agent id, xy [m]) of a wide-format clip; time stamps must increase."""
+    stamps = _stamps_ns(rows)
+    for k in range(1, len(rows)):
+        if stamps[k] <= stamps[k - 1]:
+            _not_later(path, rows[k][0], stamps[k], stamps[k - 1])
+    n = len(rows)
+    xy = np.concatenate([values[:, 1:3], values[:, 4:]], axis=1)  # (T, 12): robot, x1, y1, ...
+    ids = np.broadcast_to(np.arange(6), (n, 6)).ravel()
+    return np.repeat((stamps - stamps[0]) / 1e9, 6), ids, xy.reshape(n * 6, 2)
+
+
+def read_navwareset_clip(path: str | Path, scene: str | None = None) -> Tracks:
+    """Read one NavWareSet robot clip (``navwareset_tracks/NN_poses/track_*.csv``), either format.
+
+    The format is told by the header (:data:`LONG_COLUMNS` or :data:`WIDE_COLUMNS`; data
+    README). ``timestamp`` is Unix time [ns], positions are in m in one world frame; the yaw is
+    checked but not kept. The robot becomes agent id 0 and the ego, participant k agent id k
+    (long format: only the participants the clip tracks). Times are seconds from the clip's
+    first time stamp (integer differences divided by 1e9). ``scene`` defaults to the folder's
+    name. Malformed files raise ValueError naming the file, the 1-based row and the column.
+    """
+    path = Path(path)
+    fmt = _clip_format(path)
+    columns = LONG_COLUMNS if fmt == "long" else WIDE_COLUMNS
+    rows = _read_fields(path, columns, sep=",", header=True)
+    values = _numbers(path, rows, columns)  # (R, len(columns)), every field checked
+    t, ids, xy = (_long_clip if fmt == "long" else _wide_clip)(path, rows, values)
+    meta = dict(ego=0, dataset="navwareset", scene=scene or path.parent.name, source=str(path))
+    return _table(t, ids, xy, **meta)
 
 
 def _read_frames(path: Path, columns: Sequence[str], sep: str | None) -> np.ndarray:
@@ -367,10 +478,7 @@ def load_scene(name: str, root: str | Path = DEFAULT_DEST, verify: bool = True) 
     if not path.is_file():
         raise _missing(path, f"data file of scene {name!r}")
     if verify:
-        sources = {s.path: s for s in load_sources()}
-        if spec.path not in sources:
-            raise ValueError(f"{spec.path}: no pinned checksum in {SOURCES_FILE.name}")
-        _check_digest(path, path.read_bytes(), sources[spec.path])
+        check_pinned(root, spec.path)
     if spec.reader == "navwareset":
         return read_navwareset(path, scene=name)
     if spec.reader == "obsmat":
@@ -424,6 +532,18 @@ def _check_digest(origin: str | Path, data: bytes, source: SourceFile) -> None:
         )
 
 
+def check_pinned(
+    root: str | Path, rel: str, sources: dict[str, SourceFile] | None = None
+) -> None:
+    """Check that ``root/rel`` has the SHA-256 pinned for ``rel`` (``sources``: path -> entry,
+    default :func:`load_sources`); ValueError naming the file if it is not pinned or differs."""
+    sources = sources if sources is not None else {s.path: s for s in load_sources()}
+    if rel not in sources:
+        raise ValueError(f"{rel}: no pinned checksum in {SOURCES_FILE.name}")
+    path = Path(root) / rel
+    _check_digest(path, path.read_bytes(), sources[rel])
+
+
 def _download(url: str, timeout: float = 30.0) -> bytes:
     """The bytes at ``url`` (urllib; raises OSError / URLError on network failure)."""
     with urllib.request.urlopen(url, timeout=timeout) as response:  # noqa: S310 (https only)
@@ -446,8 +566,8 @@ def fetch(
     dest = Path(dest)
     if source_dir is not None and not Path(source_dir).is_dir():
         raise FileNotFoundError(
-            f"{source_dir}: source folder not found; pass the folder holding navwareset/ and "
-            "eth_ucy/ with --from DIR, or download with --download"
+            f"{source_dir}: source folder not found; pass the folder holding navwareset/, "
+            "navwareset_tracks/ and eth_ucy/ with --from DIR, or download with --download"
         )
     written = []
     for src in tqdm(load_sources(), desc="fetch real-world data", disable=not progress):
@@ -468,7 +588,7 @@ def fetch(
                 raise FetchError(
                     f"could not download {src.url} ({exc}). Without network, copy the files "
                     f"from a local folder instead: {FETCH_COMMAND} (the --from option names "
-                    "the folder holding navwareset/ and eth_ucy/)"
+                    "the folder holding navwareset/, navwareset_tracks/ and eth_ucy/)"
                 ) from exc
         _check_digest(origin, data, src)
         write_bytes(target, data)
@@ -494,7 +614,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--from",
         dest="source_dir",
         default=DEFAULT_SOURCE_DIR,
-        help=f"local folder holding navwareset/ and eth_ucy/ (default {DEFAULT_SOURCE_DIR})",
+        help=f"local folder holding the data folders, e.g. eth_ucy/ (default {DEFAULT_SOURCE_DIR})",
     )
     p.add_argument(
         "--download",
