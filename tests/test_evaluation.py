@@ -12,8 +12,8 @@ from PIL import Image
 
 from socialnav_lib import evaluation, metrics, plots, scenarios
 from socialnav_lib.records import load_records, save_records
+from socialnav_lib.reference_policies import StandStill, StraightLine
 from socialnav_lib.sim import WorldConfig
-from tests.stand_ins import StandStill, StraightLine
 
 WORLD = WorldConfig()
 TIME_LIMIT = 35.0  # s: a straight line at 0.8 m/s needs about 22 s

@@ -23,11 +23,11 @@ from socialnav_lib.policies import (
     CrowdEncoder,
     DiffusionPolicyWrapper,
 )
+from socialnav_lib.reference_policies import StraightLine
 from socialnav_lib.rollout import ReferencePath, observe, rollout
 from socialnav_lib.seeding import torch_generator
 from socialnav_lib.sim import Simulator, WorldConfig
 from socialnav_lib.training import demo_trajectories, raw_crowd_states
-from tests.stand_ins import StraightLine
 
 WORLD = WorldConfig()
 N_MAX = WORLD.n_max

@@ -21,12 +21,12 @@ from socialnav_lib.evaluation import EvalConfig
 from socialnav_lib.gfae import GFAE, GFAEConfig, load_gfae, save_gfae
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
 from socialnav_lib.learning import parameter_count
+from socialnav_lib.reference_policies import StraightLine
 from socialnav_lib.report_tables import training_table
 from socialnav_lib.rollout import rollout
 from socialnav_lib.scenarios import DEMO_SEED_BASE, config_seed, make_config
 from socialnav_lib.seeding import torch_generator
 from socialnav_lib.sim import WorldConfig
-from tests.stand_ins import StraightLine
 
 WORLD = WorldConfig()
 CNMP_CFG = CNMPConfig(hidden=16, iterations=60, eval_every=30, n_val_tasks=32)
