@@ -1,0 +1,239 @@
+"""5 s windows cut from NavWareSet's robot clips, the robots' limits, and the interaction test.
+
+Issue 12's protocol for the clips of ``navwareset_scenes`` (not yet wired into Table III):
+
+- **Grid, crowd and goal** as in ``windows`` (the paper's protocol): 5 s at 20 Hz, the nearest
+  10 humans within 10 m, goal g = the recorded robot's position at the window's end
+  (``windows.make_window``). Window starts are 1 s apart (``WindowConfig.stride``) from each
+  clip's start; a window lies wholly inside its clip.
+- **Kept windows**: the recorded robot's start-goal distance is at least ``min_travel`` =
+  1.5 m (the task's length; the distance travelled on a straight path) and someone is in the
+  crowd at some step (a social metric needs a person). At 2 m every HSR window drops out, the
+  HSR being slow (issue 12).
+- **Robot limits** (:func:`robot_limits`): the simulated robot's v_max and a_max are those of
+  the robot that drove the clip (HSR or Jackal), estimated from all of that robot's clips,
+  compliant or not (the limits are the machine's, not the behaviour's): the 95th percentile of
+  its speed over 0.1 s steps of its track resampled at 10 Hz, and of its acceleration magnitude,
+  the change of that speed over 0.5 s (a 0.1 s double difference would amplify the tracking
+  noise). A high percentile, not the maximum, so that single tracking glitches do not set them.
+- **Interaction windows** (:func:`is_interaction`): a person of the window's crowd enters the
+  personal zone (d < 1.2 m, d = centre distance - 0.2 m, ``metrics``) of a robot driving the
+  straight line from the window's start to g at the recorded robot's mean speed (its path
+  length / 5 s), up to the step it first comes within 0.75 m of g (where an episode ends); the
+  entry rule is ``metrics.zone_entries``. Such a robot arrives before 5 s, as its speed is at
+  least the start-goal distance / 5 s.
+- **Time limit** of a replay episode: 1.5 x the window length (7.5 s;
+  :attr:`ClipWindowConfig.time_limit`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from socialnav_lib.metrics import zone_entries
+from socialnav_lib.navwareset_scenes import (
+    ROBOTS,
+    SCENE_LABELS,
+    load_clips,
+    scene_clips,
+    scene_label,
+)
+from socialnav_lib.real_world import DEFAULT_DEST, Tracks
+from socialnav_lib.records import Thresholds, at_goal
+from socialnav_lib.sim.world import WorldConfig
+from socialnav_lib.windows import Window, WindowConfig, make_window, resample
+
+
+@dataclass(frozen=True)
+class ClipWindowConfig:
+    """How windows are cut from the clips and which are kept (module doc)."""
+
+    windows: WindowConfig = field(default_factory=WindowConfig)
+    """Grid and crowd: ``duration`` (5 s), ``rate`` (20 Hz), ``n_crowd`` (10), ``crowd_radius``
+    (10 m), ``stride`` (1 s between window starts), ``heading_distance``; its drop rules and
+    split fields are not used here."""
+    min_travel: float = 1.5
+    """Windows whose recorded robot start-goal distance is below this are dropped [m]."""
+    time_factor: float = 1.5
+    """Episode time limit = ``time_factor`` x the window length (issue 12)."""
+
+    def __post_init__(self) -> None:
+        for name in ("min_travel", "time_factor"):
+            if not getattr(self, name) > 0:
+                value = getattr(self, name)
+                raise ValueError(f"ClipWindowConfig.{name}: expected > 0, got {value}")
+
+    @property
+    def time_limit(self) -> float:
+        """Episode time limit [s] (7.5 s)."""
+        return self.time_factor * self.windows.duration
+
+    @property
+    def thresholds(self) -> Thresholds:
+        """Metric thresholds of the replay episodes: the default radii and zones, the time limit."""
+        return Thresholds(time_limit=self.time_limit)
+
+
+# --------------------------------------------------------------------------- robot limits
+
+
+@dataclass(frozen=True)
+class RobotLimits:
+    """Speed and acceleration limits of one robot, estimated from its recorded clips."""
+
+    robot: str
+    """``HSR`` or ``Jackal``."""
+    v_max: float
+    """Linear speed limit [m/s]: the ``percentile`` of the recorded speed."""
+    a_max: float
+    """Linear acceleration limit [m/s^2]: the ``percentile`` of the recorded |dv/dt|."""
+    n_clips: int
+    """Clips the estimate pools."""
+    percentile: float
+    """Percentile taken [%]."""
+
+    def world(self, n_crowd: int = 10) -> WorldConfig:
+        """The replay world of this robot: no walls, ``n_crowd`` pedestrian slots, these v_max
+        and a_max; every other constant the simulator's default."""
+        return WorldConfig(hall=None, n_max=n_crowd, v_max=self.v_max, a_max=self.a_max)
+
+
+def speed_and_acceleration(
+    tracks: Tracks, step: float = 0.1, span: float = 0.5
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ego's speeds [m/s] over ``step`` s of its track resampled every ``step`` s, and its
+    acceleration magnitudes [m/s^2], the change of that speed over ``span`` s."""
+    if tracks.ego is None:
+        raise ValueError(f"{tracks.source}: no ego agent (expected a robot clip)")
+    n = int(tracks.duration // step) + 1
+    grid = np.minimum(step * np.arange(n), tracks.duration)  # (G,) s, inside the clip
+    xy, present = resample(tracks, grid)
+    ego = xy[present[:, tracks.ego], tracks.ego]  # (G', 2)
+    v = np.linalg.norm(np.diff(ego, axis=0), axis=-1) / step  # (G' - 1,)
+    m = max(1, round(span / step))
+    return v, np.abs(v[m:] - v[:-m]) / (m * step)
+
+
+def robot_limits(
+    robot: str, clips: Sequence[Tracks], percentile: float = 95.0
+) -> RobotLimits:
+    """:class:`RobotLimits` of ``robot`` from its ``clips`` (module doc): the ``percentile`` of
+    the pooled speeds and acceleration magnitudes (:func:`speed_and_acceleration`)."""
+    if not clips:
+        raise ValueError(f"robot_limits({robot!r}): expected at least one clip")
+    v, a = zip(*(speed_and_acceleration(c) for c in clips), strict=True)
+    v_max = float(np.percentile(np.concatenate(v), percentile))
+    a_max = float(np.percentile(np.concatenate(a), percentile))
+    if not (v_max > 0 and a_max > 0):
+        raise ValueError(
+            f"robot_limits({robot!r}): expected positive limits from {len(clips)} clips, got "
+            f"v_max = {v_max} m/s, a_max = {a_max} m/s^2"
+        )
+    return RobotLimits(robot, v_max, a_max, len(clips), percentile)
+
+
+def load_robot_limits(robot: str, root: str | Path = DEFAULT_DEST) -> RobotLimits:
+    """:func:`robot_limits` of ``robot`` over the clips of all its scenes under ``root``."""
+    if robot not in ROBOTS:
+        raise ValueError(f"robot: expected one of {ROBOTS}, got {robot!r}")
+    scenes = [n for n, lab in SCENE_LABELS.items() if lab.robot == robot]
+    return robot_limits(robot, [c for n in scenes for c in load_clips(n, root)])
+
+
+# --------------------------------------------------------------------------- windows
+
+
+def window_starts(duration: float, config: WindowConfig) -> np.ndarray:
+    """Starts [s], ``config.stride`` apart from 0, of the windows wholly inside a clip of
+    ``duration`` [s] (the last window sample at or before the clip's last time)."""
+    starts = config.stride * np.arange(int(duration // config.stride) + 1)
+    return starts[starts + config.times[-1] <= duration]
+
+
+def travel(window: Window) -> float:
+    """The recorded robot's start-goal distance [m]."""
+    return float(np.linalg.norm(window.goal - window.ego_xy[0]))
+
+
+def mean_speed(window: Window) -> float:
+    """The recorded robot's mean speed [m/s]: its path length over the window's length."""
+    path = np.sum(np.linalg.norm(np.diff(window.ego_xy, axis=0), axis=-1))
+    return float(path / (window.t[-1] - window.t[0]))
+
+
+def straight_line_path(window: Window, speed: float) -> np.ndarray:
+    """(T, 2) positions [m], on the window's grid, of a robot leaving the start at t = 0 on the
+    straight line to g at ``speed`` [m/s] and standing on g once there."""
+    start, goal = window.ego_xy[0], window.goal
+    dist = np.linalg.norm(goal - start)
+    frac = np.minimum(1.0, speed * (window.t - window.t[0]) / max(dist, 1e-9))  # (T,)
+    return start + frac[:, None] * (goal - start)
+
+
+def is_interaction(window: Window, thresholds: Thresholds = Thresholds()) -> bool:
+    """Whether someone of the window's crowd enters the personal zone of the straight-line robot
+    at the recorded mean speed before it comes within the goal tolerance of g (module doc)."""
+    path = straight_line_path(window, mean_speed(window))  # (T, 2)
+    to_goal = np.linalg.norm(path - window.goal, axis=-1)  # (T,)
+    arrived = np.flatnonzero(at_goal(to_goal, thresholds.goal_tolerance))
+    end = arrived[0] + 1 if len(arrived) else len(path)
+    d = np.linalg.norm(path[:end, None] - window.peds_xy[:end], axis=-1) - thresholds.ped_radius
+    return zone_entries(d, window.peds_present[:end], thresholds.personal) > 0
+
+
+def keep_clip_window(window: Window, config: ClipWindowConfig = ClipWindowConfig()) -> bool:
+    """The keep rule (module doc): travel >= ``min_travel`` and someone in the crowd."""
+    return travel(window) >= config.min_travel and bool(window.peds_present.any())
+
+
+def clip_windows(tracks: Tracks, config: ClipWindowConfig = ClipWindowConfig()) -> list[Window]:
+    """The kept windows of one clip, in time order. ``info`` holds the clip's file name
+    (``clip``), the recorded mean speed [m/s] (``mean_speed``) and ``interaction``."""
+    out = []
+    for t0 in window_starts(tracks.duration, config.windows):
+        w = make_window(tracks, tracks.ego, float(t0), config.windows)
+        if keep_clip_window(w, config):
+            info = {
+                "clip": Path(tracks.source).name,
+                "mean_speed": mean_speed(w),
+                "interaction": is_interaction(w, config.thresholds),
+            }
+            out.append(replace(w, info=info))
+    return out
+
+
+def scene_windows(
+    scene: int,
+    root: str | Path = DEFAULT_DEST,
+    config: ClipWindowConfig = ClipWindowConfig(),
+) -> list[Window]:
+    """The kept windows of every clip of NavWareSet scene ``scene``, clip by clip."""
+    return [w for clip in load_clips(scene, root) for w in clip_windows(clip, config)]
+
+
+def scene_window_counts(
+    scenes: Iterable[int] | None = None,
+    root: str | Path = DEFAULT_DEST,
+    config: ClipWindowConfig = ClipWindowConfig(),
+    progress: bool = True,
+) -> dict[int, dict]:
+    """Per scene (default: all 34): its label's robot, scenario and behaviour, and the numbers
+    of its clips, kept windows and interaction windows among them."""
+    out = {}
+    todo = list(SCENE_LABELS if scenes is None else scenes)
+    for n in tqdm(todo, desc="clip windows", disable=not progress):
+        label, ws = scene_label(n), scene_windows(n, root, config)
+        out[n] = {
+            "robot": label.robot,
+            "scenario": label.scenario,
+            "compliant": label.compliant,
+            "clips": len(scene_clips(n, root)),
+            "kept": len(ws),
+            "interaction": sum(bool(w.info["interaction"]) for w in ws),
+        }
+    return out
