@@ -110,7 +110,7 @@ def speed_and_acceleration(
     acceleration magnitudes [m/s^2], the change of that speed over ``span`` s."""
     if tracks.ego is None:
         raise ValueError(f"{tracks.source}: no ego agent (expected a robot clip)")
-    n = int(tracks.duration // step) + 1
+    n = int(tracks.duration / step + 1e-9) + 1
     grid = np.minimum(step * np.arange(n), tracks.duration)  # (G,) s, inside the clip
     xy, present = resample(tracks, grid)
     ego = xy[present[:, tracks.ego], tracks.ego]  # (G', 2)
@@ -151,7 +151,7 @@ def load_robot_limits(robot: str, root: str | Path = DEFAULT_DEST) -> RobotLimit
 def window_starts(duration: float, config: WindowConfig) -> np.ndarray:
     """Starts [s], ``config.stride`` apart from 0, of the windows wholly inside a clip of
     ``duration`` [s] (the last window sample at or before the clip's last time)."""
-    starts = config.stride * np.arange(int(duration // config.stride) + 1)
+    starts = config.stride * np.arange(int(duration / config.stride + 1e-9) + 1)
     return starts[starts + config.times[-1] <= duration]
 
 
