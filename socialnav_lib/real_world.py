@@ -222,6 +222,16 @@ def _not_later(path: Path, row: int, stamp: int, previous: int) -> None:
     )
 
 
+def _increasing_stamps(path: Path, rows: list) -> np.ndarray:
+    """:func:`_stamps_ns` of ``rows``, each strictly later than the one before (ValueError
+    naming the file, row and column otherwise)."""
+    stamps = _stamps_ns(rows)
+    for k in range(1, len(rows)):
+        if stamps[k] <= stamps[k - 1]:
+            _not_later(path, rows[k][0], stamps[k], stamps[k - 1])
+    return stamps
+
+
 def read_navwareset(path: str | Path, scene: str = "scene_13") -> Tracks:
     """Read NavWareSet's ``<scene>_robot_and_participants.csv`` (robot pose and 5 people, 10 Hz).
 
@@ -234,10 +244,7 @@ def read_navwareset(path: str | Path, scene: str = "scene_13") -> Tracks:
     columns = ["timestamp", "robot_x", "robot_y", *(f"{a}{k}" for k in range(1, 6) for a in "xy")]
     rows = _read_fields(path, columns, sep=",", header=True)
     values = _numbers(path, rows, columns)  # (T, 13); checks every field, NaN included
-    stamps = _stamps_ns(rows)
-    for k in range(1, len(rows)):
-        if stamps[k] <= stamps[k - 1]:
-            _not_later(path, rows[k][0], stamps[k], stamps[k - 1])
+    stamps = _increasing_stamps(path, rows)
     t = (stamps - stamps[0]).astype(np.float64) * 1e-9  # (T,) s
     xy = values[:, 1:].reshape(len(rows), 6, 2)  # (T, robot + 5 people, 2)
     return Tracks(
@@ -316,10 +323,7 @@ def _long_clip(path: Path, rows: list, values: np.ndarray) -> tuple:
 
 def _wide_clip(path: Path, rows: list, values: np.ndarray) -> tuple:
     """Long rows (t [s], agent id, xy [m]) of a wide-format clip; time stamps must increase."""
-    stamps = _stamps_ns(rows)
-    for k in range(1, len(rows)):
-        if stamps[k] <= stamps[k - 1]:
-            _not_later(path, rows[k][0], stamps[k], stamps[k - 1])
+    stamps = _increasing_stamps(path, rows)
     n = len(rows)
     xy = np.concatenate([values[:, 1:3], values[:, 4:]], axis=1)  # (T, 12): robot, x1, y1, ...
     ids = np.broadcast_to(np.arange(6), (n, 6)).ravel()
