@@ -245,7 +245,9 @@ def read_navwareset(path: str | Path, scene: str = "scene_13") -> Tracks:
     rows = _read_fields(path, columns, sep=",", header=True)
     values = _numbers(path, rows, columns)  # (T, 13); checks every field, NaN included
     stamps = _increasing_stamps(path, rows)
-    t = (stamps - stamps[0]).astype(np.float64) * 1e-9  # (T,) s
+    # (T,) s; multiplied, not divided as read_navwareset_clip does, so that the windows of the
+    # committed Table III stay bit-identical
+    t = (stamps - stamps[0]).astype(np.float64) * 1e-9
     xy = values[:, 1:].reshape(len(rows), 6, 2)  # (T, robot + 5 people, 2)
     return Tracks(
         t=t,
