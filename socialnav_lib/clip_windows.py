@@ -119,9 +119,7 @@ def speed_and_acceleration(
     return v, np.abs(v[m:] - v[:-m]) / (m * step)
 
 
-def robot_limits(
-    robot: str, clips: Sequence[Tracks], percentile: float = 95.0
-) -> RobotLimits:
+def robot_limits(robot: str, clips: Sequence[Tracks], percentile: float = 95.0) -> RobotLimits:
     """:class:`RobotLimits` of ``robot`` from its ``clips`` (module doc): the ``percentile`` of
     the pooled speeds and acceleration magnitudes (:func:`speed_and_acceleration`)."""
     if not clips:
@@ -175,9 +173,11 @@ def straight_line_path(window: Window, speed: float) -> np.ndarray:
     return start + frac[:, None] * (goal - start)
 
 
-def is_interaction(window: Window, thresholds: Thresholds = Thresholds()) -> bool:
+def is_interaction(window: Window, thresholds: Thresholds | None = None) -> bool:
     """Whether someone of the window's crowd enters the personal zone of the straight-line robot
-    at the recorded mean speed before it comes within the goal tolerance of g (module doc)."""
+    at the recorded mean speed before it comes within the goal tolerance of g (module doc);
+    ``thresholds`` default to ``records.Thresholds()``."""
+    thresholds = thresholds or Thresholds()
     path = straight_line_path(window, mean_speed(window))  # (T, 2)
     to_goal = np.linalg.norm(path - window.goal, axis=-1)  # (T,)
     arrived = np.flatnonzero(at_goal(to_goal, thresholds.goal_tolerance))

@@ -538,9 +538,7 @@ def _check_digest(origin: str | Path, data: bytes, source: SourceFile) -> None:
         )
 
 
-def check_pinned(
-    root: str | Path, rel: str, sources: dict[str, SourceFile] | None = None
-) -> None:
+def check_pinned(root: str | Path, rel: str, sources: dict[str, SourceFile] | None = None) -> None:
     """Check that ``root/rel`` has the SHA-256 pinned for ``rel`` (``sources``: path -> entry,
     default :func:`load_sources`); ValueError naming the file if it is not pinned or differs."""
     sources = sources if sources is not None else {s.path: s for s in load_sources()}

@@ -27,11 +27,16 @@ def stamps(n: int) -> list[int]:
     return [T0_NS + k * STEP_NS for k in range(n)]
 
 
+def num(x) -> str:
+    """A float written so that it reads back exactly."""
+    return repr(float(x))
+
+
 def write_wide(path: Path, robot: np.ndarray, people: np.ndarray) -> Path:
     """A wide-format clip: robot (T, 2) and five people (T, 5, 2), 10 Hz."""
     lines = [",".join(rw.WIDE_COLUMNS)]
     for ts, r, p in zip(stamps(len(robot)), robot, people, strict=True):
-        lines.append(",".join([str(ts), repr(r[0]), repr(r[1]), "0.5", *map(repr, p.ravel())]))
+        lines.append(",".join([str(ts), num(r[0]), num(r[1]), "0.5", *map(num, p.ravel())]))
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -43,7 +48,7 @@ def write_long(path: Path, robot: np.ndarray, people: dict[int, np.ndarray]) -> 
     for k, ts in enumerate(stamps(len(robot))):
         for pid, xy in people.items():
             x, y = robot[k]
-            lines.append(f"{ts},{xy[k, 0]!r},{xy[k, 1]!r},{pid},{x!r},{y!r},0.5")
+            lines.append(f"{ts},{num(xy[k, 0])},{num(xy[k, 1])},{pid},{num(x)},{num(y)},0.5")
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -158,9 +163,7 @@ def test_sources_pin_the_481_clips_at_the_public_commit():
 
 @pytest.mark.skipif(not (SHARED / rw.TRACKS_DIR).is_dir(), reason="shared clips not present")
 def test_every_shared_clip_is_pinned_and_the_labels_are_the_readme_table():
-    on_disk = {
-        p.relative_to(SHARED).as_posix() for p in (SHARED / rw.TRACKS_DIR).glob("*/*.csv")
-    }
+    on_disk = {p.relative_to(SHARED).as_posix() for p in (SHARED / rw.TRACKS_DIR).glob("*/*.csv")}
     assert on_disk == {s.path for s in rw.load_sources() if s.path.startswith(rw.TRACKS_DIR)}
     readme = (SHARED / rw.TRACKS_DIR / "README.md").read_text()
     cells = {}
