@@ -1,7 +1,7 @@
 """NavWareSet's 34 scenes: the dataset authors' labels, the clips of each scene, folds by scene.
 
-**Labels** (``../shared/data/navwareset_tracks/README.md``, from NavWareSet-Quant's analysis
-notebook): five scenarios, two robots (Toyota HSR, Clearpath Jackal) and two robot behaviours,
+**Labels** (the README of the fetched ``navwareset_tracks/`` folder, from NavWareSet-Quant's
+analysis notebook): five scenarios, two robots (Toyota HSR, Clearpath Jackal) and two robot behaviours,
 compliant (socially aware navigation) and non-compliant (minimal social awareness). Learning
 from demonstrations learns from the compliant scenes only; the non-compliant ones are the same
 scenarios driven badly. Scene 13's clips are cut from the continuous recording that

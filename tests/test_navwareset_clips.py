@@ -18,7 +18,7 @@ from socialnav_lib.rollout import rollout
 from socialnav_lib.windows import ground_truth_record, window_to_config
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT / ".." / "shared" / "data"
+SHARED = ROOT / rw.DEFAULT_SOURCE_DIR  # the fetch step's default source folder
 T0_NS = 1730817548102506496  # a clip's first Unix time stamp [ns]
 STEP_NS = 100_000_000  # 10 Hz
 
