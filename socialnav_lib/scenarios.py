@@ -1,4 +1,5 @@
-"""The paper's four social scenarios (Fig. 2) with sub-scenarios of N = 4..7 pedestrians.
+"""The paper's four social scenarios (Fig. 2) with sub-scenarios of N = 4..7 pedestrians, and
+crowds beyond the paper's (N = 8, 10, 12 and dense N = 20, 30; issue 14).
 
 The robot drives along +x through the 22 x 10 m hall from ``ROBOT_START`` = (2, 5) to
 ``ROBOT_GOAL`` = (20, 5) (route 18 m), heading 0. Its start and goal are fixed (no noise; the
@@ -27,6 +28,30 @@ a circle facing its centre; Gk: walking group of k abreast (0.8-1.1 m/s).
 4: slow walkers ahead near the route (y = 4.3..5.8 where they are overtaken) and a
    conversational group centred at (13, 7.2) on the left.
 
+Crowds no model was trained on (``CROWD_SUB_SCENARIOS``, seeds from ``CROWD_SEED_BASE``): the
+N = 7 layout plus people of the scenario's own roles (``CROWD_COUNTS``; in scenario 3 the crossing
+group grows, walking in pairs abreast, one pair behind the other):
+
+| scenario | N=8             | N=10            | N=12            | N=20                       | N=30                                |
+|----------|-----------------|-----------------|-----------------|----------------------------|-------------------------------------|
+| 1        | 5 W + 3 S       | 7 W + 3 S       | 9 W + 3 S       | 13 W + 7 S                 | 15 W + 15 S                         |
+| 2        | C4 + 4 W        | C4 + 6 W        | C4 + 8 W        | 2 C4 + 12 W                | 5 C4 + 10 W                         |
+| 3        | S + G4 + G2 + W | S + G6 + G2 + W | S + G8 + G2 + W | 3 S + G8 + G2 + G3 + 4 W   | 9 S + G8 + G2 + G3 + 2 G2x + 4 W    |
+| 4        | C4 + 4 w        | C4 + 6 w        | C4 + 8 w        | 2 C4 + 12 w                | 4 C4 + 14 w                         |
+
+1: more oncoming walkers (in waves meeting the robot at x = 6, 7.5, 9 in lanes across the hall)
+   and, dense, more standing people right of the route (rows at y = 3.5, 2.3, 1.1).
+2: more walkers, oncoming and crossing alternately; dense, more conversational groups of 4 (on
+   either side of the route).
+3: a larger crossing group; dense, oncoming groups of 3 (G3), pairs crossing from the right to
+   the left (G2x), people standing left of the route (y = 7.1, 8.3) and oncoming walkers.
+4: more slow walkers ahead (lanes across the hall, overtaken at x = 9.5 .. 16.5); dense, more
+   conversational groups of 4 left of the route.
+The added people are taken in order from candidate places and skipped where closer than
+``CROWD_SEPARATION`` (1.2 m, more than ``NOMINAL_SEPARATION``) to somebody already placed, so a
+dense crowd is spread out rather than packed; the placement checks below are the same for all N.
+A world holding them needs ``WorldConfig(n_max=CROWD_N_MAX)`` (30 slots).
+
 Timing: everybody starts at t = 0. A walker's nominal start lies on its line through its
 *meeting point* such that at its class's mid speed it is there when a robot driving straight at
 ``ROBOT_SPEED`` = 0.6 m/s is (start = meet - u v_mid (x_meet - 2) / 0.6); where that start would
@@ -45,6 +70,7 @@ the residuals keep a std of 0.2 m, tested).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,6 +131,36 @@ goal."""
 ROBOT_CLEARANCE = 0.1
 """Clearance between a pedestrian's body and the robot's at its start and goal [m]."""
 
+CROWD_N = (8, 10, 12)
+"""Crowd sizes beyond the paper's (issue 14): the N = 7 layout plus people of the same roles."""
+DENSE_N = (20, 30)
+"""Dense variants of every scenario (issue 14)."""
+SUPPORTED_N = N_RANGE + CROWD_N + DENSE_N
+"""Every crowd size ``make_config`` accepts."""
+CROWD_SUB_SCENARIOS = tuple((s, n) for s in SCENARIOS for n in CROWD_N + DENSE_N)
+"""The 20 sub-scenarios (scenario, N) no model was trained on, in the order used everywhere;
+kept apart from SUB_SCENARIOS so that the paper's 16 (and their seeds) stay as they are."""
+CROWD_SEED_BASE = 3_000_000
+"""First seed of the crowd configurations (disjoint from the demonstration, Table I and
+validation ranges)."""
+CROWD_N_MAX = max(DENSE_N)
+"""Pedestrian slots a world needs for every crowd sub-scenario (``WorldConfig.n_max``)."""
+CROWD_SEPARATION = 1.2
+"""The added people's nominal places keep this distance from everybody's [m] (more than
+NOMINAL_SEPARATION, so that the noise of a dense crowd rarely needs a redraw)."""
+LANE_SPACING = 1.3
+"""Spacing of the added walkers' lanes and goal columns [m] (CROWD_SEPARATION + 0.1)."""
+CROWD_COUNTS = {
+    1: {8: (1, 0), 10: (3, 0), 12: (5, 0), 20: (9, 4), 30: (11, 12)},
+    2: {8: (0, 1), 10: (0, 3), 12: (0, 5), 20: (4, 9), 30: (16, 7)},
+    3: {8: (4, 0, 0, 0), 10: (6, 0, 0, 0), 12: (8, 0, 0, 0), 20: (8, 2, 3, 3), 30: (8, 8, 7, 3)},
+    4: {8: (0, 1), 10: (0, 3), 12: (0, 5), 20: (4, 9), 30: (12, 11)},
+}
+"""People added to the N = 7 layout per crowd sub-scenario (module doc, second table), by
+scenario: 1 (oncoming walkers, standing right), 2 and 4 (members of extra conversational groups of
+4, walkers), 3 (size of the crossing group, standing left, members of extra walking groups:
+oncoming G3 then crossing G2x, oncoming walkers)."""
+
 
 @dataclass(frozen=True)
 class NominalPed:
@@ -142,17 +198,18 @@ def _walker(meet, goal, speed, role, hall, kind=Kind.WALKING, group=-1, extent=0
     return NominalPed(kind, tuple(start), tuple(goal), speed, group, role)
 
 
-def _walking_group(meet, goal, size, group, role, hall):
-    """``size`` members abreast (perpendicular to the walking direction), one speed draw."""
-    offsets = (np.arange(size) - (size - 1) / 2) * GROUP_SPACING
-    centre = _walker(meet, goal, GROUP_SPEED, role, hall, Kind.WALKING_GROUP, group, offsets[-1])
+def _walking_group(meet, goal, size, group, role, hall, rows=1):
+    """``size`` members in ``rows`` rows of size / rows abreast (perpendicular to the walking
+    direction; later rows GROUP_SPACING behind the first), one speed draw."""
+    offsets = (np.arange(size // rows) - (size // rows - 1) / 2) * GROUP_SPACING
+    extent = max(offsets[-1], (rows - 1) * GROUP_SPACING)
+    centre = _walker(meet, goal, GROUP_SPEED, role, hall, Kind.WALKING_GROUP, group, extent)
     u = np.subtract(goal, meet) / np.linalg.norm(np.subtract(goal, meet))
     normal = np.array([-u[1], u[0]])
+    shifts = [o * normal - r * GROUP_SPACING * u for r in range(rows) for o in offsets]
     return [
-        dataclasses.replace(
-            centre, start=tuple(centre.start + o * normal), goal=tuple(centre.goal + o * normal)
-        )
-        for o in offsets
+        dataclasses.replace(centre, start=tuple(centre.start + d), goal=tuple(centre.goal + d))
+        for d in shifts
     ]
 
 
@@ -219,6 +276,159 @@ def _scenario_4(n, hall):
 _LAYOUTS = {1: _scenario_1, 2: _scenario_2, 3: _scenario_3, 4: _scenario_4}
 
 
+# Crowds beyond the paper (N = 8..30): the N = 7 layout (scenario 3: its larger groups) plus
+# people of the scenario's own roles, taken in order from candidate lists (below) and skipping any
+# closer than CROWD_SEPARATION to someone already placed (module doc, second table).
+
+
+def _is_clear(new: list[NominalPed], peds: list[NominalPed]) -> bool:
+    """``new`` (one person or a whole group) keeps CROWD_SEPARATION from every start (goal) of
+    ``peds`` and CROWD_SEPARATION + SIGMA from the robot's start and goal."""
+    robot = np.array([ROBOT_START, ROBOT_GOAL])  # (2, 2)
+    for field in ("start", "goal"):
+        pts = np.array([getattr(p, field) for p in new])  # (k, 2)
+        if np.linalg.norm(pts[:, None] - robot[None], axis=-1).min() < CROWD_SEPARATION + SIGMA:
+            return False
+        if peds:
+            old = np.array([getattr(p, field) for p in peds])  # (N, 2)
+            if np.linalg.norm(pts[:, None] - old[None], axis=-1).min() < CROWD_SEPARATION:
+                return False
+    return True
+
+
+def _add_clear(peds: list[NominalPed], candidates, count: int, what: str) -> None:
+    """Append ``count`` people from ``candidates`` (lists: one person or a group) to ``peds``."""
+    for new in candidates:
+        if count == 0:
+            return
+        if len(new) <= count and _is_clear(new, peds):
+            peds.extend(new)
+            count -= len(new)
+    if count:
+        raise ValueError(f"nominal layout: {count} more {what} do not fit at CROWD_SEPARATION")
+
+
+def _lanes(offset: float = 0.0) -> list[float]:
+    """y of 7 lanes across the hall from 1.1 + ``offset``, LANE_SPACING apart [m]."""
+    return [1.1 + offset + LANE_SPACING * j for j in range(7)]
+
+
+def _oncoming_walkers(hall, meets=(6.0, 7.5, 9.0), goals=(0.9, 2.2, 3.5)):
+    """Oncoming walkers in waves: meeting the robot at x = ``meets[w]``, going to x = ``goals[w]``
+    in lanes across the hall (every other wave shifted half a lane)."""
+    for w, (mx, gx) in enumerate(zip(meets, goals, strict=True)):  # starts at x 13.3, 17.6, 21.1
+        for y in _lanes(LANE_SPACING / 2 * (w % 2)):
+            yield [_walker((mx, y), (gx, y), WALK_SPEED, "oncoming", hall)]
+
+
+def _crossing_walkers(hall):
+    """Walkers crossing the route diagonally, alternately from the right and from the left."""
+    for mx in (7.0, 8.3, 9.6, 10.9, 12.2, 13.5, 14.8, 16.1):
+        for gy in (1.1, 8.9):
+            yield [_walker((mx, 5.0), (mx - 5.5, gy), WALK_SPEED, "crossing", hall)]
+
+
+def _slow_walkers(hall):
+    """Slow walkers ahead going +x in lanes across the hall, overtaken at x = 9.5 .. 16.5."""
+    for mx, gx in ((9.5, 21.1), (13.0, 19.8), (16.5, 18.5)):
+        for y in _lanes():
+            yield [_walker((mx, y), (gx, y), SLOW_SPEED, "slow ahead", hall)]
+
+
+def _standing_right():
+    """Standing people right of the route (rows at y = 3.5, 2.3, 1.1)."""
+    for y in (3.5, 2.3, 1.1):
+        for x in (8.75, 11.25, 13.75, 15.0, 16.25, 17.5, 7.5, 10.0, 12.5, 18.75, 6.25, 5.0):
+            yield [_standing((x, y), "standing right")]
+
+
+def _conversations(centres, role):
+    """Conversational groups of 4 at ``centres`` (group ids from 100; renumbered later)."""
+    for i, centre in enumerate(centres):
+        yield _conversation(centre, 4, 100 + i, role)
+
+
+LEFT_CENTRES = ((8.5, 7.6), (17.5, 7.6), (10.8, 8.6), (13.2, 7.6))
+"""Centres of the added conversational groups left of the route [m] (scenarios 2 and 4)."""
+RIGHT_CENTRES = ((10.8, 2.2), (15.5, 2.2), (19.0, 2.2))
+"""Centres of the added conversational groups right of the route [m] (scenario 2)."""
+
+
+def _crowd_1(n, hall):
+    extra_walkers, extra_standing = CROWD_COUNTS[1][n]
+    peds = _scenario_1(7, hall)
+    _add_clear(peds, _oncoming_walkers(hall), extra_walkers, "oncoming walkers")
+    _add_clear(peds, _standing_right(), extra_standing, "standing right")
+    return peds
+
+
+def _crowd_2(n, hall):
+    extra_groups, extra_walkers = CROWD_COUNTS[2][n]
+    peds = _scenario_2(7, hall)
+    groups = _conversations(LEFT_CENTRES + RIGHT_CENTRES, "conversational group")
+    _add_clear(peds, groups, extra_groups, "conversational group members")
+    crossing, oncoming = _crossing_walkers(hall), _oncoming_walkers(hall)
+    mixed = (w for pair in zip(oncoming, crossing, strict=False) for w in pair)
+    _add_clear(peds, mixed, extra_walkers, "walkers")
+    return peds
+
+
+def _standing_left():
+    """Standing people left of the route (rows at y = 7.1, 8.3)."""
+    for y in (7.1, 8.3):
+        for x in (13.5, 16.0, 18.5, 8.5, 6.0, 11.0, 20.0, 3.5, 4.75, 7.25, 9.75, 12.25, 14.75):
+            yield [_standing((x, y), "standing left")]
+
+
+def _oncoming_groups(hall):
+    """Oncoming walking groups of 3 abreast in a lane on each side of the route, in waves
+    starting at x ~ 9.8, 13.6, 17.5 (group ids from 100; renumbered later)."""
+    waves = ((5.0, 3.6), (6.5, 2.3), (8.0, 1.0))  # (meeting x, goal x)
+    for i, ((mx, gx), y) in enumerate(itertools.product(waves, (2.0, 8.0))):
+        yield _walking_group((mx, y), (gx, y), 3, 100 + i, "oncoming group", hall)
+
+
+def _crossing_groups(hall):
+    """Pairs crossing the route diagonally from the right to the left (group ids from 200)."""
+    for i, mx in enumerate((8.0, 9.5, 11.0, 12.5, 14.0, 15.5)):
+        yield _walking_group((mx, 5.0), (mx - 4.5, 8.7), 2, 200 + i, "crossing group", hall)
+
+
+def _crowd_3(n, hall):
+    crossing, extra_standing, extra_grouped, extra_walkers = CROWD_COUNTS[3][n]
+    peds = [_standing((11.0, 5.9), "standing left")]
+    rows = crossing // 2  # pairs abreast, one behind the other: 4 abreast would leave the hall
+    peds += _walking_group((6.5, 5.0), (1.5, 1.3), crossing, 0, "crossing group", hall, rows)
+    peds += _walking_group((9.0, 4.9), (0.9, 6.8), 2, 1, "oncoming group", hall)
+    peds.append(_walker((8.0, 4.3), (0.9, 3.4), WALK_SPEED, "oncoming", hall))
+    groups = itertools.chain(_oncoming_groups(hall), _crossing_groups(hall))
+    _add_clear(peds, groups, extra_grouped, "walking-group members")
+    _add_clear(peds, _oncoming_walkers(hall), extra_walkers, "oncoming walkers")
+    _add_clear(peds, _standing_left(), extra_standing, "standing left")
+    return peds
+
+
+def _crowd_4(n, hall):
+    extra_groups, extra_slow = CROWD_COUNTS[4][n]
+    peds = _scenario_4(7, hall)
+    groups = _conversations(LEFT_CENTRES, "conversational group left")
+    _add_clear(peds, groups, extra_groups, "conversational group members")
+    _add_clear(peds, _slow_walkers(hall), extra_slow, "slow walkers")
+    return peds
+
+
+def _renumbered(peds: list[NominalPed]) -> list[NominalPed]:
+    """Group ids 0, 1, ... in order of first appearance (candidates' ids may skip)."""
+    ids: dict[int, int] = {}
+    for p in peds:
+        if p.group >= 0:
+            ids.setdefault(p.group, len(ids))
+    return [dataclasses.replace(p, group=ids.get(p.group, -1)) for p in peds]
+
+
+_CROWD_LAYOUTS = {1: _crowd_1, 2: _crowd_2, 3: _crowd_3, 4: _crowd_4}
+
+
 def _check_int(name: str, value: object) -> None:
     """TypeError naming parameter ``name`` unless ``value`` is an integer (bool and float
     excluded: ``n_peds=4.0`` or ``seed='7'`` is a caller's mistake, not a number to round)."""
@@ -226,25 +436,31 @@ def _check_int(name: str, value: object) -> None:
         raise TypeError(f"{name}: expected an int, got {type(value).__name__} {value!r}")
 
 
-def _check_sub_scenario(scenario: int, n_peds: int) -> None:
-    """TypeError / ValueError naming the parameter unless (scenario, n_peds) is a sub-scenario."""
+def _check_sub_scenario(
+    scenario: int, n_peds: int, supported: tuple[int, ...] = SUPPORTED_N
+) -> None:
+    """TypeError / ValueError naming the parameter unless (scenario, n_peds) is a sub-scenario
+    with n_peds in ``supported``."""
     _check_int("scenario", scenario)
     _check_int("n_peds", n_peds)
     if scenario not in SCENARIOS:
         raise ValueError(f"scenario: expected one of {SCENARIOS}, got {scenario!r}")
-    if n_peds not in N_RANGE:
-        raise ValueError(f"n_peds: expected one of {N_RANGE}, got {n_peds!r}")
+    if n_peds not in supported:
+        raise ValueError(f"n_peds: expected one of {supported}, got {n_peds!r}")
 
 
 def nominal_layout(
     scenario: int, n_peds: int, world: WorldConfig | None = None
 ) -> tuple[NominalPed, ...]:
-    """The nominal (noise-free) pedestrians of sub-scenario (scenario, n_peds); table above."""
+    """The nominal (noise-free) pedestrians of sub-scenario (scenario, n_peds); tables above."""
     _check_sub_scenario(scenario, n_peds)
     world = world or WorldConfig()
     if world.hall is None:
         raise ValueError("world.hall: the scenarios need a walled hall, got None")
-    peds = tuple(_LAYOUTS[scenario](n_peds, world.hall))
+    if n_peds in N_RANGE:
+        peds = tuple(_LAYOUTS[scenario](n_peds, world.hall))
+    else:
+        peds = tuple(_renumbered(_CROWD_LAYOUTS[scenario](n_peds, world.hall)))
     start, goal = np.array([p.start for p in peds]), np.array([p.goal for p in peds])
     if len(peds) != n_peds or not _placement_ok(start, goal, world, NOMINAL_SEPARATION):
         raise ValueError(
@@ -283,14 +499,21 @@ def make_config(
 
     Noise N(0, SIGMA^2 I) on every nominal start and goal, speeds uniform in each pedestrian's
     range; all from ``seeding.rng(seed, 'scenario')``. Same arguments, same configuration.
-    ``world`` defaults to ``WorldConfig()``, whose 22 x 10 m hall the layouts are made for.
-    TypeError naming the parameter if ``scenario``, ``n_peds`` or ``seed`` is not an int,
-    ValueError if it is out of range.
+    ``world`` defaults to ``WorldConfig()`` (``n_max`` = CROWD_N_MAX for N > 7), whose 22 x 10 m
+    hall the layouts are made for. TypeError naming the parameter if ``scenario``, ``n_peds`` or
+    ``seed`` is not an int, ValueError if it is out of range (``n_peds``: SUPPORTED_N) or if
+    ``world.n_max`` < ``n_peds``.
     """
     _check_int("seed", seed)
     if seed < 0:
         raise ValueError(f"seed: expected a non-negative int, got {seed}")
-    world = world or WorldConfig()
+    _check_sub_scenario(scenario, n_peds)
+    if world is None:
+        world = WorldConfig() if n_peds in N_RANGE else WorldConfig(n_max=CROWD_N_MAX)
+    if world.n_max < n_peds:
+        raise ValueError(
+            f"world.n_max: expected >= n_peds = {n_peds} pedestrian slots, got {world.n_max}"
+        )
     peds = nominal_layout(scenario, n_peds, world)
     gen = rng(seed, "scenario")
     kind = np.array([p.kind for p in peds], dtype=np.int64)
@@ -335,14 +558,30 @@ def config_seed(scenario: int, n_peds: int, index: int, base: int) -> int:
 
     base + SEEDS_PER_SUB_SCENARIO * position in SUB_SCENARIOS + index, so the 16 sub-scenarios
     and the demo / eval / validation ranges (DEMO_SEED_BASE, EVAL_SEED_BASE,
-    VALIDATION_SEED_BASE) never share a seed.
+    VALIDATION_SEED_BASE) never share a seed. The crowd sub-scenarios have their own seeds
+    (:func:`crowd_config_seed`).
     """
-    _check_sub_scenario(scenario, n_peds)
-    if not 0 <= index < SEEDS_PER_SUB_SCENARIO:
-        raise ValueError(f"index: expected 0 <= index < {SEEDS_PER_SUB_SCENARIO}, got {index}")
+    _check_sub_scenario(scenario, n_peds, N_RANGE)
+    _check_index(index)
     if base < 0:
         raise ValueError(f"base: expected a non-negative seed base, got {base}")
     return base + SEEDS_PER_SUB_SCENARIO * SUB_SCENARIOS.index((scenario, n_peds)) + index
+
+
+def _check_index(index: int) -> None:
+    if not 0 <= index < SEEDS_PER_SUB_SCENARIO:
+        raise ValueError(f"index: expected 0 <= index < {SEEDS_PER_SUB_SCENARIO}, got {index}")
+
+
+def crowd_config_seed(scenario: int, n_peds: int, index: int) -> int:
+    """Seed of configuration ``index`` of crowd sub-scenario (scenario, n_peds):
+    CROWD_SEED_BASE + SEEDS_PER_SUB_SCENARIO * position in CROWD_SUB_SCENARIOS + index, so in
+    [3,000,000, 3,200,000), disjoint from every :func:`config_seed` range below it.
+    """
+    _check_sub_scenario(scenario, n_peds, CROWD_N + DENSE_N)
+    _check_index(index)
+    position = CROWD_SUB_SCENARIOS.index((scenario, n_peds))
+    return CROWD_SEED_BASE + SEEDS_PER_SUB_SCENARIO * position + index
 
 
 def generate(
@@ -352,6 +591,20 @@ def generate(
     return [
         make_config(s, n, config_seed(s, n, i, base), world)
         for s, n in SUB_SCENARIOS
+        for i in range(per_sub_scenario)
+    ]
+
+
+def generate_crowds(
+    per_sub_scenario: int = 10, world: WorldConfig | None = None
+) -> list[ScenarioConfig]:
+    """``per_sub_scenario`` configurations of every crowd sub-scenario (order of
+    CROWD_SUB_SCENARIOS, seeds :func:`crowd_config_seed`); ``world`` defaults to
+    ``WorldConfig(n_max=CROWD_N_MAX)``, which holds them all in one simulator."""
+    world = world or WorldConfig(n_max=CROWD_N_MAX)
+    return [
+        make_config(s, n, crowd_config_seed(s, n, i), world)
+        for s, n in CROWD_SUB_SCENARIOS
         for i in range(per_sub_scenario)
     ]
 

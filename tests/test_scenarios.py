@@ -34,6 +34,66 @@ EXPECTED = {
     (4, 7): ({C: 4, W: 3}, [4]),
 }
 
+# The module docstring's crowd table (issue 14): kind counts, group sizes and roles.
+EXPECTED_CROWDS = {
+    (1, 8): ({W: 5, S: 3}, [], {"oncoming": 5, "standing right": 3}),
+    (1, 10): ({W: 7, S: 3}, [], {"oncoming": 7, "standing right": 3}),
+    (1, 12): ({W: 9, S: 3}, [], {"oncoming": 9, "standing right": 3}),
+    (1, 20): ({W: 13, S: 7}, [], {"oncoming": 13, "standing right": 7}),
+    (1, 30): ({W: 15, S: 15}, [], {"oncoming": 15, "standing right": 15}),
+    (2, 8): ({C: 4, W: 4}, [4], {"conversational group": 4, "oncoming": 2, "crossing": 2}),
+    (2, 10): ({C: 4, W: 6}, [4], {"conversational group": 4, "oncoming": 3, "crossing": 3}),
+    (2, 12): ({C: 4, W: 8}, [4], {"conversational group": 4, "oncoming": 3, "crossing": 5}),
+    (2, 20): ({C: 8, W: 12}, [4, 4], {"conversational group": 8, "oncoming": 4, "crossing": 8}),
+    (2, 30): (
+        {C: 20, W: 10},
+        [4, 4, 4, 4, 4],
+        {"conversational group": 20, "oncoming": 3, "crossing": 7},
+    ),
+    (3, 8): (
+        {S: 1, G: 6, W: 1},
+        [4, 2],
+        {"standing left": 1, "crossing group": 4, "oncoming group": 2, "oncoming": 1},
+    ),
+    (3, 10): (
+        {S: 1, G: 8, W: 1},
+        [6, 2],
+        {"standing left": 1, "crossing group": 6, "oncoming group": 2, "oncoming": 1},
+    ),
+    (3, 12): (
+        {S: 1, G: 10, W: 1},
+        [8, 2],
+        {"standing left": 1, "crossing group": 8, "oncoming group": 2, "oncoming": 1},
+    ),
+    (3, 20): (
+        {S: 3, G: 13, W: 4},
+        [8, 2, 3],
+        {"standing left": 3, "crossing group": 8, "oncoming group": 5, "oncoming": 4},
+    ),
+    (3, 30): (
+        {S: 9, G: 17, W: 4},
+        [8, 2, 3, 2, 2],
+        {"standing left": 9, "crossing group": 12, "oncoming group": 5, "oncoming": 4},
+    ),
+    (4, 8): ({C: 4, W: 4}, [4], {"conversational group left": 4, "slow ahead": 4}),
+    (4, 10): ({C: 4, W: 6}, [4], {"conversational group left": 4, "slow ahead": 6}),
+    (4, 12): ({C: 4, W: 8}, [4], {"conversational group left": 4, "slow ahead": 8}),
+    (4, 20): ({C: 8, W: 12}, [4, 4], {"conversational group left": 8, "slow ahead": 12}),
+    (4, 30): ({C: 16, W: 14}, [4] * 4, {"conversational group left": 16, "slow ahead": 14}),
+}
+CROWD_WORLD = WorldConfig(n_max=scenarios.CROWD_N_MAX)
+
+# SHA-256 of generate(base, 2, WorldConfig()) for the demonstration, Table I and validation
+# bases, computed before the crowd sub-scenarios were added: N = 4..7 must stay bit-identical.
+PAPER_FINGERPRINTS = {
+    scenarios.DEMO_SEED_BASE: "bd573ee24951e947e7f0ba04914277cc733767ff9afeff00721c2beec91e7641",
+    scenarios.EVAL_SEED_BASE: "11c312b15049a1ecb24b4396f87c98b82e71309afca90668e067e2cd1051aa0e",
+    scenarios.VALIDATION_SEED_BASE: (
+        "18ba77a0a4dbe31ba642ee7070c9d9bd7e155750e5890571f5c70daad2d55f76"
+    ),
+}
+CONFIG_FIELDS = ("ped_kind", "ped_start", "ped_goal", "ped_speed", "ped_group", "robot_start")
+
 
 def test_sub_scenarios_cover_the_paper():
     assert scenarios.SUB_SCENARIOS == [(s, n) for s in (1, 2, 3, 4) for n in (4, 5, 6, 7)]
@@ -56,6 +116,70 @@ def test_config_is_valid_with_documented_kinds(scenario, n):
     np.testing.assert_allclose(c.robot_goal, (20.0, 5.0))
     for g in groups:  # a walking group shares one speed
         assert np.ptp(c.ped_speed[c.ped_group == g]) == 0.0
+
+
+def _kinds_and_groups(c):
+    """Kind counts and group sizes in order of first appearance of configuration ``c``."""
+    groups = [g for g in dict.fromkeys(c.ped_group.tolist()) if g >= 0]
+    return Counter(Kind(k) for k in c.ped_kind), [int(np.sum(c.ped_group == g)) for g in groups]
+
+
+@pytest.mark.parametrize(("scenario", "n"), scenarios.CROWD_SUB_SCENARIOS)
+def test_crowd_config_has_exactly_n_people_of_the_documented_roles(scenario, n):
+    kinds, sizes, roles = EXPECTED_CROWDS[(scenario, n)]
+    nominal = scenarios.nominal_layout(scenario, n)
+    assert Counter(p.role for p in nominal) == roles
+    for i in range(3):
+        seed = scenarios.crowd_config_seed(scenario, n, i)
+        c = scenarios.make_config(scenario, n, seed)
+        c.validate(CROWD_WORLD)
+        assert (c.scenario, c.n_peds, c.seed) == (scenario, n, seed)
+        assert _kinds_and_groups(c) == (kinds, sizes)
+        np.testing.assert_array_equal(c.ped_kind, [p.kind for p in nominal])
+        np.testing.assert_array_equal(c.ped_group, [p.group for p in nominal])
+        again = scenarios.make_config(scenario, n, seed, CROWD_WORLD)
+        for name in CONFIG_FIELDS:
+            np.testing.assert_array_equal(getattr(again, name), getattr(c, name))
+
+
+def test_crowds_of_n_up_to_12_extend_the_n_7_layout():
+    for s in scenarios.SCENARIOS:
+        if s == 3:  # its crossing group grows instead
+            continue
+        seven = scenarios.nominal_layout(s, 7)
+        for n in scenarios.CROWD_N:
+            assert scenarios.nominal_layout(s, n)[:7] == seven
+
+
+def test_crowd_seeds_lie_in_their_own_range():
+    last = scenarios.SEEDS_PER_SUB_SCENARIO - 1
+    seeds = {
+        scenarios.crowd_config_seed(s, n, i)
+        for s, n in scenarios.CROWD_SUB_SCENARIOS
+        for i in (0, 1, last)
+    }
+    assert len(seeds) == 3 * len(scenarios.CROWD_SUB_SCENARIOS) == 60
+    highest_paper_seed = scenarios.config_seed(4, 7, last, scenarios.VALIDATION_SEED_BASE)
+    assert min(seeds) == scenarios.CROWD_SEED_BASE > highest_paper_seed
+    assert max(seeds) < scenarios.CROWD_SEED_BASE + 20 * scenarios.SEEDS_PER_SUB_SCENARIO
+    configs = scenarios.generate_crowds(per_sub_scenario=1)
+    assert [(c.scenario, c.n_peds) for c in configs] == list(scenarios.CROWD_SUB_SCENARIOS)
+    assert configs[0].seed == scenarios.CROWD_SEED_BASE
+    paths, _ = scenarios.preview_paths(configs, CROWD_WORLD, duration=1.0)  # one simulator
+    assert [p.shape[1] for p in paths] == [n for _, n in scenarios.CROWD_SUB_SCENARIOS]
+
+
+def test_paper_sub_scenarios_are_unchanged_by_the_crowds():
+    import hashlib
+
+    assert len(scenarios.SUB_SCENARIOS) == 16
+    for base, expected in PAPER_FINGERPRINTS.items():
+        h = hashlib.sha256()
+        for c in scenarios.generate(base, 2, WorldConfig()):
+            for name in CONFIG_FIELDS + ("robot_goal",):
+                h.update(np.ascontiguousarray(getattr(c, name)).tobytes())
+            h.update(str((c.scenario, c.n_peds, c.seed)).encode())
+        assert h.hexdigest() == expected, base
 
 
 def test_same_seed_same_config_other_seed_differs():
@@ -120,8 +244,8 @@ def test_scenario_4_walkers_are_slower_than_the_robot_and_ahead():
 
 def test_nobody_overlaps_at_placement():
     r = WORLD.ped_radius
-    for s, n in scenarios.SUB_SCENARIOS:
-        for seed in range(25):
+    for s, n in scenarios.SUB_SCENARIOS + list(scenarios.CROWD_SUB_SCENARIOS):
+        for seed in range(25 if n <= 7 else 5):
             c = scenarios.make_config(s, n, seed)
             for pts in (c.ped_start, c.ped_goal):
                 gaps = np.linalg.norm(pts[:, None] - pts[None], axis=-1) + 9 * np.eye(n)
@@ -147,8 +271,16 @@ def test_walkers_meet_a_straight_robot_mid_route():
 def test_bad_arguments_raise():
     with pytest.raises(ValueError, match="scenario"):
         scenarios.make_config(5, 4, 0)
+    supported = r"n_peds: expected one of \(4, 5, 6, 7, 8, 10, 12, 20, 30\)"
+    for n in (3, 9, 11, 31):
+        with pytest.raises(ValueError, match=supported):
+            scenarios.make_config(1, n, 0)
+    with pytest.raises(ValueError, match="world.n_max"):
+        scenarios.make_config(1, 12, 0, WorldConfig())
+    with pytest.raises(ValueError, match="n_peds"):  # the paper's seed ranges hold N = 4..7 only
+        scenarios.config_seed(1, 8, 0, scenarios.DEMO_SEED_BASE)
     with pytest.raises(ValueError, match="n_peds"):
-        scenarios.make_config(1, 8, 0)
+        scenarios.crowd_config_seed(1, 7, 0)
     with pytest.raises(ValueError, match="seed"):
         scenarios.make_config(1, 4, -1)
 
