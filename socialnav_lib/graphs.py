@@ -73,6 +73,55 @@ class CrowdGraphs:
         return CrowdGraphs(x=self.x[idx], mask=self.mask[idx])
 
 
+def _crowd_arrays(
+    robot_xy: np.ndarray, ped_xy: np.ndarray, ped_mask: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``robot_xy`` (G, 2), ``ped_xy`` (G, M, 2) float64 and ``ped_mask`` (G, M) bool, or a
+    ValueError naming the argument of the wrong shape."""
+    robot_xy = np.asarray(robot_xy, dtype=np.float64)
+    ped_xy = np.asarray(ped_xy, dtype=np.float64)
+    ped_mask = np.asarray(ped_mask, dtype=bool)
+    G = robot_xy.shape[0]
+    if robot_xy.shape != (G, 2):
+        raise ValueError(f"robot_xy: expected shape (G, 2), got {robot_xy.shape}")
+    if ped_xy.ndim != 3 or ped_xy.shape[0] != G or ped_xy.shape[2] != 2:
+        raise ValueError(f"ped_xy: expected shape ({G}, M, 2), got {ped_xy.shape}")
+    if ped_mask.shape != ped_xy.shape[:2]:
+        raise ValueError(f"ped_mask: expected shape {ped_xy.shape[:2]}, got {ped_mask.shape}")
+    return robot_xy, ped_xy, ped_mask
+
+
+def nearest_crowd(
+    robot_xy: np.ndarray, ped_xy: np.ndarray, ped_mask: np.ndarray, n_max: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest-N_max view of G crowds: ``robot_xy`` (G, 2) [m], ``ped_xy`` (G, M, 2) [m],
+    ``ped_mask`` (G, M) bool -> positions (G, n_max, 2) [m] and mask (G, n_max) bool.
+
+    Keeps the ``n_max`` present pedestrians nearest to the robot (Euclidean; ties to the lower
+    index), in their index order from slot 0, then padding (mask False, position 0): how a model
+    trained with N_max slots sees a larger crowd (issue 14; the real-world protocol keeps the
+    nearest 10 likewise, ``windows.select_crowd``). Where every slot fits (M <= n_max) the slots
+    are kept as they are, so the view equals the plain padded crowd the models were trained on.
+    """
+    robot_xy, ped_xy, ped_mask = _crowd_arrays(robot_xy, ped_xy, ped_mask)
+    if isinstance(n_max, bool) or not isinstance(n_max, (int, np.integer)) or n_max < 1:
+        raise ValueError(f"n_max: expected an integer >= 1, got {n_max!r}")
+    G, M = ped_mask.shape
+    if M <= n_max:
+        keep = np.broadcast_to(np.arange(M), (G, M))
+    else:
+        dist = np.linalg.norm(ped_xy - robot_xy[:, None], axis=-1)  # (G, M)
+        dist = np.where(ped_mask, dist, np.inf)
+        keep = np.argsort(dist, axis=1, kind="stable")[:, :n_max]  # (G, n_max) nearest first
+        present = np.take_along_axis(ped_mask, keep, axis=1)
+        keep = np.take_along_axis(keep, np.argsort(np.where(present, keep, M + keep)), axis=1)
+    mask = np.zeros((G, n_max), dtype=bool)
+    xy = np.zeros((G, n_max, POS_DIM))
+    mask[:, : keep.shape[1]] = np.take_along_axis(ped_mask, keep, axis=1)
+    xy[:, : keep.shape[1]] = np.take_along_axis(ped_xy, keep[..., None], axis=1)
+    return np.where(mask[..., None], xy, 0.0), mask
+
+
 def crowd_graphs(
     robot_xy: np.ndarray,
     ped_xy: np.ndarray,
@@ -82,21 +131,13 @@ def crowd_graphs(
     scale: float = SIM_SCALE,
 ) -> CrowdGraphs:
     """Crowd graphs from positions: ``robot_xy`` (G, 2) [m], ``ped_xy`` (G, M, 2) [m],
-    ``ped_mask`` (G, M) bool with M <= ``n_max`` (the slots beyond M are padding).
+    ``ped_mask`` (G, M) bool with M <= ``n_max`` (the slots beyond M are padding; a larger
+    crowd goes through :func:`nearest_crowd` first).
 
     Positions are normalised as (p - centre) / scale; padded nodes get all-zero features.
     """
-    robot_xy = np.asarray(robot_xy, dtype=np.float64)
-    ped_xy = np.asarray(ped_xy, dtype=np.float64)
-    ped_mask = np.asarray(ped_mask, dtype=bool)
-    G = robot_xy.shape[0]
-    if robot_xy.shape != (G, 2):
-        raise ValueError(f"robot_xy: expected shape (G, 2), got {robot_xy.shape}")
-    if ped_xy.ndim != 3 or ped_xy.shape[0] != G or ped_xy.shape[2] != 2:
-        raise ValueError(f"ped_xy: expected shape ({G}, M, 2), got {ped_xy.shape}")
-    M = ped_xy.shape[1]
-    if ped_mask.shape != (G, M):
-        raise ValueError(f"ped_mask: expected shape {(G, M)}, got {ped_mask.shape}")
+    robot_xy, ped_xy, ped_mask = _crowd_arrays(robot_xy, ped_xy, ped_mask)
+    G, M = ped_mask.shape
     if M > n_max:
         raise ValueError(f"ped_xy: {M} pedestrian slots exceed n_max = {n_max}")
     if not scale > 0:

@@ -49,7 +49,14 @@ from socialnav_lib.bc import BC, bc_rollout_path, bc_state
 from socialnav_lib.cnmp import CNMP
 from socialnav_lib.diffusion import DiffusionPolicy, make_schedulers, sample_actions
 from socialnav_lib.gfae import GFAE, embed
-from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, CrowdGraphs, crowd_graphs, raw_states
+from socialnav_lib.graphs import (
+    SIM_CENTRE,
+    SIM_SCALE,
+    CrowdGraphs,
+    crowd_graphs,
+    nearest_crowd,
+    raw_states,
+)
 from socialnav_lib.rollout import Observation, ReferencePath
 from socialnav_lib.seeding import torch_generator
 from socialnav_lib.sim.state import ScenarioConfig
@@ -72,6 +79,10 @@ class CrowdEncoder:
 
     ``n_max`` pedestrian slots (the world's; 7 in simulation), positions normalised as
     (p - ``centre``) / ``scale`` exactly as the training graphs (``graphs.graphs_from_records``).
+    ``nearest`` = True: observations with more than ``n_max`` pedestrian slots are seen through
+    ``graphs.nearest_crowd`` (the ``n_max`` present pedestrians nearest to the robot), so that a
+    model trained with N_max = 7 can run in a crowd of 12 (issue 14); with at most ``n_max``
+    slots nothing changes. False (default): more slots than ``n_max`` raise a ValueError.
     """
 
     def __init__(
@@ -80,12 +91,13 @@ class CrowdEncoder:
         n_max: int,
         centre: Sequence[float] = SIM_CENTRE,
         scale: float = SIM_SCALE,
+        nearest: bool = False,
     ) -> None:
         if gfae is not None and gfae.n_slots != n_max + 1:
             raise ValueError(
                 f"gfae: expected a GFAE with n_max + 1 = {n_max + 1} node slots, got {gfae.n_slots}"
             )
-        self.gfae, self.n_max = gfae, int(n_max)
+        self.gfae, self.n_max, self.nearest = gfae, int(n_max), bool(nearest)
         self.centre = np.asarray(centre, dtype=np.float64)
         self.scale = float(scale)
 
@@ -103,7 +115,10 @@ class CrowdEncoder:
         return np.asarray(xy, dtype=np.float64) * self.scale + self.centre
 
     def graphs(self, robot_xy: np.ndarray, ped_xy: np.ndarray, ped_mask: np.ndarray) -> CrowdGraphs:
-        """Crowd graphs of G crowds: robot (G, 2), pedestrians (G, M, 2) [m], mask (G, M)."""
+        """Crowd graphs of G crowds: robot (G, 2), pedestrians (G, M, 2) [m], mask (G, M)
+        (M > n_max only with ``nearest``)."""
+        if self.nearest:
+            ped_xy, ped_mask = nearest_crowd(robot_xy, ped_xy, ped_mask, self.n_max)
         return crowd_graphs(robot_xy, ped_xy, ped_mask, self.n_max, self.centre, self.scale)
 
     def __call__(

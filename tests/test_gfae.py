@@ -26,6 +26,7 @@ from socialnav_lib.graphs import (
     crowd_graphs,
     graphs_from_records,
     load_graph_splits,
+    nearest_crowd,
     raw_states,
     save_graph_splits,
 )
@@ -129,18 +130,75 @@ def test_decoder_split_first_layer_equals_concatenation() -> None:
     torch.testing.assert_close(x_hat, model.decoder(joined), atol=1e-6, rtol=1e-5)
 
 
+def _assert_padding_ignored(model: GFAE, x: torch.Tensor, mask: torch.Tensor):
+    """Noise in the padded node slots changes neither z nor the real nodes' reconstructions;
+    returns the (reconstruction, z) of ``x``."""
+    with torch.no_grad():
+        x_hat, z = model(x, mask)
+        noise = torch.randn(x.shape, generator=torch_generator(3, "noise"))
+        x_hat2, z2 = model(torch.where(mask[..., None], x, noise), mask)
+    torch.testing.assert_close(z2, z, atol=0, rtol=0)
+    torch.testing.assert_close(x_hat2[mask], x_hat[mask], atol=0, rtol=0)
+    return x_hat, z
+
+
+@pytest.mark.parametrize("layer", LAYERS)
+@pytest.mark.parametrize("pooling", POOLINGS)
+def test_a_gfae_with_n_max_30_ignores_the_18_padded_slots_of_a_crowd_of_12(layer, pooling):
+    n_max, n_real = 30, 12
+    cfg = replace(SMALL, layer=layer, pooling=pooling)
+    model = GFAE(cfg, n_max + 1, generator=torch_generator(0, "test30", layer, pooling)).eval()
+    g = rng(4, "crowd30")
+    robot = g.uniform((0, 0), (22, 10), size=(4, 2))
+    present = np.zeros((4, n_max), dtype=bool)
+    for row in present:  # 12 real pedestrians at random slots
+        row[g.choice(n_max, n_real, replace=False)] = True
+    peds = g.uniform((0, 0), (22, 10), size=(4, n_max, 2))
+    other = np.where(present[..., None], peds, g.uniform(-50, 50, size=peds.shape))
+    a, b = crowd_graphs(robot, peds, present, n_max), crowd_graphs(robot, other, present, n_max)
+    assert a.mask.sum(axis=1).tolist() == [n_real + 1] * 4  # the robot and 12 pedestrians
+    np.testing.assert_array_equal(embed(model, a), embed(model, b))
+    _assert_padding_ignored(model, torch.from_numpy(a.x), torch.from_numpy(a.mask))
+
+
+def test_nearest_crowd_keeps_the_7_nearest_of_12_by_hand() -> None:
+    robot = np.array([[10.0, 5.0]])
+    # distances along the axes (exact norms); pedestrian 10 is absent, 4 and 6 tie at 6 m
+    dist = np.array([9.0, 1.0, 8.0, 2.0, 6.0, 3.0, 6.0, 4.0, 5.0, 3.0, 0.5, 10.0])
+    axes = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+    peds = robot[:, None] + dist[None, :, None] * axes[np.arange(12) % 4]  # (1, 12, 2)
+    present = np.ones((1, 12), dtype=bool)
+    present[0, 10] = False
+    xy, mask = nearest_crowd(robot, peds, present, 7)
+    kept = [1, 3, 4, 5, 7, 8, 9]  # the 7 nearest present, the tie to the lower index, in order
+    np.testing.assert_array_equal(xy[0], peds[0, kept])
+    np.testing.assert_array_equal(mask, np.ones((1, 7), dtype=bool))
+    # only 5 present: they fill slots 0..4 in index order, then zero padding
+    few = np.zeros((1, 12), dtype=bool)
+    few[0, [11, 0, 2, 10, 6]] = True
+    xy, mask = nearest_crowd(robot, peds, few, 7)
+    np.testing.assert_array_equal(mask[0], [True] * 5 + [False] * 2)
+    np.testing.assert_array_equal(xy[0, :5], peds[0, [0, 2, 6, 10, 11]])
+    assert np.all(xy[0, 5:] == 0)
+    # a crowd that fits keeps its slots (the plain padded view the models were trained on)
+    xy, mask = nearest_crowd(robot, peds[:, :5], present[:, :5] & [[True, False] * 2 + [True]], 7)
+    np.testing.assert_array_equal(mask[0], [True, False, True, False, True, False, False])
+    np.testing.assert_array_equal(xy[0, [0, 2, 4]], peds[0, [0, 2, 4]])
+    assert np.all(xy[0, [1, 3, 5, 6]] == 0)
+    with pytest.raises(ValueError, match="n_max"):
+        nearest_crowd(robot, peds, present, 0)
+    with pytest.raises(ValueError, match="ped_mask"):
+        nearest_crowd(robot, peds, present[:, :5], 7)
+
+
 @pytest.mark.parametrize("layer", LAYERS)
 @pytest.mark.parametrize("pooling", POOLINGS)
 def test_padding_and_node_order_do_not_matter(layer: str, pooling: str) -> None:
     model = _model(layer, pooling)
     g = synthetic_graphs(3, 16)
     x, mask = torch.from_numpy(g.x), torch.from_numpy(g.mask)
+    x_hat, z = _assert_padding_ignored(model, x, mask)
     with torch.no_grad():
-        x_hat, z = model(x, mask)
-        noise = torch.randn(x.shape, generator=torch_generator(3, "noise"))
-        x_hat2, z2 = model(torch.where(mask[..., None], x, noise), mask)
-        torch.testing.assert_close(z2, z, atol=0, rtol=0)
-        torch.testing.assert_close(x_hat2[mask], x_hat[mask], atol=0, rtol=0)
         # reorder the node slots (features incl. one-hot move with their node): z is invariant
         # and each node's reconstruction moves with it
         perm = torch.randperm(N_MAX + 1, generator=torch_generator(3, "perm"))

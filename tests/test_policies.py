@@ -25,7 +25,7 @@ from socialnav_lib.policies import (
 )
 from socialnav_lib.reference_policies import StraightLine
 from socialnav_lib.rollout import ReferencePath, observe, rollout
-from socialnav_lib.seeding import torch_generator
+from socialnav_lib.seeding import rng, torch_generator
 from socialnav_lib.sim import Simulator, WorldConfig
 from socialnav_lib.training import demo_trajectories, raw_crowd_states
 
@@ -212,6 +212,29 @@ def test_policy_embedding_equals_the_offline_embedding_of_the_same_state():
         step = int(round(t / WORLD.dt))
         for b in np.flatnonzero(active):
             np.testing.assert_allclose(z[b], offline[b][step], rtol=0, atol=1e-6)
+
+
+def test_crowd_encoder_with_nearest_sees_the_7_nearest_of_a_crowd_of_12():
+    g = rng(5, "crowd of 12")
+    robot = g.uniform((0, 0), (22, 10), size=(3, 2))
+    peds = g.uniform((0, 0), (22, 10), size=(3, 12, 2))
+    present = g.random((3, 12)) < 0.9
+    near = np.argsort(np.linalg.norm(peds - robot[:, None], axis=-1) + 99 * ~present, axis=1)
+    view = np.sort(near[:, :N_MAX], axis=1)  # the 7 nearest present, in index order
+    nearest_peds = np.take_along_axis(peds, view[..., None], axis=1)
+    nearest_present = np.take_along_axis(present, view, axis=1)
+    for gfae in (None, tiny_gfae(seed=2)):
+        seen = CrowdEncoder(gfae, N_MAX, nearest=True)(robot, peds, present)
+        np.testing.assert_array_equal(
+            seen, CrowdEncoder(gfae, N_MAX)(robot, nearest_peds, nearest_present)
+        )
+        few = peds[:, :5], present[:, :5]  # a crowd that fits: the same as without the option
+        np.testing.assert_array_equal(
+            CrowdEncoder(gfae, N_MAX, nearest=True)(robot, *few),
+            CrowdEncoder(gfae, N_MAX)(robot, *few),
+        )
+    with pytest.raises(ValueError, match="n_max"):  # default: unchanged, too many slots raise
+        CrowdEncoder(None, N_MAX)(robot, peds, present)
 
 
 def test_cnmp_anchor_shifts_the_mean_path_to_start_at_the_robot():
