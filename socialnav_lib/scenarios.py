@@ -153,13 +153,13 @@ LANE_SPACING = 1.3
 CROWD_COUNTS = {
     1: {8: (1, 0), 10: (3, 0), 12: (5, 0), 20: (9, 4), 30: (11, 12)},
     2: {8: (0, 1), 10: (0, 3), 12: (0, 5), 20: (4, 9), 30: (16, 7)},
-    3: {8: (4, 0, 0, 0), 10: (6, 0, 0, 0), 12: (8, 0, 0, 0), 20: (8, 2, 3, 3), 30: (8, 8, 7, 3)},
+    3: {8: (4, 0, 0, 0), 10: (6, 0, 0, 0), 12: (8, 0, 0, 0), 20: (8, 3, 3, 2), 30: (8, 7, 3, 8)},
     4: {8: (0, 1), 10: (0, 3), 12: (0, 5), 20: (4, 9), 30: (12, 11)},
 }
 """People added to the N = 7 layout per crowd sub-scenario (module doc, second table), by
 scenario: 1 (oncoming walkers, standing right), 2 and 4 (members of extra conversational groups of
-4, walkers), 3 (size of the crossing group, standing left, members of extra walking groups:
-oncoming G3 then crossing G2x, oncoming walkers)."""
+4, walkers), 3 (size of the crossing group, members of extra walking groups: oncoming G3 then
+crossing G2x, oncoming walkers, standing left); each role is added in this order."""
 
 
 @dataclass(frozen=True)
@@ -354,23 +354,10 @@ RIGHT_CENTRES = ((10.8, 2.2), (15.5, 2.2), (19.0, 2.2))
 """Centres of the added conversational groups right of the route [m] (scenario 2)."""
 
 
-def _crowd_1(n, hall):
-    extra_walkers, extra_standing = CROWD_COUNTS[1][n]
-    peds = _scenario_1(7, hall)
-    _add_clear(peds, _oncoming_walkers(hall), extra_walkers, "oncoming walkers")
-    _add_clear(peds, _standing_right(), extra_standing, "standing right")
-    return peds
-
-
-def _crowd_2(n, hall):
-    extra_groups, extra_walkers = CROWD_COUNTS[2][n]
-    peds = _scenario_2(7, hall)
-    groups = _conversations(LEFT_CENTRES + RIGHT_CENTRES, "conversational group")
-    _add_clear(peds, groups, extra_groups, "conversational group members")
-    crossing, oncoming = _crossing_walkers(hall), _oncoming_walkers(hall)
-    mixed = (w for pair in zip(oncoming, crossing, strict=False) for w in pair)
-    _add_clear(peds, mixed, extra_walkers, "walkers")
-    return peds
+def _mixed_walkers(hall):
+    """Oncoming and crossing walkers alternately (scenario 2)."""
+    pairs = zip(_oncoming_walkers(hall), _crossing_walkers(hall), strict=False)
+    return (w for pair in pairs for w in pair)
 
 
 def _standing_left():
@@ -394,27 +381,49 @@ def _crossing_groups(hall):
         yield _walking_group((mx, 5.0), (mx - 4.5, 8.7), 2, 200 + i, "crossing group", hall)
 
 
-def _crowd_3(n, hall):
-    crossing, extra_standing, extra_grouped, extra_walkers = CROWD_COUNTS[3][n]
+def _grown_scenario_3(crossing, hall):
+    """Scenario 3's N = 7 layout with a crossing group of ``crossing`` members, in pairs abreast
+    one behind the other (4 abreast would leave the hall)."""
     peds = [_standing((11.0, 5.9), "standing left")]
-    rows = crossing // 2  # pairs abreast, one behind the other: 4 abreast would leave the hall
+    rows = crossing // 2
     peds += _walking_group((6.5, 5.0), (1.5, 1.3), crossing, 0, "crossing group", hall, rows)
     peds += _walking_group((9.0, 4.9), (0.9, 6.8), 2, 1, "oncoming group", hall)
     peds.append(_walker((8.0, 4.3), (0.9, 3.4), WALK_SPEED, "oncoming", hall))
-    groups = itertools.chain(_oncoming_groups(hall), _crossing_groups(hall))
-    _add_clear(peds, groups, extra_grouped, "walking-group members")
-    _add_clear(peds, _oncoming_walkers(hall), extra_walkers, "oncoming walkers")
-    _add_clear(peds, _standing_left(), extra_standing, "standing left")
     return peds
 
 
-def _crowd_4(n, hall):
-    extra_groups, extra_slow = CROWD_COUNTS[4][n]
-    peds = _scenario_4(7, hall)
+def _crowd_roles(scenario, hall):
+    """(what, candidates) of the people added to a crowd of ``scenario``, in CROWD_COUNTS order."""
+    if scenario == 1:
+        return [
+            ("oncoming walkers", _oncoming_walkers(hall)),
+            ("standing right", _standing_right()),
+        ]
+    if scenario == 2:
+        groups = _conversations(LEFT_CENTRES + RIGHT_CENTRES, "conversational group")
+        return [("conversational group members", groups), ("walkers", _mixed_walkers(hall))]
+    if scenario == 3:
+        groups = itertools.chain(_oncoming_groups(hall), _crossing_groups(hall))
+        return [
+            ("walking-group members", groups),
+            ("oncoming walkers", _oncoming_walkers(hall)),
+            ("standing left", _standing_left()),
+        ]
     groups = _conversations(LEFT_CENTRES, "conversational group left")
-    _add_clear(peds, groups, extra_groups, "conversational group members")
-    _add_clear(peds, _slow_walkers(hall), extra_slow, "slow walkers")
-    return peds
+    return [("conversational group members", groups), ("slow walkers", _slow_walkers(hall))]
+
+
+def _crowd_layout(scenario, n, hall):
+    """The people of crowd sub-scenario (scenario, n): the N = 7 layout (scenario 3: its crossing
+    group grown) plus CROWD_COUNTS[scenario][n] people of each role, group ids renumbered."""
+    counts = CROWD_COUNTS[scenario][n]
+    if scenario == 3:
+        peds, counts = _grown_scenario_3(counts[0], hall), counts[1:]
+    else:
+        peds = _LAYOUTS[scenario](7, hall)
+    for (what, candidates), count in zip(_crowd_roles(scenario, hall), counts, strict=True):
+        _add_clear(peds, candidates, count, what)
+    return _renumbered(peds)
 
 
 def _renumbered(peds: list[NominalPed]) -> list[NominalPed]:
@@ -424,9 +433,6 @@ def _renumbered(peds: list[NominalPed]) -> list[NominalPed]:
         if p.group >= 0:
             ids.setdefault(p.group, len(ids))
     return [dataclasses.replace(p, group=ids.get(p.group, -1)) for p in peds]
-
-
-_CROWD_LAYOUTS = {1: _crowd_1, 2: _crowd_2, 3: _crowd_3, 4: _crowd_4}
 
 
 def _check_int(name: str, value: object) -> None:
@@ -460,7 +466,7 @@ def nominal_layout(
     if n_peds in N_RANGE:
         peds = tuple(_LAYOUTS[scenario](n_peds, world.hall))
     else:
-        peds = tuple(_renumbered(_CROWD_LAYOUTS[scenario](n_peds, world.hall)))
+        peds = tuple(_crowd_layout(scenario, n_peds, world.hall))
     start, goal = np.array([p.start for p in peds]), np.array([p.goal for p in peds])
     if len(peds) != n_peds or not _placement_ok(start, goal, world, NOMINAL_SEPARATION):
         raise ValueError(
