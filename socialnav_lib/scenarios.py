@@ -64,7 +64,7 @@ Nobody is placed overlapping anybody or the robot's start or goal: starts (and g
 pairwise >= 2 r_ped + ``MIN_GAP`` apart, >= r_ped + r_robot + ``ROBOT_CLEARANCE`` from the robot's
 start and goal, >= r_ped + ``MIN_GAP`` from the walls; otherwise the noise is redrawn from the
 same stream (1 % to 24 % of draws by sub-scenario, most in scenario 3 with its abreast groups;
-the residuals keep a std of 0.2 m, tested).
+0 % to 52 % for the crowds, most in dense scenario 3; the residuals keep a std of 0.2 m, tested).
 """
 
 from __future__ import annotations
@@ -120,6 +120,9 @@ CONVERSATION_RADIUS = {2: 0.5, 3: 0.6, 4: 0.7}
 """Circle radius of a conversational group by size [m]."""
 GROUP_SPACING = 0.9
 """Side-by-side spacing of walking-group members [m] (abreast; Moussaid et al. 2010)."""
+ROW_SPACING = 1.2
+"""Distance between the rows of a larger walking group, one behind the other [m] (crowds of
+scenario 3; ours, wider than GROUP_SPACING so that the noise rarely makes them overlap)."""
 WALL_MARGIN = 0.9
 """Nominal places keep this distance from the walls [m] (noise then rarely pushes them out)."""
 MIN_GAP = 0.05
@@ -200,13 +203,13 @@ def _walker(meet, goal, speed, role, hall, kind=Kind.WALKING, group=-1, extent=0
 
 def _walking_group(meet, goal, size, group, role, hall, rows=1):
     """``size`` members in ``rows`` rows of size / rows abreast (perpendicular to the walking
-    direction; later rows GROUP_SPACING behind the first), one speed draw."""
+    direction; later rows ROW_SPACING behind the first), one speed draw."""
     offsets = (np.arange(size // rows) - (size // rows - 1) / 2) * GROUP_SPACING
-    extent = max(offsets[-1], (rows - 1) * GROUP_SPACING)
+    extent = max(offsets[-1], (rows - 1) * ROW_SPACING)
     centre = _walker(meet, goal, GROUP_SPEED, role, hall, Kind.WALKING_GROUP, group, extent)
     u = np.subtract(goal, meet) / np.linalg.norm(np.subtract(goal, meet))
     normal = np.array([-u[1], u[0]])
-    shifts = [o * normal - r * GROUP_SPACING * u for r in range(rows) for o in offsets]
+    shifts = [o * normal - r * ROW_SPACING * u for r in range(rows) for o in offsets]
     return [
         dataclasses.replace(centre, start=tuple(centre.start + d), goal=tuple(centre.goal + d))
         for d in shifts
@@ -308,16 +311,18 @@ def _add_clear(peds: list[NominalPed], candidates, count: int, what: str) -> Non
         raise ValueError(f"nominal layout: {count} more {what} do not fit at CROWD_SEPARATION")
 
 
-def _lanes(offset: float = 0.0) -> list[float]:
-    """y of 7 lanes across the hall from 1.1 + ``offset``, LANE_SPACING apart [m]."""
-    return [1.1 + offset + LANE_SPACING * j for j in range(7)]
+def _lanes(hall, offset: float = 0.0) -> list[float]:
+    """y of the lanes across the hall from 1.1 + ``offset``, LANE_SPACING apart, that keep
+    WALL_MARGIN from the far wall [m]."""
+    ys = 1.1 + offset + LANE_SPACING * np.arange(7)
+    return [float(y) for y in ys if y <= hall[3] - WALL_MARGIN]
 
 
 def _oncoming_walkers(hall, meets=(6.0, 7.5, 9.0), goals=(0.9, 2.2, 3.5)):
     """Oncoming walkers in waves: meeting the robot at x = ``meets[w]``, going to x = ``goals[w]``
     in lanes across the hall (every other wave shifted half a lane)."""
     for w, (mx, gx) in enumerate(zip(meets, goals, strict=True)):  # starts at x 13.3, 17.6, 21.1
-        for y in _lanes(LANE_SPACING / 2 * (w % 2)):
+        for y in _lanes(hall, LANE_SPACING / 2 * (w % 2)):
             yield [_walker((mx, y), (gx, y), WALK_SPEED, "oncoming", hall)]
 
 
@@ -331,7 +336,7 @@ def _crossing_walkers(hall):
 def _slow_walkers(hall):
     """Slow walkers ahead going +x in lanes across the hall, overtaken at x = 9.5 .. 16.5."""
     for mx, gx in ((9.5, 21.1), (13.0, 19.8), (16.5, 18.5)):
-        for y in _lanes():
+        for y in _lanes(hall):
             yield [_walker((mx, y), (gx, y), SLOW_SPEED, "slow ahead", hall)]
 
 

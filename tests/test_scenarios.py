@@ -191,19 +191,22 @@ def test_same_seed_same_config_other_seed_differs():
     assert not np.allclose(a.ped_speed, c.ped_speed)
 
 
-def test_noise_is_gaussian_with_sigma_0_2():
+@pytest.mark.parametrize("crowds", [False, True])
+def test_noise_is_gaussian_with_sigma_0_2(crowds):
     residuals = []
-    for s, n in scenarios.SUB_SCENARIOS:
+    for s, n in scenarios.CROWD_SUB_SCENARIOS if crowds else scenarios.SUB_SCENARIOS:
         nominal = scenarios.nominal_layout(s, n)
         start = np.array([p.start for p in nominal])
         goal = np.array([p.goal for p in nominal])
         moving = np.array([p.kind in (W, G) for p in nominal])
         for i in range(40):
-            c = scenarios.make_config(
-                s, n, scenarios.config_seed(s, n, i, scenarios.EVAL_SEED_BASE)
-            )
+            if crowds:  # the redraws of dense layouts must not shrink the noise
+                seed = scenarios.crowd_config_seed(s, n, i)
+            else:
+                seed = scenarios.config_seed(s, n, i, scenarios.EVAL_SEED_BASE)
+            c = scenarios.make_config(s, n, seed)
             residuals += [c.ped_start - start, (c.ped_goal - goal)[moving]]
-    r = np.concatenate(residuals)  # (K, 2), K ~ 5000
+    r = np.concatenate(residuals)  # (K, 2), K ~ 5000 (paper), ~ 20000 (crowds)
     assert r.shape[0] > 4000
     np.testing.assert_allclose(r.std(axis=0), scenarios.SIGMA, rtol=0.05)
     np.testing.assert_allclose(r.mean(axis=0), 0.0, atol=0.015)
