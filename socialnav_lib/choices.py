@@ -51,7 +51,7 @@ from socialnav_lib.artefacts import canonical
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.diffusion import DiffusionConfig
-from socialnav_lib.evaluation import EvalConfig
+from socialnav_lib.evaluation import EvalConfig, json_float
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig
 from socialnav_lib.records import load_records
 from socialnav_lib.sim import WorldConfig
@@ -290,7 +290,7 @@ def run_study(
         values = metrics.aggregate(records)
         row = table.setdefault(c, {k: {} for k in STUDY_METRICS})
         for k in STUDY_METRICS:
-            row[k][run] = _json_float(values[k])
+            row[k][run] = json_float(values[k])
     rows = [
         (c, {k: [m[k][r] for r in study.runs] for k in STUDY_METRICS}) for c, m in table.items()
     ]
@@ -307,10 +307,6 @@ def run_study(
         "n_jobs": {"trainings": len(trained), "evaluations": len(done)},
     }
     return summary, [*trained, *done]
-
-
-def _json_float(x: float) -> float | None:
-    return float(x) if math.isfinite(float(x)) else None
 
 
 def load_picks(out_dir: str | Path) -> dict[str, Choice]:

@@ -39,6 +39,7 @@ __all__ = [
     "EvalConfig",
     "eval_configs",
     "evaluate",
+    "json_float",
     "per_scenario_metrics",
     "planning_latency",
     "records_path",
@@ -179,7 +180,7 @@ def records_path(out_dir: str | Path, method: str, run: int) -> Path:
     return Path(out_dir) / f"{slug}_run{int(run)}.npz"
 
 
-def _json_float(x: float) -> float | None:
+def json_float(x: float) -> float | None:
     """A float for JSON: nan and inf -> None (JSON null)."""
     x = float(x)
     return x if math.isfinite(x) else None
@@ -193,7 +194,7 @@ def _episode_keys(records: Sequence[EpisodeRecord]) -> list[tuple[int, int, int]
 def _mean_over_runs(values: Sequence[float]) -> float | None:
     """Mean of one value per run, skipping nan runs; None if every run is nan."""
     x = np.asarray(values, dtype=float)
-    return None if np.all(np.isnan(x)) else _json_float(np.nanmean(x))
+    return None if np.all(np.isnan(x)) else json_float(np.nanmean(x))
 
 
 def _check_paired(records_by_method_run: Mapping[str, Sequence[Sequence[EpisodeRecord]]]):
@@ -234,7 +235,7 @@ def failure_analysis(runs: Sequence[Sequence[EpisodeRecord]]) -> dict:
         "n_episodes": sum(len(records) for records in runs),
         "n_failures": len(failed),
         "per_scenario": {str(s): sum(int(r.scenario) == s for r in failed) for s in scenarios},
-        "closest_goal_approach_median": _json_float(np.median(closest)) if closest else None,
+        "closest_goal_approach_median": json_float(np.median(closest)) if closest else None,
         "near_misses": sum(c < metrics.NEAR_MISS for c in closest),
     }
 
@@ -260,7 +261,7 @@ def summarise_runs(
     methods, per_scenario = {}, {}
     for name, runs in records_by_method_run.items():
         per_run = [run_metrics(records) for records in runs]
-        methods[name] = {k: [_json_float(m[k]) for m in per_run] for k in metrics.METRIC_KEYS}
+        methods[name] = {k: [json_float(m[k]) for m in per_run] for k in metrics.METRIC_KEYS}
         by_run = [per_scenario_metrics(records) for records in runs]  # [run][scenario][metric]
         per_scenario[name] = {
             str(s): {k: _mean_over_runs([run[s][k] for run in by_run]) for k in metrics.METRIC_KEYS}
@@ -269,7 +270,7 @@ def summarise_runs(
     return {
         "methods": methods,
         "param_counts": {m: int(n) for m, n in param_counts.items()},
-        "latency_ms": {m: _json_float(ms) for m, ms in latency_ms.items()},
+        "latency_ms": {m: json_float(ms) for m, ms in latency_ms.items()},
         "per_scenario": per_scenario,
         "failures": {name: failure_analysis(runs) for name, runs in records_by_method_run.items()},
         "n_runs": n_runs,

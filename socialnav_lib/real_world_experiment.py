@@ -76,6 +76,7 @@ from socialnav_lib.artefacts import (
 )
 from socialnav_lib.bc import BCConfig, bc_pairs, train_bc
 from socialnav_lib.cnmp import CNMPConfig, train_cnmp
+from socialnav_lib.evaluation import json_float
 from socialnav_lib.executor import make_executor, map_jobs
 from socialnav_lib.gfae import GFAEConfig, load_gfae, save_gfae, train_gfae
 from socialnav_lib.graphs import CrowdGraphs
@@ -761,11 +762,6 @@ def run_experiment(
     return out
 
 
-def _json_float(x: float) -> float | None:
-    x = float(x)
-    return x if np.isfinite(x) else None
-
-
 def results_json(outcome: DatasetOutcome, cfg: RealWorldConfig, seconds: float | None = None):
     """The ``real_world_<dataset>.json`` contents (read by ``report_tables.real_world_runs``):
 
@@ -778,7 +774,7 @@ def results_json(outcome: DatasetOutcome, cfg: RealWorldConfig, seconds: float |
     methods = {}
     for m in (*METHODS, GROUND_TRUTH):
         per_run = [metrics.aggregate(recs) for recs in outcome.records[m]]
-        methods[m] = {k: [_json_float(v[k]) for v in per_run] for k in metrics.METRIC_KEYS}
+        methods[m] = {k: [json_float(v[k]) for v in per_run] for k in metrics.METRIC_KEYS}
     by = {m: [j for j in outcome.jobs if j["method"] == m] for m in METHODS}
     return {
         "dataset": outcome.dataset,
