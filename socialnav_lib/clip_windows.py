@@ -66,7 +66,7 @@ class ClipWindowConfig:
         for name in ("min_travel", "time_factor"):
             if not getattr(self, name) > 0:
                 value = getattr(self, name)
-                raise ValueError(f"ClipWindowConfig.{name}: expected > 0, got {value}")
+                raise ValueError(f"{type(self).__name__}.{name}: expected > 0, got {value}")
 
     @property
     def time_limit(self) -> float:

@@ -272,9 +272,16 @@ def make_window(
     return _window_from(tracks, xy, present, ego, t_start, config)
 
 
-def _keep(displacement: np.ndarray, has_crowd: np.ndarray, config: WindowConfig) -> np.ndarray:
-    """The drop rules (module doc) on start-goal distances [m] and crowd flags, elementwise."""
-    lo, hi = config.min_displacement, config.max_ego_speed * config.duration
+def _keep(
+    displacement: np.ndarray,
+    has_crowd: np.ndarray,
+    config: WindowConfig,
+    min_displacement: float | None = None,
+) -> np.ndarray:
+    """The drop rules (module doc) on start-goal distances [m] and crowd flags, elementwise;
+    ``min_displacement`` [m] replaces ``config.min_displacement`` when given."""
+    lo = config.min_displacement if min_displacement is None else min_displacement
+    hi = config.max_ego_speed * config.duration
     return (displacement >= lo) & (displacement <= hi) & has_crowd
 
 
@@ -311,18 +318,32 @@ def window_keys(
     n = int(math.floor((hi - lo - config.duration) / step + 1e-9)) + 1
     keys = []
     for t0 in lo + step * np.arange(max(n, 0)):
-        xy, present = resample(tracks, t0 + config.times)  # (T, A, 2), (T, A)
-        egos = np.flatnonzero(present.all(axis=0))
-        if tracks.ego is not None:
-            egos = egos[egos == tracks.ego]
-        seen = np.flatnonzero(present.any(axis=0))
-        rel = np.nan_to_num(xy[:, seen, None]) - xy[:, None, egos]  # (T, A_seen, E, 2)
-        near = present[:, seen, None] & (np.linalg.norm(rel, axis=-1) <= config.crowd_radius)
-        near &= seen[:, None] != egos[None, :]  # not the ego itself
-        disp = np.linalg.norm(xy[-1, egos] - xy[0, egos], axis=-1)  # (E,)
-        keep = _keep(disp, near.any(axis=(0, 1)), config)
-        keys += [(float(t0), int(e)) for e in egos[keep]]
+        keys += [(float(t0), int(e)) for e in kept_egos(tracks, float(t0), config)]
     return keys
+
+
+def kept_egos(
+    tracks: Tracks,
+    t_start: float,
+    config: WindowConfig = WindowConfig(),
+    min_displacement: float | None = None,
+) -> np.ndarray:
+    """Columns, in order, of the egos whose window starting at ``t_start`` [s] passes the drop
+    rules (module doc), evaluated on the resampled tracks without building the windows.
+
+    Egos: the scene's ego, or (ETH/UCY) every agent present for the whole window.
+    ``min_displacement`` [m] replaces ``config.min_displacement`` when given.
+    """
+    xy, present = resample(tracks, t_start + config.times)  # (T, A, 2), (T, A)
+    egos = np.flatnonzero(present.all(axis=0))
+    if tracks.ego is not None:
+        egos = egos[egos == tracks.ego]
+    seen = np.flatnonzero(present.any(axis=0))
+    rel = np.nan_to_num(xy[:, seen, None]) - xy[:, None, egos]  # (T, A_seen, E, 2)
+    near = present[:, seen, None] & (np.linalg.norm(rel, axis=-1) <= config.crowd_radius)
+    near &= seen[:, None] != egos[None, :]  # not the ego itself
+    disp = np.linalg.norm(xy[-1, egos] - xy[0, egos], axis=-1)  # (E,)
+    return egos[_keep(disp, near.any(axis=(0, 1)), config, min_displacement)]
 
 
 def build_windows(
