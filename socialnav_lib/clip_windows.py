@@ -31,6 +31,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -39,14 +40,16 @@ from socialnav_lib.metrics import zone_entries
 from socialnav_lib.navwareset_scenes import (
     ROBOTS,
     SCENE_LABELS,
+    fold_split,
     load_clips,
     scene_clips,
+    scene_folds,
     scene_label,
 )
 from socialnav_lib.real_world import DEFAULT_DEST, Tracks
 from socialnav_lib.records import Thresholds, at_goal
 from socialnav_lib.sim.world import WorldConfig
-from socialnav_lib.windows import Window, WindowConfig, make_window, resample
+from socialnav_lib.windows import Window, WindowConfig, evenly_spaced, make_window, resample
 
 
 @dataclass(frozen=True)
@@ -237,3 +240,116 @@ def scene_window_counts(
             "interaction": sum(bool(w.info["interaction"]) for w in ws),
         }
     return out
+
+
+# --------------------------------------------------------------------------- the Table III source
+
+
+def interaction_windows(windows: Iterable[Window]) -> list[Window]:
+    """The windows flagged as interaction windows (``info["interaction"]``), in order."""
+    return [w for w in windows if w.info["interaction"]]
+
+
+def capped(windows: list[Window], n: int | None) -> list[Window]:
+    """At most ``n`` of ``windows``, evenly spaced in their order (all of them for None)."""
+    return list(windows) if n is None else evenly_spaced(windows, n)
+
+
+@dataclass(frozen=True)
+class NavWareSetSource:
+    """NavWareSet's robot clips as a Table III dataset (the source contract of
+    ``real_world_experiment``): parts are scenes, run r tests on fold r of the compliant scenes
+    (``navwareset_scenes.fold_split``), and the reference row is the recorded non-compliant
+    robot of fold r of the non-compliant scenes, dealt to folds by the same rule.
+
+    Training and validation use every kept window of their scenes; the test and reference sets
+    only the interaction windows (module doc)."""
+
+    config: ClipWindowConfig = field(default_factory=ClipWindowConfig)
+    """How windows are cut and kept."""
+    scale: float = 6.0
+    """Position scale of the models' inputs [m]: about the longest Jackal path of a window
+    (1.07 m/s x 5 s = 5.4 m), so p_t and g lie in [-1, 1]."""
+    max_train: int | None = None
+    """At most this many training (and validation) windows per run, evenly spaced (None: all)."""
+    max_test: int | None = None
+    """At most this many test (and reference) windows per run, evenly spaced (None: all)."""
+
+    name: ClassVar[str] = "navwareset"
+    title: ClassVar[str] = "NavWareSet (15 compliant scenes, 5 folds by scene)"
+    n_folds: ClassVar[int] = 5
+    reference: ClassVar[str | None] = "Ground Truth, non-compliant"
+    fold_rule: ClassVar[str] = (
+        "5 folds of the 15 compliant scenes, stratified by robot and scenario; run r tests on "
+        "fold r and trains on the others less one validation scene per robot; the "
+        "non-compliant scenes are dealt to 5 folds by the same rule for the reference row"
+    )
+
+    @property
+    def time_limit(self) -> float:
+        """Episode time limit [s] (7.5 s)."""
+        return self.config.time_limit
+
+    def input_files(self, root: str | Path = DEFAULT_DEST) -> list[Path]:
+        """Every clip file of the 34 scenes under ``root``."""
+        return [p for n in SCENE_LABELS for p in scene_clips(n, root)]
+
+    def parts(self, root: str | Path = DEFAULT_DEST, progress: bool = True) -> dict:
+        """{scene name: its kept windows} for every scene with one; each window's info adds
+        ``scene``, ``part``, ``robot``, ``scenario``, ``compliant`` and its robot's ``v_max``
+        and ``a_max`` (:func:`robot_limits` over that robot's clips)."""
+        clips = {
+            n: load_clips(n, root)
+            for n in tqdm(SCENE_LABELS, "NavWareSet clips", disable=not progress)
+        }
+        limits = {
+            robot: robot_limits(
+                robot, [c for n, cs in clips.items() if SCENE_LABELS[n].robot == robot for c in cs]
+            )
+            for robot in ROBOTS
+        }
+        out = {}
+        for n, scene_clips_ in clips.items():
+            lab, lim = SCENE_LABELS[n], limits[SCENE_LABELS[n].robot]
+            extra = {
+                "scene": lab.name,
+                "part": lab.name,
+                "robot": lab.robot,
+                "scenario": lab.scenario,
+                "compliant": lab.compliant,
+                "v_max": lim.v_max,
+                "a_max": lim.a_max,
+            }
+            ws = [w for c in scene_clips_ for w in clip_windows(c, self.config)]
+            if ws:
+                out[lab.name] = [replace(w, info=w.info | extra) for w in ws]
+        return out
+
+    def _scenes(self, r: int) -> dict[str, tuple[int, ...]]:
+        split = fold_split(r, scene_folds(self.n_folds))
+        non_compliant = tuple(n for n, lab in SCENE_LABELS.items() if not lab.compliant)
+        reference = scene_folds(self.n_folds, non_compliant)[r]
+        return {"train": split.train, "val": split.val, "test": split.test, "reference": reference}
+
+    def split(self, parts: dict, r: int) -> dict[str, list[Window]]:
+        """Run ``r``'s windows: ``train`` / ``val`` (kept windows of those scenes), ``test``
+        (interaction windows of fold r) and ``reference`` (interaction windows of fold r of
+        the non-compliant scenes), each capped evenly."""
+        scenes = self._scenes(r)
+
+        def take(name: str) -> list[Window]:
+            return [w for n in scenes[name] for w in parts.get(scene_label(n).name, [])]
+
+        return {
+            "train": capped(take("train"), self.max_train),
+            "val": capped(take("val"), self.max_train),
+            "test": capped(interaction_windows(take("test")), self.max_test),
+            "reference": capped(interaction_windows(take("reference")), self.max_test),
+        }
+
+    def fold_info(self, parts: dict, r: int) -> dict:
+        """Run ``r``'s scene names: ``train_scenes``, ``val_scenes``, ``test_scenes``,
+        ``reference_scenes``."""
+        return {"run": r} | {
+            f"{k}_scenes": [scene_label(n).name for n in v] for k, v in self._scenes(r).items()
+        }

@@ -87,6 +87,10 @@ class EthUcyWindowConfig(ClipWindowConfig):
     """Validation windows taken per scene group at most (evenly spread)."""
     max_test: int = 150
     """Test windows taken from the test group at most (evenly spread)."""
+    max_kept_per_group: int = 1000
+    """Kept windows stored per scene group at most (evenly spread in (scene, time, ego) order,
+    before the blocks and caps above): UNIV alone has about 5,000, which would make the
+    windows artefact about 150 MB."""
 
     def __post_init__(self) -> None:
         super().__post_init__()  # min_travel, time_factor > 0
@@ -99,7 +103,7 @@ class EthUcyWindowConfig(ClipWindowConfig):
             raise ValueError(
                 f"EthUcyWindowConfig.val_fraction: expected in (0, 1), got {self.val_fraction}"
             )
-        for name in ("max_train_per_group", "max_val_per_group", "max_test"):
+        for name in ("max_train_per_group", "max_val_per_group", "max_test", "max_kept_per_group"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(
@@ -177,20 +181,34 @@ class EthUcySource:
     n_folds: ClassVar[int] = len(GROUPS)
     reference: ClassVar[str | None] = None
     """No second recorded row: ETH/UCY has no non-compliant counterpart."""
+    fold_rule: ClassVar[str] = (
+        "leave one scene group out (eth, hotel, univ, zara1, zara2): run r tests on group r and "
+        "trains on the other four, validating on the last 15 % of each training scene's time"
+    )
+
+    @property
+    def time_limit(self) -> float:
+        """Episode time limit [s] (7.5 s)."""
+        return self.config.time_limit
 
     def input_files(self, root: str | Path = DEFAULT_DEST) -> list[Path]:
         """The scene files under ``root`` that the windows are cut from."""
         return [Path(root) / SCENES[s].path for scenes in GROUPS.values() for s in scenes]
 
     def parts(self, root: str | Path = DEFAULT_DEST, progress: bool = True) -> dict:
-        """``{group: its kept windows}`` (:func:`scene_windows` of each of its scenes, in
-        :data:`GROUPS` order), every group of :data:`GROUPS`."""
+        """``{group: its kept windows}`` (:func:`scene_windows` of each of its scenes, at most
+        ``max_kept_per_group`` evenly spread), every group of :data:`GROUPS`."""
         return {
-            group: [
-                w
-                for s in scenes
-                for w in scene_windows(load_scene(s, root), group, self.config, progress)
-            ]
+            group: evenly_spaced(
+                _in_order(
+                    [
+                        w
+                        for s in scenes
+                        for w in scene_windows(load_scene(s, root), group, self.config, progress)
+                    ]
+                ),
+                self.config.max_kept_per_group,
+            )
             for group, scenes in GROUPS.items()
         }
 

@@ -1,54 +1,68 @@
-"""The real-world experiment: BC and GE+CNMP learnt from 5 s windows of real data, tested by
-replay (paper Sec. IV-B "Real-World Dataset Experiments", Table III and Fig. 6).
+"""The real-world experiment: BC and GE+CNMP learnt from 5 s windows of real data and tested by
+replay on scenes they never saw, beside two policies that ignore people and the recorded robots
+(paper Sec. IV-B "Real-World Dataset Experiments", Table III and Fig. 6).
 
-For each dataset of :data:`DATASETS` (NavWareSet scene 13, ETH/UCY ``students003``;
-``real_world.py`` says why these replace SCAND):
+**Datasets** are window sources (:data:`SOURCES`; one table entry and one module each):
 
-1. the train / val / test windows of ``windows.dataset_windows`` (5 s at 20 Hz, nearest 10 humans
-   within 10 m, goal g = the ego's last position, splits without temporal overlap), moved into
-   their **window frame** (:func:`to_window_frame`) and stored once as an artefact
-   (:func:`cached_windows`);
-2. per run r (seed ``seed + r``) and method, one job (:class:`RealWorldJob`, :func:`run_job`) of
-   cached artefacts: the GFAE of run r on the train windows' crowd graphs (GE+CNMP only), the
-   model (GE+CNMP on (t, p_t, z_t, g); BC on [raw padded state, g]) trained on the train
-   windows with model selection on the validation windows, and its replay evaluation on the
-   test windows. Jobs go through ``executor.make_executor`` / ``map_jobs``; an interrupted stage
-   resumes from the finished artefacts;
-3. the Ground Truth row: ``windows.ground_truth_record`` of every test window, scored with the
-   same metrics (the same value for every run: the recording has no randomness);
-4. ``data/results/real_world_<dataset>.json`` (:func:`results_json`; the format read by
-   ``report_tables.real_world_runs``), Table III (:func:`table_iii`) and Fig. 6
-   (``plots.plot_real_world_samples``).
+- ``navwareset`` (``clip_windows.NavWareSetSource``): NavWareSet's robot clips of 34 scenes;
+  the models learn from the 15 *compliant* scenes (a robot driven with social awareness), 5
+  folds by scene; the recorded *non-compliant* robots of the same scenarios are a reference row.
+- ``eth_ucy`` (``eth_ucy_windows.EthUcySource``): the five ETH/UCY scenes, one pedestrian of
+  each window taken as the ego, leave one scene out.
+
+A source cuts every kept window of every part (scene or scene group) once; the stage moves them
+into their window frames (:func:`to_window_frame`) and stores them as one artefact
+(:func:`cached_windows`). Run r is fold r: ``source.split(parts, r)`` gives its train, val and
+test windows (test: *interaction windows* only, where a person would enter the personal zone of
+a robot driving the straight line at the recorded speed; ``clip_windows.is_interaction``), so
+the runs' spread includes test-set variation and paired t-tests pair folds.
+
+Per run r and learnt method, one job (:class:`RealWorldJob`, :func:`run_job`) of cached
+artefacts: the GFAE of run r on the train windows' crowd graphs (GE+CNMP only), the model
+(GE+CNMP on (t, p_t, z_t, g); BC on [raw padded state, g]) trained on the train windows with model
+selection on the validation windows, and its replay evaluation on the test windows. Jobs go
+through ``executor.make_executor`` / ``map_jobs``; an interrupted stage resumes from the finished
+artefacts. The rows that learn nothing are scored in the stage itself (:func:`reference_records`):
+
+- **Straight line** (``reference_policies.StraightLine``): to g at the recorded robot's mean
+  speed in that window, ignoring people. A method whose social metrics are no better than this
+  has not shown that it learnt social behaviour.
+- **Stand still**: the collisions the replay alone causes (replayed people do not react).
+- **Ground Truth**: the recorded robot (ego) of each test window, scored with the same metrics;
+  **Ground Truth, non-compliant** (NavWareSet): the recorded non-compliant robot of run r's
+  reference windows, cut by the same rules.
+
+Results (:func:`results_json`, ``data/results/real_world_<dataset>.json``): per row and metric the
+mean over each run's windows, a bootstrap 95 % interval over the windows of all runs
+(``stats.bootstrap_interval``), the folds, the scenes' window counts, the robots' limits, the
+rules, and for NavWareSet the check the paper cannot make: does the compliant Ground Truth score
+better than the non-compliant one (MDTP, PZIC)? Fig. 6's windows are chosen by a rule
+(:func:`samples`).
 
 Choices the paper leaves open (README "Deviations"):
 
+- **Replay.** The simulated robot (``sim``, replay mode, no walls, 10 pedestrian slots) starts at
+  rest at the ego's start with the ego's initial heading and is driven by the policy through the
+  shared ``CarrotController`` while the recorded people are replayed (they do not react); they
+  hold their last recorded position after the window's end. Its speed and acceleration limits
+  are those of the robot that drove the clip (``info["v_max"]``, ``info["a_max"]``: HSR or
+  Jackal, ``clip_windows.robot_limits``; the warehouse robot's for a pedestrian ego). Time limit
+  1.5 x the window length (7.5 s). Success: within 0.75 m of g before the limit (the episode
+  ends there), as in simulation.
 - **Window frame.** Each window is moved rigidly so that the ego starts at the origin heading
-  along +x (its initial heading from its first 0.2 m of motion, ``windows.heading_from_motion``).
-  Every distance, hence every metric, is unchanged; training and inference see the same frame,
-  as the robot knows its start pose. Models see positions divided by :attr:`RealWorldConfig.scale`
-  = 4 m, the longest ego path a window keeps (0.8 m/s x 5 s), so p_t and g lie in [-1, 1] and the
-  crowd (within 10 m) in [-2.5, 2.5]: the GFAE's node positions, the raw state, p_t and g alike
-  (``policies.CrowdEncoder`` with centre (0, 0) and scale 4 m). With 10 m (the crowd radius)
-  GE+CNMP's predicted end point missed g by 0.65 m on average (ETH/UCY test, one run), with
-  4 m by 0.53 m.
-- **Model step.** Windows are resampled at 20 Hz (paper); the models see every
-  ``step_stride``-th sample (10 Hz = the simulator's 0.1 s control step), so one BC action is
-  the displacement over 0.1 s. CNMP times enter as t / 10 s (the episode time limit); a
-  training sample has 1..3 observations (not 1..10): inference conditions on one, and weighting
-  that case more lowered the end-point error further (0.43 m).
-- **GE+CNMP inference** (``policies.CNMPPolicy``): conditioned on the current observation only,
-  queried 2 s ahead every 0.5 s, the mean trajectory handed to the controller as it is
-  (``anchor=False``, the paper's inference; anchoring it at the robot made the robot stop
-  short of g more often here; in simulation the anchoring is picked on validation episodes,
-  ``choices``). BC (``policies.BCPolicy``):
-  15 steps of 0.1 s rolled forward every 0.2 s, the crowd moved at its observed velocities.
-- **Replay evaluation.** The simulated robot (``sim``, replay mode, no walls, 10 pedestrian
-  slots) starts at rest at the ego's start with the ego's initial heading and is driven by the
-  policy through the shared ``CarrotController`` while the recorded people are replayed (they do
-  not react); they hold their last recorded position after the window's end. The time limit is
-  the window length plus :attr:`RealWorldConfig.time_margin` (5 s + 5 s = 10 s): the recorded
-  ego took at most 5 s, and a robot that starts from rest and is capped at 0.8 m/s needs some
-  slack. Success: within 0.75 m of g before the limit (the episode ends there), as in simulation.
+  along +x (its initial heading from its first 0.2 m of motion). Every distance, hence every
+  metric, is unchanged; training and inference see the same frame, as the robot knows its start
+  pose. Models see positions divided by the source's ``scale`` (about the longest ego path a
+  window keeps: 6 m NavWareSet, 4 m ETH/UCY), the GFAE's node positions, the raw state, p_t and
+  g alike (``policies.CrowdEncoder`` with centre (0, 0)).
+- **Model step.** Windows are resampled at 20 Hz (paper); the models see every ``step_stride``-th
+  sample (10 Hz = the simulator's 0.1 s control step), so one BC action is the displacement over
+  0.1 s. CNMP times enter as t / 10 s; a training sample has 1..3 observations: inference
+  conditions on one.
+- **Inference.** GE+CNMP (``policies.CNMPPolicy``): conditioned on the current observation only,
+  queried 2 s ahead every 0.5 s, the mean trajectory handed to the controller as it is (the
+  paper's inference). BC (``policies.BCPolicy``): 15 steps of 0.1 s rolled forward every 0.2 s,
+  the crowd moved at its observed velocities.
 """
 
 from __future__ import annotations
@@ -56,9 +70,10 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import torch
@@ -75,43 +90,35 @@ from socialnav_lib.artefacts import (
     write_json,
 )
 from socialnav_lib.bc import BCConfig, bc_pairs, train_bc
+from socialnav_lib.clip_windows import NavWareSetSource
 from socialnav_lib.cnmp import CNMPConfig, train_cnmp
+from socialnav_lib.eth_ucy_windows import EthUcySource, EthUcyWindowConfig
 from socialnav_lib.evaluation import json_float
 from socialnav_lib.executor import make_executor, map_jobs
 from socialnav_lib.gfae import GFAEConfig, load_gfae, save_gfae, train_gfae
 from socialnav_lib.graphs import CrowdGraphs
 from socialnav_lib.learning import Trajectories, parameter_count
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig, CrowdEncoder
-from socialnav_lib.real_world import DEFAULT_DEST, EXPERIMENT_SCENES, FETCH_COMMAND, SCENES
-from socialnav_lib.records import (
-    EpisodeRecord,
-    Thresholds,
-    load_records,
-    save_npz,
-    save_records,
-)
-from socialnav_lib.report_tables import DATASETS as DATASET_NAMES
-from socialnav_lib.report_tables import table_iii_markdown
+from socialnav_lib.real_world import DEFAULT_DEST, FETCH_COMMAND
+from socialnav_lib.records import EpisodeRecord, Thresholds, load_records, save_npz, save_records
+from socialnav_lib.reference_policies import StandStill, StraightLine
 from socialnav_lib.rollout import Policy, rollout
 from socialnav_lib.sim.world import WorldConfig
-from socialnav_lib.stats import load_paper_reference
+from socialnav_lib.stats import bootstrap_difference, bootstrap_interval
 from socialnav_lib.training import INFO_FILE, MODEL_FILE, PlanConfigs, cache_root, make_policy
 from socialnav_lib.training import METHODS as METHOD_SPECS
-from socialnav_lib.windows import (
-    SPLITS,
-    Window,
-    WindowConfig,
-    dataset_windows,
-    ground_truth_record,
-    window_to_config,
-)
+from socialnav_lib.windows import Window, ground_truth_record, window_to_config
 
-DATASETS = ("navwareset", "eth_ucy")
-"""The real-world datasets (``windows.dataset_windows`` names), in Table III's order."""
 METHODS = ("BC", "GE+CNMP")
-"""The methods of Table III (paper order); their specs are ``training.METHODS``."""
+"""The learnt methods of Table III (paper order); their specs are ``training.METHODS``."""
+STRAIGHT_LINE = "Straight line"
+"""Table III's row of ``reference_policies.StraightLine`` at the recorded mean speed."""
+STAND_STILL = "Stand still"
+"""Table III's row of ``reference_policies.StandStill``."""
 GROUND_TRUTH = "Ground Truth"
-"""Table III's row of the recorded ego trajectories."""
+"""Table III's row of the recorded ego trajectories of the test windows."""
+REFERENCE_SPLIT = "reference"
+"""The split of a source's reference windows (its ``reference`` row: a second recorded robot)."""
 WINDOWS_STAGE = "real_world_windows"
 """Artefact stage of one dataset's windows (``windows.npz``)."""
 GFAE_STAGE = "real_world_gfae"
@@ -126,8 +133,49 @@ GFAE_FILE = "gfae.safetensors"
 """The GFAE inside its artefact (``gfae.save_gfae``)."""
 RECORDS_FILE = "records.npz"
 """The replay episodes inside an evaluation artefact (``records.save_records``)."""
-FORMAT = 1
-"""Version of the data layout and training recipe; part of every key (bump on a change)."""
+FORMAT = 2
+"""Version of the data layout, training recipe and results file; part of every key (bump on a
+change)."""
+RESULTS_FORMAT = 2
+"""``format`` of ``real_world_<dataset>.json`` (2: folds by scene, reference rows, intervals)."""
+
+
+class WindowSource(Protocol):
+    """A real-world dataset of Table III: how its windows are cut and split into folds."""
+
+    name: str
+    """Key of :data:`SOURCES` and of ``real_world_<name>.json``."""
+    title: str
+    """Printed name."""
+    scale: float
+    """Position scale of the models' inputs [m]."""
+    n_folds: int
+    """Folds; run r is fold r."""
+    reference: str | None
+    """Name of the reference row (a second recorded robot, its windows the split
+    :data:`REFERENCE_SPLIT`), or None."""
+    time_limit: float
+    """Episode time limit [s]."""
+
+    def input_files(self, root: str | Path) -> list[Path]:
+        """The data files the windows are cut from (their SHA-256 key the windows)."""
+
+    def parts(self, root: str | Path, progress: bool) -> dict[str, list[Window]]:
+        """Every kept window of every part, world frame; ``info`` holds ``scene``, ``part``,
+        ``robot``, ``v_max``, ``a_max``, ``mean_speed`` and ``interaction``."""
+
+    def split(self, parts: Mapping[str, list[Window]], r: int) -> dict[str, list[Window]]:
+        """Run r's ``train``, ``val``, ``test`` (and :data:`REFERENCE_SPLIT`) windows."""
+
+    def fold_info(self, parts: Mapping[str, list[Window]], r: int) -> dict:
+        """Run r's scene names per split (``train_scenes``, ...)."""
+
+
+SOURCES: dict[str, type] = {"navwareset": NavWareSetSource, "eth_ucy": EthUcySource}
+"""Dataset name -> its window source class (default-constructed in :class:`RealWorldConfig`),
+in Table III's order."""
+DATASETS = tuple(SOURCES)
+"""The real-world datasets, in Table III's order."""
 
 
 def _default_gfae() -> GFAEConfig:
@@ -153,17 +201,13 @@ def _default_bc() -> BCConfig:
 
 @dataclass(frozen=True)
 class RealWorldConfig:
-    """Sizes of the real-world stage (defaults: the ``default`` profile: both datasets x 5 runs
-    took 7.9 min wall, 5.6 min CPU, on the 2-core machine while other jobs loaded it to 4-5);
-    runs and workers come from the profile."""
+    """Sizes of the real-world stage (defaults: the ``default`` profile); runs and workers come
+    from the profile."""
 
-    windows: WindowConfig = field(default_factory=WindowConfig)
-    """How windows are cut: 5 s at 20 Hz, 10 nearest humans within 10 m, 60 test windows
-    (paper Sec. IV-B; ``windows.WindowConfig``)."""
-    datasets: tuple[str, ...] = DATASETS
-    """Datasets evaluated, each giving one Table III."""
-    scale: float = 4.0
-    """Position scale of the models' inputs [m] (ours: the longest kept ego path; module doc)."""
+    sources: tuple = field(default_factory=lambda: tuple(cls() for cls in SOURCES.values()))
+    """The window sources evaluated (:data:`SOURCES`), each giving one Table III."""
+    n_crowd: int = 10
+    """Crowd slots of a window (paper: the nearest 10 humans); the replay world's ``n_max``."""
     step_stride: int = 2
     """20 Hz window samples per model step (2: 10 Hz = the 0.1 s control step; ours)."""
     gfae: GFAEConfig = field(default_factory=_default_gfae)
@@ -183,57 +227,58 @@ class RealWorldConfig:
     the mean trajectory as it is (module doc)."""
     bc_plan: BCPlanConfig = field(default_factory=BCPlanConfig)
     """BC inference: roll the model 15 steps (1.5 s) forward every 0.2 s."""
-    time_margin: float = 5.0
-    """Time limit = window length + this [s] (module doc)."""
     n_samples: int = 3
-    """Test windows shown in Fig. 6 (evenly spaced over the test set, run 0)."""
+    """Test windows shown in Fig. 6 (:func:`samples`)."""
 
     def __post_init__(self) -> None:
-        unknown = [d for d in self.datasets if d not in DATASETS]
-        if unknown or not self.datasets:
+        names = [getattr(s, "name", None) for s in self.sources]
+        if not names or None in names or len(set(names)) != len(names):
             raise ValueError(
-                f"RealWorldConfig.datasets: expected some of {DATASETS}, got {unknown}"
+                f"RealWorldConfig.sources: expected distinct named window sources, got {names}"
             )
-        if not self.scale > 0 or self.time_margin < 0:
-            raise ValueError("RealWorldConfig: expected scale > 0 and time_margin >= 0")
-        for name in ("step_stride", "gfae_max_graphs", "n_samples"):
+        for name in ("n_crowd", "step_stride", "gfae_max_graphs", "n_samples"):
             if getattr(self, name) < 1:
                 raise ValueError(
                     f"RealWorldConfig.{name}: expected >= 1, got {getattr(self, name)}"
                 )
 
     @property
-    def world(self) -> WorldConfig:
-        """The replay world: no walls, ``n_crowd`` (10) pedestrian slots, the default robot."""
-        return WorldConfig(hall=None, n_max=self.windows.n_crowd)
+    def datasets(self) -> tuple[str, ...]:
+        """The names of :attr:`sources`, in order."""
+        return tuple(s.name for s in self.sources)
+
+    def source(self, dataset: str) -> WindowSource:
+        """The source named ``dataset``; ValueError naming the configured ones if absent."""
+        for s in self.sources:
+            if s.name == dataset:
+                return s
+        raise ValueError(f"dataset {dataset!r}: expected one of {self.datasets}")
 
     @property
     def step_dt(self) -> float:
-        """One model step [s] (0.1 s): ``step_stride / rate``; must be the world's dt."""
-        return self.step_stride / self.windows.rate
-
-    @property
-    def time_limit(self) -> float:
-        """Episode time limit [s]: window length + margin (10 s)."""
-        return self.windows.duration + self.time_margin
-
-    @property
-    def thresholds(self) -> Thresholds:
-        """The metric thresholds of every episode (the world's radii, the time limit)."""
-        w = self.world
-        return Thresholds(
-            ped_radius=w.ped_radius, robot_radius=w.robot_radius, time_limit=self.time_limit
-        )
+        """One model step [s] (0.1 s at 20 Hz): ``step_stride`` / 20 Hz."""
+        return self.step_stride / WINDOW_RATE
 
     def plans(self) -> PlanConfigs:
         """The wrappers' planning settings (``training.make_policy``)."""
         return PlanConfigs(cnmp=self.cnmp_plan, bc=self.bc_plan)
 
 
+WINDOW_RATE = 20.0
+"""The windows' sampling rate [Hz] (paper: 20 Hz; every source's ``WindowConfig.rate``)."""
+
+
 def smoke_real_world() -> RealWorldConfig:
-    """The ``smoke`` profile's stage: 8 test windows, models trained for a few steps."""
+    """The ``smoke`` profile's stage: a few windows per run, models trained for a few steps."""
     return RealWorldConfig(
-        windows=WindowConfig(n_test=8),
+        sources=(
+            NavWareSetSource(max_train=60, max_test=8),
+            EthUcySource(
+                replace(
+                    EthUcyWindowConfig(), max_train_per_group=15, max_val_per_group=5, max_test=8
+                )
+            ),
+        ),
         gfae=GFAEConfig(hidden=16, decoder_hidden=16, max_epochs=2, patience=1),
         gfae_max_graphs=2000,
         cnmp=replace(_default_cnmp(), hidden=32, iterations=100, eval_every=50, n_val_tasks=64),
@@ -245,21 +290,17 @@ def smoke_real_world() -> RealWorldConfig:
 # --- data --------------------------------------------------------------------------------------
 
 
-def scene_paths(dataset: str, data_dir: str | Path = DEFAULT_DEST) -> list[Path]:
-    """The data files of ``dataset``'s experiment scenes under ``data_dir``."""
-    return [Path(data_dir) / SCENES[s].path for s in EXPERIMENT_SCENES[dataset]]
-
-
-def require_data(data_dir: str | Path = DEFAULT_DEST, datasets: Sequence[str] = DATASETS) -> None:
-    """FileNotFoundError naming the missing file and the fetch command unless every experiment
-    scene of ``datasets`` is under ``data_dir`` (checked before the stage writes anything)."""
-    for dataset in datasets:
-        for path in scene_paths(dataset, data_dir):
-            if not path.is_file():
+def require_data(data_dir: str | Path = DEFAULT_DEST, sources: Sequence = ()) -> None:
+    """FileNotFoundError naming the missing file and the fetch command unless every input file
+    of ``sources`` (default: every dataset's) is under ``data_dir`` (checked before the stage
+    writes anything)."""
+    for source in sources or [cls() for cls in SOURCES.values()]:
+        for path in source.input_files(data_dir):
+            if not Path(path).is_file():
                 raise FileNotFoundError(
-                    f"{path}: real-world data of {dataset!r} not found; the real-world stage "
-                    f"needs {data_dir}/ filled first with: {FETCH_COMMAND} "
-                    "(run from the project root; or --download from the public sources)"
+                    f"{path}: real-world data of {source.name!r} not found; the real-world "
+                    f"stage needs {data_dir}/ filled first with: {FETCH_COMMAND} (run from the "
+                    "project root; or --download from the public sources)"
                 )
 
 
@@ -346,32 +387,34 @@ def load_windows(path: str | Path) -> dict[str, list[Window]]:
 
 def cached_windows(
     store: ArtefactStore,
-    dataset: str,
-    cfg: WindowConfig,
+    source: WindowSource,
     data_dir: str | Path = DEFAULT_DEST,
     force: bool = False,
     progress: bool = True,
 ) -> Path:
-    """Path of the ``.npz`` (:func:`save_windows`) holding ``dataset``'s train / val / test
-    windows in their window frames (:func:`to_window_frame`): an artefact keyed by the window
-    config and the SHA-256 of the scene files."""
-    require_data(data_dir, [dataset])
-    inputs = ["sha256:" + sha256_file(p) for p in scene_paths(dataset, data_dir)]
-    config = {"format": FORMAT, "dataset": dataset, "windows": cfg, "frame": "ego start, +x"}
+    """Path of the ``.npz`` (:func:`save_windows`) holding every part of ``source`` (its kept
+    windows in their window frames, :func:`to_window_frame`): an artefact keyed by the source
+    (its settings) and the SHA-256 of its input files."""
+    require_data(data_dir, [source])
+    inputs = ["sha256:" + sha256_file(p) for p in source.input_files(data_dir)]
+    config = {"format": FORMAT, "dataset": source.name, "source": source, "frame": "ego start, +x"}
 
     def compute(tmp: Path) -> None:
-        splits = dataset_windows(dataset, data_dir, cfg, progress=progress)
+        parts = source.parts(data_dir, progress)
         save_windows(
-            tmp / WINDOWS_FILE, {s: [to_window_frame(w) for w in splits[s]] for s in SPLITS}
+            tmp / WINDOWS_FILE, {p: [to_window_frame(w) for w in ws] for p, ws in parts.items()}
         )
 
     return store.load_or_compute(WINDOWS_STAGE, config, inputs, compute, force) / WINDOWS_FILE
 
 
-def crowd_encoder(cfg: RealWorldConfig, gfae=None) -> CrowdEncoder:
-    """The models' view of a crowd in the window frame: centre (0, 0), scale ``cfg.scale``;
-    z = the GFAE embedding (``gfae`` given) or the raw padded state."""
-    return CrowdEncoder(gfae, cfg.windows.n_crowd, centre=(0.0, 0.0), scale=cfg.scale)
+# --- the models' view of a window ----------------------------------------------------------------
+
+
+def crowd_encoder(scale: float, n_crowd: int, gfae=None) -> CrowdEncoder:
+    """The models' view of a crowd in the window frame: centre (0, 0), positions / ``scale``;
+    z = the GFAE embedding (``gfae`` given) or the raw padded state of ``n_crowd`` slots."""
+    return CrowdEncoder(gfae, n_crowd, centre=(0.0, 0.0), scale=scale)
 
 
 def _steps(windows: Sequence[Window], stride: int):
@@ -383,20 +426,24 @@ def _steps(windows: Sequence[Window], stride: int):
     return robot, peds, present, [len(w.t[::stride]) for w in windows]
 
 
-def window_graphs(windows: Sequence[Window], cfg: RealWorldConfig, max_graphs: int | None = None):
-    """Crowd graphs (n_max = 10, 11 node slots) of every model step of ``windows`` (in their
-    frames), normalised by ``cfg.scale``; at most ``max_graphs`` evenly spaced ones."""
+def window_graphs(
+    windows: Sequence[Window], cfg: RealWorldConfig, scale: float, max_graphs: int | None = None
+) -> CrowdGraphs:
+    """Crowd graphs (``cfg.n_crowd`` + 1 node slots) of every model step of ``windows`` (in their
+    frames), positions / ``scale``; at most ``max_graphs`` evenly spaced ones."""
     robot, peds, present, _ = _steps(windows, cfg.step_stride)
-    graphs: CrowdGraphs = crowd_encoder(cfg).graphs(robot, peds, present)
+    graphs = crowd_encoder(scale, cfg.n_crowd).graphs(robot, peds, present)
     if max_graphs is not None and len(graphs) > max_graphs:
         graphs = graphs.subset(np.linspace(0, len(graphs) - 1, max_graphs).round().astype(int))
     return graphs
 
 
-def window_trajectories(windows: Sequence[Window], cfg: RealWorldConfig, gfae=None) -> Trajectories:
+def window_trajectories(
+    windows: Sequence[Window], cfg: RealWorldConfig, scale: float, gfae=None
+) -> Trajectories:
     """The windows as demonstrations: t (s since the window start), p_t = ego / scale, g / scale,
     and z_t = the GFAE embedding (``gfae``) or the raw padded state, at every model step."""
-    encoder = crowd_encoder(cfg, gfae)
+    encoder = crowd_encoder(scale, cfg.n_crowd, gfae)
     robot, peds, present, counts = _steps(windows, cfg.step_stride)
     z = np.split(encoder(robot, peds, present), np.cumsum(counts)[:-1])
     return Trajectories(
@@ -407,15 +454,85 @@ def window_trajectories(windows: Sequence[Window], cfg: RealWorldConfig, gfae=No
     )
 
 
-def replay_configs(windows: Sequence[Window], seed: int = 0) -> list:
-    """The replay configurations (``windows.window_to_config``) of the test windows."""
-    return [window_to_config(w, seed=seed) for w in windows]
+# --- replay --------------------------------------------------------------------------------------
 
 
-def ground_truth_records(windows: Sequence[Window], cfg: RealWorldConfig) -> list[EpisodeRecord]:
-    """Table III's Ground Truth: the recorded ego of each window as an episode record every
-    control step, ended at its arrival within 0.75 m of g, with the stage's thresholds."""
-    return [ground_truth_record(w, cfg.world.dt, cfg.thresholds) for w in windows]
+def replay_world(window: Window, n_crowd: int = 10) -> WorldConfig:
+    """The replay world of ``window``: no walls, ``n_crowd`` pedestrian slots, the speed and
+    acceleration limits of the robot that drove it (``info["v_max"]``, ``info["a_max"]``)."""
+    for k in ("v_max", "a_max"):
+        if k not in window.info:
+            raise ValueError(f"window {window.scene}@{window.t_start:.2f}s: info lacks {k!r}")
+    return WorldConfig(
+        hall=None, n_max=n_crowd, v_max=window.info["v_max"], a_max=window.info["a_max"]
+    )
+
+
+def thresholds(time_limit: float) -> Thresholds:
+    """The metric thresholds of every replay episode: the world's radii, ``time_limit``."""
+    w = WorldConfig()
+    return Thresholds(ped_radius=w.ped_radius, robot_radius=w.robot_radius, time_limit=time_limit)
+
+
+def evaluate_policy(
+    policy_for: Callable[[Sequence[Window]], Policy],
+    windows: Sequence[Window],
+    time_limit: float,
+    n_crowd: int = 10,
+    progress: bool = False,
+) -> list[EpisodeRecord]:
+    """One replay episode per window (module doc), the windows of one robot stepped together
+    with the policy ``policy_for(those windows)``: the robot starts at rest at the ego's start
+    with its initial heading and drives through the shared carrot controller among the replayed
+    people until it is within 0.75 m of g or ``time_limit``. One record per window, in order."""
+    groups: dict[tuple, list[int]] = {}
+    for i, w in enumerate(windows):
+        groups.setdefault((w.info.get("v_max"), w.info.get("a_max")), []).append(i)
+    out: list = [None] * len(windows)
+    for idx in groups.values():
+        mine = [windows[i] for i in idx]
+        records = rollout(
+            replay_world(mine[0], n_crowd),
+            [window_to_config(w) for w in mine],
+            policy_for(mine),
+            time_limit=time_limit,
+            progress=progress,
+        )
+        for i, rec in zip(idx, records, strict=True):
+            out[i] = rec
+    return out
+
+
+def ground_truth_records(windows: Sequence[Window], time_limit: float) -> list[EpisodeRecord]:
+    """The recorded ego of each window as an episode record every control step, ended at its
+    arrival within 0.75 m of g, with the stage's thresholds."""
+    th = thresholds(time_limit)
+    return [ground_truth_record(w, WorldConfig().dt, th) for w in windows]
+
+
+def straight_line(windows: Sequence[Window]) -> StraightLine:
+    """:class:`StraightLine` at each window's recorded mean speed (``info["mean_speed"]``)."""
+    return StraightLine([w.info["mean_speed"] for w in windows], name=STRAIGHT_LINE)
+
+
+def reference_records(
+    split: Mapping[str, Sequence[Window]],
+    time_limit: float,
+    reference: str | None = None,
+    n_crowd: int = 10,
+) -> dict[str, list[EpisodeRecord]]:
+    """The rows of one run that learn nothing, from its ``split``: Straight line and Stand still
+    replayed on the test windows, the Ground Truth of the test windows, and, named
+    ``reference`` when given, the Ground Truth of the :data:`REFERENCE_SPLIT` windows."""
+    test = split["test"]
+    out = {
+        STRAIGHT_LINE: evaluate_policy(straight_line, test, time_limit, n_crowd),
+        STAND_STILL: evaluate_policy(lambda ws: StandStill(STAND_STILL), test, time_limit, n_crowd),
+        GROUND_TRUTH: ground_truth_records(test, time_limit),
+    }
+    if reference is not None:
+        out[reference] = ground_truth_records(split[REFERENCE_SPLIT], time_limit)
+    return out
 
 
 # --- jobs ----------------------------------------------------------------------------------------
@@ -423,15 +540,15 @@ def ground_truth_records(windows: Sequence[Window], cfg: RealWorldConfig) -> lis
 
 @dataclass(frozen=True)
 class RealWorldJob:
-    """One (dataset, method, run): GFAE (GE methods), training and replay evaluation, each a
-    cached artefact; picklable (for worker processes)."""
+    """One (dataset, method, run): GFAE (GE methods), training and replay evaluation on fold r,
+    each a cached artefact; picklable (for worker processes)."""
 
     dataset: str
-    """``navwareset`` or ``eth_ucy``."""
+    """A name of :data:`SOURCES`."""
     method: str
     """A name of :data:`METHODS` (its spec in ``training.METHODS``)."""
     run: int
-    """Run index r."""
+    """Run index r = the test fold."""
     seed: int
     """Training seed of run r (``embeddings.run_seed``: root seed + r)."""
     cfg: RealWorldConfig
@@ -444,10 +561,15 @@ class RealWorldJob:
     """Recompute every artefact of the job even when cached."""
 
     @property
+    def source(self) -> WindowSource:
+        """The dataset's window source."""
+        return self.cfg.source(self.dataset)
+
+    @property
     def frame(self) -> dict:
         """How positions enter the models (part of every key)."""
         c = self.cfg
-        return {"n_max": c.windows.n_crowd, "scale": c.scale, "step_stride": c.step_stride}
+        return {"n_max": c.n_crowd, "scale": self.source.scale, "step_stride": c.step_stride}
 
     @property
     def gfae_config(self) -> dict:
@@ -456,6 +578,8 @@ class RealWorldJob:
         return {
             "format": FORMAT,
             "dataset": self.dataset,
+            "source": self.source,
+            "fold": self.run,
             "seed": self.seed,
             "gfae": c.gfae,
             "max_graphs": c.gfae_max_graphs,
@@ -470,6 +594,8 @@ class RealWorldJob:
         return {
             "format": FORMAT,
             "dataset": self.dataset,
+            "source": self.source,
+            "fold": self.run,
             "method": dataclasses.asdict(spec),
             "seed": self.seed,
             "model": model,
@@ -479,21 +605,22 @@ class RealWorldJob:
     @property
     def eval_config(self) -> dict:
         """What the evaluation artefact's key hashes (with the model's and GFAE's digests)."""
-        c = self.cfg
         return {
             "format": FORMAT,
             "dataset": self.dataset,
+            "source": self.source,
+            "fold": self.run,
             "method": self.method,
-            "time_limit": c.time_limit,
-            "world": c.world,
-            "plans": c.plans(),
+            "time_limit": self.source.time_limit,
+            "n_crowd": self.cfg.n_crowd,
+            "plans": self.cfg.plans(),
         }
 
 
-def _train_gfae(job: RealWorldJob, windows: dict, tmp: Path, progress: bool) -> None:
-    cfg = job.cfg
-    train = window_graphs(windows["train"], cfg, cfg.gfae_max_graphs)
-    val = window_graphs(windows["val"], cfg, cfg.gfae_max_graphs)
+def _train_gfae(job: RealWorldJob, split: dict, tmp: Path, progress: bool) -> None:
+    cfg, scale = job.cfg, job.source.scale
+    train = window_graphs(split["train"], cfg, scale, cfg.gfae_max_graphs)
+    val = window_graphs(split["val"], cfg, scale, cfg.gfae_max_graphs)
     start = time.perf_counter()
     model, hist = train_gfae(cfg.gfae, train, val, job.seed, progress=progress)
     save_gfae(tmp / GFAE_FILE, model, cfg.gfae)
@@ -507,12 +634,13 @@ def _train_gfae(job: RealWorldJob, windows: dict, tmp: Path, progress: bool) -> 
     (tmp / INFO_FILE).write_text(json.dumps(info, indent=1, sort_keys=True))
 
 
-def _train_model(job: RealWorldJob, windows: dict, gfae, tmp: Path, progress: bool) -> None:
+def _train_model(job: RealWorldJob, split: dict, gfae, tmp: Path, progress: bool) -> None:
     """Train the job's model on the train windows (validation windows for selection) and
     write the checkpoint with the ``info.json`` that ``training.make_policy`` reads."""
-    cfg, spec = job.cfg, METHOD_SPECS[job.method]
-    train = window_trajectories(windows["train"], cfg, gfae if spec.crowd == "gfae" else None)
-    val = window_trajectories(windows["val"], cfg, gfae if spec.crowd == "gfae" else None)
+    cfg, spec, scale = job.cfg, METHOD_SPECS[job.method], job.source.scale
+    crowd = gfae if spec.crowd == "gfae" else None
+    train = window_trajectories(split["train"], cfg, scale, crowd)
+    val = window_trajectories(split["val"], cfg, scale, crowd)
     start = time.perf_counter()
     if spec.family == "cnmp":
         model, hist = train_cnmp(cfg.cnmp, train, val, job.seed, progress=progress)
@@ -531,12 +659,15 @@ def _train_model(job: RealWorldJob, windows: dict, gfae, tmp: Path, progress: bo
         "crowd": spec.crowd,
         "dataset": job.dataset,
         "run": job.run,
+        "fold": job.run,
         "seed": job.seed,
         "model_config": canonical(model_cfg),
-        "n_max": cfg.windows.n_crowd,
+        "n_max": cfg.n_crowd,
         "centre": [0.0, 0.0],
-        "scale": cfg.scale,
+        "scale": scale,
         "step_dt": cfg.step_dt,
+        "n_train_windows": len(split["train"]),
+        "n_val_windows": len(split["val"]),
         "parameter_count": parameter_count(model),
         "seconds": round(time.perf_counter() - start, 2),
         "best_val_loss": hist.best_val_loss,
@@ -547,22 +678,12 @@ def _train_model(job: RealWorldJob, windows: dict, gfae, tmp: Path, progress: bo
     (tmp / INFO_FILE).write_text(json.dumps(info, indent=1, sort_keys=True))
 
 
-def evaluate_policy(
-    policy: Policy, windows: Sequence[Window], cfg: RealWorldConfig, progress: bool = False
-) -> list[EpisodeRecord]:
-    """One replay episode per window (module doc), all stepped together: the robot starts at
-    rest at the ego's start with its initial heading, ``policy`` drives it through the shared
-    carrot controller among the replayed people, until it is within 0.75 m of g or
-    ``cfg.time_limit``. One record per window, in order."""
-    return rollout(
-        cfg.world, replay_configs(windows), policy, time_limit=cfg.time_limit, progress=progress
-    )
-
-
-def _evaluate(job: RealWorldJob, windows: dict, train_entry: Path, gfae, tmp: Path) -> None:
+def _evaluate(job: RealWorldJob, split: dict, train_entry: Path, gfae, tmp: Path) -> None:
     policy = make_policy(train_entry, gfae, job.cfg.plans())
     start = time.perf_counter()
-    records = evaluate_policy(policy, windows["test"], job.cfg)
+    records = evaluate_policy(
+        lambda ws: policy, split["test"], job.source.time_limit, job.cfg.n_crowd
+    )
     save_records(tmp / RECORDS_FILE, records)
     seconds = round(time.perf_counter() - start, 2)
     (tmp / INFO_FILE).write_text(json.dumps({"seconds": seconds, "episodes": len(records)}))
@@ -581,10 +702,10 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
     cache: dict = {}
     computed: list[str] = []
 
-    def windows() -> dict:
-        if "windows" not in cache:
-            cache["windows"] = load_windows(job.windows_path)
-        return cache["windows"]
+    def split() -> dict:
+        if "split" not in cache:
+            cache["split"] = job.source.split(load_windows(job.windows_path), job.run)
+        return cache["split"]
 
     try:
         inputs = [digest(Path(job.windows_path).parent)]
@@ -592,7 +713,7 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
         if spec.crowd == "gfae":
 
             def compute_gfae(tmp: Path) -> None:
-                _train_gfae(job, windows(), tmp, progress)
+                _train_gfae(job, split(), tmp, progress)
                 computed.append("gfae")
 
             gfae_entry = store.load_or_compute(
@@ -602,7 +723,7 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
             inputs = inputs + [digest(gfae_entry)]
 
         def compute_model(tmp: Path) -> None:
-            _train_model(job, windows(), gfae, tmp, progress)
+            _train_model(job, split(), gfae, tmp, progress)
             computed.append("train")
 
         train_entry = store.load_or_compute(
@@ -611,7 +732,7 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
         eval_inputs = [digest(train_entry)] + inputs[1:]
 
         def compute_eval(tmp: Path) -> None:
-            _evaluate(job, windows(), train_entry, gfae, tmp)
+            _evaluate(job, split(), train_entry, gfae, tmp)
             computed.append("eval")
 
         eval_entry = store.load_or_compute(
@@ -644,9 +765,15 @@ def make_jobs(
     seed: int = 0,
     force: bool = False,
 ) -> list[RealWorldJob]:
-    """Every (dataset, method, run) job, GE+CNMP first (the longest), then dataset, run."""
+    """Every (dataset, method, run) job, GE+CNMP first (the longest), then dataset, run;
+    ValueError if ``n_runs`` exceeds a source's folds."""
     from socialnav_lib.embeddings import run_seed
 
+    for s in cfg.sources:
+        if not 1 <= n_runs <= s.n_folds:
+            raise ValueError(
+                f"n_runs: expected 1..{s.n_folds} (the folds of {s.name}), got {n_runs}"
+            )
     order = sorted(METHODS, key=lambda m: METHOD_SPECS[m].family != "cnmp")
     return [
         RealWorldJob(d, m, r, run_seed(seed, r), cfg, str(windows_paths[d]), str(store_root), force)
@@ -711,14 +838,24 @@ class DatasetOutcome:
     """What the stage produced for one dataset."""
 
     dataset: str
-    """``navwareset`` or ``eth_ucy``."""
-    test_windows: list
-    """The test windows (in their frames)."""
+    """A name of :data:`SOURCES`."""
+    source: WindowSource
+    """Its window source."""
+    parts: dict
+    """{part: its kept windows}, in their window frames."""
+    splits: list
+    """Per run r, ``source.split(parts, r)``."""
     records: dict
-    """{method: [episode records of run 0, run 1, ...]}, one record per test window, the
-    Ground Truth's the same list for every run."""
+    """{row: [episode records of run 0, run 1, ...]}, one record per test (or reference) window
+    of that run."""
     jobs: list
     """The :func:`run_job` results of this dataset."""
+
+    @property
+    def rows(self) -> list[str]:
+        """Table III's rows present, in order."""
+        order = [*METHODS, STRAIGHT_LINE, STAND_STILL, GROUND_TRUTH, self.source.reference]
+        return [r for r in order if r in self.records]
 
 
 def run_experiment(
@@ -733,56 +870,175 @@ def run_experiment(
     progress: bool = True,
 ) -> dict[str, DatasetOutcome]:
     """The whole stage except writing results: windows, jobs of every dataset together (so the
-    workers stay busy), Ground Truth. Writes only into the artefact cache
+    workers stay busy), the rows that learn nothing. Writes only into the artefact cache
     ``training.cache_root(out_dir)``; FileNotFoundError naming the fetch command first if the
     data are missing."""
-    require_data(data_dir, cfg.datasets)
-    if abs(cfg.step_dt - cfg.world.dt) > 1e-9:
+    require_data(data_dir, cfg.sources)
+    if abs(cfg.step_dt - WorldConfig().dt) > 1e-9:
         raise ValueError(
             f"RealWorldConfig.step_stride: a model step of {cfg.step_dt} s must equal the "
-            f"control step dt = {cfg.world.dt} s"
+            f"control step dt = {WorldConfig().dt} s"
         )
     store = ArtefactStore(cache_root(out_dir))
-    paths = {
-        d: cached_windows(store, d, cfg.windows, data_dir, force, progress) for d in cfg.datasets
-    }
+    paths = {s.name: cached_windows(store, s, data_dir, force, progress) for s in cfg.sources}
     jobs = make_jobs(cfg, paths, store.root, n_runs, seed, force)
     done = run_jobs(jobs, workers, address, progress)
     out = {}
-    for d in cfg.datasets:
-        test = load_windows(paths[d])["test"]
+    for source in cfg.sources:
+        d = source.name
+        parts = load_windows(paths[d])
+        splits = [source.split(parts, r) for r in range(n_runs)]
         mine = sorted((r for r in done if r["dataset"] == d), key=lambda r: (r["method"], r["run"]))
         records: dict[str, list] = {}
         for r in mine:
             records.setdefault(r["method"], []).append(
                 load_records(Path(r["eval_artefact"]) / RECORDS_FILE)
             )
-        records[GROUND_TRUTH] = [ground_truth_records(test, cfg)] * n_runs
-        out[d] = DatasetOutcome(d, test, records, mine)
+        for split in splits:
+            for row, recs in reference_records(
+                split, source.time_limit, source.reference, cfg.n_crowd
+            ).items():
+                records.setdefault(row, []).append(recs)
+        out[d] = DatasetOutcome(d, source, parts, splits, records, mine)
     return out
 
 
-def results_json(outcome: DatasetOutcome, cfg: RealWorldConfig, seconds: float | None = None):
-    """The ``real_world_<dataset>.json`` contents (read by ``report_tables.real_world_runs``):
+# --- results -------------------------------------------------------------------------------------
 
-    ``methods``: {BC, GE+CNMP, Ground Truth: {metric of ``metrics.METRIC_KEYS``: [value per
-    run]}} (a run's value is the mean over its test windows, success in %; nan -> null);
-    ``n_runs``, ``n_test_windows``, ``time_limit`` [s], ``dataset``, ``dataset_name``,
-    ``parameter_count`` {method: int}, ``train_seconds`` / ``eval_seconds`` {method: [per run]},
-    ``seconds`` (the stage's wall time, if given), ``frame`` and ``keys`` (artefact keys).
-    """
-    methods = {}
-    for m in (*METHODS, GROUND_TRUTH):
-        per_run = [metrics.aggregate(recs) for recs in outcome.records[m]]
-        methods[m] = {k: [json_float(v[k]) for v in per_run] for k in metrics.METRIC_KEYS}
-    by = {m: [j for j in outcome.jobs if j["method"] == m] for m in METHODS}
+
+def window_values(records: Sequence[EpisodeRecord]) -> dict[str, np.ndarray]:
+    """Per metric of ``metrics.METRIC_KEYS``, one value per episode as a run's mean counts it
+    (``metrics.aggregate``): success in % (0 or 100), navigation time nan unless successful,
+    MDTP nan without a pedestrian."""
+    rows = [metrics.episode_metrics(r) for r in records]
+    out = {k: np.array([row[k] for row in rows], dtype=float) for k in metrics.METRIC_KEYS}
+    ok = out["success"] > 0
+    out["success"] = 100.0 * ok
+    out["navigation_time"] = np.where(ok, out["navigation_time"], np.nan)
+    return out
+
+
+def _pooled(per_run: Sequence[Sequence[EpisodeRecord]]) -> dict[str, np.ndarray]:
+    return window_values([rec for recs in per_run for rec in recs])
+
+
+_EPS = 1e-9  # a difference of floating-point noise is none
+GROUND_TRUTH_CHECK = {"mdtp": True, "pzic": False}
+"""The metrics of the compliant-vs-non-compliant check -> whether higher is better."""
+
+
+def ground_truth_check(outcome: DatasetOutcome) -> dict | None:
+    """Does the compliant Ground Truth score better than the reference (non-compliant) one?
+    Per metric of :data:`GROUND_TRUTH_CHECK`: both means over the windows of all runs, their
+    difference (compliant - non-compliant) with its bootstrap 95 % interval
+    (``stats.bootstrap_difference``), and ``better``: the interval lies wholly on the good
+    side of 0. None when the source has no reference row."""
+    ref = outcome.source.reference
+    if ref is None:
+        return None
+    a, b = _pooled(outcome.records[GROUND_TRUTH]), _pooled(outcome.records[ref])
+    out = {}
+    for k, higher in GROUND_TRUTH_CHECK.items():
+        diff, (lo, hi) = bootstrap_difference(a[k], b[k])
+        out[k] = {
+            "compliant": json_float(np.nanmean(a[k])),
+            "non_compliant": json_float(np.nanmean(b[k])),
+            "difference": json_float(diff),
+            "interval": [json_float(lo), json_float(hi)],
+            "better": bool(lo > _EPS if higher else hi < -_EPS),
+        }
+    return out
+
+
+def _scenes(parts: Mapping[str, Sequence[Window]]) -> dict[str, dict]:
+    out: dict[str, dict] = {}
+    for ws in parts.values():
+        for w in ws:
+            s = out.setdefault(
+                w.info["scene"],
+                {
+                    "robot": w.info["robot"],
+                    "scenario": w.info.get("scenario"),
+                    "compliant": w.info.get("compliant"),
+                    "kept": 0,
+                    "interaction": 0,
+                },
+            )
+            s["kept"] += 1
+            s["interaction"] += int(bool(w.info["interaction"]))
+    return dict(sorted(out.items()))
+
+
+def _robots(parts: Mapping[str, Sequence[Window]]) -> dict[str, dict]:
     return {
+        w.info["robot"]: {"v_max": w.info["v_max"], "a_max": w.info["a_max"]}
+        for ws in parts.values()
+        for w in ws
+    }
+
+
+def _rules(source: WindowSource) -> dict:
+    c = source.config
+    th = thresholds(source.time_limit)
+    return {
+        "window_length": c.windows.duration,
+        "rate": c.windows.rate,
+        "stride": c.windows.stride,
+        "n_crowd": c.windows.n_crowd,
+        "crowd_radius": c.windows.crowd_radius,
+        "min_travel": c.min_travel,
+        "time_limit": source.time_limit,
+        "personal_zone": th.personal,
+        "folds": source.fold_rule,
+    }
+
+
+def results_json(
+    outcome: DatasetOutcome, cfg: RealWorldConfig, seconds: float | None = None
+) -> dict:
+    """The ``real_world_<dataset>.json`` contents (format 2; read by the report's Table III):
+
+    ``rows``; ``methods`` {row: {metric: [mean over run r's windows, per run]}} (success in %,
+    nan -> null); ``intervals`` {row: {metric: [lo, hi]}} (bootstrap 95 % of the mean over the
+    windows of all runs); ``n_windows`` {row: [per run]}; ``folds`` (scenes and window counts per
+    run); ``scenes`` (kept and interaction windows per scene); ``robots`` (limits); ``rules``;
+    ``ground_truth_check`` (sources with a reference row); ``n_runs``, ``n_test_windows`` (all
+    runs), ``time_limit``, ``parameter_count``, ``train_seconds`` / ``eval_seconds`` {method:
+    [per run]}, ``seconds`` (the stage's wall time, if given), ``frame`` and ``keys``.
+    """
+    source = outcome.source
+    methods, intervals = {}, {}
+    for row in outcome.rows:
+        per_run = [metrics.aggregate(recs) for recs in outcome.records[row]]
+        methods[row] = {k: [json_float(v[k]) for v in per_run] for k in metrics.METRIC_KEYS}
+        pooled = _pooled(outcome.records[row])
+        intervals[row] = {
+            k: [json_float(x) for x in bootstrap_interval(pooled[k])] for k in metrics.METRIC_KEYS
+        }
+    by = {m: [j for j in outcome.jobs if j["method"] == m] for m in METHODS}
+    counts = {
+        k: [len(s.get(k, ())) for s in outcome.splits]
+        for k in ("train", "val", "test", REFERENCE_SPLIT)
+    }
+    folds = [
+        source.fold_info(outcome.parts, r) | {f"n_{k}": v[r] for k, v in counts.items()}
+        for r in range(len(outcome.splits))
+    ]
+    out = {
+        "format": RESULTS_FORMAT,
         "dataset": outcome.dataset,
-        "dataset_name": DATASET_NAMES[outcome.dataset],
+        "dataset_name": source.title,
+        "rows": outcome.rows,
         "methods": methods,
-        "n_runs": len(outcome.records[GROUND_TRUTH]),
-        "n_test_windows": len(outcome.test_windows),
-        "time_limit": cfg.time_limit,
+        "intervals": intervals,
+        "n_windows": {row: [len(recs) for recs in outcome.records[row]] for row in outcome.rows},
+        "folds": folds,
+        "scenes": _scenes(outcome.parts),
+        "robots": _robots(outcome.parts),
+        "rules": _rules(source),
+        "n_runs": len(outcome.splits),
+        "n_test_windows": int(sum(counts["test"])),
+        "time_limit": source.time_limit,
         "parameter_count": {m: int(by[m][0]["parameter_count"]) for m in METHODS if by[m]},
         "train_seconds": {m: [j["train_seconds"] for j in by[m]] for m in METHODS},
         "eval_seconds": {m: [j["eval_seconds"] for j in by[m]] for m in METHODS},
@@ -790,12 +1046,16 @@ def results_json(outcome: DatasetOutcome, cfg: RealWorldConfig, seconds: float |
         "frame": {
             "origin": "ego start",
             "heading": "ego initial heading -> +x",
-            "scale_m": cfg.scale,
+            "scale_m": source.scale,
         },
         "keys": sorted(
             Path(j[k]).name for j in outcome.jobs for k in ("train_artefact", "eval_artefact")
         ),
     }
+    check = ground_truth_check(outcome)
+    if check is not None:
+        out["ground_truth_check"] = check
+    return out
 
 
 def results_path(out_dir: str | Path, dataset: str) -> Path:
@@ -808,29 +1068,32 @@ def write_results(out_dir: str | Path, results: Mapping[str, dict]) -> list[Path
     return [write_json(results_path(out_dir, d), r) for d, r in results.items()]
 
 
-def table_iii(results: Mapping) -> str:
-    """Table III of one dataset's results (:func:`results_json`) as markdown: mean ± sample std
-    over runs; bold only where the better of BC and GE+CNMP is significantly better (paired
-    t-test over runs, p < 0.05; ``stats.bold_if_significant``, the paper's caption)."""
-    t = load_paper_reference()["table_III"]
-    runs = {
-        m: {
-            c: np.array([np.nan if v is None else v for v in results["methods"][m][c]])
-            for c in t.columns
-        }
-        for m in t.rows
-        if m in results["methods"]
-    }
-    return table_iii_markdown(runs, t)[0]
+# --- Fig. 6 --------------------------------------------------------------------------------------
+
+SAMPLE_RULE = (
+    "run 0's test windows where the Straight line enters the intimate zone (IZIC > 0), first "
+    "by time (scene, clip, start); if too few, then those where it enters the personal zone, "
+    "then the others"
+)
+"""How Fig. 6's windows are chosen (:func:`samples`)."""
+SAMPLE_ROWS = (*METHODS, STRAIGHT_LINE)
+"""Fig. 6's columns."""
 
 
 def samples(outcome: DatasetOutcome, n: int, run: int = 0) -> tuple[list, dict]:
-    """Fig. 6's content: ``n`` evenly spaced test windows and {method: their records of run
-    ``run``} for BC and GE+CNMP."""
-    idx = np.linspace(0, len(outcome.test_windows) - 1, min(n, len(outcome.test_windows)))
-    idx = idx.round().astype(int)
-    return [outcome.test_windows[i] for i in idx], {
-        m: [outcome.records[m][run][i] for i in idx] for m in METHODS
+    """Fig. 6's content by :data:`SAMPLE_RULE`: ``n`` test windows of run ``run`` and {row:
+    their records} for the rows of :data:`SAMPLE_ROWS`."""
+    test = outcome.splits[run]["test"]
+    straight = outcome.records[STRAIGHT_LINE][run]
+
+    def rank(i: int) -> tuple:
+        w, rec = test[i], straight[i]
+        tier = 0 if metrics.izic(rec) > 0 else 1 if metrics.pzic(rec) > 0 else 2
+        return tier, w.info["scene"], w.info.get("clip", ""), w.t_start
+
+    idx = sorted(range(len(test)), key=rank)[:n]
+    return [test[i] for i in idx], {
+        m: [outcome.records[m][run][i] for i in idx] for m in SAMPLE_ROWS
     }
 
 
@@ -838,14 +1101,21 @@ __all__ = [
     "DATASETS",
     "GROUND_TRUTH",
     "METHODS",
+    "SOURCES",
+    "STAND_STILL",
+    "STRAIGHT_LINE",
     "DatasetOutcome",
-    "evaluate_policy",
     "RealWorldConfig",
     "RealWorldJob",
+    "WindowSource",
     "cached_windows",
+    "evaluate_policy",
+    "ground_truth_check",
     "ground_truth_records",
     "load_windows",
     "make_jobs",
+    "reference_records",
+    "replay_world",
     "require_data",
     "results_json",
     "results_path",
@@ -854,10 +1124,9 @@ __all__ = [
     "run_jobs",
     "samples",
     "save_windows",
-    "table_iii",
-    "replay_configs",
     "to_window_frame",
     "window_graphs",
     "window_trajectories",
+    "window_values",
     "write_results",
 ]

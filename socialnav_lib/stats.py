@@ -49,6 +49,49 @@ def summarise(values_per_run: Sequence[float]) -> tuple[float, float]:
     return float(x.mean()), std
 
 
+BOOTSTRAP_RESAMPLES = 2000
+"""Resamples of :func:`bootstrap_interval` and :func:`bootstrap_difference`."""
+
+
+def bootstrap_interval(
+    values: Sequence[float], level: float = 0.95, n: int = BOOTSTRAP_RESAMPLES, seed: int = 0
+) -> tuple[float, float]:
+    """Percentile bootstrap interval at ``level`` of the mean of ``values`` (e.g. one value
+    per test window): resample with replacement ``n`` times (generator ``seed``), take the
+    (1 - level) / 2 and (1 + level) / 2 quantiles of the resampled means. nan values are left
+    out; (nan, nan) when none is left."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if not 0 < level < 1:
+        raise ValueError(f"level: expected in (0, 1), got {level}")
+    if x.size == 0:
+        return math.nan, math.nan
+    idx = np.random.default_rng(seed).integers(0, x.size, size=(n, x.size))
+    lo, hi = np.quantile(x[idx].mean(axis=1), [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
+def bootstrap_difference(
+    a: Sequence[float],
+    b: Sequence[float],
+    level: float = 0.95,
+    n: int = BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
+) -> tuple[float, tuple[float, float]]:
+    """mean(a) - mean(b) of two independent samples and its percentile bootstrap interval at
+    ``level`` (each sample resampled on its own, ``n`` times); nan values are left out."""
+    x, y = (np.asarray(v, dtype=float) for v in (a, b))
+    x, y = x[np.isfinite(x)], y[np.isfinite(y)]
+    if x.size == 0 or y.size == 0:
+        return math.nan, (math.nan, math.nan)
+    rng = np.random.default_rng(seed)
+    diff = x[rng.integers(0, x.size, (n, x.size))].mean(1) - y[
+        rng.integers(0, y.size, (n, y.size))
+    ].mean(1)
+    lo, hi = np.quantile(diff, [(1 - level) / 2, (1 + level) / 2])
+    return float(x.mean() - y.mean()), (float(lo), float(hi))
+
+
 def _pair(a: Sequence[float], b: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
     """Two equal-length 1-D float arrays (values per run, paired by run index)."""
     x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)

@@ -1,15 +1,17 @@
-"""The real-world stage (Table III): window frame, Ground Truth, replay evaluation, missing data,
-results format, cached jobs. Tiny hand-made windows; the real data only where fetched."""
+"""The real-world stage (Table III): window frame, replay evaluation with each robot's limits,
+the rows that learn nothing, results format 2, cached jobs, Fig. 6's rule. Tiny hand-made
+windows and a toy window source; the real data only where fetched."""
 
 from __future__ import annotations
 
 import json
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from socialnav_lib import clip_windows as C
 from socialnav_lib import metrics
 from socialnav_lib import real_world as rw
 from socialnav_lib import real_world_experiment as rwe
@@ -18,18 +20,17 @@ from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.gfae import GFAEConfig
 from socialnav_lib.records import load_records
-from socialnav_lib.report_tables import real_world_runs, table_iii_section
 from socialnav_lib.rollout import ReferencePath
-from socialnav_lib.stats import load_paper_reference
 
-CFG = rwe.RealWorldConfig()
 DATA = Path(rw.DEFAULT_DEST)
-HAVE_DATA = all(p.is_file() for p in rwe.scene_paths("navwareset", DATA))
+HAVE_DATA = (DATA / "navwareset_tracks" / "01_poses").is_dir()
+LIMIT = 7.5
 
 
-def window(t0=0.0, heading=0.6, speed=0.47, side=1.2, seed=0) -> W.Window:
-    """A 5 s window (20 Hz) of an ego walking straight at ``heading`` past 2 people: one
-    walking beside it ``side`` m to its left, one coming the other way 2.5 m to its right."""
+def window(t0=0.0, heading=0.6, speed=0.47, side=1.2, seed=0, robot="HSR") -> W.Window:
+    """A 5 s window (20 Hz) of an ego driving straight at ``heading`` past 2 people: one
+    walking beside it ``side`` m to its left, one coming the other way 2.5 m to its right. Its
+    info is what a source gives (robot limits, mean speed, interaction flag)."""
     rng = np.random.default_rng(seed)
     t = np.arange(0, 8.01, 0.1)
     u = np.array([np.cos(heading), np.sin(heading)])
@@ -47,7 +48,18 @@ def window(t0=0.0, heading=0.6, speed=0.47, side=1.2, seed=0) -> W.Window:
         scene="toy",
         source="toy",
     )
-    return W.make_window(tracks, 0, t0)
+    w = W.make_window(tracks, 0, t0)
+    v_max, a_max = (0.5, 0.4) if robot == "HSR" else (1.0, 1.4)
+    info = {
+        "scene": f"toy_{seed}",
+        "part": f"toy_{seed}",
+        "robot": robot,
+        "v_max": v_max,
+        "a_max": a_max,
+        "mean_speed": C.mean_speed(w),
+        "interaction": C.is_interaction(w),
+    }
+    return replace(w, info=info)
 
 
 class FollowRecorded:
@@ -66,6 +78,43 @@ class FollowRecorded:
         return ReferencePath(t, np.stack([w.ego_xy for w in self.windows]))
 
 
+@dataclass(frozen=True)
+class ToySource:
+    """A window source of hand-made windows: part i = one window each run; run r tests on part
+    r, validates on part r + 1 and trains on the rest (the contract of ``WindowSource``)."""
+
+    n_parts: int = 4
+    config: C.ClipWindowConfig = field(default_factory=C.ClipWindowConfig)
+    scale: float = 6.0
+    name = "toy"
+    title = "Toy"
+    n_folds = 2
+    reference = "Ground Truth, other"
+    fold_rule = "part r tests, part r + 1 validates"
+    time_limit = LIMIT
+
+    def input_files(self, root):
+        return [Path(root) / "toy.txt"]
+
+    def parts(self, root, progress):
+        return {
+            f"toy_{i}": [window(heading=0.5 * i, seed=i, robot=("HSR", "Jackal")[i % 2])]
+            for i in range(self.n_parts)
+        }
+
+    def split(self, parts, r):
+        names = sorted(parts)
+        return {
+            "test": parts[names[r]],
+            "val": parts[names[r + 1]],
+            "train": [w for n in names if n not in names[r : r + 2] for w in parts[n]],
+            rwe.REFERENCE_SPLIT: parts[names[-1]],
+        }
+
+    def fold_info(self, parts, r):
+        return {"run": r, "test_scenes": [sorted(parts)[r]]}
+
+
 def test_window_frame_is_rigid_and_keeps_the_metrics():
     w = window(heading=2.0)
     f = rwe.to_window_frame(w)
@@ -78,62 +127,6 @@ def test_window_frame_is_rigid_and_keeps_the_metrics():
     b = metrics.episode_metrics(W.ground_truth_record(f))
     assert a == pytest.approx(b)
     assert f.info["frame_heading"] == pytest.approx(w.ego_heading0)
-
-
-def test_ground_truth_of_a_collision_free_recording_succeeds_without_collisions():
-    ws = [rwe.to_window_frame(window(heading=h, side=s)) for h, s in ((0.3, 1.2), (2.0, 0.8))]
-    records = rwe.ground_truth_records(ws, CFG)
-    agg = metrics.aggregate(records)
-    assert agg["success"] == 100.0 and agg["collisions"] == 0.0
-    mdtp = [metrics.mdtp(r) for r in records]
-    assert mdtp == pytest.approx([1.2 - 0.2, 0.8 - 0.2], abs=1e-9)  # the walker beside, - r_ped
-    assert records[0].thresholds.time_limit == CFG.time_limit == 10.0
-
-
-@pytest.mark.skipif(not HAVE_DATA, reason=f"real data not fetched: {rw.FETCH_COMMAND}")
-def test_navwareset_ground_truth_and_following_it_by_replay():
-    cfg = replace(CFG, windows=W.WindowConfig(n_test=12))
-    test = [
-        rwe.to_window_frame(w)
-        for w in W.dataset_windows("navwareset", DATA, cfg.windows, False)["test"]
-    ]
-    gt = [metrics.episode_metrics(r) for r in rwe.ground_truth_records(test, cfg)]
-    assert all(m["success"] == 1.0 and m["collisions"] == 0.0 for m in gt)  # none recorded
-    ep = [metrics.episode_metrics(r) for r in rwe.evaluate_policy(FollowRecorded(test), test, cfg)]
-    assert [m["success"] for m in ep] == [m["success"] for m in gt]
-    np.testing.assert_allclose([m["mdtp"] for m in ep], [m["mdtp"] for m in gt], atol=0.1)
-    # collisions agree except where the recording itself comes within the tracking error
-    # (0.1 m) of the collision distance r_robot (a person passing 0.28 m away in window 0)
-    clear = [abs(m["mdtp"] - CFG.world.robot_radius) > 0.1 for m in gt]
-    assert sum(clear) >= 10
-    for c, a, b in zip(clear, ep, gt, strict=True):
-        assert not c or a["collisions"] == b["collisions"]
-
-
-def test_replaying_the_recorded_path_reproduces_the_ground_truth_metrics():
-    test = [
-        rwe.to_window_frame(window(heading=h, side=s, seed=i))
-        for i, (h, s) in enumerate(((0.0, 1.0), (1.5, 0.7), (-2.5, 1.5)))
-    ]
-    records = rwe.evaluate_policy(FollowRecorded(test), test, CFG)
-    for rec, w, gt in zip(records, test, rwe.ground_truth_records(test, CFG), strict=True):
-        a, b = metrics.episode_metrics(rec), metrics.episode_metrics(gt)
-        assert a["success"] == b["success"] == 1.0 and a["collisions"] == b["collisions"]
-        assert a["mdtp"] == pytest.approx(b["mdtp"], abs=0.05)
-        assert a["navigation_time"] == pytest.approx(b["navigation_time"], abs=0.5)
-        # the replayed people are the recorded ones at every control step
-        k = np.rint(rec.t * 20).astype(int)
-        np.testing.assert_allclose(rec.ped_pos, w.peds_xy[k, : w.n_peds], atol=1e-9)
-
-
-def test_missing_data_names_the_fetch_command_and_writes_nothing(tmp_path):
-    out = tmp_path / "out"
-    out.mkdir()
-    with pytest.raises(FileNotFoundError) as err:
-        rwe.run_experiment(CFG, out, data_dir=tmp_path / "no_data", n_runs=1, progress=False)
-    assert "python -m socialnav_lib.real_world fetch --from ../shared/data" in str(err.value)
-    assert str(tmp_path / "no_data") in str(err.value)
-    assert list(out.iterdir()) == []
 
 
 def test_windows_round_trip(tmp_path):
@@ -152,60 +145,70 @@ def test_windows_round_trip(tmp_path):
         )
 
 
-def fake_outcome(n_runs=5) -> rwe.DatasetOutcome:
-    """GE+CNMP replays the recorded ego; BC's episodes are shifted 0.5 m towards people."""
-    test = [rwe.to_window_frame(window(heading=h, side=1.5)) for h in (0.0, 1.0, 2.0)]
-    gt = rwe.ground_truth_records(test, CFG)
-    rng = np.random.default_rng(0)
-    bc = []
-    for _ in range(n_runs):
-        shift = 0.5 + 0.05 * rng.random()  # closer to the walker on the left: smaller MDTP
-        bc.append([replace(r, robot_pose=r.robot_pose + [0, shift, 0], method="BC") for r in gt])
-    cnmp = [[replace(r, method="GE+CNMP") for r in gt]] * n_runs
-    jobs = [
-        {
-            "method": m,
-            "run": r,
-            "parameter_count": 10,
-            "train_seconds": 1.0,
-            "eval_seconds": 0.5,
-            "train_artefact": f"/c/t{m}{r}",
-            "eval_artefact": f"/c/e{m}{r}",
-        }
-        for m in rwe.METHODS
-        for r in range(n_runs)
+def test_each_window_is_replayed_with_the_limits_of_the_robot_that_drove_it():
+    hsr, jackal = window(robot="HSR"), window(robot="Jackal", seed=1)
+    assert rwe.replay_world(hsr).v_max == 0.5 and rwe.replay_world(jackal).a_max == 1.4
+    seen = []
+
+    def policy_for(ws):
+        seen.append([w.info["robot"] for w in ws])
+        return FollowRecorded(ws)
+
+    records = rwe.evaluate_policy(policy_for, [hsr, jackal, window(robot="HSR", seed=2)], LIMIT)
+    assert seen == [["HSR", "HSR"], ["Jackal"]] and len(records) == 3
+    speeds = [r.robot_vel[:, 0].max() for r in records]
+    assert speeds[0] <= 0.5 + 1e-9 and speeds[2] <= 0.5 + 1e-9  # the HSR's limit, in order
+    with pytest.raises(ValueError, match="v_max"):
+        rwe.replay_world(replace(hsr, info={}))
+
+
+def test_replaying_the_recorded_path_reproduces_the_ground_truth_metrics():
+    test = [
+        rwe.to_window_frame(window(heading=h, side=s, seed=i, robot="Jackal"))
+        for i, (h, s) in enumerate(((0.0, 1.0), (1.5, 0.7), (-2.5, 1.5)))
     ]
-    records = {"BC": bc, "GE+CNMP": cnmp, rwe.GROUND_TRUTH: [gt] * n_runs}
-    return rwe.DatasetOutcome("navwareset", test, records, jobs)
+    records = rwe.evaluate_policy(FollowRecorded, test, LIMIT)
+    for rec, w, gt in zip(records, test, rwe.ground_truth_records(test, LIMIT), strict=True):
+        a, b = metrics.episode_metrics(rec), metrics.episode_metrics(gt)
+        assert a["success"] == b["success"] == 1.0 and a["collisions"] == b["collisions"]
+        assert a["mdtp"] == pytest.approx(b["mdtp"], abs=0.05)
+        assert a["navigation_time"] == pytest.approx(b["navigation_time"], abs=0.5)
+        # the replayed people are the recorded ones at every control step
+        k = np.rint(rec.t * 20).astype(int)
+        np.testing.assert_allclose(rec.ped_pos, w.peds_xy[k, : w.n_peds], atol=1e-9)
 
 
-def test_results_json_has_the_format_report_tables_reads(tmp_path):
-    res = rwe.results_json(fake_outcome(), CFG, seconds=12.0)
-    assert set(res["methods"]) == {"BC", "GE+CNMP", "Ground Truth"}
-    for m in res["methods"].values():
-        assert set(m) == set(metrics.METRIC_KEYS) and all(len(v) == 5 for v in m.values())
-    assert res["n_runs"] == 5 and res["n_test_windows"] == 3 and res["time_limit"] == 10.0
-    assert res["methods"]["Ground Truth"]["success"] == [100.0] * 5
-    assert res["parameter_count"] == {"BC": 10, "GE+CNMP": 10}
-    (path,) = rwe.write_results(tmp_path, {"navwareset": res})
-    assert path == tmp_path / "data" / "results" / "real_world_navwareset.json"
-    loaded = {path.name: json.loads(path.read_text())}
-    runs = real_world_runs(loaded, "navwareset")
-    np.testing.assert_allclose(runs["GE+CNMP"]["mdtp"], res["methods"]["GE+CNMP"]["mdtp"])
-    section = table_iii_section(loaded, load_paper_reference())
-    assert "3 test windows per run" in section
-    table = rwe.table_iii(res)
-    assert table.splitlines()[0].startswith("| Method | MDTP (m)")
-    cnmp_row = next(line for line in table.splitlines() if line.startswith("| GE+CNMP"))
-    assert cnmp_row.split("|")[2].strip().startswith("**")  # MDTP: significantly better
-    assert "**" not in cnmp_row.split("|")[3]  # collisions: 0 for both, not significant
-    assert "**" not in next(line for line in table.splitlines() if "Ground Truth" in line)
+def test_reference_rows_of_a_clip_through_the_pipeline(tmp_path):
+    """A clip's Ground Truth scores 100 % success; the Straight line enters the personal zone
+    of the person standing on its line, Stand still never arrives."""
+    from tests.test_navwareset_clips import clip_tracks, detour_robot, standing
+
+    (w,) = C.clip_windows(clip_tracks(tmp_path, detour_robot(), standing((2.0, 0.0))))
+    w = rwe.to_window_frame(replace(w, info=w.info | {"v_max": 1.3, "a_max": 1.4}))
+    split = {"test": [w], rwe.REFERENCE_SPLIT: [w]}
+    rows = rwe.reference_records(split, LIMIT, "Ground Truth, other")
+    assert list(rows) == ["Straight line", "Stand still", "Ground Truth", "Ground Truth, other"]
+    assert metrics.aggregate(rows["Ground Truth"])["success"] == 100.0
+    assert metrics.pzic(rows["Ground Truth"][0]) == 0
+    assert metrics.pzic(rows["Straight line"][0]) >= 1
+    assert metrics.success(rows["Straight line"][0])
+    assert not metrics.success(rows["Stand still"][0])
 
 
-def tiny_cfg() -> rwe.RealWorldConfig:
-    return replace(
-        CFG,
-        windows=W.WindowConfig(n_test=2),
+def test_missing_data_names_the_fetch_command_and_writes_nothing(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    cfg = rwe.RealWorldConfig(sources=(ToySource(),))
+    with pytest.raises(FileNotFoundError) as err:
+        rwe.run_experiment(cfg, out, data_dir=tmp_path / "no_data", n_runs=1, progress=False)
+    assert "python -m socialnav_lib.real_world fetch --from ../shared/data" in str(err.value)
+    assert str(tmp_path / "no_data") in str(err.value)
+    assert list(out.iterdir()) == []
+
+
+def tiny_cfg(**source) -> rwe.RealWorldConfig:
+    return rwe.RealWorldConfig(
+        sources=(ToySource(**source),),
         gfae=GFAEConfig(hidden=8, decoder_hidden=8, max_epochs=1, patience=1),
         gfae_max_graphs=50,
         cnmp=CNMPConfig(hidden=8, iterations=4, eval_every=2, n_val_tasks=8, time_horizon=10.0),
@@ -213,16 +216,72 @@ def tiny_cfg() -> rwe.RealWorldConfig:
     )
 
 
-def test_jobs_are_cached_and_resumable(tmp_path):
-    ws = {
-        "train": [rwe.to_window_frame(window(heading=h, seed=i)) for i, h in enumerate((0, 1, 2))],
-        "val": [rwe.to_window_frame(window(heading=-1.0))],
-        "test": [rwe.to_window_frame(window(heading=h)) for h in (0.5, -2.0)],
+def test_the_stage_runs_folds_and_writes_format_2_results(tmp_path):
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "toy.txt").write_text("toy")
+    cfg = tiny_cfg()
+    out = rwe.run_experiment(cfg, tmp_path, tmp_path / "data", n_runs=2, workers=1, progress=False)
+    outcome = out["toy"]
+    assert outcome.rows == [
+        "BC",
+        "GE+CNMP",
+        "Straight line",
+        "Stand still",
+        "Ground Truth",
+        "Ground Truth, other",
+    ]
+    res = rwe.results_json(outcome, cfg, seconds=3.0)
+    assert res["format"] == 2 and res["n_runs"] == 2 and res["n_test_windows"] == 2
+    for row in res["rows"]:
+        assert set(res["methods"][row]) == set(metrics.METRIC_KEYS)
+        assert all(len(v) == 2 for v in res["methods"][row].values())
+        lo, hi = res["intervals"][row]["mdtp"]
+        assert lo <= np.mean(res["methods"][row]["mdtp"]) <= hi
+    assert res["methods"]["Ground Truth"]["success"] == [100.0, 100.0]
+    assert res["folds"][1] == {
+        "run": 1,
+        "test_scenes": ["toy_1"],
+        "n_train": 2,
+        "n_val": 1,
+        "n_test": 1,
+        "n_reference": 1,
     }
+    assert res["robots"] == {
+        "HSR": {"v_max": 0.5, "a_max": 0.4},
+        "Jackal": {"v_max": 1.0, "a_max": 1.4},
+    }
+    assert res["rules"]["time_limit"] == LIMIT and res["rules"]["min_travel"] == 1.5
+    check = res["ground_truth_check"]  # every window's MDTP is 1 m: no difference
+    assert (
+        check["mdtp"]["difference"] == pytest.approx(0.0, abs=1e-12) and not check["mdtp"]["better"]
+    )
+    (path,) = rwe.write_results(tmp_path, {"toy": res})
+    assert json.loads(path.read_text())["rows"] == res["rows"]
+    windows, records = rwe.samples(outcome, 1)
+    assert list(records) == ["BC", "GE+CNMP", "Straight line"] and len(windows) == 1
+
+
+def test_samples_follow_the_rule_intimate_entries_first_then_by_time():
+    test = [window(t0=t, seed=i) for i, t in enumerate((2.0, 1.0, 0.0))]
+    straight = rwe.ground_truth_records(test, LIMIT)
+    near = replace(
+        straight[2], ped_pos=np.repeat(straight[2].robot_pose[:, None, :2] + 0.3, 2, axis=1)
+    )
+    records = {m: [straight] for m in rwe.SAMPLE_ROWS}
+    records["Straight line"] = [[straight[0], straight[1], near]]
+    outcome = rwe.DatasetOutcome("toy", ToySource(), {}, [{"test": test}], records, [])
+    windows, _ = rwe.samples(outcome, 2)
+    assert [w.info["scene"] for w in windows] == ["toy_2", "toy_0"]  # IZIC > 0 first, then scene
+
+
+def test_jobs_are_cached_and_resumable(tmp_path):
+    parts = ToySource().parts(None, False)
     (tmp_path / "windows").mkdir()
-    rwe.save_windows(tmp_path / "windows" / rwe.WINDOWS_FILE, ws)
-    paths = {"navwareset": tmp_path / "windows" / rwe.WINDOWS_FILE}
-    cfg = replace(tiny_cfg(), datasets=("navwareset",))
+    rwe.save_windows(tmp_path / "windows" / rwe.WINDOWS_FILE, parts)
+    paths = {"toy": tmp_path / "windows" / rwe.WINDOWS_FILE}
+    cfg = tiny_cfg()
+    with pytest.raises(ValueError, match="n_runs: expected 1..2"):
+        rwe.make_jobs(cfg, paths, tmp_path / "cache", n_runs=3)
     jobs = rwe.make_jobs(cfg, paths, tmp_path / "cache", n_runs=1, seed=3)
     assert [(j.method, j.run, j.seed) for j in jobs] == [("GE+CNMP", 0, 3), ("BC", 0, 3)]
     assert not any(rwe.job_cached(j) for j in jobs)
@@ -236,8 +295,26 @@ def test_jobs_are_cached_and_resumable(tmp_path):
             a["train_artefact"] == b["train_artefact"] and a["eval_artefact"] == b["eval_artefact"]
         )
     records = load_records(Path(first[0]["eval_artefact"]) / rwe.RECORDS_FILE)
-    assert len(records) == 2 and {r.method for r in records} == {"GE+CNMP"}
-    # another run seed is another job; evaluation settings change only the evaluation
-    other = rwe.make_jobs(replace(cfg, time_margin=3.0), paths, tmp_path / "cache", 1, seed=3)
+    assert len(records) == 1 and {r.method for r in records} == {"GE+CNMP"}
+    # another source setting is another job
+    other = rwe.make_jobs(tiny_cfg(scale=5.0), paths, tmp_path / "cache", 1, seed=3)
     done = rwe.run_jobs(other, workers=1, progress=False)
-    assert [r["computed"] for r in done] == [["eval"], ["eval"]]
+    assert [r["computed"] for r in done] == [["gfae", "train", "eval"], ["train", "eval"]]
+
+
+@pytest.mark.skipif(not HAVE_DATA, reason=f"real data not fetched: {rw.FETCH_COMMAND}")
+def test_navwareset_folds_on_the_fetched_clips():
+    source = C.NavWareSetSource()
+    parts = source.parts(DATA, progress=False)
+    assert len(parts) == 34
+    seen = set()
+    for r in range(source.n_folds):
+        split = source.split(parts, r)
+        scenes = {k: {w.info["scene"] for w in v} for k, v in split.items()}
+        assert not (scenes["train"] & scenes["test"]) and not (scenes["val"] & scenes["test"])
+        assert all(w.info["interaction"] and w.info["compliant"] for w in split["test"])
+        assert all(not w.info["compliant"] for w in split[rwe.REFERENCE_SPLIT])
+        seen |= scenes["test"]
+    assert len(seen) == 15  # every compliant scene is tested once
+    speeds = {w.info["robot"]: w.info["v_max"] for ws in parts.values() for w in ws}
+    assert 0.3 < speeds["HSR"] < 0.6 and 0.8 < speeds["Jackal"] < 1.3
