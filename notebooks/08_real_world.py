@@ -17,16 +17,20 @@
 # The paper learns BC and GE+CNMP from 5 s windows of SCAND (a robot teleoperated among people,
 # 20 Hz, the nearest 10 humans within 10 m, goal = the window's last robot position) and tests
 # them by replaying the recorded people around a simulated robot. SCAND's tracks are not
-# obtainable here: NavWareSet scene 13 (a real robot among 5 people) and ETH/UCY `students003`
-# (one pedestrian taken as the ego) stand in (docs/protocol.md, Real-world protocol;
-# `socialnav_lib/real_world.py`).
+# obtainable here; two public datasets stand in (docs/protocol.md, Real-world protocol):
 #
-# For each dataset and run r (seed `seed + r`): a GFAE on the train windows' crowd graphs,
-# GE+CNMP and BC trained on the train windows (validation windows for model selection), and a
-# replay episode per test window: the robot starts at the ego's start with its initial heading,
-# the policy drives it through the shared carrot controller, the recorded people are replayed,
-# time limit 5 s + 5 s, success within 0.75 m of g. The Ground Truth row scores the recorded ego.
-# Choices (window frame, scale 10 m, 10 Hz model step, time limit) are documented in
+# - **NavWareSet**: robot clips of 34 scenes (HSR or Jackal, compliant or not). The models learn
+#   from the 15 compliant scenes, 5 folds by scene: run r tests on the scenes of fold r, which it
+#   never saw. The recorded non-compliant robots of the same scenarios are a reference row.
+# - **ETH/UCY**: five scenes, one pedestrian of each window taken as the ego, leave one scene out.
+#
+# Windows are kept if the recorded ego travels at least 1.5 m; test windows are *interaction
+# windows* (a person would enter the personal zone of a robot driving the straight line at the
+# recorded speed). The simulated robot gets the limits of the robot that drove the clip; time
+# limit 7.5 s; success within 0.75 m of g. Beside BC and GE+CNMP: the **Straight line** (to the
+# goal at the recorded speed, ignoring people), **Stand still** (the collisions the replay alone
+# causes) and the recorded robots. Each cell: mean ± std over the 5 folds, and a bootstrap 95 %
+# interval over the test windows. Choices are documented in
 # `socialnav_lib/real_world_experiment.py`.
 #
 # Needs `data/real_world/` (relative to the working directory, the project root under the
@@ -44,11 +48,11 @@ from IPython.display import Image, display
 from socialnav_lib import plots
 from socialnav_lib import real_world_experiment as rwe
 from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_tables import DATASETS as DATASET_NAMES
+from socialnav_lib.report_tables import table_iii_dataset
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (sets every size)
-seed = 0  # root seed: run r trains with seed + r
+seed = 0  # root seed: run r (fold r) trains with seed + r
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain and re-evaluate even when cached
 data_dir = "data/real_world"  # fetched real-world data (relative to the working directory)
@@ -57,12 +61,11 @@ data_dir = "data/real_world"  # fetched real-world data (relative to the working
 prof = get_profile(profile)
 cfg = prof.real_world
 out = Path(out_dir)
-rwe.require_data(data_dir, cfg.datasets)  # stops here, naming the fetch command, without data
+rwe.require_data(data_dir, cfg.sources)  # stops here, naming the fetch command, without data
 figure_paths = {d: out / "figures" / f"real_world_samples_{d}.png" for d in cfg.datasets}
 print(
-    f"profile {profile}: {prof.n_runs} runs x {len(rwe.METHODS)} methods x "
-    f"{len(cfg.datasets)} datasets, {cfg.windows.n_test} test windows each, "
-    f"time limit {cfg.time_limit:g} s, {prof.workers} workers"
+    f"profile {profile}: {prof.n_runs} folds x {len(rwe.METHODS)} learnt methods x "
+    f"{len(cfg.datasets)} datasets, {prof.workers} workers"
 )
 
 # %%
@@ -76,23 +79,24 @@ n_computed = sum(bool(j["computed"]) for o in outcomes.values() for j in o.jobs)
 print(f"real-world stage in {seconds / 60:.1f} min ({n_computed} jobs computed, others cached)")
 
 # %% [markdown]
-# ## Table III per dataset (bold: significantly better, paired t-test over runs, p < 0.05)
+# ## Table III per dataset (bold: significantly better, paired t-test over folds, p < 0.05)
 
 # %%
 for path in rwe.write_results(out, results):
     print(f"wrote {path.resolve()}")
 for d, r in results.items():
-    print(f"\n{DATASET_NAMES[d]}: {r['n_test_windows']} test windows, {r['n_runs']} runs")
-    print(rwe.table_iii(r))
+    print(f"\n{r['dataset_name']}: {r['n_test_windows']} test windows over {r['n_runs']} folds")
+    print(table_iii_dataset(r, d))
 
 # %% [markdown]
-# ## Fig. 6: sample test windows (run 0), BC and GE+CNMP against the demonstration
+# ## Fig. 6: sample test windows (run 0), chosen by a rule
 
 # %%
+print(f"rule: {rwe.SAMPLE_RULE}")
 for d, o in outcomes.items():
     windows, records = rwe.samples(o, cfg.n_samples)
     written = plots.plot_real_world_samples(
-        windows, records, figure_paths[d], title=f"{DATASET_NAMES[d]}: sample test windows"
+        windows, records, figure_paths[d], title=f"{o.source.title}: sample test windows"
     )
     print(f"wrote {written.resolve()}")
     display(Image(filename=str(written)))

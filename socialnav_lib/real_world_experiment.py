@@ -634,9 +634,13 @@ def _train_gfae(job: RealWorldJob, split: dict, tmp: Path, progress: bool) -> No
     (tmp / INFO_FILE).write_text(json.dumps(info, indent=1, sort_keys=True))
 
 
-def _train_model(job: RealWorldJob, split: dict, gfae, tmp: Path, progress: bool) -> None:
+def _train_model(
+    job: RealWorldJob, split: dict, gfae_entry: Path | None, tmp: Path, progress: bool
+) -> None:
     """Train the job's model on the train windows (validation windows for selection) and
-    write the checkpoint with the ``info.json`` that ``training.make_policy`` reads."""
+    write the checkpoint with the ``info.json`` that ``training.make_policy`` reads (and
+    ``gfae_artefact``, the GFAE's folder relative to the store root, for GE methods)."""
+    gfae = None if gfae_entry is None else load_gfae(Path(gfae_entry) / GFAE_FILE)[0]
     cfg, spec, scale = job.cfg, METHOD_SPECS[job.method], job.source.scale
     crowd = gfae if spec.crowd == "gfae" else None
     train = window_trajectories(split["train"], cfg, scale, crowd)
@@ -673,6 +677,7 @@ def _train_model(job: RealWorldJob, split: dict, gfae, tmp: Path, progress: bool
         "best_val_loss": hist.best_val_loss,
         "best_step": hist.best_step,
         "history": dataclasses.asdict(hist),
+        "gfae_artefact": None if gfae_entry is None else f"{GFAE_STAGE}/{Path(gfae_entry).name}",
     } | extra
     save_state_dict(tmp / MODEL_FILE, model.state_dict(), job.train_config)
     (tmp / INFO_FILE).write_text(json.dumps(info, indent=1, sort_keys=True))
@@ -723,7 +728,7 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
             inputs = inputs + [digest(gfae_entry)]
 
         def compute_model(tmp: Path) -> None:
-            _train_model(job, split(), gfae, tmp, progress)
+            _train_model(job, split(), gfae_entry, tmp, progress)
             computed.append("train")
 
         train_entry = store.load_or_compute(

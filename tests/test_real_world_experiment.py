@@ -318,3 +318,32 @@ def test_navwareset_folds_on_the_fetched_clips():
     assert len(seen) == 15  # every compliant scene is tested once
     speeds = {w.info["robot"]: w.info["v_max"] for ws in parts.values() for w in ws}
     assert 0.3 < speeds["HSR"] < 0.6 and 0.8 < speeds["Jackal"] < 1.3
+
+
+def test_a_user_scores_a_checkpoint_on_a_folder_of_clips_in_both_formats(tmp_path, capsys):
+    from socialnav_lib import score_clips
+    from tests.test_navwareset_clips import detour_robot, standing, write_long, write_wide
+
+    parts = ToySource().parts(None, False)
+    (tmp_path / "windows").mkdir()
+    rwe.save_windows(tmp_path / "windows" / rwe.WINDOWS_FILE, parts)
+    jobs = rwe.make_jobs(
+        tiny_cfg(), {"toy": tmp_path / "windows" / rwe.WINDOWS_FILE}, tmp_path / "cache", 1
+    )
+    ge_cnmp = rwe.run_jobs(jobs, workers=1, progress=False)[0]["train_artefact"]
+    clips = tmp_path / "clips"
+    write_long(clips / "a.csv", detour_robot(), {1: standing((2.0, 0.0))})
+    five = np.stack([standing((2.0, 0.0))] + [standing((9.0, 9.0 + k)) for k in range(4)], axis=1)
+    write_wide(clips / "b.csv", detour_robot(), five)
+    out = tmp_path / "scores.json"
+    argv = ["--checkpoint", ge_cnmp, "--clips", str(clips), "--robot", "Jackal", "--out", str(out)]
+    argv += ["--v-max", "1.3", "--a-max", "1.4"]  # a constant-speed clip has no acceleration
+    assert score_clips.main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "2 windows from" in printed and "| GE+CNMP |" in printed
+    scores = json.loads(out.read_text())
+    assert set(scores) == {"n_windows", "GE+CNMP", "Straight line", "Stand still", "Ground Truth"}
+    assert scores["Ground Truth"]["success"]["mean"] == 100.0
+    assert scores["Straight line"]["pzic"]["mean"] >= 1.0
+    assert score_clips.main([*argv[:3], str(tmp_path / "none"), *argv[4:]]) == 2
+    assert "no clip (*.csv) to score" in capsys.readouterr().err
