@@ -72,8 +72,10 @@ DEVIATIONS = (
     ),
     (
         "SCAND real-world data, DR-SPAAM detections",
-        "NavWareSet scene 13 (a real robot among 5 people, 10 Hz) and ETH/UCY (real pedestrians, "
-        "one of them taken as the ego agent)",
+        "NavWareSet (real HSR and Jackal robots among people: 15 scenes of the compliant robot, "
+        "5 folds by scene, the non-compliant robot in the same scenarios as a second reference) "
+        "and ETH/UCY (5 scenes of real pedestrians, one of them taken as the ego agent, leave "
+        "one scene out)",
         "SCAND tracks are not obtainable here; these are the closest real data that are",
     ),
     (

@@ -18,19 +18,28 @@ from socialnav_lib.report_tables import (
     LAYERS,
     MAIN_METHODS,
     POOLINGS,
+    TABLE_III_METRICS,
+    Metric,
     ablation_runs,
     field,
+    ground_truth_check,
+    real_world_problem,
     real_world_runs,
     sim_runs,
+    table_iii_metrics,
 )
 from socialnav_lib.stats import PaperTable, bold_set, paired_ttest, significantly_better
 
 VERDICTS = ("replicated", "partly replicated", "not replicated", "not tested yet")
 """The possible verdicts, strongest first."""
 SOCIAL = ("izic", "pzic", "mdtp")
-"""The social metrics of claim 1."""
+"""The social metrics (claim 1; claim 5 against the Straight line)."""
 REAL = ("mdtp", "collisions", "success")
-"""The metrics of Table III (claim 5)."""
+"""The paper's Table III metrics (claim 5)."""
+STRAIGHT_LINE = "Straight line"
+"""Claim 5's floor of social behaviour: the row that drives straight to the goal."""
+CLAIM_5_ROWS = ("GE+CNMP", "BC", STRAIGHT_LINE, "Ground Truth")
+"""The rows of Table III that claim 5 compares."""
 MDTP_REL_TOL = 0.15
 """Claim 5 'close to the demonstrations': GE+CNMP's MDTP at least (1 - this) x Ground Truth's."""
 COLLISION_TOL = 0.1
@@ -74,13 +83,19 @@ RULE_4 = (
     "Partly replicated: (a) or (b). Not replicated: neither (a) nor (b)."
 )
 RULE_5 = (
-    "Per dataset: (a) GE+CNMP significantly better than BC (better mean, paired t-test "
-    "p < 0.05) on each of MDTP, collisions and success; (b) close to Ground Truth on each: MDTP "
-    f"at least {1 - MDTP_REL_TOL:.2f} x Ground Truth's, collisions at most Ground Truth's + "
-    f"{COLLISION_TOL:g}, success at least Ground Truth's - {SUCCESS_TOL:g} points (the paper's "
-    "SCAND numbers meet all three). A dataset replicates with (a) and (b), partly with (a) on "
-    "at least one metric or (b) on all three. Over the datasets run: replicated if all "
-    "replicate, not replicated if none replicates even partly, else partly replicated."
+    "Per dataset, over the runs (folds by scene; paired t-tests, p < 0.05): (a) GE+CNMP beats "
+    "BC on a Table III metric (MDTP, collisions, success) only where it is significantly better; "
+    "(b) GE+CNMP has shown social behaviour only if it is significantly better than the "
+    "Straight line on at least one social metric (MDTP, PZIC, IZIC) and significantly worse on "
+    "none; otherwise the verdict says it has not shown that it learnt social behaviour; (c) "
+    f"close to the Ground Truth on all three Table III metrics: MDTP at least "
+    f"{1 - MDTP_REL_TOL:.2f} x Ground Truth's, collisions at most Ground Truth's + "
+    f"{COLLISION_TOL:g}, success at least Ground Truth's - {SUCCESS_TOL:g} points. A dataset "
+    "replicates with (a) on all three metrics, (b) and (c); partly with (a) on at least one "
+    "metric, or with (b) and (c); otherwise not. Over the datasets run: replicated if all "
+    "replicate, not replicated if none replicates even partly, else partly replicated. The "
+    "ground-truth check (NavWareSet: compliant vs non-compliant recorded robot) is reported, not "
+    "part of the verdict."
 )
 
 
@@ -232,41 +247,84 @@ def claim_4(results: Mapping) -> Verdict:
     return Verdict(4, verdict, RULE_4, ev)
 
 
-def _claim_5_dataset(runs: Mapping, t: PaperTable, name: str) -> tuple[str, list[str]]:
-    """Verdict and evidence of claim 5 on one dataset."""
-    ge, bc, gt = runs["GE+CNMP"], runs["BC"], runs["Ground Truth"]
-    g = {c: float(np.mean(ge[c])) for c in REAL}
-    truth = {c: float(np.mean(gt[c])) for c in REAL}
-    sig = {c: significantly_better(ge[c], bc[c], t.higher_is_better[c]) for c in REAL}
+def _versus(a: np.ndarray, b: np.ndarray, higher_is_better: bool) -> str:
+    """How per-run values ``a`` compare with ``b``: significantly better / worse, or neither."""
+    if significantly_better(a, b, higher_is_better):
+        return "significantly better"
+    if significantly_better(b, a, higher_is_better):
+        return "significantly worse"
+    return "not significantly different"
+
+
+def _claim_5_dataset(
+    runs: Mapping, metrics: Mapping[str, Metric], name: str
+) -> tuple[str, list[str]]:
+    """Verdict and evidence of claim 5 on one dataset (:data:`RULE_5` (a)-(c))."""
+    ge, bc, line = runs["GE+CNMP"], runs["BC"], runs[STRAIGHT_LINE]
+    mean = {m: {c: float(np.mean(runs[m][c])) for c in REAL + SOCIAL} for m in CLAIM_5_ROWS}
+    ev, beats = [], {}
+    for c in REAL:
+        beats[c] = significantly_better(ge[c], bc[c], metrics[c].higher_is_better)
+        ev.append(
+            f"{name}, {metrics[c].name}, GE+CNMP vs BC: {mean['GE+CNMP'][c]:.3f} vs "
+            f"{mean['BC'][c]:.3f} (p = {_p(paired_ttest(ge[c], bc[c])[1])}): "
+            f"{'significant' if beats[c] else 'not significant'}"
+        )
+    social = {}
+    for c in sorted(SOCIAL, key=TABLE_III_METRICS.index):  # Table III's order: MDTP, PZIC, IZIC
+        social[c] = _versus(ge[c], line[c], metrics[c].higher_is_better)
+        ev.append(
+            f"{name}, {metrics[c].name}, GE+CNMP vs {STRAIGHT_LINE}: {mean['GE+CNMP'][c]:.3f} vs "
+            f"{mean[STRAIGHT_LINE][c]:.3f} (p = {_p(paired_ttest(ge[c], line[c])[1])}): "
+            f"{social[c]}"
+        )
+    truth = mean["Ground Truth"]
     close = {
-        "mdtp": g["mdtp"] >= (1 - MDTP_REL_TOL) * truth["mdtp"],
-        "collisions": g["collisions"] <= truth["collisions"] + COLLISION_TOL,
-        "success": g["success"] >= truth["success"] - SUCCESS_TOL,
+        "mdtp": mean["GE+CNMP"]["mdtp"] >= (1 - MDTP_REL_TOL) * truth["mdtp"],
+        "collisions": mean["GE+CNMP"]["collisions"] <= truth["collisions"] + COLLISION_TOL,
+        "success": mean["GE+CNMP"]["success"] >= truth["success"] - SUCCESS_TOL,
     }
-    ev = [
-        f"{name}, {t.column_names[c]}: GE+CNMP {g[c]:.3f}, BC {np.mean(bc[c]):.3f} "
-        f"(p = {_p(paired_ttest(ge[c], bc[c])[1])}, {'significant' if sig[c] else 'not significant'}), "
-        f"Ground Truth {truth[c]:.3f} ({'close' if close[c] else 'not close'})"
+    ev += [
+        f"{name}, {metrics[c].name}, GE+CNMP vs Ground Truth: {mean['GE+CNMP'][c]:.3f} vs "
+        f"{truth[c]:.3f}: {'close' if close[c] else 'not close'}"
         for c in REAL
     ]
-    if all(sig.values()) and all(close.values()):
+    better = [metrics[c].name for c in social if social[c] == "significantly better"]
+    worse = [metrics[c].name for c in social if social[c] == "significantly worse"]
+    shown = bool(better) and not worse
+    has = "shown social behaviour" if shown else "not shown that it learnt social behaviour"
+    ev.append(
+        f"{name}: GE+CNMP has {has} (significantly better than the {STRAIGHT_LINE} on "
+        f"{', '.join(better) or 'no social metric'}, significantly worse on "
+        f"{', '.join(worse) or 'none'})"
+    )
+    if all(beats.values()) and shown and all(close.values()):
         return "replicated", ev
-    return (
-        "partly replicated" if any(sig.values()) or all(close.values()) else "not replicated"
-    ), ev
+    partly = any(beats.values()) or (shown and all(close.values()))
+    return ("partly replicated" if partly else "not replicated"), ev
 
 
-def claim_5(results: Mapping, t: PaperTable) -> Verdict:
-    """Claim 5 by :data:`RULE_5` (``real_world_<dataset>.json``)."""
+def claim_5(results: Mapping, paper: Mapping[str, PaperTable]) -> Verdict:
+    """Claim 5 by :data:`RULE_5` (format-2 ``real_world_<dataset>.json``); a missing or
+    format-1 file leaves its dataset out, with the reason in the evidence."""
+    metrics = table_iii_metrics(paper)
     verdicts, ev = [], []
-    for key, name in DATASETS.items():
-        runs = real_world_runs(results, key)
-        if runs is None:
-            ev.append(f"{name}: real_world_{key}.json not run yet")
+    for key, title in DATASETS.items():
+        name = title.split(" (")[0]  # the printed name without the protocol in brackets
+        problem = real_world_problem(results, key)
+        if problem is not None:
+            ev.append(f"{name}: {problem.strip()}")
             continue
-        for m in ("BC", "GE+CNMP", "Ground Truth"):
-            field(runs, m, f"real_world_{key}.json: methods")
-        v, lines = _claim_5_dataset(runs, t, name)
+        runs = real_world_runs(results, key)
+        where = f"real_world_{key}.json: methods"
+        for m in CLAIM_5_ROWS:
+            for c in REAL + SOCIAL:
+                field(field(runs, m, where), c, f"{where}.{m}")
+        v, lines = _claim_5_dataset(runs, metrics, name)
+        obj = results[f"real_world_{key}.json"]
+        if "ground_truth_check" in obj:
+            check = ground_truth_check(obj, metrics, f"real_world_{key}.json")
+            lines += [f"{name}, ground-truth check (not part of the verdict): {s}" for s in check]
         verdicts.append(v)
         ev += lines + [f"{name}: {v}"]
     if not verdicts:
@@ -282,13 +340,13 @@ def claim_5(results: Mapping, t: PaperTable) -> Verdict:
 
 def evaluate_claims(results: Mapping, paper: Mapping[str, PaperTable]) -> list[Verdict]:
     """The verdicts on claims 1-5 from the parsed results files and the paper's tables."""
-    t1, t3 = paper["table_I"], paper["table_III"]
+    t1 = paper["table_I"]
     return [
         claim_1(results, t1),
         claim_2(results, t1),
         claim_3(results),
         claim_4(results),
-        claim_5(results, t3),
+        claim_5(results, paper),
     ]
 
 

@@ -3,7 +3,8 @@
 Each ``*_section`` function takes the parsed results files (``{file name: JSON object}``, see
 :func:`socialnav_lib.report.load_results`) and the paper's tables
 (:func:`socialnav_lib.stats.load_paper_reference`) and returns one markdown section. A missing
-results file gives a "not run yet" line instead of a table. The accessors (:func:`sim_runs`,
+results file gives a "not run yet" line instead of a table; a real-world file older than
+:data:`RESULTS_FORMAT` gives a line asking to rerun the stage. The accessors (:func:`sim_runs`,
 :func:`ablation_runs`, :func:`real_world_runs`) are shared with the claim verdicts.
 """
 
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -41,7 +43,10 @@ LAYERS = {"gcn": "GCNConv", "gatv2": "GATv2Conv", "transformer": "TransformerCon
 """Layer key in ``gfae_ablation.json`` -> Table II row."""
 POOLINGS = ("mean", "max", "attention")
 """Pooling keys, Table II's columns."""
-DATASETS = {"navwareset": "NavWareSet scene 13", "eth_ucy": "ETH/UCY"}
+DATASETS = {
+    "navwareset": "NavWareSet (15 compliant scenes, 5 folds by scene)",
+    "eth_ucy": "ETH/UCY (5 scenes, leave one scene out)",
+}
 """Real-world dataset key (``real_world_<key>.json``) -> name printed (Table III)."""
 EXTRA_METRIC_NAMES = {
     "path_length": "Path length (m)",
@@ -420,9 +425,80 @@ def tsne_section(results: Mapping) -> str:
 
 # --- Table III -------------------------------------------------------------------------------
 
+RESULTS_FORMAT = 2
+"""Format of ``real_world_<dataset>.json`` that Table III reads: runs are folds by scene
+(issue 12). Format 1 (runs with random seeds on one scene) has no ``format`` field."""
+TABLE_III_METRICS = (
+    "mdtp",
+    "collisions",
+    "success",
+    "pzic",
+    "izic",
+    "navigation_time",
+    "path_length",
+)
+"""Our Table III's columns: the paper's three, then Table I's other metrics and the path length."""
+ROW_NOTES = {
+    "BC": "trained on each run's training scenes",
+    "GE+CNMP": "trained on each run's training scenes",
+    "Straight line": "drives the straight line to the goal at the recorded robot's mean speed, "
+    "ignoring the people",
+    "Stand still": "stays at its start: the floor of collisions that the replayed people, who "
+    "do not react, cause on their own",
+    "Ground Truth": "the recorded (compliant) robot",
+    "Ground Truth, non-compliant": "the recorded non-compliant robot in the same scenarios "
+    "(NavWareSet only)",
+}
+"""What each row of Table III is (printed under the section's heading)."""
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One column of our Table III."""
+
+    name: str
+    """Header, with unit."""
+    higher_is_better: bool | None
+    """The paper's arrow; None where the paper gives none (never bold)."""
+    digits: int
+    """Decimals printed."""
+
+
+def table_iii_metrics(paper: Mapping[str, PaperTable]) -> dict[str, Metric]:
+    """Our Table III's columns (:data:`TABLE_III_METRICS`): header, direction and digits from the
+    paper's Table III, else its Table I; the path length, in neither, has no direction."""
+    out = {}
+    for k in TABLE_III_METRICS:
+        t = next((t for t in (paper["table_III"], paper["table_I"]) if k in t.columns), None)
+        out[k] = (
+            Metric(EXTRA_METRIC_NAMES[k], None, 2)
+            if t is None
+            else Metric(t.column_names[k], t.higher_is_better[k], t.digits[k])
+        )
+    return out
+
+
+def real_world_problem(results: Mapping, dataset: str) -> str | None:
+    """Why ``real_world_<dataset>.json`` gives no Table III, as a markdown line: the file is
+    missing, or it is format 1 (older than the folds by scene); None for a format-2 file.
+    ValueError naming the file and field for any other format."""
+    name = f"real_world_{dataset}.json"
+    if name not in results:
+        return not_run(name, "real_world")
+    fmt = results[name].get("format", 1)
+    if fmt == RESULTS_FORMAT:
+        return None
+    if fmt == 1:
+        return (
+            f"*Old results*: `data/results/{name}` is format 1 (runs with random seeds on one "
+            f"scene); Table III needs format {RESULTS_FORMAT} (folds by scene): rerun the "
+            "stage `real_world` (`python -m socialnav_lib.pipeline --only real_world`).\n"
+        )
+    raise ValueError(f"{name}: format: expected 1 or {RESULTS_FORMAT}, got {fmt!r}")
+
 
 def real_world_runs(results: Mapping, dataset: str) -> dict[str, dict[str, np.ndarray]] | None:
-    """``real_world_<dataset>.json`` methods as {method: {metric: per-run}}; None when not run."""
+    """``real_world_<dataset>.json`` methods as {row: {metric: per-run}}; None when not run."""
     name = f"real_world_{dataset}.json"
     if name not in results:
         return None
@@ -433,43 +509,199 @@ def real_world_runs(results: Mapping, dataset: str) -> dict[str, dict[str, np.nd
     }
 
 
-def table_iii_markdown(runs: Mapping, t: PaperTable) -> tuple[str, dict, set]:
-    """One dataset's Table III from per-run values ``runs[method][metric]``: the markdown
-    (bold only where the better of BC and GE+CNMP is significantly better, p < 0.05), the cells
-    and the bold set."""
+def _interval(interval, digits: int) -> str:
+    """`` [lo, hi]`` of a bootstrap interval; empty where it is missing or null."""
+    lo, hi = (num(x) for x in interval) if interval else (math.nan, math.nan)
+    return "" if math.isnan(lo) or math.isnan(hi) else f" [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def table_iii_markdown(
+    runs: Mapping,
+    t: PaperTable,
+    rows: Sequence[str] | None = None,
+    metrics: Mapping[str, Metric] | None = None,
+    intervals: Mapping | None = None,
+) -> tuple[str, dict, set]:
+    """One dataset's Table III from per-run values ``runs[row][metric]``: the markdown, the
+    (mean, std) cells and the bold set. A cell is mean ± sample std over runs, then the bootstrap
+    95 % interval ``intervals[row][metric]`` where given; bold only where the better of BC and
+    GE+CNMP (``t.compared_rows``) is significantly better (paired t-test over runs, p < 0.05;
+    ``stats.bold_if_significant``), on a metric with a direction. ``rows`` default to the
+    paper's rows, ``metrics`` to its columns."""
+    rows = list(t.rows if rows is None else rows)
+    if metrics is None:
+        metrics = {
+            c: Metric(t.column_names[c], t.higher_is_better[c], t.digits[c]) for c in t.columns
+        }
     bold = set()
-    for c in t.columns:
-        table = {m: runs[m][c] for m in t.compared_rows if m in runs and c in runs[m]}
-        bold |= {(m, c) for m in bold_if_significant(table, t.higher_is_better[c])}
-    cells = _cells(runs, t.rows, t.columns)
+    for c, m in metrics.items():
+        if m.higher_is_better is not None:
+            table = {r: runs[r][c] for r in t.compared_rows if r in runs and c in runs[r]}
+            bold |= {(r, c) for r in bold_if_significant(table, m.higher_is_better)}
+    cells = _cells(runs, rows, metrics)
+    intervals = intervals or {}
+    texts = {
+        (r, c): format_cell(*cell, metrics[c].digits, (r, c) in bold)
+        + _interval(intervals.get(r, {}).get(c), metrics[c].digits)
+        for (r, c), cell in cells.items()
+    }
     text = format_table(
-        t.rows, t.columns, cells, bold, t.digits, row_label=t.row_label, column_names=t.column_names
+        rows,
+        list(metrics),
+        texts,
+        row_label=t.row_label,
+        row_names=t.row_names,
+        column_names={c: m.name for c, m in metrics.items()},
     )
     return text, cells, bold
 
 
+def _protocol(obj: Mapping, name: str) -> str:
+    """The paragraph of a format-2 file's protocol: its ``rules`` and ``robots``."""
+    rules = field(obj, "rules", name)
+    r = {
+        k: num(field(rules, k, f"{name}: rules"))
+        for k in (
+            "window_length",
+            "rate",
+            "stride",
+            "min_travel",
+            "personal_zone",
+            "time_limit",
+            "n_crowd",
+            "crowd_radius",
+        )
+    }
+    limits = "; ".join(
+        f"{robot} v_max {num(field(v, 'v_max', f'{name}: robots.{robot}')):.2f} m/s, a_max "
+        f"{num(field(v, 'a_max', f'{name}: robots.{robot}')):.2f} m/s²"
+        for robot, v in sorted(field(obj, "robots", name).items())
+    )
+    folds = str(field(rules, "folds", f"{name}: rules")).rstrip(".")
+    return (
+        f"Protocol: windows of {r['window_length']:g} s at {r['rate']:g} Hz, starting "
+        f"{r['stride']:g} s apart, with the nearest {r['n_crowd']:g} people within "
+        f"{r['crowd_radius']:g} m as the crowd; kept where the recorded ego's start-goal distance "
+        f"is at least {r['min_travel']:g} m. Test windows are interaction windows only: someone "
+        f"enters the personal zone (d < {r['personal_zone']:g} m) of a robot driving the "
+        "straight line to the goal at the recorded ego's mean speed. A replay ends on the goal "
+        f"(within {GOAL_TOLERANCE:g} m) or after {r['time_limit']:g} s. The simulated robot has "
+        f"the limits of the one that drove the window: {limits}. Folds: {folds}.\n"
+    )
+
+
+def _folds_table(obj: Mapping, name: str) -> str:
+    """Table of a format-2 file's ``folds``: run, test scenes, window counts (reference windows
+    only where some fold has them)."""
+    folds, where = field(obj, "folds", name), f"{name}: folds"
+    keys = ["n_train", "n_val", "n_test", "n_reference"]
+    if not any(int(field(f, "n_reference", where)) for f in folds):
+        keys.pop()
+    heads = ["Train", "Val", "Test", "Reference (Ground Truth, non-compliant)"][: len(keys)]
+    lines = [
+        "| Run | Test scenes | " + " | ".join(heads) + " |",
+        "|---:|:---|" + "---:|" * len(keys),
+    ]
+    for f in folds:
+        scenes = ", ".join(str(s) for s in field(f, "test_scenes", where))
+        counts = " | ".join(str(int(field(f, k, where))) for k in keys)
+        lines.append(f"| {field(f, 'run', where)} | {scenes} | {counts} |")
+    return "\n".join(lines) + "\n"
+
+
+def ground_truth_check(obj: Mapping, metrics: Mapping[str, Metric], name: str) -> list[str]:
+    """Sentences of a format-2 file's ``ground_truth_check`` (NavWareSet): per metric (MDTP,
+    PZIC) the compliant and the non-compliant Ground Truth, their difference with its bootstrap
+    95 % interval and whether the compliant one scores better (``better``: the interval wholly
+    on the good side), then whether the metrics tell the two apart."""
+    check, lines, apart = field(obj, "ground_truth_check", name), [], []
+    for k in ("mdtp", "pzic"):
+        c, m = field(check, k, f"{name}: ground_truth_check"), metrics[k]
+        where = f"{name}: ground_truth_check.{k}"
+        lo, hi = (num(x) for x in field(c, "interval", where))
+        sign = 1.0 if m.higher_is_better else -1.0
+        if field(c, "better", where):
+            verdict = "the compliant robot scores better"
+            apart.append(m.name)
+        elif max(sign * lo, sign * hi) < 0:
+            verdict = "the compliant robot scores worse (the interval wholly on the wrong side)"
+        else:
+            verdict = "not told apart (the interval reaches 0)"
+        d = m.digits
+        lines.append(
+            f"{m.name}: compliant {num(field(c, 'compliant', where)):.{d}f}, non-compliant "
+            f"{num(field(c, 'non_compliant', where)):.{d}f}, difference "
+            f"{signed(num(field(c, 'difference', where)), d)} [{signed(lo, d)}, {signed(hi, d)}]:"
+            f" {verdict}"
+        )
+    told = (
+        f"on {' and '.join(apart)}"
+        if len(apart) == 2
+        else f"on {apart[0]} only"
+        if apart
+        else "on neither MDTP nor PZIC"
+    )
+    return lines + [f"the metrics tell the compliant robot from the non-compliant one {told}"]
+
+
+def table_iii_dataset(obj: Mapping, dataset: str, paper: Mapping[str, PaperTable]) -> str:
+    """One dataset's part of the Table III section from its format-2 results ``obj``: protocol,
+    folds, Table III with intervals, the paper's SCAND numbers beside, the ground-truth check."""
+    name, t = f"real_world_{dataset}.json", paper["table_III"]
+    rows = [str(r) for r in field(obj, "rows", name)]
+    runs = real_world_runs({name: obj}, dataset)
+    for r in rows:
+        field(runs, r, f"{name}: methods")
+    metrics = table_iii_metrics(paper)
+    text, cells, bold = table_iii_markdown(runs, t, rows, metrics, field(obj, "intervals", name))
+    n_runs, n = obj.get("n_runs", "?"), obj.get("n_test_windows", "?")
+    out = [
+        _protocol(obj, name),
+        "\nFolds (windows per split):\n\n",
+        _folds_table(obj, name),
+        f"\nTable III: {n} test windows over {n_runs} runs; mean ± std over runs "
+        "[bootstrap 95 % interval].\n\n",
+        text,
+        "\nPaper (SCAND) vs ours:\n\n",
+        side_by_side(t, cells, bold),
+    ]
+    if "ground_truth_check" in obj:
+        out.append(
+            "\nGround-truth check: does the compliant Ground Truth score better than the "
+            "non-compliant one on MDTP and PZIC? Difference compliant − non-compliant with its "
+            "bootstrap 95 % interval; better: the interval wholly on the good side (MDTP above "
+            "0, PZIC below 0).\n\n"
+        )
+        out += [f"- {line}\n" for line in ground_truth_check(obj, metrics, name)]
+    return "".join(out)
+
+
 def table_iii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
-    """Table III per dataset: bold only where the best is significantly better (p < 0.05), with
-    the paper's SCAND numbers beside."""
+    """Table III per dataset (format-2 results, :func:`table_iii_dataset`); a missing or
+    format-1 file gives its line (:func:`real_world_problem`) and the paper's numbers."""
     t = paper["table_III"]
+    rows = "".join(f"- {r}: {note}.\n" for r, note in ROW_NOTES.items())
     out = [
         "## Table III: real-world data\n\n",
-        "Ours: mean ± sample std over runs. Bold: the better of BC and GE+CNMP, only where it is "
-        "significantly better (paired t-test, p < 0.05; `stats.bold_if_significant`), as in the "
-        "paper's caption. Ground Truth is the recorded ego trajectory, not compared. The paper's "
-        "numbers are on SCAND, ours on other data (see Deviations).\n",
+        "Runs are folds by scene: run r trains and validates on some scenes and tests on unseen "
+        "ones. A run's value is the mean over its test windows, replayed with the recorded "
+        "people (who do not react to the simulated robot); a cell is mean ± sample std over "
+        "runs, then, in brackets, the bootstrap 95 % interval of the mean over the test windows "
+        "of all runs pooled (each scored by its own run's model). Bold: the better of BC and "
+        "GE+CNMP, only where it is significantly better (paired t-test over runs, p < 0.05; "
+        "`stats.bold_if_significant`), as in the paper's caption; the path length has no "
+        "direction and is never bold. The rows:\n\n",
+        rows,
+        "\nOnly BC and GE+CNMP are compared. The paper's numbers are on SCAND, ours on other "
+        "data (see Deviations).\n",
     ]
     for key, title in DATASETS.items():
         out.append(f"\n### {title}\n\n")
-        runs = real_world_runs(results, key)
-        if runs is None:
-            out += [not_run(f"real_world_{key}.json", "real_world"), _paper_only(t)]
-            continue
-        n = results[f"real_world_{key}.json"].get("n_test_windows", "?")
-        out.append(f"{n} test windows per run.\n\n")
-        text, cells, bold = table_iii_markdown(runs, t)
-        out.append(text)
-        out += [f"\nPaper (SCAND) vs ours ({title}):\n\n", side_by_side(t, cells, bold)]
+        problem = real_world_problem(results, key)
+        if problem is None:
+            out.append(table_iii_dataset(results[f"real_world_{key}.json"], key, paper))
+        else:
+            out += [problem, _paper_only(t)]
     return "".join(out)
 
 

@@ -143,7 +143,7 @@ def format_cell(mean: float, std: float, digits: int, bold: bool = False) -> str
 def format_table(
     rows: Sequence[Hashable],
     columns: Sequence[Hashable],
-    cells: Mapping[tuple, tuple[float, float]],
+    cells: Mapping[tuple, tuple[float, float] | str],
     bold: set | frozenset = frozenset(),
     digits: int | Mapping[Hashable, int] = 2,
     *,
@@ -152,8 +152,9 @@ def format_table(
     column_names: Mapping[Hashable, str] | None = None,
 ) -> str:
     """A GitHub markdown table: one line per row, cells ``"mean ± std"`` from
-    ``cells[(row, col)]`` (missing: ``—``), ``**bold**`` where ``(row, col)`` is in ``bold``.
-    ``digits`` is one int or one per column; names default to ``str`` of the keys."""
+    ``cells[(row, col)]`` (missing: ``—``; a string is printed as it is), ``**bold**`` where
+    ``(row, col)`` is in ``bold``. ``digits`` is one int or one per column; names default to
+    ``str`` of the keys."""
     rname = {r: str(r) for r in rows} | dict(row_names or {})
     cname = {c: str(c) for c in columns} | dict(column_names or {})
     lines = [
@@ -165,7 +166,10 @@ def format_table(
         for c in columns:
             d = digits if isinstance(digits, int) else digits[c]
             cell = cells.get((r, c))
-            out.append("—" if cell is None else format_cell(*cell, d, (r, c) in bold))
+            if cell is None or isinstance(cell, str):
+                out.append(cell or "—")
+            else:
+                out.append(format_cell(*cell, d, (r, c) in bold))
         lines.append("| " + " | ".join(out) + " |")
     return "\n".join(lines) + "\n"
 

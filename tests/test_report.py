@@ -77,16 +77,72 @@ def tsne(clusters: bool = True) -> dict:
     return {"raw": raw, "gfae": gfae if clusters else raw, "figure": "figures/tsne_raw_vs_gfae.png"}
 
 
-def real_world(cnmp_wins: bool = True) -> dict:
-    good = {"mdtp": runs(1.30), "collisions": runs(0.05, 1), "success": runs(97.0, 50)}
-    bad = {"mdtp": runs(1.00), "collisions": runs(0.90, 1), "success": runs(55.0, 50)}
-    truth = {"mdtp": runs(1.40), "collisions": [0.0] * 5, "success": [100.0] * 5}
+def rw_row(mdtp, collisions, success, pzic=1.0, izic=0.10, nav=5.0, path=4.0) -> dict:
+    """One row of a format-2 real-world file: {metric: five per-run values}."""
     return {
-        "methods": {"BC": bad, "GE+CNMP": good, "Ground Truth": truth}
-        if cnmp_wins
-        else {"BC": good, "GE+CNMP": bad, "Ground Truth": truth},
-        "n_test_windows": 60,
+        "mdtp": runs(mdtp), "collisions": runs(collisions, 1), "success": runs(success, 50),
+        "pzic": runs(pzic), "izic": runs(izic), "navigation_time": runs(nav, 10),
+        "path_length": runs(path), "personal_zone_time": runs(0.5),
+    }  # fmt: skip
+
+
+def real_world(dataset: str = "navwareset", cnmp_wins: bool = True, social: bool = True) -> dict:
+    """A hand-made format-2 ``real_world_<dataset>.json`` (notes: rw_schema): GE+CNMP beats BC
+    on MDTP, collisions, success (``cnmp_wins``; else they swap), beats the Straight line on
+    MDTP and PZIC (``social``; else the Straight line has GE+CNMP's social metrics) and is close
+    to the Ground Truth."""
+    good = rw_row(1.30, 0.05, 97.0, pzic=0.8, path=5.0)
+    bad = rw_row(1.00, 0.90, 55.0, pzic=2.0)
+    methods = {
+        "BC": bad if cnmp_wins else good,
+        "GE+CNMP": good if cnmp_wins else bad,
+        "Straight line": rw_row(1.10, 0.30, 100.0, pzic=1.5),
+        "Stand still": rw_row(1.50, 0.02, 0.0) | {"navigation_time": [None] * 5},
+        "Ground Truth": rw_row(1.40, 0.0, 100.0, pzic=0.6),
+        "Ground Truth, non-compliant": rw_row(1.00, 0.10, 100.0, pzic=1.4),
     }
+    if not social:  # no better (and no worse) than driving straight on any social metric
+        methods["Straight line"] |= {c: methods["GE+CNMP"][c] for c in ("mdtp", "pzic", "izic")}
+    navware = dataset == "navwareset"
+    if not navware:
+        del methods["Ground Truth, non-compliant"]
+    intervals = {
+        r: {c: None if None in v else [sum(v) / 5 - 0.05, sum(v) / 5 + 0.05] for c, v in m.items()}
+        for r, m in methods.items()
+    }
+    folds = [
+        {
+            "run": r,
+            "train_scenes": ["a", "b"],
+            "val_scenes": ["c"],
+            "test_scenes": [f"scene {3 * r + 1}", f"scene {3 * r + 2}"],
+            "reference_scenes": [f"scene {3 * r + 20}"] if navware else [],
+            "n_train": 400 + r,
+            "n_val": 50,
+            "n_test": 12,
+            "n_reference": 9 if navware else 0,
+        }
+        for r in range(5)
+    ]
+    out = {
+        "format": 2, "dataset": dataset, "dataset_name": dataset, "rows": list(methods),
+        "methods": methods, "intervals": intervals,
+        "n_windows": {r: [12] * 5 for r in methods}, "folds": folds,
+        "robots": {"HSR": {"v_max": 0.42, "a_max": 0.61}, "Jackal": {"v_max": 1.2, "a_max": 1.5}}
+        if navware else {"pedestrian": {"v_max": 1.8, "a_max": 2.0}},
+        "rules": {"window_length": 5.0, "rate": 20.0, "stride": 1.0, "min_travel": 1.5,
+                  "time_limit": 7.5, "personal_zone": 1.2, "n_crowd": 10, "crowd_radius": 10.0,
+                  "folds": "run r tests on the scenes of fold r, validates on fold r + 1."},
+        "n_runs": 5, "n_test_windows": 60, "time_limit": 7.5,
+    }  # fmt: skip
+    if navware:
+        out["ground_truth_check"] = {
+            "mdtp": {"compliant": 1.4, "non_compliant": 1.0, "difference": 0.4,
+                     "interval": [0.3, 0.5], "better": True},
+            "pzic": {"compliant": 0.6, "non_compliant": 1.4, "difference": -0.8,
+                     "interval": [-1.6, 0.1], "better": False},
+        }  # fmt: skip
+    return out
 
 
 def full_results(**flags) -> dict[str, dict]:
@@ -111,8 +167,8 @@ def full_results(**flags) -> dict[str, dict]:
         "gfae_ablation.json": ablation(flags.get("transformer_best", True)),
         "tsne.json": tsne(flags.get("clusters", True)),
         "sim_eval.json": sim_eval(flags.get("cnmp_wins", True)),
-        "real_world_navwareset.json": real_world(flags.get("real_wins", True)),
-        "real_world_eth_ucy.json": {**real_world(flags.get("real_wins", True)),
+        "real_world_navwareset.json": real_world("navwareset", flags.get("real_wins", True)),
+        "real_world_eth_ucy.json": {**real_world("eth_ucy", flags.get("real_wins", True)),
                                     "deviations": ["ego is a pedestrian"]},
     }  # fmt: skip
 
@@ -162,15 +218,145 @@ def test_table_ii_bold_over_nine_cells(tmp_path):
     assert not line_of(section, "| GATv2Conv |").split(" | ")[1].startswith("**")
 
 
+def table_iii_part(text: str, title: str) -> str:
+    """One dataset's part of the Table III section."""
+    return text.split(f"### {title}")[1].split("\n## ")[0].split("\n### ")[0]
+
+
+NAVWARE = "NavWareSet (15 compliant scenes, 5 folds by scene)"
+ETH_UCY = "ETH/UCY (5 scenes, leave one scene out)"
+
+
+def test_table_iii_section_has_protocol_folds_every_row_and_intervals(tmp_path):
+    write(tmp_path, full_results())
+    text = build_report(tmp_path)
+    part = table_iii_part(text, NAVWARE)
+    assert "windows of 5 s at 20 Hz, starting 1 s apart" in part
+    assert "HSR v_max 0.42 m/s, a_max 0.61 m/s²; Jackal v_max 1.20 m/s" in part
+    assert "Folds: run r tests on the scenes of fold r, validates on fold r + 1." in part
+    assert "| Run | Test scenes | Train | Val | Test | Reference (Ground Truth, non-" in part
+    assert "| 3 | scene 10, scene 11 | 403 | 50 | 12 | 9 |" in part  # the fold table
+    assert part.count("| scene ") == 5
+    for row in real_world()["rows"]:
+        assert f"| {row} |" in part.split("Paper (SCAND)")[0]
+    # Ground Truth MDTP: runs(1.40), mean 1.40, std 0.0158; interval mean -/+ 0.05
+    assert "| Ground Truth | 1.40 ± 0.02 [1.35, 1.45] |" in part
+    assert "| Stand still |" in part and "| n/a |" in line_of(part, "| Stand still |") + " "
+    assert "| GE+CNMP | MDTP (m) | **1.28 ± 0.05** | **1.30 ± 0.02** | +0.02 |" in part
+    eth = table_iii_part(text, ETH_UCY)
+    assert "Ground Truth, non-compliant" not in eth.split("Table III:")[1]
+    assert "| 0 | scene 1, scene 2 | 400 | 50 | 12 |\n" in eth  # no reference windows
+
+
 def test_table_iii_bold_only_if_significant(tmp_path):
     results = full_results()
     ge = results["real_world_navwareset.json"]["methods"]["GE+CNMP"]
     ge["success"] = [100.0, 40.0, 100.0, 40.0, 100.0]  # better mean, not significant
     write(tmp_path, results)
-    section = build_report(tmp_path).split("### NavWareSet scene 13")[1].split("Paper (SCAND)")[0]
-    cells = line_of(section, "| GE+CNMP |").split(" | ")
-    assert cells[1].startswith("**1.30") and not cells[3].startswith("**")
-    assert not line_of(section, "| Ground Truth |").count("**")
+    table = table_iii_part(build_report(tmp_path), NAVWARE).split("Paper (SCAND)")[0]
+    table = table[table.index("| Method |") :]
+    header = [h.strip() for h in line_of(table, "| Method |").split("|")[1:-1]]
+    assert header[1:] == ["MDTP (m)", "Collisions", "Success Rate (%)", "PZIC", "IZIC",
+                          "Navigation Time (s)", "Path length (m)"]  # fmt: skip
+    cells = dict(zip(header, line_of(table, "| GE+CNMP |").split(" | "), strict=False))
+    assert cells["MDTP (m)"].startswith("**1.30") and cells["Collisions"].startswith("**0.05")
+    assert cells["PZIC"].startswith("**0.80")  # lower is better, significantly
+    assert not cells["Success Rate (%)"].startswith("**")  # not significant
+    assert not cells["IZIC"].startswith("**")  # identical runs
+    assert not cells["Path length (m)"].startswith("**")  # no direction: never bold
+    bold_lines = [line for line in table.splitlines() if "**" in line]
+    assert len(bold_lines) == 1 and bold_lines[0].startswith("| GE+CNMP |")
+
+
+def test_ground_truth_check_for_navwareset_only(tmp_path):
+    write(tmp_path, full_results())
+    text = build_report(tmp_path)
+    question = "does the compliant Ground Truth score better than the non-compliant one"
+    assert question in table_iii_part(text, NAVWARE)
+    assert question not in table_iii_part(text, ETH_UCY)
+    assert (
+        "- MDTP (m): compliant 1.40, non-compliant 1.00, difference +0.40 [+0.30, +0.50]: the "
+        "compliant robot scores better\n- PZIC: compliant 0.60, non-compliant 1.40, difference "
+        "-0.80 [-1.60, +0.10]: not told apart (the interval reaches 0)" in text
+    )
+    claim = text.split("### Claim 5")[1]
+    assert (
+        "NavWareSet, ground-truth check (not part of the verdict): the metrics tell the "
+        "compliant robot from the non-compliant one on MDTP (m) only" in claim
+    )
+    assert "ETH/UCY, ground-truth check" not in claim
+
+
+def test_format_1_file_asks_to_rerun_the_stage(tmp_path):
+    old = {"methods": {"BC": {"mdtp": [1.0]}}, "n_test_windows": 3}  # no "format": format 1
+    write(tmp_path, full_results() | {"real_world_navwareset.json": old})
+    text = build_report(tmp_path)
+    message = (
+        "*Old results*: `data/results/real_world_navwareset.json` is format 1 (runs with random "
+        "seeds on one scene); Table III needs format 2 (folds by scene): rerun the stage "
+        "`real_world`"
+    )
+    assert message in table_iii_part(text, NAVWARE)
+    assert f"- NavWareSet: {message}" in text.split("### Claim 5")[1]
+    assert "| GE+CNMP | MDTP (m) | **1.28 ± 0.05** | — | — |" in table_iii_part(text, NAVWARE)
+    write(tmp_path, {"real_world_eth_ucy.json": old, "real_world_navwareset.json": old})
+    assert evaluate_claims(load_results(tmp_path), PAPER)[4].verdict == "not tested yet"
+    write(tmp_path, {"real_world_eth_ucy.json": old | {"format": 3}})
+    with pytest.raises(ValueError, match="real_world_eth_ucy.json: format: expected 1 or 2"):
+        build_report(tmp_path)
+
+
+def claim_5(tmp_path, **files) -> tuple[str, str]:
+    """Claim 5's verdict and evidence with the real-world files ``files`` (dataset: flags)."""
+    write(tmp_path, {f"real_world_{d}.json": real_world(d, **f) for d, f in files.items()})
+    v = evaluate_claims(load_results(tmp_path), PAPER)[4]
+    return v.verdict, "\n".join(v.evidence)
+
+
+def test_claim_5_follows_the_rule(tmp_path):
+    both = dict.fromkeys(("navwareset", "eth_ucy"), {})
+    verdict, ev = claim_5(tmp_path / "a", **both)
+    assert verdict == "replicated"
+    assert "NavWareSet, MDTP (m), GE+CNMP vs BC: 1.300 vs 1.000 (p = 0): significant" in ev
+    pzic = line_of(ev, "ETH/UCY, PZIC, GE+CNMP vs Straight line: 0.800 vs 1.500 (p = ")
+    assert pzic.endswith("): significantly better")
+    assert (
+        "ETH/UCY: GE+CNMP has shown social behaviour (significantly better than the Straight "
+        "line on MDTP (m), PZIC, significantly worse on none)" in ev
+    )
+    loses = {"cnmp_wins": False, "social": False}
+    assert claim_5(tmp_path / "b", navwareset=loses, eth_ucy=loses)[0] == "not replicated"
+    assert claim_5(tmp_path / "c", navwareset={}, eth_ucy=loses)[0] == "partly replicated"
+    assert claim_5(tmp_path / "d", eth_ucy={})[0] == "replicated"  # NavWareSet not run
+    tie = real_world("eth_ucy")  # (b) and (c) without (a): BC as good as GE+CNMP
+    tie["methods"]["BC"] = tie["methods"]["GE+CNMP"]
+    write(tmp_path / "e", {"real_world_eth_ucy.json": tie})
+    v = evaluate_claims(load_results(tmp_path / "e"), PAPER)[4]
+    assert (
+        v.verdict == "partly replicated" and "ETH/UCY: GE+CNMP has shown social" in v.evidence[-2]
+    )
+
+
+def test_claim_5_beating_bc_is_not_social_behaviour(tmp_path):
+    # GE+CNMP beats BC significantly on all three, is close to the Ground Truth, but is no
+    # better than driving straight to the goal on any social metric
+    flat = {"social": False}
+    verdict, ev = claim_5(tmp_path, navwareset=flat, eth_ucy=flat)
+    assert verdict == "partly replicated"
+    assert ev.count(": significant\n") == 6  # (a) on every metric of both datasets
+    assert "NavWareSet, IZIC, GE+CNMP vs Straight line: 0.100 vs 0.100 (p = undefined " in ev
+    assert (
+        "NavWareSet: GE+CNMP has not shown that it learnt social behaviour (significantly "
+        "better than the Straight line on no social metric, significantly worse on none)" in ev
+    )
+    worse = real_world()
+    worse["methods"]["Straight line"]["pzic"] = runs(0.5)  # better than GE+CNMP's 0.8
+    write(tmp_path, {"real_world_navwareset.json": worse})
+    ev = "\n".join(evaluate_claims(load_results(tmp_path), PAPER)[4].evidence)
+    assert (
+        "has not shown that it learnt social behaviour (significantly better than the "
+        "Straight line on MDTP (m), significantly worse on PZIC)" in ev
+    )
 
 
 @pytest.mark.parametrize(
@@ -190,7 +376,7 @@ def test_verdicts_follow_the_rules(tmp_path, flags, expected):
 def test_partial_verdicts(tmp_path):
     results = full_results()
     results["tsne.json"]["gfae"]["knn_accuracy"] = 0.30  # silhouette better, kNN worse
-    results["real_world_eth_ucy.json"] = real_world(cnmp_wins=False)  # one dataset fails
+    results["real_world_eth_ucy.json"] = real_world("eth_ucy", cnmp_wins=False)  # one fails
     write(tmp_path, results)
     got = [v.verdict for v in evaluate_claims(load_results(tmp_path), PAPER)]
     assert got[3] == "partly replicated" and got[4] == "partly replicated"

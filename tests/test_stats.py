@@ -83,6 +83,7 @@ def test_format_table():
         "| GE | **0.09 ± 0.04** | 31.0 ± 2.0 |\n"
     )
     assert "| a | 1.000 |" in format_table(["a"], ["x"], {("a", "x"): (1.0, math.nan)}, digits=3)
+    assert "| a | 1 [0, 2] |" in format_table(["a"], ["x"], {("a", "x"): "1 [0, 2]"})  # as is
 
 
 def test_clustering_scores_blobs_and_random_labels():
