@@ -49,6 +49,7 @@ from socialnav_lib import plots
 from socialnav_lib import real_world_experiment as rwe
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_tables import table_iii_dataset
+from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (sets every size)
@@ -82,11 +83,12 @@ print(f"real-world stage in {seconds / 60:.1f} min ({n_computed} jobs computed, 
 # ## Table III per dataset (bold: significantly better, paired t-test over folds, p < 0.05)
 
 # %%
+paper = load_paper_reference()
 for path in rwe.write_results(out, results):
     print(f"wrote {path.resolve()}")
 for d, r in results.items():
     print(f"\n{r['dataset_name']}: {r['n_test_windows']} test windows over {r['n_runs']} folds")
-    print(table_iii_dataset(r, d))
+    print(table_iii_dataset(r, d, paper))
 
 # %% [markdown]
 # ## Fig. 6: sample test windows (run 0), chosen by a rule

@@ -42,7 +42,7 @@ def demos():
     return rollout(WORLD, configs, Demonstrator(), time_limit=30.0, progress=False, ending=ENDING)
 
 
-def _train(records, iterations=1200):
+def _train(records, iterations=2000):
     zs = raw_crowd_states(records, WORLD.n_max)
     trajs = demo_trajectories(records, zs)
     cfg = CNMPConfig(
