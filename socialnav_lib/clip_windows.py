@@ -58,8 +58,8 @@ class ClipWindowConfig:
 
     windows: WindowConfig = field(default_factory=WindowConfig)
     """Grid and crowd: ``duration`` (5 s), ``rate`` (20 Hz), ``n_crowd`` (10), ``crowd_radius``
-    (10 m), ``stride`` (1 s between window starts), ``heading_distance``; its drop rules and
-    split fields are not used here."""
+    (10 m), ``stride`` (1 s between window starts), ``heading_distance``; its drop rules are
+    not used here."""
     min_travel: float = 1.5
     """Windows whose recorded robot start-goal distance is below this are dropped [m]."""
     time_factor: float = 1.5

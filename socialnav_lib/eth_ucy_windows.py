@@ -78,7 +78,7 @@ class EthUcyWindowConfig(ClipWindowConfig):
     """Grid and crowd: ``duration`` (5 s), ``rate`` (20 Hz), ``n_crowd`` (10), ``crowd_radius``
     (10 m), ``stride`` (1 s between window starts), ``heading_distance``, and ``max_ego_speed``
     (0.8 m/s: start-goal distance at most ``max_ego_speed * duration``); its
-    ``min_displacement`` and split fields are not used here."""
+    ``min_displacement`` is not used here."""
     val_fraction: float = 0.15
     """Fraction of each scene's time, at its end, that is the validation block."""
     max_train_per_group: int = 400

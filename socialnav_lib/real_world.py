@@ -1,33 +1,20 @@
 """Real-world trajectory data: sources, fetch, and readers into one trajectory table per scene.
 
 The paper's real-world test (Sec. IV-B) uses SCAND with DR-SPAAM detections, which are not
-obtainable here. docs/protocol.md (Real-world protocol) replaces them with two public datasets:
+obtainable here. docs/protocol.md (Real-world protocol) replaces them with public data:
 
-- **NavWareSet scene 13** (``navwareset``): a real robot (Toyota HSR) among 5 tracked people,
-  250 s at 10 Hz; the robot is the ego agent, as in SCAND.
 - **ETH/UCY** (``eth_ucy``): pedestrians seen from above, no robot; one pedestrian of each
-  window is taken as the ego agent (``socialnav_lib.windows``).
+  window is taken as the ego agent (``socialnav_lib.windows``);
+- **NavWareSet scene 13** (``navwareset``): a real robot (Toyota HSR) among 5 tracked people,
+  250 s at 10 Hz; the robot is the ego agent, as in SCAND;
 
-Issue 12 adds **NavWareSet's robot clips** (:data:`TRACKS_DIR`, :func:`read_navwareset_clip`):
-481 short clips of 34 scenes, HSR or Jackal, compliant or not (labels in
-``socialnav_lib.navwareset_scenes``), pinned and fetched like the rest; not yet part of
-Table III.
+and **NavWareSet's robot clips** (:data:`TRACKS_DIR`, :func:`read_navwareset_clip`): 481 short
+clips of 34 scenes, HSR or Jackal, compliant or not (labels in ``socialnav_lib.navwareset_scenes``).
 
-Which ETH/UCY scene the experiment uses (:data:`EXPERIMENT_SCENES`): ``students003`` (UCY
-"UNIV", a standard ETH/UCY test scene). Why:
-
-- it is an open outdoor campus square with no obstacles but people, like SCAND's outdoor
-  campus data that the paper kept "to focus on the social aspect of navigation";
-- it is dense (33 people per frame on average), so "the nearest 10 humans within 10 m" is
-  filled at every step, as in a crowd; ETH ``seq_eth`` (6 per frame) and ZARA (6 to 9) are not;
-- its people walk slowly (median 0.72 m/s), so many windows have an ego that a robot with
-  v_max = 0.8 m/s can follow: 56 % of its 5 s windows against 8 % for ``seq_eth`` (1.47 m/s)
-  and 18 % for ZARA (about 1.1 m/s). Windows with a faster ego are dropped (``windows.py``);
-- its timing is right: 0.4 s per 10 frames holds for UCY, unlike the ETH 4-column file.
-
-``students001`` (the other UNIV file) would do as well; it is left out to keep the window
-extraction short. Every scene in :data:`SCENES` has a reader and pinned checksums, so the
-choice is one line.
+Table III uses the clips (``clip_windows.NavWareSetSource``) and five ETH/UCY scenes
+(``eth_ucy_windows.EthUcySource``); scene 13's continuous recording is read here but no longer
+part of the experiment (its clips are among the non-compliant reference scenes). Every scene in
+:data:`SCENES` has a reader and pinned checksums.
 
 Data live in ``data/real_world/`` (never committed), filled by::
 
@@ -464,12 +451,6 @@ SCENES: dict[str, SceneSpec] = {
 }
 """Readable scenes. ``biwi_eth``/``biwi_hotel`` 4-column files are left out: their EWAP
 originals (``seq_eth``, ``seq_hotel``) carry the right timing."""
-
-EXPERIMENT_SCENES: dict[str, tuple[str, ...]] = {
-    "navwareset": ("scene_13",),
-    "eth_ucy": ("students003",),
-}
-"""Scenes of each dataset in the real-world experiment (Table III); choice in the module doc."""
 
 
 def load_scene(name: str, root: str | Path = DEFAULT_DEST, verify: bool = True) -> Tracks:

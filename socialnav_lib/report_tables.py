@@ -609,6 +609,23 @@ def _folds_table(obj: Mapping, name: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _scenes_table(obj: Mapping, name: str) -> str:
+    """Table of a format-2 file's ``scenes``: per scene its robot, scenario and behaviour (where
+    the data have them), its kept windows and the interaction windows among them."""
+    scenes, where = field(obj, "scenes", name), f"{name}: scenes"
+    lines = [
+        "| Scene | Robot | Scenario | Compliant | Kept windows | Interaction windows |",
+        "|:---|:---|:---|:---|---:|---:|",
+    ]
+    for scene, s in scenes.items():
+        compliant = {True: "yes", False: "no", None: "-"}[s.get("compliant")]
+        lines.append(
+            f"| {scene} | {field(s, 'robot', where)} | {s.get('scenario') or '-'} | {compliant} "
+            f"| {int(field(s, 'kept', where))} | {int(field(s, 'interaction', where))} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def ground_truth_check(obj: Mapping, metrics: Mapping[str, Metric], name: str) -> list[str]:
     """Sentences of a format-2 file's ``ground_truth_check`` (NavWareSet): per metric (MDTP,
     PZIC) the compliant and the non-compliant Ground Truth, their difference with its bootstrap
@@ -659,6 +676,10 @@ def table_iii_dataset(obj: Mapping, dataset: str, paper: Mapping[str, PaperTable
         _protocol(obj, name),
         "\nFolds (windows per split):\n\n",
         _folds_table(obj, name),
+        "\n<details><summary>Windows per scene (kept, and interaction windows among them)"
+        "</summary>\n\n",
+        _scenes_table(obj, name),
+        "\n</details>\n",
         f"\nTable III: {n} test windows over {n_runs} runs; mean ± std over runs "
         "[bootstrap 95 % interval].\n\n",
         text,

@@ -16,32 +16,24 @@ Choices the paper leaves open, made here:
   absent step, where that is possible), and ``peds_id`` records who is in each slot. Absent
   slots hold the slot's nearest known position (records.py convention); a slot never used holds
   the ego's start.
-- **Dropped windows**: the ego's start-goal distance is below ``min_displacement`` = 1 m (the
-  episode would be won at t = 0 with the 0.75 m goal tolerance) or above ``max_ego_speed`` *
-  5 s = 4 m (faster than the robot's v_max = 0.8 m/s could follow: pedestrian egos only, the
-  NavWareSet robot never is), or nobody is in the crowd at any step (no social metric is
-  defined). An ETH/UCY ego must be present for the whole window.
-- **Split without temporal overlap**: each scene's time axis is cut into contiguous blocks
-  train | gap | val | gap | test (70/10/20 % of the time, gaps of one window length, 5 s); a
-  window belongs to a block only if it lies wholly inside it, so windows of different splits are
-  at least 5 s apart. Train/val window starts are 1 s apart (overlapping windows); test starts
-  are 0.5 s apart and ``n_test`` = 60 of the kept test windows are taken evenly spread in time.
-  Test windows may overlap each other but never train or val windows.
+- **Drop rules** (:func:`kept_egos`, :func:`keep_window`): the ego's start-goal distance is
+  below ``min_displacement`` or above ``max_ego_speed`` * 5 s (faster than the simulated robot
+  could follow: pedestrian egos only), or nobody is in the crowd at any step (no social metric is
+  defined). An ETH/UCY ego must be present for the whole window. The window sources of Table III
+  (``clip_windows``, ``eth_ucy_windows``) set the minimum to 1.5 m and add their own rules
+  (interaction windows, folds by scene).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 from tqdm.auto import tqdm
 
-from socialnav_lib.real_world import DEFAULT_DEST, EXPERIMENT_SCENES, Tracks, load_scene
+from socialnav_lib.real_world import Tracks
 from socialnav_lib.records import EpisodeRecord, Thresholds
-
-SPLITS = ("train", "val", "test")
 
 
 @dataclass(frozen=True)
@@ -59,15 +51,7 @@ class WindowConfig:
     min_displacement: float = 1.0
     """Windows whose ego start-goal distance is below this are dropped [m] (ours)."""
     stride: float = 1.0
-    """Spacing of train/val window starts [s] (ours)."""
-    test_stride: float = 0.5
-    """Spacing of candidate test window starts [s] (ours)."""
-    n_test: int = 60
-    """Test windows per dataset (paper: 60)."""
-    split: tuple[float, float, float] = (0.7, 0.1, 0.2)
-    """Fractions of a scene's time (after the gaps) for train, val, test (ours)."""
-    gap: float = 5.0
-    """Time left out between consecutive split blocks [s] (ours: one window)."""
+    """Spacing of window starts [s] (ours)."""
     max_ego_speed: float = 0.8
     """Windows whose ego start-goal distance exceeds ``max_ego_speed * duration`` are dropped
     [m/s] (ours: the robot's v_max, docs/protocol.md, Simulator, so the robot can reach g in the
@@ -76,17 +60,13 @@ class WindowConfig:
     """The ego's initial heading points to its first sample this far from the start [m]."""
 
     def __post_init__(self) -> None:
-        for name in ("duration", "rate", "crowd_radius", "stride", "test_stride", "max_ego_speed"):
+        for name in ("duration", "rate", "crowd_radius", "stride", "max_ego_speed"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"WindowConfig.{name}: expected > 0, got {getattr(self, name)}")
         if abs(self.duration * self.rate - round(self.duration * self.rate)) > 1e-9:
             raise ValueError("WindowConfig.duration * rate: expected a whole number of samples")
-        if self.n_crowd < 1 or self.n_test < 1:
-            raise ValueError("WindowConfig.n_crowd and n_test: expected >= 1")
-        if len(self.split) != 3 or min(self.split) < 0 or abs(sum(self.split) - 1) > 1e-9:
-            raise ValueError(
-                f"WindowConfig.split: expected 3 fractions summing to 1, got {self.split}"
-            )
+        if self.n_crowd < 1:
+            raise ValueError(f"WindowConfig.n_crowd: expected >= 1, got {self.n_crowd}")
 
     @property
     def n_steps(self) -> int:
@@ -291,37 +271,6 @@ def keep_window(window: Window, config: WindowConfig = WindowConfig()) -> bool:
     return bool(_keep(displacement, window.peds_present.any(), config))
 
 
-def split_blocks(duration: float, config: WindowConfig = WindowConfig()) -> dict[str, tuple]:
-    """Time blocks ``{split: (start, end)}`` [s] of a scene lasting ``duration`` (module doc)."""
-    usable = duration - 2 * config.gap
-    if usable < 3 * config.duration:
-        raise ValueError(f"scene duration {duration:.1f} s is too short to split into windows")
-    blocks, start = {}, 0.0
-    for name, fraction in zip(SPLITS, config.split, strict=True):
-        end = duration if name == "test" else start + fraction * usable
-        blocks[name] = (start, end)
-        start = end + config.gap
-    return blocks
-
-
-def window_keys(
-    tracks: Tracks, split: str, config: WindowConfig = WindowConfig()
-) -> list[tuple[float, int]]:
-    """``(t_start, ego column)`` of every kept window of ``split`` in one scene, in time order.
-
-    Starts lie on a grid (``stride``; ``test_stride`` for test) from the block's start, and each
-    window lies wholly inside its block. Egos: the scene's ego, or (ETH/UCY) every agent present
-    for the whole window. The drop rules are evaluated here without building the windows.
-    """
-    lo, hi = split_blocks(tracks.duration, config)[split]
-    step = config.test_stride if split == "test" else config.stride
-    n = int(math.floor((hi - lo - config.duration) / step + 1e-9)) + 1
-    keys = []
-    for t0 in lo + step * np.arange(max(n, 0)):
-        keys += [(float(t0), int(e)) for e in kept_egos(tracks, float(t0), config)]
-    return keys
-
-
 def kept_egos(
     tracks: Tracks,
     t_start: float,
@@ -353,7 +302,8 @@ def build_windows(
     split: str | None = None,
     progress: bool = False,
 ) -> list[Window]:
-    """The windows of ``keys`` (from :func:`window_keys`), resampling once per start time."""
+    """The windows of ``keys`` (``(t_start, ego column)`` pairs, e.g. from :func:`kept_egos`),
+    resampling once per start time."""
     out, cache = [], {}
     for t0, ego in tqdm(keys, desc=f"{tracks.scene} windows", disable=not progress):
         if t0 not in cache:
@@ -368,42 +318,6 @@ def evenly_spaced(items: list, n: int) -> list:
     if len(items) <= n:
         return list(items)
     return [items[i] for i in np.linspace(0, len(items) - 1, n).round().astype(int)]
-
-
-def dataset_windows(
-    dataset: str,
-    root: str | Path = DEFAULT_DEST,
-    config: WindowConfig = WindowConfig(),
-    progress: bool = True,
-) -> dict[str, list[Window]]:
-    """Train / val / test windows of ``dataset`` (``navwareset`` or ``eth_ucy``).
-
-    Pools the scenes of :data:`~socialnav_lib.real_world.EXPERIMENT_SCENES`; of the kept test
-    windows (ordered by scene, then time) ``n_test`` evenly spread ones are taken (ValueError if
-    there are fewer).
-    """
-    if dataset not in EXPERIMENT_SCENES:
-        raise ValueError(
-            f"unknown dataset {dataset!r}; expected one of {sorted(EXPERIMENT_SCENES)}"
-        )
-    scenes = [load_scene(name, root) for name in EXPERIMENT_SCENES[dataset]]
-    keys = {
-        s: [(i, *k) for i, tr in enumerate(scenes) for k in window_keys(tr, s, config)]
-        for s in SPLITS
-    }
-    if len(keys["test"]) < config.n_test:
-        raise ValueError(
-            f"{dataset}: only {len(keys['test'])} test windows, {config.n_test} required; "
-            "lower WindowConfig.test_stride or enlarge the test fraction"
-        )
-    keys["test"] = evenly_spaced(keys["test"], config.n_test)
-    out: dict[str, list[Window]] = {}
-    for split in SPLITS:
-        out[split] = []
-        for i, tracks in enumerate(scenes):
-            mine = [(t0, ego) for j, t0, ego in keys[split] if j == i]
-            out[split] += build_windows(tracks, mine, config, split, progress)
-    return out
 
 
 def window_to_config(window: Window, seed: int = 0):

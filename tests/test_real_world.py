@@ -1,4 +1,4 @@
-"""Real-world data: readers, fetch with checksums, 20 Hz windows, crowd selection, splits."""
+"""Real-world data: readers, fetch with checksums, 20 Hz windows, crowd selection."""
 
 from __future__ import annotations
 
@@ -145,27 +145,6 @@ def test_window_goal_heading_and_drop_rules():
     assert not alone.peds_present.any() and not W.keep_window(alone)
     with pytest.raises(ValueError, match="not present over the whole window"):
         W.make_window(tracks, 0, 2.0)  # ends at 7 s > 6 s recorded
-
-
-def test_split_has_no_temporal_overlap_and_60_test_windows():
-    t = np.arange(3001) * 0.1  # 300 s
-    ego = np.c_[3 * np.cos(0.1 * t), 3 * np.sin(0.1 * t)]  # 0.3 m/s on a circle
-    other = np.c_[np.zeros_like(t), np.zeros_like(t)]
-    tracks = make_tracks(t, np.stack([ego, other], axis=1), ego=0)
-    cfg = W.WindowConfig()
-    keys = {s: W.window_keys(tracks, s, cfg) for s in W.SPLITS}
-    intervals = {s: [(t0, t0 + cfg.duration) for t0, _ in k] for s, k in keys.items()}
-    for a in W.SPLITS:
-        for b in W.SPLITS:
-            if a < b:
-                for lo_a, hi_a in intervals[a]:
-                    for lo_b, hi_b in intervals[b]:
-                        assert hi_a + cfg.gap <= lo_b + 1e-9 or hi_b + cfg.gap <= lo_a + 1e-9
-    assert len(keys["test"]) >= cfg.n_test
-    test = W.build_windows(tracks, W.evenly_spaced(keys["test"], cfg.n_test), cfg, "test")
-    assert len(test) == 60 and all(w.info["split"] == "test" for w in test)
-    starts = [w.t_start for w in test]
-    assert starts == sorted(starts) and len(set(starts)) == 60
 
 
 # --------------------------------------------------------------------------- simulator, GT
@@ -430,22 +409,6 @@ def test_navwareset_reader_reads_scene_13():
 
 
 @needs_shared
-def test_navwareset_windows_and_split():
-    split = W.dataset_windows("navwareset", SHARED, progress=False)
-    assert len(split["test"]) == 60
-    assert len(split["train"]) > 100 and len(split["val"]) > 10
-    cfg = W.WindowConfig()
-    last_train = max(w.t_start for w in split["train"]) + cfg.duration
-    first_val = min(w.t_start for w in split["val"])
-    last_val = max(w.t_start for w in split["val"]) + cfg.duration
-    assert last_train + cfg.gap <= first_val + 1e-9
-    assert last_val + cfg.gap <= min(w.t_start for w in split["test"]) + 1e-9
-    w = split["test"][0]
-    assert w.ego_id == 0 and w.peds_xy.shape == (101, 10, 2) and w.n_peds == 5
-    assert np.linalg.norm(w.goal - w.ego_xy[0]) >= cfg.min_displacement
-
-
-@needs_shared
 def test_eth_ucy_readers_read_the_real_files_with_their_timing():
     eth = rw.load_scene("seq_eth", SHARED)
     assert len(eth.agent_ids) == 360 and len(eth.t) == 1448
@@ -462,8 +425,9 @@ def test_eth_ucy_readers_read_the_real_files_with_their_timing():
     uni = rw.load_scene("students003", SHARED)
     assert len(uni.agent_ids) == 434 and len(uni.t) == 541
     assert median_speed(uni) == pytest.approx(0.72, abs=0.03)
-    keys = W.window_keys(uni, "test")
-    assert len(keys) >= 60
-    w = W.build_windows(uni, keys[:1])[0]
+    t0 = 100.0
+    egos = W.kept_egos(uni, t0)
+    assert len(egos) >= 10
+    w = W.build_windows(uni, [(t0, int(egos[0]))])[0]
     assert w.peds_present.sum(axis=1).max() == 10  # a dense scene fills the crowd
     assert w.ego_id not in w.peds_id

@@ -134,6 +134,8 @@ def real_world(dataset: str = "navwareset", cnmp_wins: bool = True, social: bool
                   "time_limit": 7.5, "personal_zone": 1.2, "n_crowd": 10, "crowd_radius": 10.0,
                   "folds": "run r tests on the scenes of fold r, validates on fold r + 1."},
         "n_runs": 5, "n_test_windows": 60, "time_limit": 7.5,
+        "scenes": {"scene 1": {"robot": "HSR", "scenario": "Blind Corner", "compliant": True,
+                               "kept": 40, "interaction": 12}},
     }  # fmt: skip
     if navware:
         out["ground_truth_check"] = {
@@ -236,7 +238,8 @@ def test_table_iii_section_has_protocol_folds_every_row_and_intervals(tmp_path):
     assert "Folds: run r tests on the scenes of fold r, validates on fold r + 1." in part
     assert "| Run | Test scenes | Train | Val | Test | Reference (Ground Truth, non-" in part
     assert "| 3 | scene 10, scene 11 | 403 | 50 | 12 | 9 |" in part  # the fold table
-    assert part.count("| scene ") == 5
+    assert part.count("| scene ") == 6  # 5 folds and the one scene of the scenes table
+    assert "| scene 1 | HSR | Blind Corner | yes | 40 | 12 |" in part
     for row in real_world()["rows"]:
         assert f"| {row} |" in part.split("Paper (SCAND)")[0]
     # Ground Truth MDTP: runs(1.40), mean 1.40, std 0.0158; interval mean -/+ 0.05
