@@ -91,7 +91,8 @@ def replicate(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON, default=False)
 def bench(session: nox.Session) -> None:
-    """Run the benchmarks and print rates and ratios against the reference implementations."""
+    """Run the benchmarks: rates and ratios against the reference implementations, and cost
+    against crowd size (data/results/bench_scaling.json, figures/cost_scaling.png)."""
     install(session, "bench")
     for script in sorted(Path("benchmarks").glob("bench_*.py")):
         session.run("python", str(script))

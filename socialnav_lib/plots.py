@@ -547,3 +547,38 @@ def plot_real_world_samples(
     if title:
         fig.suptitle(title)
     return save_figure(fig, path)
+
+
+# --- Cost against crowd size (benchmarks/bench_scaling.py) ---------------------------------
+
+
+def plot_cost_scaling(costs: Mapping[str, Mapping], path: str | Path) -> Path:
+    """Log-log cost against size, one panel per entry of ``costs`` (as
+    ``benchmarks/bench_scaling.py`` writes them): {"title", "size" (x label), "unit" (y label),
+    "sizes" (S,), "cost": {implementation: (S,) costs}, "exponent": {implementation: k}}. One
+    line per implementation, labelled with its growth exponent k (cost ~ N^k,
+    ``stats.growth_exponent``). Saved atomically; returns ``path``."""
+    if not costs:
+        raise ValueError("costs: expected at least one panel")
+    fig = Figure(figsize=(4.6 * len(costs), 4.0), layout="constrained")
+    axes = fig.subplots(1, len(costs), squeeze=False)[0]
+    for ax, (name, panel) in zip(axes, costs.items(), strict=True):
+        sizes = np.asarray(panel["sizes"], dtype=float)
+        for impl, values in panel["cost"].items():
+            values = np.asarray(values, dtype=float)
+            if values.shape != sizes.shape:
+                raise ValueError(
+                    f"costs[{name!r}]['cost'][{impl!r}]: expected {sizes.size} values (one per "
+                    f"size), got {values.size}"
+                )
+            label = f"{impl} (k = {panel['exponent'][impl]:.2f})"
+            ax.plot(sizes, values, marker="o", lw=1.5, label=label)
+        ax.set_xscale("log", base=2)
+        ax.set_yscale("log")
+        ax.set_xticks(sizes, [f"{s:g}" for s in sizes])
+        ax.set_xlabel(panel["size"])
+        ax.set_ylabel(panel["unit"])
+        ax.set_title(panel["title"], fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    return save_figure(fig, path)

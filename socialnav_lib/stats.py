@@ -1,4 +1,5 @@
-"""Statistics over runs, the paper's bolding rules, markdown tables, clustering scores.
+"""Statistics over runs, the paper's bolding rules, markdown tables, clustering scores, and the
+growth exponent of a cost against a size (benchmarks/bench_scaling.py).
 
 Protocol (docs/protocol.md, Statistics): a run's value is the mean over its episodes; a table
 cell shows mean +- sample standard deviation over the runs. Tables I and II bold the best method
@@ -196,6 +197,20 @@ def clustering_scores(
         "knn_accuracy": float(acc.mean()),
         "chance": float(counts.max() / counts.sum()),
     }
+
+
+def growth_exponent(sizes: Sequence[float], costs: Sequence[float]) -> tuple[float, float]:
+    """(k, c) of cost ~ c N^k: the least-squares line log(cost) = log(c) + k log(N) through the
+    points (``sizes``, ``costs``), both positive, at least two distinct sizes."""
+    n, y = np.asarray(sizes, dtype=float), np.asarray(costs, dtype=float)
+    if n.ndim != 1 or n.shape != y.shape:
+        raise ValueError(f"sizes, costs: expected equal 1-D shapes, got {n.shape} and {y.shape}")
+    if not (np.all(n > 0) and np.all(y > 0) and np.all(np.isfinite(n)) and np.all(np.isfinite(y))):
+        raise ValueError(f"sizes, costs: expected finite positive values, got {n} and {y}")
+    if np.unique(n).size < 2:
+        raise ValueError(f"sizes: expected at least two distinct sizes, got {n}")
+    k, log_c = np.polyfit(np.log(n), np.log(y), 1)
+    return float(k), float(np.exp(log_c))
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from socialnav_lib.stats import (
     bold_set,
     clustering_scores,
     format_table,
+    growth_exponent,
     load_paper_reference,
     paired_ttest,
     significantly_better,
@@ -27,6 +28,17 @@ def test_summarise_mean_and_sample_std():
     assert RunStats.of([2.0]).n == 1 and math.isnan(RunStats.of([2.0]).std)
     with pytest.raises(ValueError):
         summarise([])
+
+
+def test_growth_exponent_recovers_a_known_power_law():
+    n = np.array([8, 32, 64, 128, 256])
+    assert growth_exponent(n, 3.0 * n**1.7) == pytest.approx((1.7, 3.0))
+    noise = np.exp(np.random.default_rng(0).normal(0.0, 0.05, n.size))  # 5 % timing noise
+    k, _ = growth_exponent(n, 1e-4 * n**2.0 * noise)
+    assert k == pytest.approx(2.0, abs=0.1)
+    for sizes, costs in (([8, 8], [1.0, 2.0]), ([8, 16], [1.0, 0.0]), ([8, 16], [1.0])):
+        with pytest.raises(ValueError, match="sizes"):
+            growth_exponent(sizes, costs)
 
 
 def test_paired_ttest_matches_hand_computation():

@@ -9,12 +9,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 
 from socialnav_lib.sim.state import Kind
 from socialnav_lib.sim.world import WorldConfig
 
 _EPS = 1e-9
 _MAX_EXPONENT = 50.0  # keeps exp() finite for a body pushed far through a wall
+PAIR_BLOCK = 1 << 17
+"""Pedestrian pairs (environments x M x M) evaluated at once by :func:`pair_repulsion`: its
+work arrays (1 MB each) then stay in the CPU cache; one pass over all B environments at M = 256
+(84 MB arrays) is about 3 times slower."""
 
 
 def repulsion_magnitude(d: np.ndarray, r: float, A: float, B: float) -> np.ndarray:
@@ -23,6 +28,15 @@ def repulsion_magnitude(d: np.ndarray, r: float, A: float, B: float) -> np.ndarr
     ``d`` is the centre distance (or the distance to a wall) [m], ``r`` the sum of the radii.
     """
     return A * np.exp(np.minimum((r - np.asarray(d)) / B, _MAX_EXPONENT))
+
+
+def _exp_inplace(x: np.ndarray) -> np.ndarray:
+    """exp of a float64 array, in place, by torch's vectorised kernel: numpy's float64 exp is
+    scalar on CPUs without AVX-512 (10 ns an element on the development machine against 3);
+    the two agree to 1 ulp."""
+    t = torch.from_numpy(x)
+    torch.exp(t, out=t)
+    return x
 
 
 def fov_weight(cos_phi: np.ndarray, lambda_fov: float) -> np.ndarray:
@@ -100,21 +114,7 @@ def pedestrian_acceleration(
     e = e_goal * walking[..., None]  # (B, M, 2), zero for holders
     c = (1.0 - world.lambda_fov) * 0.5 * walking  # (B, M), 0 for holders (w = 1)
 
-    # Other pedestrians: n_ij = (x_i - x_j) / d_ij points from j to i. Components are kept
-    # separate ((B, M, M) arrays) because that is several times faster than (B, M, M, 2).
-    px, py = np.ascontiguousarray(pos[..., 0]), np.ascontiguousarray(pos[..., 1])  # (B, M)
-    ex, ey = np.ascontiguousarray(e[..., 0]), np.ascontiguousarray(e[..., 1])
-    dx = px[:, :, None] - px[:, None, :]  # (B, M, M)
-    dy = py[:, :, None] - py[:, None, :]
-    d = np.sqrt(dx * dx + dy * dy)
-    inv_d = 1.0 / np.maximum(d, _EPS)
-    mag = world.A_ped * np.exp(np.minimum((2 * world.ped_radius - d) * st.inv_B, _MAX_EXPONENT))
-    cos_phi = -(ex[:, :, None] * dx + ey[:, :, None] * dy) * inv_d
-    w = (1.0 - c[:, :, None]) + c[:, :, None] * cos_phi  # (B, M, M)
-    coef = (mag * w * inv_d) * st.pair_on  # (B, M, M)
-    # sum_j coef_ij (x_i - x_j) = x_i sum_j coef_ij - (coef @ x)_i
-    row = (coef.reshape(-1, coef.shape[2]) @ np.ones(coef.shape[2])).reshape(coef.shape[:2])
-    acc += row[..., None] * pos - coef @ pos
+    acc += pair_repulsion(world, st, pos, e, c)
 
     # The robot, another body of radius robot_radius.
     if robot_xy is not None:
@@ -143,6 +143,52 @@ def pedestrian_acceleration(
         acc += (pull * st.in_walk_group)[..., None] * u_c
 
     return acc * st.mask[..., None]
+
+
+def pair_repulsion(
+    world: WorldConfig, st: PedStatics, pos: np.ndarray, e: np.ndarray, c: np.ndarray
+) -> np.ndarray:
+    """Repulsion (B, M, 2) [m/s^2] of every pedestrian by the others (world.py's equation):
+
+        sum_j w(phi_ij) A exp((2 r - d_ij) / B_ij) n_ij,   w = (1 - c_i) + c_i cos phi_ij,
+
+    with ``pos`` (B, M, 2), the walking directions ``e`` (B, M, 2) (zero for holders) and
+    c = (1 - lambda) / 2 for walkers, 0 for holders (B, M). Pairs not in ``st.pair_on`` add
+    nothing. Evaluated :data:`PAIR_BLOCK` pairs at a time with in-place operations on four
+    work arrays; components are kept separate ((k, M, M) arrays), several times faster than
+    (k, M, M, 2). The exponent is at most 2 r / min(B_ped, B_group) (d >= 0), so it is capped
+    at _MAX_EXPONENT only where that bound exceeds it.
+    """
+    B, M, _ = pos.shape
+    px, py = np.ascontiguousarray(pos[..., 0]), np.ascontiguousarray(pos[..., 1])  # (B, M)
+    cx, cy = -c * e[..., 0], -c * e[..., 1]  # -c_i e_i, (B, M) each
+    k = max(1, min(B, PAIR_BLOCK // (M * M)))  # environments per block
+    cap = 2 * world.ped_radius / min(world.B_ped, world.B_group) > _MAX_EXPONENT
+    work = np.empty((4, k, M, M))
+    out = np.empty_like(pos)
+    for b0 in range(0, B, k):
+        b = slice(b0, min(b0 + k, B))
+        dx, dy, d, f = work[:, : b.stop - b.start]  # (k, M, M) each
+        np.subtract(px[b, :, None], px[b, None, :], out=dx)  # x_i - x_j
+        np.subtract(py[b, :, None], py[b, None, :], out=dy)
+        np.multiply(dx, dx, out=d)
+        d += np.multiply(dy, dy, out=f)
+        np.sqrt(d, out=d)  # d_ij
+        np.subtract(2 * world.ped_radius, d, out=f)
+        f *= st.inv_B[b]
+        if cap:
+            np.minimum(f, _MAX_EXPONENT, out=f)
+        _exp_inplace(f)  # exp((2 r - d_ij) / B_ij)
+        inv_d = np.divide(st.pair_on[b], np.maximum(d, _EPS, out=d), out=d)  # 0 off the pairs
+        dx *= cx[b, :, None]  # -c_i e_i . (x_i - x_j) = c_i d_ij cos phi_ij
+        dx += np.multiply(dy, cy[b, :, None], out=dy)
+        dx *= inv_d
+        dx += 1.0 - c[b, :, None]  # w(phi_ij)
+        f *= dx
+        f *= inv_d  # coef_ij = w exp(.) / d_ij (A applied below)
+        # sum_j coef_ij (x_i - x_j) = x_i sum_j coef_ij - (coef @ x)_i
+        out[b] = f.sum(axis=2)[..., None] * pos[b] - f @ pos[b]
+    return world.A_ped * out
 
 
 def cap_speed(vel: np.ndarray, cap: np.ndarray) -> np.ndarray:

@@ -1,0 +1,40 @@
+"""The cost-scaling benchmark runs end to end at toy size (``--quick``) and writes its results;
+no timing is asserted (the growth-exponent fit has its own test in test_stats.py)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_quick_benchmark_writes_every_cost_with_its_exponent(tmp_path):
+    for reference in ("pysocialforce", "torch_geometric"):
+        if importlib.util.find_spec(reference) is None:
+            pytest.skip(f"{reference} not installed (the `bench` extra)")
+    env = {
+        **os.environ,
+        "NUMBA_DISABLE_JIT": "1",  # PySocialForce's numba compilation alone takes ~10 s
+        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+    }
+    script = ROOT / "benchmarks" / "bench_scaling.py"
+    cmd = [sys.executable, str(script), "--quick", "--out-dir", str(tmp_path)]
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    results = json.loads((tmp_path / "data" / "results" / "bench_scaling.json").read_text())
+    assert (tmp_path / "figures" / "cost_scaling.png").stat().st_size > 0
+    assert set(results["costs"]) == {"simulator", "gfae", "planning"}
+    for panel in results["costs"].values():
+        for name, cost in panel["cost"].items():
+            assert len(cost) == len(panel["sizes"]) and all(c > 0 for c in cost), name
+            assert isinstance(panel["exponent"][name], float), name
+    assert max(results["costs"]["gfae"]["max_abs_diff"]) <= 1e-5
+    assert all(g["met"] is None for g in results["goals"].values())  # 256 is not timed
+    assert "growth exponent" in done.stdout
