@@ -42,7 +42,7 @@ from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (GFAE size, stride, runs, workers)
-seed = 0  # root seed: run r trains with seed seed + r (docs/protocol.md, Evaluation protocol)
+seed = 0  # root seed: run r trains with seed 1000 seed + r (docs/protocol.md, Evaluation protocol)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain every ablation job even if its artefact is cached
 

@@ -40,7 +40,7 @@ from socialnav_lib.sim import WorldConfig
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (study runs, episodes, sizes)
-seed = 0  # root seed: run r trains with seed seed + r (as in the training stage)
+seed = 0  # root seed: run r trains with seed 1000 seed + r (as in the training stage)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain and re-evaluate every candidate even if its artefact is cached
 

@@ -30,7 +30,7 @@
 # episodes (notebook 05, `data/results/choices.json`): the seconds recorded after the robot has
 # stopped on its goal. z_t is the embedding of run r's GFAE (`data/embeddings/run{r}.npz`,
 # notebook 04). Each
-# (method, run) is one job through the profile's worker processes, seeded with seed + r, and an
+# (method, run) is one job through the profile's worker processes, seeded with 1000 seed + r, and an
 # artefact under `data/cache/policies/` keyed by its config, seed and the digests of the dataset
 # and the embeddings (an interrupted stage resumes). Sizes come from the profile
 # (`socialnav_lib/profiles.py`); `socialnav_lib/training.py` builds the data. Writes
@@ -47,7 +47,7 @@ from socialnav_lib.report_tables import training_table
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (model sizes, runs, workers)
-seed = 0  # root seed: run r trains with seed seed + r (docs/protocol.md, Evaluation protocol)
+seed = 0  # root seed: run r trains with seed 1000 seed + r (docs/protocol.md, Evaluation protocol)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain every job even if its artefact is cached
 

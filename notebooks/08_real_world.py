@@ -53,7 +53,7 @@ from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (sets every size)
-seed = 0  # root seed: run r (fold r) trains with seed + r
+seed = 0  # root seed: run r (fold r) trains with seed 1000 seed + r
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain and re-evaluate even when cached
 data_dir = "data/real_world"  # fetched real-world data (relative to the working directory)

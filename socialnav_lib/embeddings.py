@@ -22,8 +22,8 @@ Stage ``embeddings_tsne`` (paper Fig. 5):
 5. t-SNE of raw padded states and of z (run 0) for the same evenly subsampled states, and how
    well the scenario labels cluster in each space (:func:`tsne_analysis`).
 
-Run r trains with seed ``seed + r`` (:func:`run_seed`; docs/protocol.md, Evaluation protocol:
-seeds 0..4 for seed 0).
+Run r trains with seed ``1000 seed + r`` (:func:`run_seed`; docs/protocol.md, Evaluation
+protocol: seeds 0..4 for seed 0), so the runs of two root seeds never share a training seed.
 """
 
 from __future__ import annotations
@@ -88,11 +88,18 @@ MAIN_LAYER, MAIN_POOLING = "transformer", "max"
 """The GFAE used downstream: TransformerConv with max pooling (paper Sec. IV-A, Table II)."""
 
 
+RUN_STRIDE = 1000
+"""Training seeds of one root seed: ``RUN_STRIDE * seed + r`` for r < RUN_STRIDE."""
+
+
 def run_seed(seed: int, run: int) -> int:
-    """Training seed of run ``run`` under root ``seed``: seed + run (seeds 0..4 for seed 0)."""
+    """Training seed of run ``run`` under root ``seed``: RUN_STRIDE * seed + run (seeds 0..4 for
+    seed 0, 1000..1004 for seed 1): the runs of different root seeds never coincide."""
     if seed < 0 or run < 0:
         raise ValueError(f"seed / run: expected >= 0, got {seed} / {run}")
-    return seed + run
+    if run >= RUN_STRIDE:
+        raise ValueError(f"run: expected < {RUN_STRIDE}, got {run}")
+    return RUN_STRIDE * seed + run
 
 
 # --- crowd graphs ------------------------------------------------------------------------------

@@ -550,7 +550,7 @@ class RealWorldJob:
     run: int
     """Run index r = the test fold."""
     seed: int
-    """Training seed of run r (``embeddings.run_seed``: root seed + r)."""
+    """Training seed of run r (``embeddings.run_seed``: 1000 x root seed + r)."""
     cfg: RealWorldConfig
     """The stage's sizes."""
     windows_path: str

@@ -260,3 +260,13 @@ def test_knn_by_demo_ignores_same_demonstration_neighbours() -> None:
     assert emb.knn_accuracy_by_demo(X_sep, labels, demo) == 1.0
     with pytest.raises(ValueError, match="demonstrations per label"):
         emb.knn_accuracy_by_demo(X[:20], labels[:20], demo[:20])
+
+
+def test_runs_of_different_root_seeds_never_share_a_training_seed():
+    from socialnav_lib.embeddings import RUN_STRIDE, run_seed
+
+    assert [run_seed(0, r) for r in range(5)] == [0, 1, 2, 3, 4]  # the committed runs
+    seeds = {run_seed(s, r) for s in range(4) for r in range(5)}
+    assert len(seeds) == 20 and run_seed(1, 0) == RUN_STRIDE
+    with pytest.raises(ValueError, match="run: expected < 1000"):
+        run_seed(0, RUN_STRIDE)
