@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from socialnav_lib import metrics, scenarios
+from socialnav_lib.artefacts import canonical
 from socialnav_lib.records import EpisodeRecord
 from socialnav_lib.rollout import Policy, observe, rollout
 from socialnav_lib.sim.controller import CarrotController
@@ -48,6 +49,11 @@ __all__ = [
 ]
 
 
+CROWD_OPTIONS = ("crowd_size", "nearest")
+"""The :class:`EvalConfig` fields of the crowd-size study (issue 14), left out of the artefact
+keys while they are off (:attr:`EvalConfig.key_config`)."""
+
+
 @dataclass(frozen=True)
 class EvalConfig:
     """The simulation protocol of Table I (docs/protocol.md, Evaluation protocol); the smoke
@@ -64,6 +70,15 @@ class EvalConfig:
     arrived by then fails."""
     latency_calls: int = 20
     """Timed ``plan()`` calls for the planning latency (after warm-up calls)."""
+    crowd_size: int = 0
+    """0: the paper's 16 sub-scenarios. N in ``scenarios.CROWD_N + DENSE_N``: instead, the four
+    scenarios' crowds of N pedestrians, which no model was trained on (issue 14; seeds
+    ``scenarios.crowd_config_seed``, so ``seed_base`` must be ``CROWD_SEED_BASE``); the world
+    needs at least N pedestrian slots."""
+    nearest: bool = False
+    """The policies see the nearest N_max pedestrians of a crowd larger than the N_max they
+    were trained with (``policies.CrowdEncoder(nearest=True)``); False: such a crowd is an
+    error."""
 
     def __post_init__(self) -> None:
         if not 1 <= self.per_sub_scenario <= scenarios.SEEDS_PER_SUB_SCENARIO:
@@ -75,18 +90,45 @@ class EvalConfig:
             raise ValueError(f"EvalConfig.time_limit: expected > 0 s, got {self.time_limit}")
         if self.latency_calls < 1:
             raise ValueError(f"EvalConfig.latency_calls: expected >= 1, got {self.latency_calls}")
+        sizes = scenarios.CROWD_N + scenarios.DENSE_N
+        if self.crowd_size and self.crowd_size not in sizes:
+            raise ValueError(
+                f"EvalConfig.crowd_size: expected 0 or one of {sizes}, got {self.crowd_size}"
+            )
+        if self.crowd_size and self.seed_base != scenarios.CROWD_SEED_BASE:
+            raise ValueError(
+                f"EvalConfig.seed_base: the crowds are drawn from CROWD_SEED_BASE = "
+                f"{scenarios.CROWD_SEED_BASE}, got {self.seed_base}"
+            )
+
+    @property
+    def sub_scenarios(self) -> tuple[tuple[int, int], ...]:
+        """The (scenario, N) pairs evaluated: the paper's 16, or the four of ``crowd_size``."""
+        if self.crowd_size:
+            return tuple((s, self.crowd_size) for s in scenarios.SCENARIOS)
+        return tuple(scenarios.SUB_SCENARIOS)
 
     @property
     def episodes_per_run(self) -> int:
-        """Episodes per run: per_sub_scenario x 16 sub-scenarios."""
-        return self.per_sub_scenario * len(scenarios.SUB_SCENARIOS)
+        """Episodes per run: per_sub_scenario x the number of sub-scenarios."""
+        return self.per_sub_scenario * len(self.sub_scenarios)
+
+    @property
+    def key_config(self) -> dict:
+        """What an evaluation's artefact key hashes of this protocol: every field, but the crowd
+        options (``crowd_size``, ``nearest``) only when they are set, so that Table I's and the
+        validation study's evaluations keep the keys they had before the options existed."""
+        data = canonical(self)
+        return {k: v for k, v in data.items() if k not in CROWD_OPTIONS or v}
 
 
 def eval_configs(cfg: EvalConfig, world: WorldConfig | None = None) -> list[ScenarioConfig]:
-    """The evaluation configurations, in the order of ``SUB_SCENARIOS`` (then index).
+    """The evaluation configurations, in the order of ``cfg.sub_scenarios`` (then index).
 
     A pure function of ``cfg`` and ``world``: every method and run gets the same list.
     """
+    if cfg.crowd_size:
+        return scenarios.generate_crowds(cfg.per_sub_scenario, world, (cfg.crowd_size,))
     return scenarios.generate(cfg.seed_base, cfg.per_sub_scenario, world)
 
 

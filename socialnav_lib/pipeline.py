@@ -54,6 +54,11 @@ STAGES = (
         ("demonstrations", "choose_settings", "train_policies"),
     ),
     Stage("real_world", "08_real_world.py"),
+    Stage(
+        "crowd_scaling",
+        "09_crowd_scaling.py",
+        ("demonstrations", "choose_settings", "train_policies", "simulation_eval"),
+    ),
 )
 """Stages in pipeline order; names are the keys of ``timings_<profile>.json``."""
 

@@ -547,3 +547,60 @@ def plot_real_world_samples(
     if title:
         fig.suptitle(title)
     return save_figure(fig, path)
+
+
+# --- Navigation against crowd size (issue 14; notebooks/09_crowd_scaling.py) ------------------
+
+CROWD_PANELS = (
+    ("success", "Success rate (%)"),
+    ("collisions", "Collisions"),
+    ("izic", "IZIC"),
+    ("pzic", "PZIC"),
+    ("mdtp", "MDTP (m)"),
+)
+"""Metric key and axis label of each panel of :func:`plot_crowd_scaling`."""
+METHOD_COLOURS = {
+    "BC": "tab:blue",
+    "Diffusion Policy": "tab:orange",
+    "GE+BC": "tab:green",
+    "GE+CNMP": "tab:red",
+}
+"""Colour of each Table I method."""
+
+
+def plot_crowd_scaling(results: Mapping, path: str | Path) -> Path:
+    """Each metric of :data:`CROWD_PANELS` against crowd size N, one line per method (mean over
+    runs, band from the lowest to the highest run) and the demonstrator dashed, from the
+    ``crowd_scaling.json`` contents ``results`` (``crowd_scaling.summarise``). The models'
+    training range (``results["paper_ns"]``) is shaded. Saved atomically; returns ``path``."""
+    methods = results["methods"]
+    fig = Figure(figsize=(13, 7.5), layout="constrained")
+    axes = fig.subplots(2, 3).ravel()
+    trained = results["paper_ns"]
+    for ax, (metric, label) in zip(axes, CROWD_PANELS, strict=False):
+        for name, row in methods.items():
+            ns = sorted(int(n) for n in row["per_n"])
+            runs = np.array(
+                [[np.nan if v is None else v for v in row["per_n"][str(n)][metric]] for n in ns]
+            )  # (len(ns), n_runs)
+            colour = METHOD_COLOURS.get(name, "tab:gray")
+            ax.plot(ns, np.nanmean(runs, axis=1), "o-", ms=3, c=colour, label=name)
+            ax.fill_between(
+                ns, np.nanmin(runs, axis=1), np.nanmax(runs, axis=1), color=colour, alpha=0.15, lw=0
+            )
+        demo = results["demonstrator"]["per_n"]
+        ns = sorted(int(n) for n in demo)
+        values = [np.nan if demo[str(n)][metric] is None else demo[str(n)][metric] for n in ns]
+        ax.plot(ns, values, "s--", ms=3, c="black", label="Demonstrator")
+        ax.axvspan(min(trained) - 0.5, max(trained) + 0.5, color="0.9", zorder=0)
+        ax.set_xlabel("pedestrians N")
+        ax.set_ylabel(label)
+        ax.set_xticks(results["ns"])
+        ax.tick_params(axis="x", labelsize=8)
+    axes[-1].axis("off")
+    handles, labels = axes[0].get_legend_handles_labels()
+    handles.append(Rectangle((0, 0), 1, 1, color="0.9"))
+    labels.append(f"training range (N = {min(trained)}..{max(trained)})")
+    axes[-1].legend(handles, labels, loc="center", frameon=False)
+    fig.suptitle(f"Navigation against crowd size: Table I's models seeing {results['view']}")
+    return save_figure(fig, path)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, replace
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.choices import ChoiceStudyConfig
 from socialnav_lib.cnmp import CNMPConfig
+from socialnav_lib.crowd_scaling import CrowdScalingConfig
 from socialnav_lib.dataset import DemoConfig
 from socialnav_lib.diffusion import DiffusionConfig
 from socialnav_lib.evaluation import EvalConfig
@@ -74,6 +75,9 @@ class Profile:
     choices: ChoiceStudyConfig = field(default_factory=ChoiceStudyConfig)
     """The validation study of the choices the paper leaves open: runs 0 and 1 of each
     candidate on 10 validation configurations per sub-scenario (``choices``)."""
+    crowd_scaling: CrowdScalingConfig = field(default_factory=CrowdScalingConfig)
+    """Navigation against crowd size (issue 14): Table I's models on 10 configurations per
+    crowd sub-scenario (N = 8, 10, 12, 20, 30; ``crowd_scaling``)."""
     real_world: RealWorldConfig = field(default_factory=RealWorldConfig)
     """Real-world stage (Table III, Fig. 6): windows, GFAE / GE+CNMP / BC sizes, replay limit
     (sized so both datasets x 5 runs take at most 8 min on 2 cores)."""
@@ -99,6 +103,7 @@ def _profiles() -> dict[str, Profile]:
             choices=ChoiceStudyConfig(
                 runs=(0,), eval=EvalConfig(per_sub_scenario=1, seed_base=VALIDATION_SEED_BASE)
             ),
+            crowd_scaling=CrowdScalingConfig(per_sub_scenario=1),
             real_world=smoke_real_world(),
         ),
         "default": default,

@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 from socialnav_lib.artefacts import write_text
-from socialnav_lib.report_claims import claims_section, evaluate_claims
+from socialnav_lib.report_claims import claims_section, crowd_scaling_section, evaluate_claims
 from socialnav_lib.report_tables import (
     choices_section,
     field,
@@ -46,6 +46,7 @@ STAGES = (
     "train_policies",
     "simulation_eval",
     "real_world",
+    "crowd_scaling",
 )
 """Pipeline stages in order (keys of ``timings_<profile>.json``)."""
 FIGURES = (
@@ -54,6 +55,7 @@ FIGURES = (
     ("figures/tsne_raw_vs_gfae.png", "Fig. 5 (t-SNE, raw vs GFAE)"),
     ("figures/real_world_samples_*.png", "Fig. 6 (real-world samples)"),
     ("figures/demonstrations.png", "(none, ours: the demonstrations)"),
+    ("figures/crowd_scaling.png", "(none, ours: navigation against crowd size)"),
 )
 """Figure file (glob) -> the paper figure it corresponds to."""
 DEVIATIONS = (
@@ -204,6 +206,7 @@ def build_report(out_dir: str | Path, reference: str | Path = PAPER_REFERENCE) -
         choices_section(results),
         table_i_section(results, paper, params),
         open_loop_section(results),
+        crowd_scaling_section(results, paper),
         table_ii_section(results, paper),
         tsne_section(results),
         table_iii_section(results, paper),

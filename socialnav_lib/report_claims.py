@@ -12,8 +12,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import linregress
 
 from socialnav_lib.report_tables import (
+    CROWD_FILE,
+    CROWD_METRICS,
     DATASETS,
     LAYERS,
     MAIN_METHODS,
@@ -21,8 +24,13 @@ from socialnav_lib.report_tables import (
     TABLE_III_METRICS,
     Metric,
     ablation_runs,
+    crowd_metric_table,
+    crowd_runs,
     field,
+    floats,
     ground_truth_check,
+    not_run,
+    num,
     real_world_problem,
     real_world_runs,
     sim_runs,
@@ -37,6 +45,8 @@ SOCIAL = ("izic", "pzic", "mdtp")
 REAL = ("mdtp", "collisions", "success")
 """The paper's Table III metrics (claim 5)."""
 STRAIGHT_LINE = "Straight line"
+PAPER_N = (4, 5, 6, 7)
+"""The crowd sizes of the paper's scenarios (the models' training range)."""
 """Claim 5's floor of social behaviour: the row that drives straight to the goal."""
 CLAIM_5_ROWS = ("GE+CNMP", "BC", STRAIGHT_LINE, "Ground Truth")
 """The rows of Table III that claim 5 compares."""
@@ -361,4 +371,206 @@ def claims_section(verdicts: list[Verdict]) -> str:
     for v in verdicts:
         out.append(f"\n### Claim {v.claim}: {v.verdict}\n\n{v.text}\n\nRule: {v.rule}\n\n")
         out += [f"- {line}\n" for line in v.evidence]
+    return "".join(out)
+
+
+# --- does GE+CNMP's advantage change with the crowd size? (issue 14) ---------------------------
+
+CROWD_ALPHA = 0.05
+"""Significance level of the crowd-size rule (paired t-tests over runs, and the trend)."""
+PER_PEDESTRIAN = ("izic", "pzic")
+"""Counts whose advantage enters the trend per pedestrian (divided by N): entries grow with the
+crowd for every method, and the question is whether GE+CNMP's edge grows faster."""
+RULE_CROWD = (
+    "Per social metric (IZIC, PZIC, MDTP) and crowd size N: the advantage a(N) of GE+CNMP over "
+    "the best other Table I method at that N by mean (other − GE+CNMP for IZIC and PZIC, "
+    "GE+CNMP − other for MDTP: positive means GE+CNMP is better) and the paired t-test over runs; "
+    f"GE+CNMP is *ahead* if a(N) > 0 with p < {CROWD_ALPHA:g}, *behind* if a(N) < 0 with "
+    f"p < {CROWD_ALPHA:g}, else *level*. Its standing on the paper's crowds is that on Table I's "
+    "episodes (N = 4..7 pooled). The sign: it *holds* if every unseen N (8, 10, 12, 20, 30) has "
+    "the standing of the paper's crowds; it *reverses* if ahead and behind both occur; it "
+    "*fades* if the paper's standing is ahead or behind and some unseen N is level; it "
+    "*emerges* if the paper's standing is level and some unseen N is ahead or behind. The size: "
+    "the least-squares slope of a(N) against N over every N (4..7, 8, 10, 12, 20, 30; IZIC and "
+    "PZIC per pedestrian, a(N) / N) and its p-value (`scipy.stats.linregress`): the advantage "
+    f"*grows* (slope > 0, p < {CROWD_ALPHA:g}), *shrinks* (slope < 0, p < {CROWD_ALPHA:g}) or "
+    "shows *no trend*. Verdict: *unchanged* if every metric holds with no trend; *changes in "
+    "sign* if any metric reverses, fades or emerges; otherwise *changes in size*."
+)
+"""The crowd-size rule, written before the study ran."""
+CROWD_VERDICTS = ("unchanged", "changes in size", "changes in sign", "not tested yet")
+"""The possible crowd-size verdicts."""
+
+
+@dataclass(frozen=True)
+class CrowdGap:
+    """GE+CNMP against the best other method on one social metric at one crowd size."""
+
+    metric: str
+    """Metric key (one of :data:`SOCIAL`)."""
+    n: int | None
+    """Crowd size; None for the paper's crowds (Table I's episodes, N = 4..7 pooled)."""
+    rival: str
+    """The best other method by mean there."""
+    ge: float
+    """GE+CNMP's mean over runs."""
+    other: float
+    """The rival's mean over runs."""
+    advantage: float
+    """a: positive where GE+CNMP is better (other - GE+CNMP, or the reverse for MDTP)."""
+    p: float
+    """Paired t-test over runs of GE+CNMP against the rival (nan: undefined)."""
+
+    @property
+    def standing(self) -> str:
+        """ahead, behind or level (:data:`RULE_CROWD`)."""
+        if not self.p < CROWD_ALPHA:
+            return "level"
+        return "ahead" if self.advantage > 0 else "behind" if self.advantage < 0 else "level"
+
+
+def _gap(table: Mapping[str, np.ndarray], metric: str, n: int | None, higher: bool) -> CrowdGap:
+    """The :class:`CrowdGap` of {method: per-run values} (GE+CNMP among them)."""
+    means = {m: float(np.nanmean(v)) for m, v in table.items()}
+    rival = _argbest({m: v for m, v in means.items() if m != "GE+CNMP"}, higher)
+    if rival is None:
+        return CrowdGap(metric, n, "—", means["GE+CNMP"], math.nan, math.nan, math.nan)
+    ge, other = means["GE+CNMP"], means[rival]
+    _, p = paired_ttest(table["GE+CNMP"], table[rival])
+    return CrowdGap(metric, n, rival, ge, other, ge - other if higher else other - ge, p)
+
+
+def crowd_gaps(results: Mapping, t: PaperTable) -> list[CrowdGap] | None:
+    """Per social metric: the gap on the paper's crowds, then at every N (``crowd_scaling.json``);
+    None when not run or without GE+CNMP and another method."""
+    runs = crowd_runs(results)
+    methods = [m for m in MAIN_METHODS if runs is not None and m in runs]
+    if "GE+CNMP" not in methods or len(methods) < 2:
+        return None
+    pooled = field(results[CROWD_FILE], "methods", CROWD_FILE)
+    out = []
+    for c in SOCIAL:
+        hib = t.higher_is_better[c]
+        paper = {m: floats(pooled[m]["paper_crowds"][c], f"{CROWD_FILE}: {m}") for m in methods}
+        out.append(_gap(paper, c, None, hib))
+        ns = sorted(set.intersection(*(set(runs[m]) for m in methods)))
+        out += [_gap({m: runs[m][n][c] for m in methods}, c, n, hib) for n in ns]
+    return out
+
+
+_RELATION = {"ahead": "ahead of", "behind": "behind", "level": "level with"}
+
+
+def _sign(reference: str, unseen: list[str]) -> str:
+    """holds / reverses / fades / emerges (:data:`RULE_CROWD`)."""
+    strict = {s for s in [reference, *unseen] if s != "level"}
+    if len(strict) == 2:
+        return "reverses"
+    if all(s == reference for s in unseen):
+        return "holds"
+    return "fades" if reference != "level" else "emerges"
+
+
+def _trend(gaps: list[CrowdGap]) -> tuple[str, float, float]:
+    """(grows / shrinks / no trend, slope per pedestrian, p) of a(N) against N."""
+    pts = [(g.n, g.advantage / (g.n if g.metric in PER_PEDESTRIAN else 1.0)) for g in gaps]
+    pts = [(n, round(a, 9)) for n, a in pts if np.isfinite(a)]  # rounding noise is no trend
+    if len(pts) < 3 or len({a for _, a in pts}) < 2:
+        return "no trend", math.nan, math.nan
+    fit = linregress(*zip(*pts, strict=True))
+    slope, p = float(fit.slope), float(fit.pvalue)
+    word = ("grows" if slope > 0 else "shrinks") if p < CROWD_ALPHA else "no trend"
+    return word, slope, p
+
+
+def crowd_verdict(results: Mapping, t: PaperTable) -> tuple[str, tuple[str, ...]]:
+    """(verdict in :data:`CROWD_VERDICTS`, evidence lines) by :data:`RULE_CROWD`."""
+    gaps = crowd_gaps(results, t)
+    if gaps is None:
+        return "not tested yet", (f"{CROWD_FILE} with GE+CNMP and a baseline not run yet",)
+    ev, signs, trends = [], [], []
+    for c in SOCIAL:
+        ref = next(g for g in gaps if g.metric == c and g.n is None)
+        by_n = [g for g in gaps if g.metric == c and g.n is not None]
+        unseen = [g for g in by_n if g.n not in PAPER_N]
+        sign = _sign(ref.standing, [g.standing for g in unseen])
+        trend, slope, p = _trend(by_n)
+        signs.append(sign)
+        trends.append(trend)
+        at = "; ".join(
+            f"N = {g.n}: {g.standing} ({g.rival}, a = {g.advantage:+.3f})" for g in unseen
+        )
+        unit = " per pedestrian" if c in PER_PEDESTRIAN else " m"
+        ev.append(
+            f"{t.column_names[c]}: on the paper's crowds GE+CNMP is {_RELATION[ref.standing]} "
+            f"{ref.rival} (a = {ref.advantage:+.3f}, p = {_p(ref.p)}); {at}. Sign: {sign}. "
+            f"Size: slope {slope:+.4f}{unit} per extra pedestrian (p = {_p(p)}): {trend}"
+        )
+    if any(s != "holds" for s in signs):
+        verdict = "changes in sign"
+    else:
+        verdict = "unchanged" if all(w == "no trend" for w in trends) else "changes in size"
+    runs = crowd_runs(results)
+    low = {
+        m: min((float(np.mean(v["success"])), n) for n, v in runs[m].items() if "success" in v)
+        for m in runs
+    }
+    ev.append(
+        "lowest success rate over N (the social metrics of an episode that does not arrive "
+        "count its steps up to the time limit): "
+        + ", ".join(f"{m} {s:.1f} % at N = {n}" for m, (s, n) in low.items())
+    )
+    return verdict, tuple(ev)
+
+
+def crowd_scaling_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
+    """The section of ``paper_results.md`` on navigation quality against crowd size: one table
+    per metric (†: paired t-test against GE+CNMP at that N has p < 0.05), the gap of GE+CNMP
+    to the best other method per N, and the verdict by :data:`RULE_CROWD`."""
+    t = paper["table_I"]
+    head = "## Navigation against crowd size (not in the paper; its Sec. V leaves it open)\n\n"
+    runs = crowd_runs(results)
+    if runs is None:
+        return head + not_run(CROWD_FILE, "crowd_scaling")
+    obj = results[CROWD_FILE]
+    eps = ", ".join(f"{n}: {k}" for n, k in field(obj, "episodes", CROWD_FILE).items())
+    out = [
+        head,
+        f"Table I's models as they are (trained on N ≤ 7), seeing {obj.get('view', '?')}, in "
+        "crowds no model saw (N = 8, 10, 12 and dense 20, 30; seeds disjoint from the "
+        "demonstrations', Table I's and the validation ones); N = 4..7 are Table I's episodes. "
+        f"Mean ± sample std over {obj.get('n_runs', '?')} runs; episodes per run by N: {eps}. "
+        "The Demonstrator row is our demonstrator on the same configurations (one run). "
+        "†: paired t-test against GE+CNMP at that N has p < 0.05. Figure: "
+        "`figures/crowd_scaling.png`.\n",
+    ]
+    for c in CROWD_METRICS:
+        out += [f"\n### {t.column_names[c]}\n\n", crowd_metric_table(runs, c, t)]
+    q = field(obj, "demonstrator", CROWD_FILE).get("quality")
+    if q is not None:
+        o = q["overall"]
+        out.append(
+            f"\nThe demonstrator on the {q['n_demos']} crowd episodes, scored as the "
+            "Demonstrations row: "
+            + ", ".join(f"{t.column_names[k]} {num(o[k]):.2f}" for k in t.columns if k in o)
+            + ".\n"
+        )
+    gaps = crowd_gaps(results, t) or []
+    lines = [
+        "| Metric | N | GE+CNMP | best other | other's mean | a (GE+CNMP better > 0) | p | "
+        "standing |",
+        "|:---|---:|---:|:---|---:|---:|---:|:---|",
+    ]
+    for g in gaps:
+        n = "4..7 (Table I)" if g.n is None else str(g.n)
+        lines.append(
+            f"| {t.column_names[g.metric]} | {n} | {g.ge:.3f} | {g.rival} | {g.other:.3f} | "
+            f"{g.advantage:+.3f} | {_p(g.p)} | {g.standing} |"
+        )
+    out += ["\n### GE+CNMP against the best other method per N\n\n", "\n".join(lines) + "\n"]
+    verdict, ev = crowd_verdict(results, t)
+    out.append(
+        f"\n### Does GE+CNMP's advantage change with N? **{verdict}**\n\nRule: {RULE_CROWD}\n\n"
+    )
+    out += [f"- {line}\n" for line in ev]
     return "".join(out)

@@ -24,6 +24,7 @@ from socialnav_lib.stats import (
     bold_set,
     format_cell,
     format_table,
+    paired_ttest,
     summarise,
 )
 
@@ -823,3 +824,68 @@ def open_loop_section(results: Mapping) -> str:
         "the goal cannot reach it in closed loop either.\n\n"
     )
     return head + intro + open_loop_table(c)
+
+
+# --- navigation quality against crowd size (issue 14) -----------------------------------------
+
+CROWD_FILE = "crowd_scaling.json"
+"""The results file of stage ``crowd_scaling``."""
+CROWD_METRICS = ("success", "collisions", "izic", "pzic", "mdtp")
+"""The metrics reported against crowd size (issue 14)."""
+DEMONSTRATOR = "Demonstrator"
+"""The demonstrator's row of the crowd-size tables (one deterministic run)."""
+
+
+def crowd_runs(results: Mapping) -> dict[str, dict[int, dict[str, np.ndarray]]] | None:
+    """``crowd_scaling.json`` as {method: {N: {metric: per-run values}}}, the demonstrator
+    included (one value); None when not run."""
+    if CROWD_FILE not in results:
+        return None
+    obj = results[CROWD_FILE]
+    out = {}
+    for m, v in field(obj, "methods", CROWD_FILE).items():
+        per_n = field(v, "per_n", f"{CROWD_FILE}: methods.{m}")
+        out[m] = {
+            int(n): {
+                k: floats(x, f"{CROWD_FILE}: methods.{m}.per_n.{n}.{k}") for k, x in row.items()
+            }
+            for n, row in per_n.items()
+        }
+    demo = field(field(obj, "demonstrator", CROWD_FILE), "per_n", f"{CROWD_FILE}: demonstrator")
+    out[DEMONSTRATOR] = {
+        int(n): {k: np.array([num(x)]) for k, x in row.items()} for n, row in demo.items()
+    }
+    return out
+
+
+def crowd_metric_table(
+    runs: Mapping[str, Mapping[int, Mapping[str, np.ndarray]]],
+    metric: str,
+    t: PaperTable,
+    reference: str = "GE+CNMP",
+) -> str:
+    """One metric against crowd size: a row per method (then the demonstrator), a column per N,
+    mean ± std over runs; † where the paired t-test of the method against ``reference`` at that
+    N has p < 0.05 (``stats.paired_ttest``)."""
+    rows = ordered(set(runs) - {DEMONSTRATOR}) + ([DEMONSTRATOR] if DEMONSTRATOR in runs else [])
+    ns = sorted({n for m in rows for n in runs[m]})
+    digits = t.digits.get(metric, 2)
+    cells = {}
+    for m in rows:
+        for n in ns:
+            x = runs[m].get(n, {}).get(metric)
+            if x is None:
+                continue
+            text = format_cell(*summarise(x), digits)
+            ref = runs.get(reference, {}).get(n, {}).get(metric)
+            if m not in (reference, DEMONSTRATOR) and ref is not None:
+                text += " †" if paired_ttest(x, ref)[1] < 0.05 else ""
+            cells[(m, n)] = text
+    return format_table(
+        rows,
+        ns,
+        cells,
+        row_label=t.column_names.get(metric, metric),
+        row_names=t.row_names,
+        column_names={n: f"N = {n}" for n in ns},
+    )

@@ -607,15 +607,22 @@ def generate(
 
 
 def generate_crowds(
-    per_sub_scenario: int = 10, world: WorldConfig | None = None
+    per_sub_scenario: int = 10,
+    world: WorldConfig | None = None,
+    sizes: tuple[int, ...] = CROWD_N + DENSE_N,
 ) -> list[ScenarioConfig]:
-    """``per_sub_scenario`` configurations of every crowd sub-scenario (order of
-    CROWD_SUB_SCENARIOS, seeds :func:`crowd_config_seed`); ``world`` defaults to
-    ``WorldConfig(n_max=CROWD_N_MAX)``, which holds them all in one simulator."""
+    """``per_sub_scenario`` configurations of every crowd sub-scenario with N in ``sizes``
+    (order of CROWD_SUB_SCENARIOS, seeds :func:`crowd_config_seed`); ``world`` defaults to
+    ``WorldConfig(n_max=CROWD_N_MAX)``, which holds them all in one simulator (a simulator
+    computes every slot, padded or not: a world of max(sizes) slots is faster)."""
     world = world or WorldConfig(n_max=CROWD_N_MAX)
+    unknown = [n for n in sizes if n not in CROWD_N + DENSE_N]
+    if unknown or not sizes:
+        raise ValueError(f"sizes: expected crowd sizes of {CROWD_N + DENSE_N}, got {sizes}")
     return [
         make_config(s, n, crowd_config_seed(s, n, i), world)
         for s, n in CROWD_SUB_SCENARIOS
+        if n in sizes
         for i in range(per_sub_scenario)
     ]
 

@@ -124,9 +124,10 @@ METHODS: dict[str, MethodSpec] = {
     )
 }
 """Table I's four methods (paper order) and our two GE+CNMP ablations."""
-COST_ORDER = ("diffusion", "cnmp", "bc")
-"""Families from the slowest to train to the fastest (pending jobs are submitted in this order,
-so that the long jobs do not end up last on one worker)."""
+COST_ORDER = ("demonstrator", "diffusion", "cnmp", "bc")
+"""Job families from the slowest to the fastest (pending jobs are submitted in this order, so
+that the long jobs do not end up last on one worker); "demonstrator": its rollouts in the crowds
+of ``crowd_scaling``, which plan with foresight."""
 
 
 # --- training data -----------------------------------------------------------------------------
@@ -506,17 +507,18 @@ def make_policy(
     gfae: GFAE | None,
     plans: PlanConfigs = PlanConfigs(),  # noqa: B008
     name: str | None = None,
+    nearest: bool = False,
 ) -> Policy:
     """The :class:`~socialnav_lib.rollout.Policy` of a training artefact: the wrapper of its
     family on its crowd state (``gfae``, required when the checkpoint was trained on GFAE
-    embeddings, else ignored), named ``name`` (default: the trained method's name). Diffusion
-    Policy samples from the run's training seed stream."""
+    embeddings, else ignored), named ``name`` (default: the trained method's name), seeing
+    the nearest N_max pedestrians of a larger crowd if ``nearest`` (``CrowdEncoder``).
+    Diffusion Policy samples from the run's training seed stream."""
     model, info = load_model(entry)
     if info["crowd"] == "gfae" and gfae is None:
         raise ValueError(f"gfae: {info['method']} needs its run's GFAE, got None")
-    encoder = CrowdEncoder(
-        gfae if info["crowd"] == "gfae" else None, info["n_max"], info["centre"], info["scale"]
-    )
+    gfae = gfae if info["crowd"] == "gfae" else None
+    encoder = CrowdEncoder(gfae, info["n_max"], info["centre"], info["scale"], nearest)
     name, family = name or info["method"], info["family"]
     if family == "cnmp":
         return CNMPPolicy(name, model, encoder, plans.cnmp)
@@ -570,7 +572,7 @@ class EvalJob:
         return {
             "format": FORMAT,
             "method": self.method,
-            "eval": self.eval_cfg,
+            "eval": self.eval_cfg.key_config,
             "world": self.world,
             "plans": self.plans,
         }
@@ -647,7 +649,7 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
 
         def compute(tmp: Path) -> None:
             gfae = load_gfae(job.gfae_path)[0] if job.gfae_path is not None else None
-            policy = make_policy(job.checkpoint, gfae, job.plans, job.method)
+            policy = make_policy(job.checkpoint, gfae, job.plans, job.method, job.eval_cfg.nearest)
             configs = eval_configs(job.eval_cfg, job.world)
             start, cpu = time.perf_counter(), time.process_time()
             records = evaluate(
@@ -721,10 +723,11 @@ def shown_episodes(records: Sequence[EpisodeRecord], n_peds: int) -> dict[int, E
 
 
 def records_by_method_run(results: Sequence[dict]) -> dict[str, list[list[EpisodeRecord]]]:
-    """{method: [records of run 0, run 1, ...]} from :func:`run_evaluations`' results."""
+    """{method: [records of run 0, run 1, ...]} from :func:`run_evaluations`' results; the
+    records of several results of one (method, run), e.g. one per crowd size, are joined in
+    the order of ``results``."""
     out: dict[str, dict[int, list[EpisodeRecord]]] = {}
     for r in results:
-        out.setdefault(r["method"], {})[int(r["run"])] = load_records(
-            Path(r["artefact"]) / RECORDS_FILE
-        )
+        runs = out.setdefault(r["method"], {})
+        runs.setdefault(int(r["run"]), []).extend(load_records(Path(r["artefact"]) / RECORDS_FILE))
     return {m: [runs[k] for k in sorted(runs)] for m, runs in out.items()}

@@ -15,9 +15,11 @@ from socialnav_lib import embeddings, training
 from socialnav_lib.artefacts import load_state_dict
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
+from socialnav_lib.crowd_scaling import CrowdScalingConfig
 from socialnav_lib.dataset import Dataset, save_dataset, split_indices
 from socialnav_lib.diffusion import DiffusionConfig
 from socialnav_lib.evaluation import EvalConfig
+from socialnav_lib.executor import JobError
 from socialnav_lib.gfae import GFAE, GFAEConfig, load_gfae, save_gfae
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
 from socialnav_lib.learning import parameter_count
@@ -185,3 +187,27 @@ def test_planning_latencies_are_positive(project, trained):
     ms = training.planning_latencies(results, out, WORLD, config, n_calls=2)
     assert list(ms) == [r["method"] for r in results]
     assert all(np.isfinite(v) and v > 0 for v in ms.values())
+
+
+def test_every_checkpoint_drives_a_crowd_of_12_seeing_the_nearest_7(project, trained):
+    out, _ = project
+    _, results = trained
+    table_i = EvalConfig(per_sub_scenario=1, time_limit=1.0)
+    crowd, world = CrowdScalingConfig(per_sub_scenario=1).protocol(12, table_i)
+    assert world.n_max == 12 and crowd.nearest and crowd.crowd_size == 12
+    jobs = training.eval_jobs(results, out, crowd, world)
+    plain = training.eval_jobs(results, out, table_i, WORLD)
+    assert {j.entry for j in jobs}.isdisjoint(j.entry for j in plain)
+    done = training.run_evaluations(jobs, workers=0, progress=False)
+    for name, runs in training.records_by_method_run(done).items():
+        assert [(r.scenario, r.n_peds) for r in runs[0]] == [(s, 12) for s in (1, 2, 3, 4)], name
+    blind = replace(jobs[0], eval_cfg=replace(crowd, nearest=False))  # 12 slots for 7: an error
+    with pytest.raises(JobError):
+        training.run_evaluations([blind], workers=0, progress=False)
+
+
+def test_table_i_keys_do_not_depend_on_the_crowd_options():
+    fields = {"per_sub_scenario", "seed_base", "time_limit", "latency_calls"}
+    assert set(EvalConfig().key_config) == fields  # the fields Table I's keys were made of
+    crowd = CrowdScalingConfig().protocol(20, EvalConfig())[0]
+    assert crowd.key_config["crowd_size"] == 20 and crowd.key_config["nearest"] is True

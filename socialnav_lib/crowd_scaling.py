@@ -1,0 +1,272 @@
+"""Navigation quality against crowd size: the question the paper's Sec. V leaves open (issue 14).
+
+The paper ends: "the graph embeddings are constructed via pooling over individual node
+representations, and the scalability of this aggregation operation to highly crowded settings
+should be verified". Here Table I's models, as they are (trained on N <= 7 with N_max = 7 slots),
+drive in crowds no model saw: the crowd sub-scenarios of ``scenarios`` (N = 8, 10, 12 of each
+scenario, dense variants at N = 20 and 30; seeds from ``CROWD_SEED_BASE``, disjoint from the
+demonstrations', Table I's and the validation configurations'). A model sees the nearest
+N_max = 7 pedestrians to the robot (``policies.CrowdEncoder(nearest=True)``, how the real-world
+protocol keeps the nearest 10); the metrics count every pedestrian of the crowd.
+
+- **Methods**: every Table I method with its picked settings (``choices``), every run; the
+  evaluation jobs are Table I's (``choices.table_i_eval_jobs``) with the crowd protocol
+  (:meth:`CrowdScalingConfig.protocol`), cached artefacts like Table I's.
+- **N = 4..7**: Table I's own episodes (the same checkpoints, settings and configurations; where
+  every pedestrian fits the nearest view is the plain one, so nothing would change).
+- **Worlds**: one per crowd size, with exactly N pedestrian slots (the simulator computes every
+  slot, padded or not, so a 30-slot world would make N = 8 as slow as N = 30).
+- **The Demonstrator row**: our demonstrator (the planner, ending and time limit of the
+  demonstrations, ``DemoConfig``) on the same configurations, N = 4..7 on Table I's; its quality
+  on the crowds is scored as the Demonstrations row is (``dataset.quality``). It is deterministic:
+  one run.
+
+Results (:func:`summarise`, ``data/results/crowd_scaling.json``): per method per N per metric the
+value of every run; the report (``report_claims.crowd_scaling_section``) tests every method
+against GE+CNMP per N and says by a rule written there whether GE+CNMP's advantage changes with N.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+
+from socialnav_lib import metrics, scenarios
+from socialnav_lib.artefacts import ArtefactStore, key, verify
+from socialnav_lib.dataset import DemoConfig, quality
+from socialnav_lib.demonstrator import Demonstrator
+from socialnav_lib.evaluation import EvalConfig, eval_configs, json_float
+from socialnav_lib.records import EpisodeRecord, load_records, save_records
+from socialnav_lib.rollout import rollout
+from socialnav_lib.sim.world import WorldConfig
+
+PAPER_NS = scenarios.N_RANGE
+"""The crowd sizes of Table I (the models' training range)."""
+UNSEEN_NS = scenarios.CROWD_N + scenarios.DENSE_N
+"""The crowd sizes no model was trained on."""
+NS = PAPER_NS + UNSEEN_NS
+"""Every crowd size reported, in order."""
+METHODS = ("BC", "Diffusion Policy", "GE+BC", "GE+CNMP")
+"""Table I's methods, in the paper's order."""
+DEMONSTRATOR = "Demonstrator"
+"""The row of the demonstrator."""
+RESULTS_FILE = "crowd_scaling.json"
+"""The stage's results under ``data/results/``."""
+STAGE = "crowd_demonstrator"
+"""Artefact stage of one demonstrator rollout."""
+RECORDS_FILE = "records.npz"
+"""Episode records inside a demonstrator artefact."""
+FORMAT = 1
+"""Version of the demonstrator artefacts and the results file; part of every key."""
+
+
+@dataclass(frozen=True)
+class CrowdScalingConfig:
+    """Size of the crowd-size study (the ``default`` profile's values)."""
+
+    per_sub_scenario: int = 10
+    """Configurations per crowd sub-scenario (scenario, N): 10 x 4 scenarios x 5 sizes = 200
+    episodes per run beside Table I's 160 (as many per sub-scenario as Table I)."""
+    methods: tuple[str, ...] = METHODS
+    """Methods evaluated (names of ``training.METHODS``)."""
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.per_sub_scenario <= scenarios.SEEDS_PER_SUB_SCENARIO:
+            raise ValueError(
+                f"CrowdScalingConfig.per_sub_scenario: expected 1..{scenarios.SEEDS_PER_SUB_SCENARIO},"
+                f" got {self.per_sub_scenario}"
+            )
+        if not self.methods or "GE+CNMP" not in self.methods:
+            raise ValueError(
+                f"CrowdScalingConfig.methods: expected GE+CNMP among them, got {self.methods}"
+            )
+
+    def protocol(self, n_peds: int, table_i: EvalConfig) -> tuple[EvalConfig, WorldConfig]:
+        """The evaluation protocol of crowd size ``n_peds`` (one of :data:`UNSEEN_NS`): Table
+        I's (time limit, latency calls) on this study's crowds of that size, the policies
+        seeing the nearest N_max, in a world of exactly ``n_peds`` slots."""
+        if n_peds not in UNSEEN_NS:
+            raise ValueError(f"n_peds: expected one of {UNSEEN_NS}, got {n_peds!r}")
+        cfg = dataclasses.replace(
+            table_i,
+            per_sub_scenario=self.per_sub_scenario,
+            seed_base=scenarios.CROWD_SEED_BASE,
+            crowd_size=n_peds,
+            nearest=True,
+        )
+        return cfg, WorldConfig(n_max=n_peds)
+
+
+# --- the demonstrator ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DemonstratorJob:
+    """The demonstrator on one protocol's configurations; picklable (for worker processes)."""
+
+    eval_cfg: EvalConfig
+    """The configurations (``evaluation.eval_configs``)."""
+    world: WorldConfig
+    """The simulated world."""
+    demos: DemoConfig
+    """The demonstrator's constants, ending and time limit (those of the demonstrations)."""
+    out_dir: str
+    """Project root (the cache is ``data/cache``)."""
+    force: bool = False
+    """Recompute even if the artefact exists."""
+
+    family = "demonstrator"
+    """The cost class for ``training.run_cached`` (the slowest: it plans with foresight)."""
+
+    @property
+    def config(self) -> dict:
+        """What the key hashes."""
+        return {
+            "format": FORMAT,
+            "eval": self.eval_cfg.key_config,
+            "world": self.world,
+            "demonstrator": self.demos.demonstrator,
+            "ending": self.demos.ending,
+            "time_limit": self.demos.time_limit,
+        }
+
+    @property
+    def entry(self) -> Path:
+        """The artefact directory (it may not exist yet)."""
+        return ArtefactStore(Path(self.out_dir) / "data" / "cache").path_for(
+            STAGE, key(self.config)
+        )
+
+    def cached(self) -> bool:
+        """Whether a complete, verified artefact of this job exists."""
+        return not self.force and verify(self.entry) is not None
+
+
+def demonstrator_job(job: DemonstratorJob, progress: bool = False) -> dict:
+    """Roll the demonstrator out on ``eval_configs(job.eval_cfg, job.world)`` into its artefact,
+    or reuse it -> {method, run (0), artefact, seconds, cached}. One torch thread."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    computed = []
+    try:
+
+        def compute(tmp: Path) -> None:
+            start = time.perf_counter()
+            records = rollout(
+                job.world,
+                eval_configs(job.eval_cfg, job.world),
+                Demonstrator(job.demos.demonstrator),
+                time_limit=job.demos.time_limit,
+                progress=progress,
+                desc="demonstrator",
+                ending=job.demos.ending,
+            )
+            save_records(tmp / RECORDS_FILE, records)
+            seconds = {"seconds": round(time.perf_counter() - start, 2)}
+            (tmp / "info.json").write_text(json.dumps(seconds))
+            computed.append(True)
+
+        store = ArtefactStore(Path(job.out_dir) / "data" / "cache")
+        entry = store.load_or_compute(STAGE, job.config, [], compute, job.force)
+    finally:
+        torch.set_num_threads(threads)
+    info = json.loads((entry / "info.json").read_text())
+    return {
+        "method": DEMONSTRATOR,
+        "run": 0,
+        "artefact": str(entry),
+        "seconds": info["seconds"],
+        "cached": not computed,
+    }
+
+
+def demonstrator_jobs(
+    cfg: CrowdScalingConfig,
+    table_i: EvalConfig,
+    world: WorldConfig,
+    demos: DemoConfig,
+    out_dir: str | Path,
+    force: bool = False,
+) -> list[DemonstratorJob]:
+    """The demonstrator on Table I's configurations (``table_i`` in ``world``), then on the
+    crowds of every unseen size (:meth:`CrowdScalingConfig.protocol`)."""
+    protocols = [(table_i, world)] + [cfg.protocol(n, table_i) for n in UNSEEN_NS]
+    return [DemonstratorJob(e, w, demos, str(out_dir), force) for e, w in protocols]
+
+
+# --- results ---------------------------------------------------------------------------------
+
+
+def _per_n(records: Sequence[EpisodeRecord]) -> dict[str, dict[str, float | None]]:
+    """{N: {metric: value}} of one run's records (``metrics.aggregate_by`` on ``n_peds``)."""
+    by_n = metrics.aggregate_by(records, "n_peds")
+    return {str(n): {k: json_float(v[k]) for k in metrics.METRIC_KEYS} for n, v in by_n.items()}
+
+
+def _values(records: Sequence[EpisodeRecord]) -> dict[str, float | None]:
+    return {k: json_float(v) for k, v in metrics.aggregate(records).items() if k != "n_episodes"}
+
+
+def summarise(
+    table_i: Mapping[str, Sequence[Sequence[EpisodeRecord]]],
+    crowds: Mapping[str, Sequence[Sequence[EpisodeRecord]]],
+    demonstrator_table_i: Sequence[EpisodeRecord],
+    demonstrator_crowds: Sequence[EpisodeRecord],
+    ending,
+) -> dict:
+    """The ``crowd_scaling.json`` contents.
+
+    ``table_i`` / ``crowds``: {method: [records of run 0, run 1, ...]} on Table I's
+    configurations / on the crowds of every unseen size (any order); the demonstrator's records
+    on both, and the ``ending`` they were recorded with. Returns ``{"ns", "paper_ns",
+    "unseen_ns", "n_runs", "episodes": {N: episodes per run}, "methods": {name: {"per_n": {N:
+    {metric: [value per run]}}, "paper_crowds": {metric: [value per run]}}}, "demonstrator":
+    {"per_n": {N: {metric: value}}, "paper_crowds": {metric: value}, "quality": quality of the
+    crowds}}``; "paper_crowds" pools N = 4..7 (Table I's numbers). ValueError unless every
+    method has the same runs on both."""
+    methods = {}
+    n_runs = {len(runs) for runs in (*table_i.values(), *crowds.values())}
+    if set(table_i) != set(crowds) or len(n_runs) != 1:
+        raise ValueError(
+            f"table_i, crowds: expected the same methods with the same number of runs, got "
+            f"{sorted(table_i)} and {sorted(crowds)} with runs {sorted(n_runs)}"
+        )
+    for name in table_i:
+        runs = [[*a, *b] for a, b in zip(table_i[name], crowds[name], strict=True)]
+        by_run = [_per_n(records) for records in runs]
+        per_n = {
+            n: {k: [run[n][k] for run in by_run] for k in metrics.METRIC_KEYS} for n in by_run[0]
+        }
+        pooled = [_values(records) for records in table_i[name]]
+        methods[name] = {
+            "per_n": per_n,
+            "paper_crowds": {k: [run[k] for run in pooled] for k in pooled[0]},
+        }
+    demo = [*demonstrator_table_i, *demonstrator_crowds]
+    episodes = metrics.aggregate_by(demo, "n_peds")
+    return {
+        "ns": list(NS),
+        "paper_ns": list(PAPER_NS),
+        "unseen_ns": list(UNSEEN_NS),
+        "n_runs": n_runs.pop(),
+        "episodes": {str(n): int(v["n_episodes"]) for n, v in episodes.items()},
+        "methods": methods,
+        "demonstrator": {
+            "per_n": _per_n(demo),
+            "paper_crowds": _values(demonstrator_table_i),
+            "quality": quality(list(demonstrator_crowds), ending),
+        },
+        "view": "the nearest N_max = 7 pedestrians to the robot (CrowdEncoder(nearest=True))",
+        "format": FORMAT,
+    }
+
+
+def load_job_records(results: Sequence[Mapping]) -> list[list[EpisodeRecord]]:
+    """The records of demonstrator job results (:func:`demonstrator_job`), in order."""
+    return [load_records(Path(r["artefact"]) / RECORDS_FILE) for r in results]

@@ -1,0 +1,182 @@
+"""Navigation against crowd size (issue 14): the crowd protocol, the demonstrator's cached
+rollouts, the results structure, the verdict rule on hand-made numbers, the report section and
+the figure."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from socialnav_lib import crowd_scaling, metrics, scenarios
+from socialnav_lib.dataset import DemoConfig
+from socialnav_lib.evaluation import EvalConfig, eval_configs, evaluate
+from socialnav_lib.plots import plot_crowd_scaling
+from socialnav_lib.reference_policies import StandStill, StraightLine
+from socialnav_lib.report_claims import crowd_scaling_section, crowd_verdict
+from socialnav_lib.report_tables import CROWD_FILE
+from socialnav_lib.sim import WorldConfig
+from socialnav_lib.stats import load_paper_reference
+
+TABLE_I = EvalConfig(per_sub_scenario=1, time_limit=4.0)
+STUDY = crowd_scaling.CrowdScalingConfig(per_sub_scenario=1)
+PAPER = load_paper_reference()
+
+
+def test_crowd_protocol_draws_n_people_in_n_slots_from_the_crowd_seeds():
+    for n in crowd_scaling.UNSEEN_NS:
+        cfg, world = STUDY.protocol(n, TABLE_I)
+        configs = eval_configs(cfg, world)
+        assert world.n_max == n and cfg.nearest and cfg.time_limit == TABLE_I.time_limit
+        assert [(c.scenario, c.n_peds) for c in configs] == [(s, n) for s in scenarios.SCENARIOS]
+        assert len(configs) == cfg.episodes_per_run
+        assert all(c.seed == scenarios.crowd_config_seed(c.scenario, n, 0) for c in configs)
+    with pytest.raises(ValueError, match="n_peds"):
+        STUDY.protocol(7, TABLE_I)
+    with pytest.raises(ValueError, match="crowd_size"):
+        EvalConfig(crowd_size=9, seed_base=scenarios.CROWD_SEED_BASE)
+    with pytest.raises(ValueError, match="seed_base"):
+        EvalConfig(crowd_size=8)
+    with pytest.raises(ValueError, match="methods"):
+        crowd_scaling.CrowdScalingConfig(methods=("BC",))
+    with pytest.raises(ValueError, match="sizes"):
+        scenarios.generate_crowds(1, sizes=(9,))
+
+
+def test_demonstrator_jobs_cover_table_i_and_every_crowd_and_are_cached(tmp_path):
+    demos = DemoConfig(time_limit=2.0)  # 2 s of each: the job, not the planner, is tested
+    jobs = crowd_scaling.demonstrator_jobs(STUDY, TABLE_I, WorldConfig(), demos, tmp_path)
+    assert [j.eval_cfg.crowd_size for j in jobs] == [0, *crowd_scaling.UNSEEN_NS]
+    job = jobs[1]  # N = 8
+    first = crowd_scaling.demonstrator_job(job)
+    again = crowd_scaling.demonstrator_job(job)
+    assert not first["cached"] and again["cached"] and job.cached()
+    assert first["artefact"] == again["artefact"]
+    (records,) = crowd_scaling.load_job_records([again])
+    assert [(r.scenario, r.n_peds) for r in records] == [(s, 8) for s in scenarios.SCENARIOS]
+    assert jobs[2].entry != job.entry and replace(job, force=True).cached() is False
+
+
+@pytest.fixture(scope="module")
+def summary():
+    """Two 'methods' (the straight line as GE+CNMP, standing still as BC), two identical runs,
+    on Table I's N = 4, 7 sub-scenarios of scenario 1 and the crowds of 8 (4 s episodes)."""
+    world = WorldConfig()
+    table_i = [c for c in eval_configs(TABLE_I, world) if c.scenario == 1 and c.n_peds in (4, 7)]
+    crowd, crowd_world = STUDY.protocol(8, TABLE_I)
+    crowds = eval_configs(crowd, crowd_world)
+    records = {}
+    for name, policy in (("GE+CNMP", StraightLine()), ("BC", StandStill())):
+        a = evaluate(policy, world, table_i, time_limit=4.0, progress=False)
+        b = evaluate(policy, crowd_world, crowds, time_limit=4.0, progress=False)
+        records[name] = (a, b)
+    demo = records["GE+CNMP"]
+    return crowd_scaling.summarise(
+        {m: [a, a] for m, (a, _) in records.items()},
+        {m: [b, b] for m, (_, b) in records.items()},
+        demo[0],
+        demo[1],
+        DemoConfig().ending,
+    ), records
+
+
+def test_summary_has_every_method_n_metric_and_run(summary):
+    out, records = summary
+    json.dumps(out)  # JSON-serialisable
+    assert out["n_runs"] == 2 and out["episodes"] == {"4": 1, "7": 1, "8": 4}
+    ge = out["methods"]["GE+CNMP"]
+    assert sorted(ge["per_n"], key=int) == ["4", "7", "8"]
+    pooled = metrics.aggregate(records["GE+CNMP"][0])  # Table I's numbers: N = 4..7 pooled
+    assert ge["paper_crowds"]["pzic"] == [pooled["pzic"]] * 2
+    at_8 = metrics.aggregate(records["GE+CNMP"][1])
+    assert ge["per_n"]["8"]["izic"] == [at_8["izic"]] * 2
+    assert out["demonstrator"]["per_n"]["8"]["mdtp"] == pytest.approx(at_8["mdtp"])
+    assert out["demonstrator"]["quality"]["n_demos"] == 4
+    with pytest.raises(ValueError, match="same methods"):
+        crowd_scaling.summarise({"GE+CNMP": [[]]}, {"BC": [[]]}, [], [], None)
+
+
+def _results(count_advantage, mdtp_advantage, paper_advantage, spread=0.02):
+    """A crowd_scaling.json with GE+CNMP and BC, 5 runs: IZIC and PZIC of BC above GE+CNMP's by
+    ``count_advantage(N)``, MDTP of GE+CNMP above BC's by ``mdtp_advantage(N)``, both by
+    ``paper_advantage`` on the paper's crowds; run noise ``spread``."""
+    noise = spread * np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
+    shift = np.array([0.0, 0.01, -0.01, 0.02, -0.02])  # BC's run noise differs: defined t-tests
+
+    def row(base, a_count, a_mdtp):
+        ge = {"izic": base + noise, "pzic": 2 * base + noise, "mdtp": 1.0 + a_mdtp + noise}
+        bc = {k: v - (a_mdtp if k == "mdtp" else -a_count) + shift for k, v in ge.items()}
+        for d in (ge, bc):
+            d |= {"success": np.full(5, 100.0), "collisions": np.zeros(5)}
+        return [{k: v.tolist() for k, v in d.items()} for d in (ge, bc)]
+
+    per_n = {n: row(0.1 * n, count_advantage(n), mdtp_advantage(n)) for n in NS}
+    paper = row(0.5, paper_advantage, paper_advantage)
+    methods = {
+        m: {"per_n": {str(n): rows[i] for n, rows in per_n.items()}, "paper_crowds": paper[i]}
+        for i, m in enumerate(("GE+CNMP", "BC"))
+    }
+    demo = {str(n): {k: v[0] for k, v in rows[0].items()} for n, rows in per_n.items()}
+    obj = {
+        "ns": list(NS),
+        "paper_ns": [4, 5, 6, 7],
+        "n_runs": 5,
+        "episodes": {str(n): 4 for n in NS},
+        "methods": methods,
+        "demonstrator": {"per_n": demo},
+        "view": "the nearest 7",
+    }
+    return {CROWD_FILE: obj}
+
+
+NS = crowd_scaling.NS
+PER_PED = lambda a: lambda n: a * n  # noqa: E731  (the same advantage per pedestrian)
+CONST = lambda a: lambda n: a  # noqa: E731
+
+
+@pytest.mark.parametrize(
+    ("counts", "mdtp", "verdict"),
+    [
+        (PER_PED(0.05), CONST(0.3), "unchanged"),  # ahead everywhere, the same size
+        (PER_PED(0.05), lambda n: 0.3 if n <= 12 else -0.3, "changes in sign"),  # reverses
+        (PER_PED(0.05), lambda n: 0.3 if n <= 12 else 0.0, "changes in sign"),  # fades
+        (lambda n: 0.05 * n * n, CONST(0.3), "changes in size"),  # grows faster than N
+        (CONST(0.3), CONST(0.3), "changes in size"),  # constant counts: less per pedestrian
+    ],
+)
+def test_crowd_verdict_follows_the_rule(counts, mdtp, verdict):
+    got, evidence = crowd_verdict(_results(counts, mdtp, 0.3), PAPER["table_I"])
+    assert got == verdict, evidence
+    assert len(evidence) == 4 and "lowest success rate" in evidence[-1]
+
+
+def test_crowd_verdict_names_each_sign_and_size_word():
+    t = PAPER["table_I"]
+    _, ev = crowd_verdict(_results(PER_PED(0.05), lambda n: 0.3 if n <= 12 else -0.3, 0.3), t)
+    assert "Sign: reverses" in ev[2] and "N = 30: behind" in ev[2] and "Sign: holds" in ev[0]
+    _, ev = crowd_verdict(_results(PER_PED(0.05), lambda n: 0.3 if n <= 12 else 0.0, 0.3), t)
+    assert "Sign: fades" in ev[2] and "N = 20: level" in ev[2]
+    _, ev = crowd_verdict(_results(lambda n: 0.0 if n <= 7 else 0.3, CONST(0.3), 0.0), t)
+    assert "Sign: emerges" in ev[0] and "level with BC" in ev[0]
+    _, ev = crowd_verdict(_results(lambda n: 0.05 * n * n, CONST(0.3), 0.3), t)
+    assert ev[0].endswith("grows") and ev[2].endswith("no trend")
+    _, ev = crowd_verdict(_results(CONST(0.3), CONST(0.3), 0.3), t)
+    assert ev[1].endswith("shrinks")
+    assert crowd_verdict({}, t)[0] == "not tested yet"
+
+
+def test_crowd_section_marks_significant_differences_and_says_not_run():
+    text = crowd_scaling_section(_results(PER_PED(0.05), CONST(0.3), 0.3), PAPER)
+    assert "**unchanged**" in text and "| 4..7 (Table I) |" in text
+    pzic = text.split("### PZIC")[1].split("###")[0]
+    assert "N = 30" in pzic and pzic.count("†") == len(NS)  # BC differs from GE+CNMP at every N
+    assert "Not run yet" in crowd_scaling_section({}, PAPER)
+
+
+def test_crowd_figure_is_a_readable_image(tmp_path, summary):
+    path = plot_crowd_scaling(summary[0], tmp_path / "crowd_scaling.png")
+    with Image.open(path) as im:
+        assert im.size[0] > 800 and im.size[1] > 400
