@@ -500,11 +500,12 @@ def crowd_verdict(results: Mapping, t: PaperTable) -> tuple[str, tuple[str, ...]
         at = "; ".join(
             f"N = {g.n}: {g.standing} ({g.rival}, a = {g.advantage:+.3f})" for g in unseen
         )
-        unit = " per pedestrian" if c in PER_PEDESTRIAN else " m"
+        of = "a(N) / N" if c in PER_PEDESTRIAN else "a(N)"
+        unit = "" if c in PER_PEDESTRIAN else " m"
         ev.append(
             f"{t.column_names[c]}: on the paper's crowds GE+CNMP is {_RELATION[ref.standing]} "
             f"{ref.rival} (a = {ref.advantage:+.3f}, p = {_p(ref.p)}); {at}. Sign: {sign}. "
-            f"Size: slope {slope:+.4f}{unit} per extra pedestrian (p = {_p(p)}): {trend}"
+            f"Size: slope of {of} {slope:+.4f}{unit} per extra pedestrian (p = {_p(p)}): {trend}"
         )
     if any(s != "holds" for s in signs):
         verdict = "changes in sign"
@@ -523,6 +524,35 @@ def crowd_verdict(results: Mapping, t: PaperTable) -> tuple[str, tuple[str, ...]
     return verdict, tuple(ev)
 
 
+def _same_as_table_i(results: Mapping) -> str:
+    """Whether the crowd study's N = 4..7 (pooled) equal Table I's numbers in ``sim_eval.json``
+    for every method and metric both hold: they do when both stages ran on the same checkpoints."""
+    runs = sim_runs(results)
+    pooled = field(results[CROWD_FILE], "methods", CROWD_FILE)
+    if runs is None:
+        return ""
+    pairs = [
+        (m, c)
+        for m in pooled
+        for c in pooled[m]["paper_crowds"]
+        if m in runs and c in runs[m] and c != "n_mdtp_undefined"
+    ]
+    differ = [
+        f"{m} {c}"
+        for m, c in pairs
+        if not np.allclose(
+            floats(pooled[m]["paper_crowds"][c], CROWD_FILE), runs[m][c], equal_nan=True
+        )
+    ]
+    if not differ:
+        return "\nN = 4..7 pooled equal Table I's numbers (`sim_eval.json`) for every method.\n"
+    return (
+        f"\n*Not Table I's checkpoints*: N = 4..7 pooled differ from `sim_eval.json` ({len(differ)} "
+        f"of {len(pairs)} method-metric values, e.g. {differ[0]}): the two results files come "
+        "from different trainings; rerun stages `simulation_eval` and `crowd_scaling` together.\n"
+    )
+
+
 def crowd_scaling_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
     """The section of ``paper_results.md`` on navigation quality against crowd size: one table
     per metric (†: paired t-test against GE+CNMP at that N has p < 0.05), the gap of GE+CNMP
@@ -533,7 +563,8 @@ def crowd_scaling_section(results: Mapping, paper: Mapping[str, PaperTable]) -> 
     if runs is None:
         return head + not_run(CROWD_FILE, "crowd_scaling")
     obj = results[CROWD_FILE]
-    eps = ", ".join(f"{n}: {k}" for n, k in field(obj, "episodes", CROWD_FILE).items())
+    episodes = field(obj, "episodes", CROWD_FILE)
+    eps = ", ".join(f"{n}: {episodes[n]}" for n in sorted(episodes, key=int))
     out = [
         head,
         f"Table I's models as they are (trained on N ≤ 7), seeing {obj.get('view', '?')}, in "
@@ -544,6 +575,7 @@ def crowd_scaling_section(results: Mapping, paper: Mapping[str, PaperTable]) -> 
         "†: paired t-test against GE+CNMP at that N has p < 0.05. Figure: "
         "`figures/crowd_scaling.png`.\n",
     ]
+    out.append(_same_as_table_i(results))
     for c in CROWD_METRICS:
         out += [f"\n### {t.column_names[c]}\n\n", crowd_metric_table(runs, c, t)]
     q = field(obj, "demonstrator", CROWD_FILE).get("quality")

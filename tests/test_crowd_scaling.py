@@ -176,6 +176,16 @@ def test_crowd_section_marks_significant_differences_and_says_not_run():
     assert "Not run yet" in crowd_scaling_section({}, PAPER)
 
 
+def test_crowd_section_says_whether_n_4_to_7_are_table_i_numbers():
+    results = _results(PER_PED(0.05), CONST(0.3), 0.3)
+    pooled = {m: v["paper_crowds"] for m, v in results[CROWD_FILE]["methods"].items()}
+    same = results | {"sim_eval.json": {"methods": pooled}}
+    assert "pooled equal Table I's numbers" in crowd_scaling_section(same, PAPER)
+    other = {m: v | {"pzic": [x + 0.1 for x in v["pzic"]]} for m, v in pooled.items()}
+    text = crowd_scaling_section(results | {"sim_eval.json": {"methods": other}}, PAPER)
+    assert "*Not Table I's checkpoints*" in text and "2 of 10" in text
+
+
 def test_crowd_figure_is_a_readable_image(tmp_path, summary):
     path = plot_crowd_scaling(summary[0], tmp_path / "crowd_scaling.png")
     with Image.open(path) as im:
