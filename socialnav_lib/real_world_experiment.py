@@ -156,6 +156,10 @@ class WindowSource(Protocol):
     :data:`REFERENCE_SPLIT`), or None."""
     time_limit: float
     """Episode time limit [s]."""
+    config: object
+    """Its window rules: ``windows`` (a ``windows.WindowConfig``) and ``min_travel`` [m]."""
+    fold_rule: str
+    """One sentence on how runs are split into folds (printed in the report)."""
 
     def input_files(self, root: str | Path) -> list[Path]:
         """The data files the windows are cut from (their SHA-256 key the windows)."""

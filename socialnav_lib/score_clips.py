@@ -20,6 +20,7 @@ bootstrap 95 % interval. Prints the table; ``--out`` also writes it as JSON (ato
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from dataclasses import replace
@@ -106,8 +107,6 @@ def score(
 ) -> dict:
     """{row: {metric: {"mean", "interval"}}} for the checkpoint's method, Straight line, Stand
     still and Ground Truth on ``windows``, plus ``n_windows``."""
-    import json
-
     checkpoint = Path(checkpoint)
     if not (checkpoint / MODEL_FILE).is_file() or not (checkpoint / INFO_FILE).is_file():
         raise FileNotFoundError(
