@@ -24,6 +24,25 @@ protocol keeps the nearest 10); the metrics count every pedestrian of the crowd.
 Results (:func:`summarise`, ``data/results/crowd_scaling.json``): per method per N per metric the
 value of every run; the report (``report_claims.crowd_scaling_section``) tests every method
 against GE+CNMP per N and says by a rule written there whether GE+CNMP's advantage changes with N.
+
+**Way (b)**, stage ``crowd_retraining``: GFAE, GE+CNMP, GE+BC and BC retrained with N_max = 30
+slots (:data:`scenarios.CROWD_N_MAX`) on demonstrations that include the larger crowds, so that
+the pooling itself is tested at size.
+
+- **Data** (:func:`crowd_dataset`): Table I's demonstrations plus ``DemoConfig.per_sub_scenario``
+  demonstrations (10) of every crowd sub-scenario, recorded by the same demonstrator with the same
+  ending (:func:`crowd_demo_jobs`; seeds from ``CROWD_DEMO_SEED_BASE``, disjoint from the crowds
+  evaluated here), split per sub-scenario as Table I's (7 / 1 / 2). It lives in a project root of
+  its own, :func:`retrain_root` (``data/crowd_nmax30/``), so that every stage function of the
+  paper's pipeline (graphs, GFAE trainings, embeddings, policy trainings, evaluations) runs on it
+  unchanged, with its own cache.
+- **GFAE**: TransformerConv with each pooling (mean, max, attention), :attr:`CrowdScalingConfig.
+  retrain_runs` runs, on every ``retrain_gfae_stride``-th step; the max-pooled one is the GFAE of
+  the retrained GE methods (the paper's choice). Its reconstruction MSE on the test
+  demonstrations per N (:func:`gfae_mse_by_n`) answers whether max pooling loses the crowd as N
+  grows.
+- **Policies**: BC, GE+BC, GE+CNMP with Table I's picked settings (hold, planning), evaluated on
+  Table I's configurations and on the crowds of every unseen N, seeing every pedestrian.
 """
 
 from __future__ import annotations
@@ -38,10 +57,20 @@ from pathlib import Path
 import torch
 
 from socialnav_lib import metrics, scenarios
-from socialnav_lib.artefacts import ArtefactStore, key, verify
-from socialnav_lib.dataset import DemoConfig, quality
+from socialnav_lib.artefacts import ArtefactStore, canonical, key, verify
+from socialnav_lib.dataset import (
+    Dataset,
+    DemoConfig,
+    load_dataset,
+    quality,
+    read_manifest,
+    save_dataset,
+    split_indices,
+)
 from socialnav_lib.demonstrator import Demonstrator
 from socialnav_lib.evaluation import EvalConfig, eval_configs, json_float
+from socialnav_lib.gfae import GFAE, reconstruction_mse
+from socialnav_lib.graphs import graphs_from_records
 from socialnav_lib.records import EpisodeRecord, load_records, save_records
 from socialnav_lib.rollout import rollout
 from socialnav_lib.sim.world import WorldConfig
@@ -64,6 +93,11 @@ RECORDS_FILE = "records.npz"
 """Episode records inside a demonstrator artefact."""
 FORMAT = 1
 """Version of the demonstrator artefacts and the results file; part of every key."""
+RETRAIN_METHODS = ("BC", "GE+BC", "GE+CNMP")
+"""The methods retrained with N_max = 30 (way b; Diffusion Policy is left out, as the issue
+asks, for the CPU budget)."""
+RETRAIN_RESULTS_FILE = "crowd_retraining.json"
+"""Way (b)'s results under ``data/results/``."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +109,14 @@ class CrowdScalingConfig:
     episodes per run beside Table I's 160 (as many per sub-scenario as Table I)."""
     methods: tuple[str, ...] = METHODS
     """Methods evaluated (names of ``training.METHODS``)."""
+    retrain_runs: int = 3
+    """Way (b): runs of every retrained GFAE and policy (3 instead of 5, for the CPU budget)."""
+    retrain_gfae_stride: int = 16
+    """Way (b): every ``retrain_gfae_stride``-th step of a demonstration is a GFAE graph (Table
+    I's GFAE: every 4th; graphs of 31 slots cost about 3 times as much, and the 9 trainings of
+    way (b) must fit the budget)."""
+    retrain_methods: tuple[str, ...] = RETRAIN_METHODS
+    """Way (b): the methods retrained with N_max = 30."""
 
     def __post_init__(self) -> None:
         if not 1 <= self.per_sub_scenario <= scenarios.SEEDS_PER_SUB_SCENARIO:
@@ -82,15 +124,26 @@ class CrowdScalingConfig:
                 f"CrowdScalingConfig.per_sub_scenario: expected 1..{scenarios.SEEDS_PER_SUB_SCENARIO},"
                 f" got {self.per_sub_scenario}"
             )
-        if not self.methods or "GE+CNMP" not in self.methods:
-            raise ValueError(
-                f"CrowdScalingConfig.methods: expected GE+CNMP among them, got {self.methods}"
-            )
+        for name in ("methods", "retrain_methods"):
+            if "GE+CNMP" not in getattr(self, name):
+                raise ValueError(
+                    f"CrowdScalingConfig.{name}: expected GE+CNMP among them, got "
+                    f"{getattr(self, name)}"
+                )
+        for name in ("retrain_runs", "retrain_gfae_stride"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(
+                    f"CrowdScalingConfig.{name}: expected an integer >= 1, got {value!r}"
+                )
 
-    def protocol(self, n_peds: int, table_i: EvalConfig) -> tuple[EvalConfig, WorldConfig]:
+    def protocol(
+        self, n_peds: int, table_i: EvalConfig, nearest: bool = True
+    ) -> tuple[EvalConfig, WorldConfig]:
         """The evaluation protocol of crowd size ``n_peds`` (one of :data:`UNSEEN_NS`): Table
-        I's (time limit, latency calls) on this study's crowds of that size, the policies
-        seeing the nearest N_max, in a world of exactly ``n_peds`` slots."""
+        I's (time limit, latency calls) on this study's crowds of that size, in a world of
+        exactly ``n_peds`` slots, the policies seeing the nearest N_max if ``nearest`` (way a;
+        False for the models retrained with N_max = 30, which see everybody)."""
         if n_peds not in UNSEEN_NS:
             raise ValueError(f"n_peds: expected one of {UNSEEN_NS}, got {n_peds!r}")
         cfg = dataclasses.replace(
@@ -98,7 +151,7 @@ class CrowdScalingConfig:
             per_sub_scenario=self.per_sub_scenario,
             seed_base=scenarios.CROWD_SEED_BASE,
             crowd_size=n_peds,
-            nearest=True,
+            nearest=nearest,
         )
         return cfg, WorldConfig(n_max=n_peds)
 
@@ -219,6 +272,7 @@ def summarise(
     demonstrator_table_i: Sequence[EpisodeRecord],
     demonstrator_crowds: Sequence[EpisodeRecord],
     ending,
+    view: str = "the nearest N_max = 7 pedestrians to the robot (CrowdEncoder(nearest=True))",
 ) -> dict:
     """The ``crowd_scaling.json`` contents.
 
@@ -262,7 +316,7 @@ def summarise(
             "paper_crowds": _values(demonstrator_table_i),
             "quality": quality(list(demonstrator_crowds), ending),
         },
-        "view": "the nearest N_max = 7 pedestrians to the robot (CrowdEncoder(nearest=True))",
+        "view": view,
         "format": FORMAT,
     }
 
@@ -270,3 +324,84 @@ def summarise(
 def load_job_records(results: Sequence[Mapping]) -> list[list[EpisodeRecord]]:
     """The records of demonstrator job results (:func:`demonstrator_job`), in order."""
     return [load_records(Path(r["artefact"]) / RECORDS_FILE) for r in results]
+
+
+# --- way (b): retrained with N_max = 30 --------------------------------------------------------
+
+
+def retrain_root(out_dir: str | Path) -> Path:
+    """``<out_dir>/data/crowd_nmax30``: the project root of way (b), laid out as the main one
+    (``data/demonstrations``, ``data/models``, ``data/embeddings``, ``data/cache``)."""
+    return Path(out_dir) / "data" / "crowd_nmax30"
+
+
+def crowd_demo_jobs(demos: DemoConfig, out_dir: str | Path, force: bool = False):
+    """The demonstrator recording ``demos.per_sub_scenario`` demonstrations of every crowd
+    sub-scenario (one job per N, in a world of exactly N slots; seeds ``CROWD_DEMO_SEED_BASE``),
+    with the demonstrations' constants, ending and time limit; cached in ``out_dir``'s store."""
+    jobs = []
+    for n in UNSEEN_NS:
+        configs = EvalConfig(
+            per_sub_scenario=demos.per_sub_scenario,
+            seed_base=scenarios.CROWD_DEMO_SEED_BASE,
+            crowd_size=n,
+        )
+        jobs.append(DemonstratorJob(configs, WorldConfig(n_max=n), demos, str(out_dir), force))
+    return jobs
+
+
+def crowd_dataset(
+    table_i: Dataset, table_i_digest: str, crowd: Sequence[EpisodeRecord], demos: DemoConfig
+) -> Dataset:
+    """Table I's demonstrations (``table_i``, whose directory digest is ``table_i_digest``) and
+    the crowd demonstrations ``crowd`` (:func:`crowd_demo_jobs`) as one dataset of
+    ``CROWD_N_MAX`` pedestrian slots, split per sub-scenario by ``demos.split`` (Table I's
+    demonstrations keep their split). Its generator names both sources, so an equal one means
+    equal records."""
+    if any(r.n_peds not in UNSEEN_NS for r in crowd):
+        raise ValueError(f"crowd: expected records of crowd sizes {UNSEEN_NS}")
+    records = [*table_i.records, *crowd]
+    world = dict(table_i.generator["world"]) | {"n_max": scenarios.CROWD_N_MAX}
+    generator = table_i.generator | {
+        "world": world,
+        "crowd_demos": {
+            "table_i_digest": table_i_digest,
+            "sizes": list(UNSEEN_NS),
+            "per_sub_scenario": demos.per_sub_scenario,
+            "seed_base": scenarios.CROWD_DEMO_SEED_BASE,
+            "seeds": sorted(int(r.seed) for r in crowd),
+        },
+    }
+    split = split_indices(records, demos.split)
+    return Dataset(records, split, canonical(generator, "generator"), table_i.collection_seconds)
+
+
+def store_dataset(directory: str | Path, dataset: Dataset) -> Dataset:
+    """``dataset`` saved in ``directory`` unless the stored one has the same generator (then
+    that one is returned untouched, so its digest, which keys every later artefact, stays)."""
+    stored = read_manifest(directory)
+    if stored is not None and stored.get("generator") == dataset.generator:
+        try:
+            return load_dataset(directory)
+        except ValueError:
+            pass  # damaged: rewrite
+    save_dataset(directory, dataset)
+    return dataset
+
+
+def gfae_mse_by_n(models: Mapping[str, Sequence[GFAE]], dataset: Dataset, stride: int) -> dict:
+    """The test-split reconstruction MSE per crowd size of the GFAEs of way (b): ``models`` is
+    {pooling: [GFAE of run 0, 1, ...]}. Returns {"poolings": {pooling: {N: [MSE per run]}},
+    "graphs": {N: test graphs}} over every ``stride``-th step of the test demonstrations of each
+    N (the MSE of the normalised positions over real nodes, ``gfae.reconstruction_mse``, so
+    comparable across N)."""
+    by_n = {}
+    for n in NS:
+        records = [r for r in dataset.test if r.n_peds == n]
+        if records:
+            by_n[n] = graphs_from_records(records, scenarios.CROWD_N_MAX, stride=stride)[0]
+    poolings = {
+        pooling: {str(n): [reconstruction_mse(m, g) for m in runs] for n, g in by_n.items()}
+        for pooling, runs in models.items()
+    }
+    return {"poolings": poolings, "graphs": {str(n): len(g) for n, g in by_n.items()}}

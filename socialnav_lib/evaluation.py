@@ -73,8 +73,9 @@ class EvalConfig:
     crowd_size: int = 0
     """0: the paper's 16 sub-scenarios. N in ``scenarios.CROWD_N + DENSE_N``: instead, the four
     scenarios' crowds of N pedestrians, which no model was trained on (issue 14; seeds
-    ``scenarios.crowd_config_seed``, so ``seed_base`` must be ``CROWD_SEED_BASE``); the world
-    needs at least N pedestrian slots."""
+    ``scenarios.crowd_config_seed``, so ``seed_base`` must be one of ``CROWD_SEED_BASES``:
+    ``CROWD_SEED_BASE`` for evaluation, ``CROWD_DEMO_SEED_BASE`` for the crowd demonstrations);
+    the world needs at least N pedestrian slots."""
     nearest: bool = False
     """The policies see the nearest N_max pedestrians of a crowd larger than the N_max they
     were trained with (``policies.CrowdEncoder(nearest=True)``); False: such a crowd is an
@@ -95,10 +96,10 @@ class EvalConfig:
             raise ValueError(
                 f"EvalConfig.crowd_size: expected 0 or one of {sizes}, got {self.crowd_size}"
             )
-        if self.crowd_size and self.seed_base != scenarios.CROWD_SEED_BASE:
+        if self.crowd_size and self.seed_base not in scenarios.CROWD_SEED_BASES:
             raise ValueError(
-                f"EvalConfig.seed_base: the crowds are drawn from CROWD_SEED_BASE = "
-                f"{scenarios.CROWD_SEED_BASE}, got {self.seed_base}"
+                f"EvalConfig.seed_base: the crowds are drawn from one of CROWD_SEED_BASES = "
+                f"{scenarios.CROWD_SEED_BASES}, got {self.seed_base}"
             )
 
     @property
@@ -128,7 +129,8 @@ def eval_configs(cfg: EvalConfig, world: WorldConfig | None = None) -> list[Scen
     A pure function of ``cfg`` and ``world``: every method and run gets the same list.
     """
     if cfg.crowd_size:
-        return scenarios.generate_crowds(cfg.per_sub_scenario, world, (cfg.crowd_size,))
+        sizes = (cfg.crowd_size,)
+        return scenarios.generate_crowds(cfg.per_sub_scenario, world, sizes, cfg.seed_base)
     return scenarios.generate(cfg.seed_base, cfg.per_sub_scenario, world)
 
 

@@ -59,6 +59,7 @@ STAGES = (
         "09_crowd_scaling.py",
         ("demonstrations", "choose_settings", "train_policies", "simulation_eval"),
     ),
+    Stage("crowd_retraining", "10_crowd_retraining.py", ("demonstrations", "choose_settings")),
 )
 """Stages in pipeline order; names are the keys of ``timings_<profile>.json``."""
 

@@ -637,5 +637,32 @@ def plot_crowd_scaling(results: Mapping, path: str | Path) -> Path:
     handles.append(Rectangle((0, 0), 1, 1, color="0.9"))
     labels.append(f"training range (N = {min(trained)}..{max(trained)})")
     axes[-1].legend(handles, labels, loc="center", frameon=False)
-    fig.suptitle(f"Navigation against crowd size: Table I's models seeing {results['view']}")
+    fig.suptitle(f"Navigation against crowd size: the models seeing {results['view']}")
+    return save_figure(fig, path)
+
+
+POOLING_COLOURS = {"mean": "tab:blue", "max": "tab:red", "attention": "tab:green"}
+"""Line colour of each GFAE pooling."""
+
+
+def plot_gfae_mse_by_n(results: Mapping, path: str | Path) -> Path:
+    """The test reconstruction MSE of the N_max = 30 GFAEs against crowd size N, one line per
+    pooling (mean over runs, band from the lowest to the highest run), from way (b)'s results
+    (``crowd_retraining.json``: ``gfae_mse.poolings``). Saved atomically; returns ``path``."""
+    fig = Figure(figsize=(6.5, 4.2), layout="constrained")
+    ax = fig.subplots()
+    for pooling, by_n in results["gfae_mse"]["poolings"].items():
+        ns = sorted(int(n) for n in by_n)
+        runs = np.array([by_n[str(n)] for n in ns], dtype=float)  # (len(ns), n_runs)
+        colour = POOLING_COLOURS.get(pooling, "tab:gray")
+        ax.plot(ns, runs.mean(axis=1), "o-", ms=3, c=colour, label=pooling)
+        ax.fill_between(ns, runs.min(axis=1), runs.max(axis=1), color=colour, alpha=0.15, lw=0)
+    trained = results["paper_ns"]
+    ax.axvspan(min(trained) - 0.5, max(trained) + 0.5, color="0.9", zorder=0)
+    ax.set_xlabel("pedestrians N")
+    ax.set_ylabel("test reconstruction MSE (normalised positions)")
+    ax.set_xticks(results["ns"])
+    ax.set_yscale("log")
+    ax.legend(title="pooling", frameon=False)
+    ax.set_title("GFAE with N_max = 30 (TransformerConv), against crowd size")
     return save_figure(fig, path)

@@ -77,7 +77,8 @@ class Profile:
     candidate on 10 validation configurations per sub-scenario (``choices``)."""
     crowd_scaling: CrowdScalingConfig = field(default_factory=CrowdScalingConfig)
     """Navigation against crowd size (issue 14): Table I's models on 10 configurations per
-    crowd sub-scenario (N = 8, 10, 12, 20, 30; ``crowd_scaling``)."""
+    crowd sub-scenario (N = 8, 10, 12, 20, 30; ``crowd_scaling``), and way (b): 3 runs of the
+    GFAEs and policies retrained with N_max = 30 (``crowd_retraining``)."""
     real_world: RealWorldConfig = field(default_factory=RealWorldConfig)
     """Real-world stage (Table III, Fig. 6): windows, GFAE / GE+CNMP / BC sizes, replay limit
     (sized so both datasets x 5 runs take at most 8 min on 2 cores)."""
@@ -103,7 +104,7 @@ def _profiles() -> dict[str, Profile]:
             choices=ChoiceStudyConfig(
                 runs=(0,), eval=EvalConfig(per_sub_scenario=1, seed_base=VALIDATION_SEED_BASE)
             ),
-            crowd_scaling=CrowdScalingConfig(per_sub_scenario=1),
+            crowd_scaling=CrowdScalingConfig(per_sub_scenario=1, retrain_runs=2),
             real_world=smoke_real_world(),
         ),
         "default": default,

@@ -47,6 +47,7 @@ STAGES = (
     "simulation_eval",
     "real_world",
     "crowd_scaling",
+    "crowd_retraining",
 )
 """Pipeline stages in order (keys of ``timings_<profile>.json``)."""
 FIGURES = (
@@ -56,6 +57,8 @@ FIGURES = (
     ("figures/real_world_samples_*.png", "Fig. 6 (real-world samples)"),
     ("figures/demonstrations.png", "(none, ours: the demonstrations)"),
     ("figures/crowd_scaling.png", "(none, ours: navigation against crowd size)"),
+    ("figures/crowd_scaling_retrained.png", "(none, ours: the same, retrained with N_max = 30)"),
+    ("figures/gfae_mse_by_n.png", "(none, ours: GFAE reconstruction against crowd size)"),
 )
 """Figure file (glob) -> the paper figure it corresponds to."""
 DEVIATIONS = (

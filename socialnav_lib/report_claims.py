@@ -21,6 +21,7 @@ from socialnav_lib.report_tables import (
     LAYERS,
     MAIN_METHODS,
     POOLINGS,
+    RETRAIN_FILE,
     TABLE_III_METRICS,
     Metric,
     ablation_runs,
@@ -36,7 +37,15 @@ from socialnav_lib.report_tables import (
     sim_runs,
     table_iii_metrics,
 )
-from socialnav_lib.stats import PaperTable, bold_set, paired_ttest, significantly_better
+from socialnav_lib.stats import (
+    PaperTable,
+    bold_set,
+    format_cell,
+    format_table,
+    paired_ttest,
+    significantly_better,
+    summarise,
+)
 
 VERDICTS = ("replicated", "partly replicated", "not replicated", "not tested yet")
 """The possible verdicts, strongest first."""
@@ -45,9 +54,9 @@ SOCIAL = ("izic", "pzic", "mdtp")
 REAL = ("mdtp", "collisions", "success")
 """The paper's Table III metrics (claim 5)."""
 STRAIGHT_LINE = "Straight line"
+"""Claim 5's floor of social behaviour: the row that drives straight to the goal."""
 PAPER_N = (4, 5, 6, 7)
 """The crowd sizes of the paper's scenarios (the models' training range)."""
-"""Claim 5's floor of social behaviour: the row that drives straight to the goal."""
 CLAIM_5_ROWS = ("GE+CNMP", "BC", STRAIGHT_LINE, "Ground Truth")
 """The rows of Table III that claim 5 compares."""
 MDTP_REL_TOL = 0.15
@@ -440,18 +449,19 @@ def _gap(table: Mapping[str, np.ndarray], metric: str, n: int | None, higher: bo
     return CrowdGap(metric, n, rival, ge, other, ge - other if higher else other - ge, p)
 
 
-def crowd_gaps(results: Mapping, t: PaperTable) -> list[CrowdGap] | None:
-    """Per social metric: the gap on the paper's crowds, then at every N (``crowd_scaling.json``);
-    None when not run or without GE+CNMP and another method."""
-    runs = crowd_runs(results)
+def crowd_gaps(results: Mapping, t: PaperTable, file: str = CROWD_FILE) -> list[CrowdGap] | None:
+    """Per social metric: the gap on the paper's crowds, then at every N (the results ``file``,
+    ``crowd_scaling.json`` or ``crowd_retraining.json``); None when not run or without GE+CNMP
+    and another method."""
+    runs = crowd_runs(results, file)
     methods = [m for m in MAIN_METHODS if runs is not None and m in runs]
     if "GE+CNMP" not in methods or len(methods) < 2:
         return None
-    pooled = field(results[CROWD_FILE], "methods", CROWD_FILE)
+    pooled = field(results[file], "methods", file)
     out = []
     for c in SOCIAL:
         hib = t.higher_is_better[c]
-        paper = {m: floats(pooled[m]["paper_crowds"][c], f"{CROWD_FILE}: {m}") for m in methods}
+        paper = {m: floats(pooled[m]["paper_crowds"][c], f"{file}: {m}") for m in methods}
         out.append(_gap(paper, c, None, hib))
         ns = sorted(set.intersection(*(set(runs[m]) for m in methods)))
         out += [_gap({m: runs[m][n][c] for m in methods}, c, n, hib) for n in ns]
@@ -483,11 +493,14 @@ def _trend(gaps: list[CrowdGap]) -> tuple[str, float, float]:
     return word, slope, p
 
 
-def crowd_verdict(results: Mapping, t: PaperTable) -> tuple[str, tuple[str, ...]]:
-    """(verdict in :data:`CROWD_VERDICTS`, evidence lines) by :data:`RULE_CROWD`."""
-    gaps = crowd_gaps(results, t)
+def crowd_verdict(
+    results: Mapping, t: PaperTable, file: str = CROWD_FILE
+) -> tuple[str, tuple[str, ...]]:
+    """(verdict in :data:`CROWD_VERDICTS`, evidence lines) by :data:`RULE_CROWD` on the results
+    ``file`` (way a's ``crowd_scaling.json`` or way b's ``crowd_retraining.json``)."""
+    gaps = crowd_gaps(results, t, file)
     if gaps is None:
-        return "not tested yet", (f"{CROWD_FILE} with GE+CNMP and a baseline not run yet",)
+        return "not tested yet", (f"{file} with GE+CNMP and a baseline not run yet",)
     ev, signs, trends = [], [], []
     for c in SOCIAL:
         ref = next(g for g in gaps if g.metric == c and g.n is None)
@@ -511,7 +524,7 @@ def crowd_verdict(results: Mapping, t: PaperTable) -> tuple[str, tuple[str, ...]
         verdict = "changes in sign"
     else:
         verdict = "unchanged" if all(w == "no trend" for w in trends) else "changes in size"
-    runs = crowd_runs(results)
+    runs = crowd_runs(results, file)
     low = {
         m: min((float(np.mean(v["success"])), n) for n, v in runs[m].items() if "success" in v)
         for m in runs
@@ -553,32 +566,15 @@ def _same_as_table_i(results: Mapping) -> str:
     )
 
 
-def crowd_scaling_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
-    """The section of ``paper_results.md`` on navigation quality against crowd size: one table
-    per metric (†: paired t-test against GE+CNMP at that N has p < 0.05), the gap of GE+CNMP
-    to the best other method per N, and the verdict by :data:`RULE_CROWD`."""
-    t = paper["table_I"]
-    head = "## Navigation against crowd size (not in the paper; its Sec. V leaves it open)\n\n"
-    runs = crowd_runs(results)
-    if runs is None:
-        return head + not_run(CROWD_FILE, "crowd_scaling")
-    obj = results[CROWD_FILE]
-    episodes = field(obj, "episodes", CROWD_FILE)
-    eps = ", ".join(f"{n}: {episodes[n]}" for n in sorted(episodes, key=int))
-    out = [
-        head,
-        f"Table I's models as they are (trained on N ≤ 7), seeing {obj.get('view', '?')}, in "
-        "crowds no model saw (N = 8, 10, 12 and dense 20, 30; seeds disjoint from the "
-        "demonstrations', Table I's and the validation ones); N = 4..7 are Table I's episodes. "
-        f"Mean ± sample std over {obj.get('n_runs', '?')} runs; episodes per run by N: {eps}. "
-        "The Demonstrator row is our demonstrator on the same configurations (one run). "
-        "†: paired t-test against GE+CNMP at that N has p < 0.05. Figure: "
-        "`figures/crowd_scaling.png`.\n",
-    ]
-    out.append(_same_as_table_i(results))
+def _crowd_body(results: Mapping, t: PaperTable, file: str) -> list[str]:
+    """The tables per metric, the demonstrator's quality, GE+CNMP's gap per N and the verdict
+    of one crowd-size results ``file`` (its runs must exist)."""
+    runs = crowd_runs(results, file)
+    obj = results[file]
+    out = []
     for c in CROWD_METRICS:
-        out += [f"\n### {t.column_names[c]}\n\n", crowd_metric_table(runs, c, t)]
-    q = field(obj, "demonstrator", CROWD_FILE).get("quality")
+        out += [f"\n#### {t.column_names[c]}\n\n", crowd_metric_table(runs, c, t)]
+    q = field(obj, "demonstrator", file).get("quality")
     if q is not None:
         o = q["overall"]
         out.append(
@@ -587,7 +583,7 @@ def crowd_scaling_section(results: Mapping, paper: Mapping[str, PaperTable]) -> 
             + ", ".join(f"{t.column_names[k]} {num(o[k]):.2f}" for k in t.columns if k in o)
             + ".\n"
         )
-    gaps = crowd_gaps(results, t) or []
+    gaps = crowd_gaps(results, t, file) or []
     lines = [
         "| Metric | N | GE+CNMP | best other | other's mean | a (GE+CNMP better > 0) | p | "
         "standing |",
@@ -599,10 +595,140 @@ def crowd_scaling_section(results: Mapping, paper: Mapping[str, PaperTable]) -> 
             f"| {t.column_names[g.metric]} | {n} | {g.ge:.3f} | {g.rival} | {g.other:.3f} | "
             f"{g.advantage:+.3f} | {_p(g.p)} | {g.standing} |"
         )
-    out += ["\n### GE+CNMP against the best other method per N\n\n", "\n".join(lines) + "\n"]
-    verdict, ev = crowd_verdict(results, t)
+    out += ["\n#### GE+CNMP against the best other method per N\n\n", "\n".join(lines) + "\n"]
+    verdict, ev = crowd_verdict(results, t, file)
     out.append(
-        f"\n### Does GE+CNMP's advantage change with N? **{verdict}**\n\nRule: {RULE_CROWD}\n\n"
+        f"\n#### Does GE+CNMP's advantage change with N? **{verdict}**\n\nRule: {RULE_CROWD}\n\n"
     )
     out += [f"- {line}\n" for line in ev]
+    return out
+
+
+def _episodes(obj: Mapping, file: str) -> str:
+    episodes = field(obj, "episodes", file)
+    return ", ".join(f"{n}: {episodes[n]}" for n in sorted(episodes, key=int))
+
+
+def crowd_scaling_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
+    """The section of ``paper_results.md`` on navigation quality against crowd size: way (a),
+    Table I's models seeing the nearest 7, then way (b), the models retrained with N_max = 30
+    (:func:`crowd_retraining_section`). Each: one table per metric (†: paired t-test against
+    GE+CNMP at that N has p < 0.05), the gap of GE+CNMP to the best other method per N, and the
+    verdict by :data:`RULE_CROWD`."""
+    t = paper["table_I"]
+    head = "## Navigation against crowd size (not in the paper; its Sec. V leaves it open)\n\n"
+    out = [head, "### Way (a): Table I's models, seeing the nearest 7\n\n"]
+    if crowd_runs(results) is None:
+        out.append(not_run(CROWD_FILE, "crowd_scaling"))
+    else:
+        obj = results[CROWD_FILE]
+        out.append(
+            f"Table I's models as they are (trained on N ≤ 7), seeing {obj.get('view', '?')}, "
+            "in crowds no model saw (N = 8, 10, 12 and dense 20, 30; seeds disjoint from the "
+            "demonstrations', Table I's and the validation ones); N = 4..7 are Table I's "
+            f"episodes. Mean ± sample std over {obj.get('n_runs', '?')} runs; episodes per run "
+            f"by N: {_episodes(obj, CROWD_FILE)}. The Demonstrator row is our demonstrator on "
+            "the same configurations (one run). †: paired t-test against GE+CNMP at that N has "
+            "p < 0.05. Figure: `figures/crowd_scaling.png`.\n"
+        )
+        out.append(_same_as_table_i(results))
+        out += _crowd_body(results, t, CROWD_FILE)
+    out.append("\n" + crowd_retraining_section(results, paper))
+    return "".join(out)
+
+
+GFAE_ALPHA = 0.05
+"""Significance level of the GFAE reconstruction rule."""
+RULE_GFAE_N = (
+    "Per pooling: the least-squares slope of the test reconstruction MSE against N over every N "
+    "and run (`scipy.stats.linregress`) and its p-value. Max pooling *loses the crowd* if its "
+    f"MSE grows with N (slope > 0, p < {GFAE_ALPHA:g}) and at N = 30 it is higher than that of "
+    f"the best other pooling (paired t-test over runs, p < {GFAE_ALPHA:g}); *degrades as the "
+    "others do* if its MSE grows but not significantly more at N = 30 than the best other's; "
+    "else *does not lose the crowd*."
+)
+"""The rule on the GFAE reconstruction against crowd size, written before the study ran."""
+
+
+def gfae_mse_verdict(obj: Mapping, file: str = RETRAIN_FILE) -> tuple[str, tuple[str, ...]]:
+    """(verdict, evidence lines) of :data:`RULE_GFAE_N` on way (b)'s ``gfae_mse`` field."""
+    poolings = field(field(obj, "gfae_mse", file), "poolings", f"{file}: gfae_mse")
+    if "max" not in poolings:
+        return "not tested yet", (f"{file}: no max-pooled GFAE",)
+    ev, slopes = [], {}
+    for p, by_n in poolings.items():
+        pts = [(int(n), v) for n, vs in by_n.items() for v in floats(vs, f"{file}: {p}")]
+        fit = linregress(*zip(*pts, strict=True))
+        slopes[p] = (float(fit.slope), float(fit.pvalue))
+        ev.append(f"{p}: slope {fit.slope:+.2e} per pedestrian (p = {_p(fit.pvalue)})")
+    top = str(max(int(n) for n in poolings["max"]))
+    at_top = {p: floats(v[top], f"{file}: {p}") for p, v in poolings.items() if top in v}
+    others = {p: float(np.mean(v)) for p, v in at_top.items() if p != "max"}
+    grows = slopes["max"][0] > 0 and slopes["max"][1] < GFAE_ALPHA
+    worse = False
+    if others:
+        best = min(others, key=others.get)
+        _, p = paired_ttest(at_top["max"], at_top[best])
+        worse = float(np.mean(at_top["max"])) > others[best] and p < GFAE_ALPHA
+        ev.append(
+            f"N = {top}: max {np.mean(at_top['max']):.2e}, best other ({best}) "
+            f"{others[best]:.2e}, paired t-test p = {_p(p)}"
+        )
+    if grows and worse:
+        return "loses the crowd", tuple(ev)
+    return ("degrades as the others do" if grows else "does not lose the crowd"), tuple(ev)
+
+
+def gfae_mse_table(obj: Mapping, file: str = RETRAIN_FILE) -> str:
+    """The GFAE's test reconstruction MSE per pooling (rows) and N (columns), mean ± sample std
+    over runs, 5 decimals (as Table II)."""
+    mse = field(obj, "gfae_mse", file)
+    poolings = field(mse, "poolings", f"{file}: gfae_mse")
+    ns = sorted({int(n) for row in poolings.values() for n in row})
+    cells = {
+        (p, n): format_cell(*summarise(floats(row[str(n)], f"{file}: {p}")), 5)
+        for p, row in poolings.items()
+        for n in ns
+        if str(n) in row
+    }
+    graphs = mse.get("graphs", {})
+    return format_table(
+        [p for p in POOLINGS if p in poolings],
+        ns,
+        cells,
+        row_label="Pooling",
+        column_names={n: f"N = {n} ({graphs.get(str(n), '?')})" for n in ns},
+    )
+
+
+def crowd_retraining_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
+    """Way (b) of the crowd-size study (``crowd_retraining.json``): the GFAE's reconstruction
+    MSE per pooling against N with its verdict (:data:`RULE_GFAE_N`), then navigation against
+    N as in way (a)."""
+    t = paper["table_I"]
+    out = ["### Way (b): retrained with N_max = 30 on demonstrations with the larger crowds\n\n"]
+    if crowd_runs(results, RETRAIN_FILE) is None:
+        return out[0] + not_run(RETRAIN_FILE, "crowd_retraining")
+    obj = results[RETRAIN_FILE]
+    demos = obj.get("demonstrations", {})
+    out += [
+        "A GFAE with N_max = 30 slots (TransformerConv with each pooling), and BC, GE+BC and "
+        "GE+CNMP with Table I's picked settings, retrained on Table I's demonstrations plus as "
+        "many of every crowd sub-scenario (N = 8, 10, 12, 20, 30; seeds disjoint from the "
+        f"crowds evaluated; {demos.get('train', '?')} / {demos.get('val', '?')} / "
+        f"{demos.get('test', '?')} train / val / test demonstrations), then driven on Table I's "
+        f"configurations and the crowds of way (a), seeing {obj.get('view', '?')}. "
+        f"{obj.get('n_runs', '?')} runs (not 5: the CPU budget); the GE methods use run r's "
+        f"max-pooled GFAE. Episodes per run by N: {_episodes(obj, RETRAIN_FILE)}. Figures: "
+        "`figures/crowd_scaling_retrained.png`, `figures/gfae_mse_by_n.png`.\n\n"
+        f"#### GFAE reconstruction MSE against N (test demonstrations, every "
+        f"{obj.get('gfae_stride', '?')}th step; graphs per N in brackets)\n\n",
+        gfae_mse_table(obj),
+    ]
+    verdict, ev = gfae_mse_verdict(obj)
+    out.append(
+        f"\nDoes max pooling lose the crowd as N grows? **{verdict}**\n\nRule: {RULE_GFAE_N}\n\n"
+    )
+    out += [f"- {line}\n" for line in ev]
+    out += _crowd_body(results, t, RETRAIN_FILE)
     return "".join(out)

@@ -851,28 +851,31 @@ def open_loop_section(results: Mapping) -> str:
 
 CROWD_FILE = "crowd_scaling.json"
 """The results file of stage ``crowd_scaling``."""
+RETRAIN_FILE = "crowd_retraining.json"
+"""The results file of stage ``crowd_retraining`` (way b: the models retrained with N_max = 30)."""
 CROWD_METRICS = ("success", "collisions", "izic", "pzic", "mdtp")
 """The metrics reported against crowd size (issue 14)."""
 DEMONSTRATOR = "Demonstrator"
 """The demonstrator's row of the crowd-size tables (one deterministic run)."""
 
 
-def crowd_runs(results: Mapping) -> dict[str, dict[int, dict[str, np.ndarray]]] | None:
-    """``crowd_scaling.json`` as {method: {N: {metric: per-run values}}}, the demonstrator
+def crowd_runs(
+    results: Mapping, file: str = CROWD_FILE
+) -> dict[str, dict[int, dict[str, np.ndarray]]] | None:
+    """The crowd-size results ``file`` (``crowd_scaling.json``, or way (b)'s
+    ``crowd_retraining.json``) as {method: {N: {metric: per-run values}}}, the demonstrator
     included (one value); None when not run."""
-    if CROWD_FILE not in results:
+    if file not in results:
         return None
-    obj = results[CROWD_FILE]
+    obj = results[file]
     out = {}
-    for m, v in field(obj, "methods", CROWD_FILE).items():
-        per_n = field(v, "per_n", f"{CROWD_FILE}: methods.{m}")
+    for m, v in field(obj, "methods", file).items():
+        per_n = field(v, "per_n", f"{file}: methods.{m}")
         out[m] = {
-            int(n): {
-                k: floats(x, f"{CROWD_FILE}: methods.{m}.per_n.{n}.{k}") for k, x in row.items()
-            }
+            int(n): {k: floats(x, f"{file}: methods.{m}.per_n.{n}.{k}") for k, x in row.items()}
             for n, row in per_n.items()
         }
-    demo = field(field(obj, "demonstrator", CROWD_FILE), "per_n", f"{CROWD_FILE}: demonstrator")
+    demo = field(field(obj, "demonstrator", file), "per_n", f"{file}: demonstrator")
     out[DEMONSTRATOR] = {
         int(n): {k: np.array([num(x)]) for k, x in row.items()} for n, row in demo.items()
     }

@@ -144,8 +144,13 @@ CROWD_SUB_SCENARIOS = tuple((s, n) for s in SCENARIOS for n in CROWD_N + DENSE_N
 """The 20 sub-scenarios (scenario, N) no model was trained on, in the order used everywhere;
 kept apart from SUB_SCENARIOS so that the paper's 16 (and their seeds) stay as they are."""
 CROWD_SEED_BASE = 3_000_000
-"""First seed of the crowd configurations (disjoint from the demonstration, Table I and
-validation ranges)."""
+"""First seed of the crowd evaluation configurations (disjoint from the demonstration, Table I
+and validation ranges)."""
+CROWD_DEMO_SEED_BASE = 3_200_000
+"""First seed of the crowd demonstrations that the models retrained with N_max = 30 learn from
+(issue 14, way b): the range after CROWD_SEED_BASE's, so disjoint from every other."""
+CROWD_SEED_BASES = (CROWD_SEED_BASE, CROWD_DEMO_SEED_BASE)
+"""The seed ranges of the crowd sub-scenarios (:func:`crowd_config_seed`)."""
 CROWD_N_MAX = max(DENSE_N)
 """Pedestrian slots a world needs for every crowd sub-scenario (``WorldConfig.n_max``)."""
 CROWD_SEPARATION = 1.2
@@ -584,15 +589,19 @@ def _check_index(index: int) -> None:
         raise ValueError(f"index: expected 0 <= index < {SEEDS_PER_SUB_SCENARIO}, got {index}")
 
 
-def crowd_config_seed(scenario: int, n_peds: int, index: int) -> int:
-    """Seed of configuration ``index`` of crowd sub-scenario (scenario, n_peds):
-    CROWD_SEED_BASE + SEEDS_PER_SUB_SCENARIO * position in CROWD_SUB_SCENARIOS + index, so in
-    [3,000,000, 3,200,000), disjoint from every :func:`config_seed` range below it.
+def crowd_config_seed(scenario: int, n_peds: int, index: int, base: int = CROWD_SEED_BASE) -> int:
+    """Seed of configuration ``index`` of crowd sub-scenario (scenario, n_peds) in the range
+    ``base`` (one of :data:`CROWD_SEED_BASES`): base + SEEDS_PER_SUB_SCENARIO * position in
+    CROWD_SUB_SCENARIOS + index, so in [3,000,000, 3,200,000) for the evaluation crowds and
+    [3,200,000, 3,400,000) for the crowd demonstrations, disjoint from each other and from every
+    :func:`config_seed` range below them.
     """
     _check_sub_scenario(scenario, n_peds, CROWD_N + DENSE_N)
     _check_index(index)
+    if base not in CROWD_SEED_BASES:
+        raise ValueError(f"base: expected one of {CROWD_SEED_BASES}, got {base!r}")
     position = CROWD_SUB_SCENARIOS.index((scenario, n_peds))
-    return CROWD_SEED_BASE + SEEDS_PER_SUB_SCENARIO * position + index
+    return base + SEEDS_PER_SUB_SCENARIO * position + index
 
 
 def generate(
@@ -610,9 +619,11 @@ def generate_crowds(
     per_sub_scenario: int = 10,
     world: WorldConfig | None = None,
     sizes: tuple[int, ...] = CROWD_N + DENSE_N,
+    base: int = CROWD_SEED_BASE,
 ) -> list[ScenarioConfig]:
     """``per_sub_scenario`` configurations of every crowd sub-scenario with N in ``sizes``
-    (order of CROWD_SUB_SCENARIOS, seeds :func:`crowd_config_seed`); ``world`` defaults to
+    (order of CROWD_SUB_SCENARIOS, seeds :func:`crowd_config_seed` in the range ``base``);
+    ``world`` defaults to
     ``WorldConfig(n_max=CROWD_N_MAX)``, which holds them all in one simulator (a simulator
     computes every slot, padded or not: a world of max(sizes) slots is faster)."""
     world = world or WorldConfig(n_max=CROWD_N_MAX)
@@ -620,7 +631,7 @@ def generate_crowds(
     if unknown or not sizes:
         raise ValueError(f"sizes: expected crowd sizes of {CROWD_N + DENSE_N}, got {sizes}")
     return [
-        make_config(s, n, crowd_config_seed(s, n, i), world)
+        make_config(s, n, crowd_config_seed(s, n, i, base), world)
         for s, n in CROWD_SUB_SCENARIOS
         if n in sizes
         for i in range(per_sub_scenario)
