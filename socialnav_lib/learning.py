@@ -289,6 +289,9 @@ class EMA:
         self.model = copy.deepcopy(model).eval().requires_grad_(False)
         self.power, self.max_decay, self.inv_gamma = power, max_decay, inv_gamma
         self.n_updates = 0
+        self._params = list(self.model.parameters())
+        self._buffers = list(self.model.buffers())
+        self._source: tuple[nn.Module, list[torch.Tensor], list[torch.Tensor]] | None = None
 
     def decay(self, optimization_step: int) -> float:
         """d_k at optimiser step k (1-based, the count of updates so far)."""
@@ -298,12 +301,28 @@ class EMA:
         value = 1.0 - (1.0 + step / self.inv_gamma) ** -self.power
         return float(min(max(value, 0.0), self.max_decay))
 
+    def _tensors_of(self, model: nn.Module) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        """``model``'s parameters and buffers, listed once per source model (walking the module
+        tree every step costs more than the update itself on a small model)."""
+        if self._source is None or self._source[0] is not model:
+            params = list(model.parameters())
+            buffers = list(model.buffers())
+            if len(params) != len(self._params) or len(buffers) != len(self._buffers):
+                raise ValueError(
+                    f"EMA.update: model has {len(params)} parameters and {len(buffers)} buffers, "
+                    f"the average {len(self._params)} and {len(self._buffers)}"
+                )
+            self._source = (model, params, buffers)
+        return self._source[1], self._source[2]
+
     @torch.no_grad()
     def update(self, model: nn.Module) -> None:
-        """One EMA step towards ``model``'s current weights."""
+        """One EMA step towards ``model``'s current weights (one fused multi-tensor update;
+        the same arithmetic as ``p_ema.mul_(d).add_(p, alpha=1 - d)`` per tensor)."""
         self.n_updates += 1
         d = self.decay(self.n_updates)
-        for p_ema, p in zip(self.model.parameters(), model.parameters(), strict=True):
-            p_ema.mul_(d).add_(p.detach(), alpha=1.0 - d)
-        for b_ema, b in zip(self.model.buffers(), model.buffers(), strict=True):
+        params, buffers = self._tensors_of(model)
+        torch._foreach_mul_(self._params, d)
+        torch._foreach_add_(self._params, params, alpha=1.0 - d)
+        for b_ema, b in zip(self._buffers, buffers, strict=True):
             b_ema.copy_(b)
