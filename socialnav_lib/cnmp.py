@@ -172,9 +172,8 @@ def sample_tasks(
     tar_idx = (torch.rand(n, cfg.n_targets, generator=generator) * length[:, None]).long()
     tar_idx = tar_idx.minimum(length[:, None] - 1)  # (n, m)
 
-    def take(key: str, idx: torch.Tensor) -> torch.Tensor:
-        x = data[key][demo]  # (n, T, ...)
-        return x[torch.arange(n)[:, None], idx]  # (n, k or m, ...)
+    def take(key: str, idx: torch.Tensor) -> torch.Tensor:  # data[key][demo][arange, idx]
+        return data[key][demo[:, None], idx]  # (n, k or m, ...), without copying whole demos
 
     return {
         "obs_t": take("t", obs_idx),
@@ -223,7 +222,7 @@ def train_cnmp(
     z_norm = Affine.standard(np.concatenate(train.z)) if cfg.standardize_z else None
     model = CNMP(cfg, train.z_dim, z_norm)
     init_weights_(model, torch_generator(seed, "cnmp", "init"))
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, foreach=True)
     gen = torch_generator(seed, "cnmp", "tasks")
     data = train.padded()
     val_fn = None
