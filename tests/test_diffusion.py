@@ -10,6 +10,7 @@ from diffusers.training_utils import EMAModel
 from socialnav_lib.diffusion import (
     DiffusionConfig,
     DiffusionPolicy,
+    Mish,
     diffusion_windows,
     make_schedulers,
     sample_actions,
@@ -140,6 +141,37 @@ def test_ema_follows_diffusers_ema_and_equals_raw_weights_at_decay_zero():
         torch.testing.assert_close(p_ours, p_ref)
         assert not torch.allclose(p_ours, p_raw)
         torch.testing.assert_close(p_frozen, p_raw, atol=0, rtol=0)
+
+
+def test_mish_equals_torch_mish_and_its_gradient_up_to_rounding():
+    x = torch.cat([torch.linspace(-100.0, 100.0, 20001), torch.tensor([0.0, 19.99, 20.0, 20.01])])
+    x = x.requires_grad_()
+    ours, ref = Mish()(x), torch.nn.functional.mish(x)
+    (g_ours,) = torch.autograd.grad(ours.sum(), x)
+    (g_ref,) = torch.autograd.grad(ref.sum(), x)
+    assert torch.isfinite(ours).all() and torch.isfinite(g_ours).all()
+    torch.testing.assert_close(ours, ref, rtol=1e-6, atol=1e-6)
+    torch.testing.assert_close(g_ours, g_ref, rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(Mish()(x.detach()), ours.detach(), rtol=0, atol=0)  # no_grad too
+
+
+def test_ema_update_is_the_per_tensor_formula_bit_for_bit():
+    net = torch.nn.Sequential(torch.nn.Linear(3, 4), torch.nn.GroupNorm(2, 4))
+    ema = EMA(net, max_decay=0.9)
+    shadow = [p.detach().clone() for p in net.parameters()]
+    gen = torch_generator(4, "ema")
+    for k in range(1, 6):
+        with torch.no_grad():
+            for p in net.parameters():
+                p.add_(torch.randn(p.shape, generator=gen))
+        ema.update(net)
+        d = ema.decay(k)
+        for s, p in zip(shadow, net.parameters(), strict=True):
+            s.mul_(d).add_(p.detach(), alpha=1.0 - d)
+    for s, p_ema in zip(shadow, ema.model.parameters(), strict=True):
+        assert torch.equal(s, p_ema)
+    with pytest.raises(ValueError, match="EMA.update"):
+        ema.update(torch.nn.Linear(3, 4))
 
 
 def test_windows_pad_observations_with_the_first_state_and_actions_with_zeros():
