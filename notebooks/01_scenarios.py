@@ -26,6 +26,7 @@ from pathlib import Path
 from IPython.display import Image, display
 
 from socialnav_lib import plots, scenarios
+from socialnav_lib.artefacts import force_once
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.sim import Kind, WorldConfig
 
@@ -34,11 +35,13 @@ profile = "default"  # profile name, see socialnav_lib.profiles (this stage is t
 seed = 0  # index of the shown configuration in the demonstration seed range
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # unused: this figure is cheap and always redrawn
+force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 n_peds = 7  # pedestrians per scenario in the figure (4..7)
 duration = 30.0  # simulated seconds of pedestrian paths
 robot_speed = 0.0  # m/s of the straight-driving robot in the preview (0: it stands still)
 
 # %%
+force = force_once(force, force_since)  # pipeline --force: each artefact once per call
 cfg = get_profile(profile)
 world = WorldConfig()
 figure_path = Path(out_dir) / "figures" / "scenarios.png"

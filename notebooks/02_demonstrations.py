@@ -38,7 +38,7 @@ from IPython.display import Image, display
 
 from socialnav_lib import dataset as demo_data
 from socialnav_lib import plots
-from socialnav_lib.artefacts import write_json
+from socialnav_lib.artefacts import force_once, write_json
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.scenarios import SCENARIOS
 from socialnav_lib.sim import WorldConfig
@@ -48,8 +48,10 @@ profile = "default"  # profile name, see socialnav_lib.profiles (sets the number
 seed = 0  # unused: the demonstrations are fixed by the profile's seed base (same for every run)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # recollect the demonstrations even if a matching dataset is stored
+force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
+force = force_once(force, force_since)  # pipeline --force: each artefact once per call
 cfg = get_profile(profile).demos
 world = WorldConfig()
 out = Path(out_dir)

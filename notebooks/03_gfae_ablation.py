@@ -34,7 +34,7 @@ from pathlib import Path
 
 from socialnav_lib import dataset as demo_data
 from socialnav_lib import embeddings
-from socialnav_lib.artefacts import ArtefactStore, digest
+from socialnav_lib.artefacts import ArtefactStore, digest, force_once
 from socialnav_lib.graphs import load_graph_splits
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_tables import table_ii_section
@@ -45,8 +45,10 @@ profile = "default"  # profile name, see socialnav_lib.profiles (GFAE size, stri
 seed = 0  # root seed: run r trains with seed 1000 seed + r (docs/protocol.md, Evaluation protocol)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain every ablation job even if its artefact is cached
+force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
+force = force_once(force, force_since)  # pipeline --force: each artefact once per call
 cfg = get_profile(profile)
 out = Path(out_dir)
 data_dir = out / "data" / "demonstrations"

@@ -37,7 +37,7 @@ from IPython.display import Image, display
 
 from socialnav_lib import dataset as demo_data
 from socialnav_lib import embeddings, plots
-from socialnav_lib.artefacts import digest, write_json
+from socialnav_lib.artefacts import digest, force_once, write_json
 from socialnav_lib.profiles import get_profile
 
 # %% tags=["parameters"]
@@ -45,8 +45,10 @@ profile = "default"  # profile name, see socialnav_lib.profiles (sets the number
 seed = 0  # root seed of the t-SNE and of the k-NN cross-validation folds
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # recompute the embeddings even if stored ones match their GFAE and dataset
+force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
+force = force_once(force, force_since)  # pipeline --force: each artefact once per call
 cfg = get_profile(profile)
 tsne_cfg = embeddings.TSNEConfig(n_points=cfg.tsne_points)
 out = Path(out_dir)

@@ -41,7 +41,7 @@ import time
 from pathlib import Path
 
 from socialnav_lib import choices, training
-from socialnav_lib.artefacts import write_json
+from socialnav_lib.artefacts import force_once, write_json
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_tables import training_table
 
@@ -50,8 +50,10 @@ profile = "default"  # profile name, see socialnav_lib.profiles (model sizes, ru
 seed = 0  # root seed: run r trains with seed 1000 seed + r (docs/protocol.md, Evaluation protocol)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain every job even if its artefact is cached
+force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
+force = force_once(force, force_since)  # pipeline --force: each artefact once per call
 cfg = get_profile(profile)
 out = Path(out_dir)
 results_path = out / "data" / "results" / "training.json"

@@ -41,7 +41,7 @@ from pathlib import Path
 from IPython.display import Image, display
 
 from socialnav_lib import choices, open_loop, plots, training
-from socialnav_lib.artefacts import write_json
+from socialnav_lib.artefacts import force_once, write_json
 from socialnav_lib.dataset import load_dataset
 from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
 from socialnav_lib.metrics import success
@@ -57,11 +57,13 @@ profile = "default"  # profile name, see socialnav_lib.profiles (protocol, runs,
 seed = 0  # root seed of the trained runs (as in notebook 06)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # re-run every evaluation rollout even if its artefact is cached
+force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 shown_method = "GE+CNMP"  # method of the snapshots and GIFs (paper Fig. 3: ours)
 shown_run = 0  # run of the shown episodes
 shown_n_peds = 7  # pedestrians in the shown episodes (the largest N if none has this many)
 
 # %%
+force = force_once(force, force_since)  # pipeline --force: each artefact once per call
 cfg = get_profile(profile)
 world = WorldConfig()
 out = Path(out_dir)

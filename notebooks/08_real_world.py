@@ -47,6 +47,7 @@ from IPython.display import Image, display
 
 from socialnav_lib import plots
 from socialnav_lib import real_world_experiment as rwe
+from socialnav_lib.artefacts import force_once
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_tables import table_iii_dataset
 from socialnav_lib.stats import load_paper_reference
@@ -56,9 +57,11 @@ profile = "default"  # profile name, see socialnav_lib.profiles (sets every size
 seed = 0  # root seed: run r (fold r) trains with seed 1000 seed + r
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain and re-evaluate even when cached
+force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 data_dir = "data/real_world"  # fetched real-world data (relative to the working directory)
 
 # %%
+force = force_once(force, force_since)  # pipeline --force: each artefact once per call
 prof = get_profile(profile)
 cfg = prof.real_world
 out = Path(out_dir)

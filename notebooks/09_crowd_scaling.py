@@ -37,7 +37,7 @@ from pathlib import Path
 from IPython.display import Image, display
 
 from socialnav_lib import choices, crowd_scaling, plots, training
-from socialnav_lib.artefacts import write_json
+from socialnav_lib.artefacts import force_once, write_json
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_claims import crowd_scaling_section
 from socialnav_lib.sim import WorldConfig
@@ -48,8 +48,10 @@ profile = "default"  # profile name, see socialnav_lib.profiles (crowd configura
 seed = 0  # root seed of the trained runs (as in notebook 06)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # re-run every crowd rollout even if its artefact is cached
+force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
+force = force_once(force, force_since)  # pipeline --force: each artefact once per call
 cfg = get_profile(profile)
 study = cfg.crowd_scaling
 world = WorldConfig()

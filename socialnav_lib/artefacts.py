@@ -228,6 +228,42 @@ def _install(tmp: Path, final: Path) -> None:
             _remove(final)
 
 
+Force = bool | float
+"""What a ``force`` argument may be: False (reuse verified artefacts), True (recompute them), or
+a Unix time (recompute only the artefacts created before it; the pipeline passes its start time,
+so that with ``--force`` each artefact is computed at most once in one pipeline call)."""
+
+
+def force_once(force: bool, since: float) -> Force:
+    """The ``force`` of a notebook given its ``force`` and ``force_since`` parameters: ``since``
+    (a Unix time) when both are set, so that artefacts made after it are kept; else ``force``."""
+    if isinstance(since, bool) or not isinstance(since, (int, float)) or since < 0:
+        raise ValueError(f"force_since: expected a Unix time >= 0 (0: unset), got {since!r}")
+    return float(since) if force and since > 0 else bool(force)
+
+
+def created_at(entry: str | Path) -> float:
+    """Unix time at which the artefact ``entry`` started to be computed (its meta.json)."""
+    return datetime.fromisoformat(
+        json.loads((Path(entry) / META).read_text())["created_at"]
+    ).timestamp()
+
+
+def reusable(entry: str | Path, force: Force = False) -> bool:
+    """Whether the artefact directory ``entry`` may be used as it is under ``force``
+    (:data:`Force`): it verifies, and ``force`` is False or a time at or before its creation."""
+    if isinstance(force, bool):
+        return not force and verify(entry) is not None
+    if not isinstance(force, (int, float)):
+        raise ValueError(f"force: expected a bool or a Unix time, got {force!r}")
+    if verify(entry) is None:
+        return False
+    try:
+        return created_at(entry) >= force
+    except (KeyError, TypeError, ValueError):  # no readable creation time: recompute
+        return False
+
+
 class ArtefactStore:
     """Artefacts under ``root``: ``root/<stage>/<key>/`` with a ``meta.json`` each."""
 
@@ -246,7 +282,7 @@ class ArtefactStore:
         config: Any,
         inputs: list[str] | tuple[str, ...],
         compute: Callable[[Path], None],
-        force: bool = False,
+        force: Force = False,
     ) -> Path:
         """Directory of the artefact for (``config``, ``inputs``), computing it if needed.
 
@@ -254,15 +290,19 @@ class ArtefactStore:
         recomputed. ``compute(tmp_dir)`` writes the artefact's files into an empty temporary
         directory (not ``meta.json``); if it raises, nothing is kept. When another process
         installs the same key first, its entry is used and this result is discarded.
-        ``force=True`` recomputes and replaces an existing entry.
+        ``force=True`` recomputes and replaces an existing entry; ``force`` a Unix time (the
+        start of a pipeline call) does so only for an entry created before that time.
         """
         k = key(config, inputs)
         final = self.path_for(stage, k)
-        if final.exists() and not force:
-            if verify(final) is not None:
+        if final.exists() and force is not True:
+            if reusable(final, force):
                 return final
-            print(f"artefacts: {final} is corrupted or incomplete; recomputing", file=sys.stderr)
-            _remove(final)
+            if verify(final) is None:
+                print(
+                    f"artefacts: {final} is corrupted or incomplete; recomputing", file=sys.stderr
+                )
+                _remove(final)
         final.parent.mkdir(parents=True, exist_ok=True)
         tmp = final.with_name(f".tmp-{k}-{os.getpid()}-{uuid.uuid4().hex[:8]}")
         tmp.mkdir()

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from socialnav_lib import metrics, scenarios, training
-from socialnav_lib.artefacts import canonical
+from socialnav_lib.artefacts import Force, canonical
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.diffusion import DiffusionConfig
@@ -258,7 +258,7 @@ def run_study(
     world: WorldConfig,
     seed: int = 0,
     workers: int = 2,
-    force: bool = False,
+    force: Force = False,
 ) -> tuple[dict, list[dict]]:
     """Train every studied method (:data:`STUDIED`) with every hold time on ``study.runs``,
     evaluate every candidate (:func:`candidates`) on the validation episodes, and pick
@@ -340,7 +340,7 @@ def table_i_eval_jobs(
     out_dir: str | Path,
     eval_cfg: EvalConfig,
     world: WorldConfig,
-    force: bool = False,
+    force: Force = False,
 ) -> list[training.EvalJob]:
     """Table I's evaluation jobs: every trained checkpoint with its method's picked planning,
     then GE+CNMP's checkpoints once more with the other anchoring (the ablation row of

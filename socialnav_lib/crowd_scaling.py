@@ -38,7 +38,7 @@ from pathlib import Path
 import torch
 
 from socialnav_lib import metrics, scenarios
-from socialnav_lib.artefacts import ArtefactStore, key, verify
+from socialnav_lib.artefacts import ArtefactStore, Force, key, reusable
 from socialnav_lib.dataset import DemoConfig, quality
 from socialnav_lib.demonstrator import Demonstrator
 from socialnav_lib.evaluation import EvalConfig, eval_configs, json_float
@@ -118,7 +118,7 @@ class DemonstratorJob:
     """The demonstrator's constants, ending and time limit (those of the demonstrations)."""
     out_dir: str
     """Project root (the cache is ``data/cache``)."""
-    force: bool = False
+    force: Force = False
     """Recompute even if the artefact exists."""
 
     family = "demonstrator"
@@ -145,7 +145,7 @@ class DemonstratorJob:
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
-        return not self.force and verify(self.entry) is not None
+        return reusable(self.entry, self.force)
 
 
 def demonstrator_job(job: DemonstratorJob, progress: bool = False) -> dict:
@@ -192,7 +192,7 @@ def demonstrator_jobs(
     world: WorldConfig,
     demos: DemoConfig,
     out_dir: str | Path,
-    force: bool = False,
+    force: Force = False,
 ) -> list[DemonstratorJob]:
     """The demonstrator on Table I's configurations (``table_i`` in ``world``), then on the
     crowds of every unseen size (:meth:`CrowdScalingConfig.protocol`)."""

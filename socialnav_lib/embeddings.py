@@ -42,11 +42,12 @@ import numpy as np
 from socialnav_lib import report_tables
 from socialnav_lib.artefacts import (
     ArtefactStore,
+    Force,
     canonical,
     digest,
     key,
+    reusable,
     sha256_file,
-    verify,
     write_bytes,
     write_json,
 )
@@ -129,7 +130,7 @@ def cached_graph_splits(
     dataset: Dataset,
     dataset_digest: str,
     stride: int,
-    force: bool = False,
+    force: Force = False,
 ) -> Path:
     """Path of the ``.npz`` with :func:`graph_splits` (``graphs.save_graph_splits`` format),
     an artefact keyed by the graph settings and ``dataset_digest`` (``artefacts.digest`` of the
@@ -163,8 +164,8 @@ class CachedJob:
     """Root directory of the :class:`~socialnav_lib.artefacts.ArtefactStore`."""
     graphs_digest: str
     """``artefacts.digest`` of the graph splits' artefact directory (the job's input)."""
-    force: bool = False
-    """Retrain even when the artefact exists."""
+    force: Force = False
+    """Retrain even when the artefact exists (a Unix time: if it was made before then)."""
 
     @property
     def config(self) -> dict:
@@ -183,7 +184,7 @@ class CachedJob:
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
-        return verify(self.entry) is not None and (self.entry / RESULT_FILE).is_file()
+        return reusable(self.entry, self.force) and (self.entry / RESULT_FILE).is_file()
 
 
 def _read_result(cj: CachedJob, entry: Path, cached: bool) -> dict:
@@ -216,7 +217,7 @@ def ablation_cached_jobs(
     cfg: GFAEConfig,
     n_runs: int,
     seed: int = 0,
-    force: bool = False,
+    force: Force = False,
     layers: Sequence[str] = LAYERS,
     poolings: Sequence[str] = POOLINGS,
 ) -> list[CachedJob]:
@@ -244,7 +245,7 @@ def run_ablation(
     as it finishes, so after an interruption (or a failing job) a new call redoes only the
     unfinished ones. ``job_fn`` must be picklable (a module-level function) for process pools.
     """
-    pending = [i for i, cj in enumerate(jobs) if cj.force or not cj.cached()]
+    pending = [i for i, cj in enumerate(jobs) if not cj.cached()]
     results: list = [None] * len(jobs)
     for i in sorted(set(range(len(jobs))) - set(pending)):
         results[i] = _read_result(jobs[i], jobs[i].entry, cached=True)
@@ -455,7 +456,7 @@ def embed_dataset(
     dataset: Dataset,
     dataset_digest: str,
     run: int,
-    force: bool = False,
+    force: Force = False,
 ) -> tuple[Path, bool]:
     """Embeddings of every state of every demonstration with run ``run``'s GFAE, saved with
     :func:`save_embeddings`; reused when the stored manifest names the same GFAE

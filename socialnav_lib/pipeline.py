@@ -3,8 +3,11 @@
 ``python -m socialnav_lib.pipeline [--profile NAME] [--out-dir DIR] [--only STAGE ...] [--force]``
 
 Each stage is a notebook under ``notebooks/`` run with the same four parameters (``profile``,
-``seed``, ``out_dir``, ``force``); its executed copy is kept under ``data/executed/``. Stages
-reuse their artefacts when their inputs are unchanged, so an interrupted run resumes. The wall
+``seed``, ``out_dir``, ``force``, and ``force_since``); its executed copy is kept under
+``data/executed/``. Stages reuse their artefacts when their inputs are unchanged, so an interrupted
+run resumes. With ``--force`` every stage gets ``force_since`` = the call's start time, so an
+artefact is recomputed at most once per call (one a later stage also needs, such as the runs 0 and
+1 that choose_settings trains for train_policies, is kept; :func:`artefacts.reusable`). The wall
 time of each stage is written to ``data/results/timings_<profile>.json``.
 """
 
@@ -132,7 +135,8 @@ def environment(profile: str, seed: int) -> dict:
 
 
 def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: int) -> dict:
-    """Run the selected stages; returns {stage: wall seconds}."""
+    """Run the selected stages; returns {stage: wall seconds}. ``force``: recompute every
+    artefact the stages use, each at most once in this call."""
     from socialnav_lib.notebook_runner import NotebookError, run_notebook
     from socialnav_lib.report import build_report, write_report
 
@@ -149,6 +153,7 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
     timings = json.loads(timings_path.read_text()) if timings_path.is_file() else {}
     write_json(out_dir / "data" / "results" / "environment.json", environment(profile, seed), 2)
     start_all = time.perf_counter()
+    force_since = time.time() if force else 0.0  # artefacts made after it count as fresh
     failed = []
     for stage in STAGES:
         if stage.name not in selected:
@@ -159,7 +164,13 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
             run_notebook(
                 NOTEBOOKS / stage.notebook,
                 out_dir / "data" / "executed" / profile / stage.notebook.replace(".py", ".ipynb"),
-                {"profile": profile, "seed": seed, "out_dir": str(out_dir), "force": force},
+                {
+                    "profile": profile,
+                    "seed": seed,
+                    "out_dir": str(out_dir),
+                    "force": force,
+                    "force_since": force_since,
+                },
                 cwd=ROOT,
             )
         except NotebookError as exc:  # keep what the other stages give; fail at the end
@@ -217,7 +228,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILE_NAMES)}")
     parser.add_argument("--out-dir", default=".", type=Path, help="where data/ and figures/ go")
     parser.add_argument("--only", nargs="+", metavar="STAGE", help="run only these stages")
-    parser.add_argument("--force", action="store_true", help="recompute even if cached")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="recompute even if cached (each artefact once per call)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="root seed of the whole run")
     parser.add_argument(
         "--compare", type=Path, metavar="DIR", help="then check the results equal those in DIR"

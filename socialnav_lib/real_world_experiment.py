@@ -81,12 +81,13 @@ import torch
 from socialnav_lib import metrics
 from socialnav_lib.artefacts import (
     ArtefactStore,
+    Force,
     canonical,
     digest,
     key,
+    reusable,
     save_state_dict,
     sha256_file,
-    verify,
     write_json,
 )
 from socialnav_lib.bc import BCConfig, bc_pairs, train_bc
@@ -393,7 +394,7 @@ def cached_windows(
     store: ArtefactStore,
     source: WindowSource,
     data_dir: str | Path = DEFAULT_DEST,
-    force: bool = False,
+    force: Force = False,
     progress: bool = True,
 ) -> Path:
     """Path of the ``.npz`` (:func:`save_windows`) holding every part of ``source`` (its kept
@@ -561,8 +562,8 @@ class RealWorldJob:
     """The dataset's ``windows.npz`` (:func:`cached_windows`)."""
     store_root: str
     """Root of the artefact store (``training.cache_root(out_dir)``)."""
-    force: bool = False
-    """Recompute every artefact of the job even when cached."""
+    force: Force = False
+    """Recompute every artefact of the job even when cached (a Unix time: those made before)."""
 
     @property
     def source(self) -> WindowSource:
@@ -772,7 +773,7 @@ def make_jobs(
     store_root: str | Path,
     n_runs: int,
     seed: int = 0,
-    force: bool = False,
+    force: Force = False,
 ) -> list[RealWorldJob]:
     """Every (dataset, method, run) job, GE+CNMP first (the longest), then dataset, run;
     ValueError if ``n_runs`` exceeds a source's folds."""
@@ -793,22 +794,21 @@ def make_jobs(
 
 
 def job_cached(job: RealWorldJob) -> bool:
-    """Whether every artefact of ``job`` exists and verifies (then :func:`run_job` only reads)."""
-    if job.force:
-        return False
+    """Whether every artefact of ``job`` exists, verifies and is kept under ``job.force``
+    (:func:`artefacts.reusable`; then :func:`run_job` only reads)."""
     store = ArtefactStore(job.store_root)
     try:
         inputs = [digest(Path(job.windows_path).parent)]
         if METHOD_SPECS[job.method].crowd == "gfae":
             g = store.path_for(GFAE_STAGE, key(job.gfae_config, inputs))
-            if verify(g) is None:
+            if not reusable(g, job.force):
                 return False
             inputs.append(digest(g))
         t = store.path_for(TRAIN_STAGE, key(job.train_config, inputs))
-        if verify(t) is None:
+        if not reusable(t, job.force):
             return False
         e = store.path_for(EVAL_STAGE, key(job.eval_config, [digest(t)] + inputs[1:]))
-        return verify(e) is not None
+        return reusable(e, job.force)
     except (FileNotFoundError, ValueError):
         return False
 
@@ -875,7 +875,7 @@ def run_experiment(
     seed: int = 0,
     workers: int = 2,
     address: str | None = None,
-    force: bool = False,
+    force: Force = False,
     progress: bool = True,
 ) -> dict[str, DatasetOutcome]:
     """The whole stage except writing results: windows, jobs of every dataset together (so the

@@ -39,10 +39,12 @@ import torch
 from socialnav_lib import embeddings
 from socialnav_lib.artefacts import (
     ArtefactStore,
+    Force,
     canonical,
     digest,
     key,
     load_state_dict,
+    reusable,
     save_state_dict,
     verify,
 )
@@ -191,8 +193,8 @@ class TrainJob:
     hold: float = 0.0
     """Seconds of each demonstration kept after its arrival on the goal (``Dataset.with_hold``;
     a choice made on validation episodes, ``choices``)."""
-    force: bool = False
-    """Retrain even if the artefact exists."""
+    force: Force = False
+    """Retrain even if the artefact exists (a Unix time: if it was made before then)."""
 
     @property
     def spec(self) -> MethodSpec:
@@ -224,7 +226,7 @@ class TrainJob:
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
-        return not self.force and verify(self.entry) is not None
+        return reusable(self.entry, self.force)
 
 
 def cache_root(out_dir: str | Path) -> Path:
@@ -249,7 +251,7 @@ def training_jobs(
     diffusion: DiffusionConfig,
     seed: int = 0,
     methods: Sequence[str] = tuple(METHODS),
-    force: bool = False,
+    force: Force = False,
     holds: Mapping[str, Sequence[float]] | None = None,
 ) -> list[TrainJob]:
     """The jobs of every run (``range(n_runs)``, or the runs listed), method and hold time
@@ -552,7 +554,7 @@ class EvalJob:
     """Project root (the cache is ``data/cache``)."""
     plans: PlanConfigs = PlanConfigs()
     """Planning settings of the wrappers."""
-    force: bool = False
+    force: Force = False
     """Re-evaluate even if the artefact exists."""
 
     @property
@@ -585,7 +587,7 @@ class EvalJob:
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this evaluation exists."""
-        return not self.force and verify(self.entry) is not None
+        return reusable(self.entry, self.force)
 
 
 def eval_job_for(
@@ -594,7 +596,7 @@ def eval_job_for(
     eval_cfg: EvalConfig,
     world: WorldConfig,
     plans: PlanConfigs = PlanConfigs(),  # noqa: B008
-    force: bool = False,
+    force: Force = False,
     name: str | None = None,
 ) -> EvalJob:
     """The :class:`EvalJob` of one training result (:func:`run_training`) with ``plans``,
@@ -621,7 +623,7 @@ def eval_jobs(
     eval_cfg: EvalConfig,
     world: WorldConfig,
     plans: PlanConfigs | Mapping[str, PlanConfigs] = PlanConfigs(),  # noqa: B008
-    force: bool = False,
+    force: Force = False,
 ) -> list[EvalJob]:
     """One :class:`EvalJob` per training result (:func:`run_training`), in that order, with
     ``plans`` (one for all, or one per method name)."""

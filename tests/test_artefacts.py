@@ -13,9 +13,12 @@ import pytest
 
 from socialnav_lib.artefacts import (
     ArtefactStore,
+    created_at,
     digest,
+    force_once,
     key,
     load_state_dict,
+    reusable,
     save_state_dict,
     verify,
 )
@@ -67,6 +70,30 @@ def test_compute_once_then_reuse_with_meta(tmp_path):
     store.load_or_compute("demo", {"seed": 3}, ["sha256:in"], _writer(calls), force=True)
     assert len(calls) == 2
     assert sorted(p.name for p in (tmp_path / "demo").iterdir()) == [p1.name]  # no leftovers
+
+
+def test_force_since_recomputes_each_artefact_at_most_once(tmp_path):
+    store, calls = ArtefactStore(tmp_path), []
+    old = store.load_or_compute("demo", {"seed": 3}, [], _writer(calls))
+    assert reusable(old) and not reusable(old, True)
+    since = time.time() + 1e-3  # a pipeline call with --force starts after `old` was made
+    while time.time() <= since:
+        time.sleep(1e-3)
+    assert not reusable(old, since)
+    first = store.load_or_compute("demo", {"seed": 3}, [], _writer(calls), force=since)
+    assert len(calls) == 2 and created_at(first) >= since and reusable(first, since)
+    again = store.load_or_compute("demo", {"seed": 3}, [], _writer(calls), force=since)
+    assert again == first and len(calls) == 2  # a later stage of the same call reuses it
+    store.load_or_compute("demo", {"seed": 4}, [], _writer(calls), force=since)
+    assert len(calls) == 3  # a missing artefact is computed as always
+    store.load_or_compute("demo", {"seed": 3}, [], _writer(calls), force=True)
+    assert len(calls) == 4  # force=True still recomputes every time
+    assert force_once(True, since) == since and force_once(False, since) is False
+    assert force_once(True, 0.0) is True and force_once(False, 0.0) is False
+    with pytest.raises(ValueError, match="force_since"):
+        force_once(True, -1.0)
+    with pytest.raises(ValueError, match="force"):
+        reusable(first, "yes")
 
 
 @pytest.mark.parametrize("damage", ["flip_byte", "delete_meta", "delete_file", "extra_file"])

@@ -10,7 +10,7 @@ from socialnav_lib import pipeline
 from socialnav_lib.notebook_runner import notebook_parameters, validate_parameters
 from socialnav_lib.profiles import PROFILE_NAMES, get_profile
 
-COMMON = {"profile": str, "seed": int, "out_dir": str, "force": bool}
+COMMON = {"profile": str, "seed": int, "out_dir": str, "force": bool, "force_since": float}
 
 
 def test_every_stage_has_its_notebook_with_the_common_parameters():
