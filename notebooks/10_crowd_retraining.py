@@ -38,7 +38,7 @@ from IPython.display import Image, display
 
 from socialnav_lib import choices, crowd_scaling, embeddings, plots, training
 from socialnav_lib import dataset as demo_data
-from socialnav_lib.artefacts import ArtefactStore, digest, write_json
+from socialnav_lib.artefacts import ArtefactStore, digest, force_once, write_json
 from socialnav_lib.gfae import load_gfae
 from socialnav_lib.graph_layers import POOLINGS
 from socialnav_lib.profiles import get_profile
@@ -51,8 +51,10 @@ profile = "default"  # profile name, see socialnav_lib.profiles (runs, sizes, wo
 seed = 0  # root seed: run r trains with seed 1000 seed + r (as notebooks 03 and 06)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # recompute every artefact of way (b) even if it is cached
+force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
+force = force_once(force, force_since)  # pipeline --force: each artefact once per call
 cfg = get_profile(profile)
 study = cfg.crowd_scaling
 out = Path(out_dir)

@@ -57,7 +57,7 @@ from pathlib import Path
 import torch
 
 from socialnav_lib import metrics, scenarios
-from socialnav_lib.artefacts import ArtefactStore, canonical, key, verify
+from socialnav_lib.artefacts import ArtefactStore, Force, canonical, key, reusable
 from socialnav_lib.dataset import (
     Dataset,
     DemoConfig,
@@ -171,7 +171,7 @@ class DemonstratorJob:
     """The demonstrator's constants, ending and time limit (those of the demonstrations)."""
     out_dir: str
     """Project root (the cache is ``data/cache``)."""
-    force: bool = False
+    force: Force = False
     """Recompute even if the artefact exists."""
 
     family = "demonstrator"
@@ -198,7 +198,7 @@ class DemonstratorJob:
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
-        return not self.force and verify(self.entry) is not None
+        return reusable(self.entry, self.force)
 
 
 def demonstrator_job(job: DemonstratorJob, progress: bool = False) -> dict:
@@ -245,7 +245,7 @@ def demonstrator_jobs(
     world: WorldConfig,
     demos: DemoConfig,
     out_dir: str | Path,
-    force: bool = False,
+    force: Force = False,
 ) -> list[DemonstratorJob]:
     """The demonstrator on Table I's configurations (``table_i`` in ``world``), then on the
     crowds of every unseen size (:meth:`CrowdScalingConfig.protocol`)."""
@@ -335,7 +335,7 @@ def retrain_root(out_dir: str | Path) -> Path:
     return Path(out_dir) / "data" / "crowd_nmax30"
 
 
-def crowd_demo_jobs(demos: DemoConfig, out_dir: str | Path, force: bool = False):
+def crowd_demo_jobs(demos: DemoConfig, out_dir: str | Path, force: Force = False):
     """The demonstrator recording ``demos.per_sub_scenario`` demonstrations of every crowd
     sub-scenario (one job per N, in a world of exactly N slots; seeds ``CROWD_DEMO_SEED_BASE``),
     with the demonstrations' constants, ending and time limit; cached in ``out_dir``'s store."""
