@@ -136,9 +136,7 @@ def _retrained(max_slope: float, max_gap: float, others_slope: float = 0.0) -> d
     metrics = {"izic": [0.1, 0.2, 0.3], "pzic": [1.0, 1.1, 1.2], "mdtp": [0.9, 1.0, 1.1]}
     metrics |= {"success": [100.0] * 3, "collisions": [0.0] * 3}
     per_n = {str(n): metrics for n in ns}
-    methods = {
-        m: {"per_n": per_n, "paper_crowds": metrics} for m in ("GE+CNMP", "BC", "GE+BC")
-    }
+    methods = {m: {"per_n": per_n, "paper_crowds": metrics} for m in ("GE+CNMP", "BC", "GE+BC")}
     demo = {str(n): {k: v[0] for k, v in metrics.items()} for n in ns}
     obj = {
         "ns": list(ns),
