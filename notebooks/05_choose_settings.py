@@ -59,9 +59,7 @@ print(
 
 # %%
 start = time.perf_counter()
-study, jobs = choices.run_study(
-    out, cfg.choices, cfg.cnmp, cfg.bc, cfg.diffusion, world, seed, cfg.workers, force
-)
+study, jobs = choices.run_study(out, cfg.choices, cfg.models, world, seed, cfg.workers, force)
 study |= training.stage_seconds(results_path, jobs, time.perf_counter() - start)
 write_json(results_path, study)
 print(f"wrote {results_path.resolve()} ({study['seconds'] / 60:.1f} min)")

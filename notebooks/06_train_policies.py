@@ -60,16 +60,14 @@ results_path = out / "data" / "results" / "training.json"
 print(
     f"profile {profile}: {cfg.n_runs} runs x {len(training.METHODS)} methods, {cfg.workers} workers"
 )
-print(cfg.cnmp, cfg.bc, cfg.diffusion, sep="\n")
+print(*cfg.models.values(), sep="\n")
 picks = choices.load_picks(out)
 holds = {m: (picks[m].hold,) for m in training.METHODS}
 print("hold times (s):", {m: h[0] for m, h in holds.items()})
 
 # %%
 start = time.perf_counter()
-jobs = training.training_jobs(
-    out, cfg.n_runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed, force=force, holds=holds
-)
+jobs = training.training_jobs(out, cfg.n_runs, cfg.models, seed, force=force, holds=holds)
 print(f"{len(jobs)} jobs, {sum(j.cached() for j in jobs)} cached")
 results = training.run_training(jobs, workers=cfg.workers)
 seconds = time.perf_counter() - start

@@ -82,7 +82,7 @@ print(
 start = time.perf_counter()
 picks = choices.load_picks(out)
 holds = {m: (picks[m].hold,) for m in training.METHODS}
-jobs = training.training_jobs(out, cfg.n_runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed, holds=holds)
+jobs = training.training_jobs(out, cfg.n_runs, cfg.models, seed, holds=holds)
 trained = training.load_trained(jobs)
 evals = training.run_evaluations(
     choices.table_i_eval_jobs(trained, picks, out, cfg.eval, world, force), workers=cfg.workers

@@ -70,9 +70,7 @@ print(
 start = time.perf_counter()
 picks = choices.load_picks(out)
 holds = {m: (picks[m].hold,) for m in study.methods}
-jobs = training.training_jobs(
-    out, cfg.n_runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed, study.methods, holds=holds
-)
+jobs = training.training_jobs(out, cfg.n_runs, cfg.models, seed, study.methods, holds=holds)
 trained = training.load_trained(jobs)
 plans = {m: choices.plan_configs(picks[m]) for m in study.methods}
 table_i = training.eval_jobs(trained, out, cfg.eval, world, plans)

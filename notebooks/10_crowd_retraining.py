@@ -120,9 +120,7 @@ print({p: {n: sum(v) / len(v) for n, v in row.items()} for p, row in gfae_mse["p
 # %%
 picks = choices.load_picks(out)
 holds = {m: (picks[m].hold,) for m in study.retrain_methods}
-jobs = training.training_jobs(
-    root, runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed, study.retrain_methods, force, holds
-)
+jobs = training.training_jobs(root, runs, cfg.models, seed, study.retrain_methods, force, holds)
 trained = training.run_training(jobs, workers=cfg.workers)
 plans = {m: choices.plan_configs(picks[m]) for m in study.retrain_methods}
 table_i_jobs = training.eval_jobs(trained, root, cfg.eval, WorldConfig(), plans, force)

@@ -48,9 +48,6 @@ import numpy as np
 
 from socialnav_lib import metrics, scenarios, training
 from socialnav_lib.artefacts import Force, canonical
-from socialnav_lib.bc import BCConfig
-from socialnav_lib.cnmp import CNMPConfig
-from socialnav_lib.diffusion import DiffusionConfig
 from socialnav_lib.evaluation import EvalConfig, json_float
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig
 from socialnav_lib.records import load_records
@@ -252,9 +249,7 @@ def variant_name(choice: Choice) -> str:
 def run_study(
     out_dir: str | Path,
     study: ChoiceStudyConfig,
-    cnmp: CNMPConfig,
-    bc: BCConfig,
-    diffusion: DiffusionConfig,
+    models: Mapping[str, Any],
     world: WorldConfig,
     seed: int = 0,
     workers: int = 2,
@@ -269,9 +264,7 @@ def run_study(
     artefacts, so an interrupted study resumes, and the picked checkpoints are those Table I's
     runs reuse."""
     holds = {m: study.hold_times for m in STUDIED}
-    jobs = training.training_jobs(
-        out_dir, study.runs, cnmp, bc, diffusion, seed, tuple(STUDIED), force, holds
-    )
+    jobs = training.training_jobs(out_dir, study.runs, models, seed, tuple(STUDIED), force, holds)
     trained = training.run_training(jobs, workers=workers)
     evals, index = [], []
     for r in trained:

@@ -174,8 +174,9 @@ class DemonstratorJob:
     force: Force = False
     """Recompute even if the artefact exists."""
 
-    family = "demonstrator"
-    """The cost class for ``training.run_cached`` (the slowest: it plans with foresight)."""
+    cost = 4
+    """The cost rank for ``training.run_cached``: above every method family's (it plans with
+    foresight)."""
 
     @property
     def config(self) -> dict:

@@ -61,6 +61,7 @@ from socialnav_lib.gfae import (
     embed,
     load_gfae,
     run_ablation_job,
+    save_gfae,
 )
 from socialnav_lib.graph_layers import LAYERS, POOLINGS
 from socialnav_lib.graphs import (
@@ -332,8 +333,41 @@ def table_ii(summary: dict, digits: int = 5) -> str:
 
 
 def gfae_path(out_dir: str | Path, run: int) -> Path:
-    """``<out_dir>/data/models/gfae_run{run}.safetensors``: the GFAE of run ``run``."""
+    """``<out_dir>/data/models/gfae_run{run}.safetensors``: the GFAE of run ``run`` (with its
+    checksum beside it, ``gfae_run{run}.json``: :func:`save_run_gfae`, :func:`load_run_gfae`)."""
     return Path(out_dir) / "data" / "models" / f"gfae_run{run}.safetensors"
+
+
+def _seal(path: Path) -> None:
+    """Write ``path``'s SHA-256 into its sidecar ``<stem>.json`` (atomically)."""
+    write_json(path.with_suffix(".json"), {"file": path.name, "sha256": sha256_file(path)})
+
+
+def save_run_gfae(out_dir: str | Path, run: int, model: GFAE, cfg: GFAEConfig) -> Path:
+    """Save ``model`` as the GFAE of run ``run`` (:func:`gfae_path`) with its checksum."""
+    path = gfae_path(out_dir, run)
+    path.with_suffix(".json").unlink(missing_ok=True)  # no valid checksum while rewriting
+    save_gfae(path, model, cfg)
+    _seal(path)
+    return path
+
+
+def load_run_gfae(path: str | Path) -> GFAE:
+    """The GFAE at ``path`` (a :func:`gfae_path`), in eval mode on the CPU, after checking it
+    against its sidecar checksum: FileNotFoundError naming the missing file, ValueError naming
+    the file and field when the checksum differs (a damaged or replaced model is never used)."""
+    path = Path(path)
+    sidecar = path.with_suffix(".json")
+    if not path.is_file() or not sidecar.is_file():
+        missing = path if not path.is_file() else sidecar
+        raise FileNotFoundError(f"{missing}: missing (run stage gfae_ablation first)")
+    try:
+        expected = json.loads(sidecar.read_text())["sha256"]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{sidecar}: no field 'sha256' ({exc})") from None
+    if sha256_file(path) != expected:
+        raise ValueError(f"{path}: checksum mismatch with {sidecar.name} field 'sha256'")
+    return load_gfae(path)[0]
 
 
 def export_main_gfae(out_dir: str | Path, results: Sequence[dict]) -> list[Path]:
@@ -348,7 +382,9 @@ def export_main_gfae(out_dir: str | Path, results: Sequence[dict]) -> list[Path]
     paths = []
     for r in main:
         dst = gfae_path(out_dir, r["run"])
+        dst.with_suffix(".json").unlink(missing_ok=True)  # no valid checksum while rewriting
         write_bytes(dst, (Path(r["artefact"]) / MODEL_FILE).read_bytes())
+        _seal(dst)
         paths.append(dst)
     return paths
 
@@ -371,10 +407,7 @@ def model_digest(path: str | Path) -> str:
 
 def load_main_gfae(out_dir: str | Path, run: int) -> GFAE:
     """The GFAE of run ``run`` (:func:`export_main_gfae`), in eval mode on the CPU."""
-    path = gfae_path(out_dir, run)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no GFAE of run {run} (run stage gfae_ablation first)")
-    return load_gfae(path)[0]
+    return load_run_gfae(gfae_path(out_dir, run))
 
 
 # --- embeddings z_t ----------------------------------------------------------------------------
@@ -473,7 +506,7 @@ def embed_dataset(
             return npz, True
         except (OSError, ValueError):
             pass  # damaged: recompute
-    zs = embed_records(load_gfae(model_path)[0], dataset.records, dataset_n_max(dataset))
+    zs = embed_records(load_run_gfae(model_path), dataset.records, dataset_n_max(dataset))
     return save_embeddings(out_dir, run, zs, meta), False
 
 

@@ -12,6 +12,7 @@ restate a size.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.choices import ChoiceStudyConfig
@@ -82,6 +83,12 @@ class Profile:
     real_world: RealWorldConfig = field(default_factory=RealWorldConfig)
     """Real-world stage (Table III, Fig. 6): windows, GFAE / GE+CNMP / BC sizes, replay limit
     (sized so both datasets x 5 runs take at most 8 min on 2 cores)."""
+
+    @property
+    def models(self) -> dict[str, Any]:
+        """The model config of every method family, by family name (``families.FAMILIES``):
+        what ``training.training_jobs`` trains each method with."""
+        return {"cnmp": self.cnmp, "bc": self.bc, "diffusion": self.diffusion}
 
 
 def _profiles() -> dict[str, Profile]:

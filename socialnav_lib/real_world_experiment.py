@@ -90,12 +90,13 @@ from socialnav_lib.artefacts import (
     sha256_file,
     write_json,
 )
-from socialnav_lib.bc import BCConfig, bc_pairs, train_bc
+from socialnav_lib.bc import BCConfig
 from socialnav_lib.clip_windows import NavWareSetSource
-from socialnav_lib.cnmp import CNMPConfig, train_cnmp
+from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.eth_ucy_windows import EthUcySource, EthUcyWindowConfig
 from socialnav_lib.evaluation import json_float
 from socialnav_lib.executor import make_executor, map_jobs
+from socialnav_lib.families import family
 from socialnav_lib.gfae import GFAEConfig, load_gfae, save_gfae, train_gfae
 from socialnav_lib.graphs import CrowdGraphs
 from socialnav_lib.learning import Trajectories, parameter_count
@@ -106,7 +107,14 @@ from socialnav_lib.reference_policies import StandStill, StraightLine
 from socialnav_lib.rollout import Policy, rollout
 from socialnav_lib.sim.world import WorldConfig
 from socialnav_lib.stats import bootstrap_difference, bootstrap_interval
-from socialnav_lib.training import INFO_FILE, MODEL_FILE, PlanConfigs, cache_root, make_policy
+from socialnav_lib.training import (
+    INFO_FILE,
+    MODEL_FILE,
+    PlanConfigs,
+    cache_root,
+    make_policy,
+    model_config,
+)
 from socialnav_lib.training import METHODS as METHOD_SPECS
 from socialnav_lib.windows import Window, ground_truth_record, window_to_config
 
@@ -267,6 +275,11 @@ class RealWorldConfig:
     def plans(self) -> PlanConfigs:
         """The wrappers' planning settings (``training.make_policy``)."""
         return PlanConfigs(cnmp=self.cnmp_plan, bc=self.bc_plan)
+
+    @property
+    def models(self) -> dict[str, CNMPConfig | BCConfig]:
+        """The model config of each family this stage trains (``training.model_config``)."""
+        return {"cnmp": self.cnmp, "bc": self.bc}
 
 
 WINDOW_RATE = 20.0
@@ -595,7 +608,7 @@ class RealWorldJob:
     def train_config(self) -> dict:
         """What the model artefact's key hashes (with the windows' and GFAE's digests)."""
         spec = METHOD_SPECS[self.method]
-        model = self.cfg.cnmp if spec.family == "cnmp" else self.cfg.bc
+        model = model_config(spec, self.cfg.models)
         return {
             "format": FORMAT,
             "dataset": self.dataset,
@@ -650,18 +663,10 @@ def _train_model(
     crowd = gfae if spec.crowd == "gfae" else None
     train = window_trajectories(split["train"], cfg, scale, crowd)
     val = window_trajectories(split["val"], cfg, scale, crowd)
+    model_cfg = model_config(spec, cfg.models)
     start = time.perf_counter()
-    if spec.family == "cnmp":
-        model, hist = train_cnmp(cfg.cnmp, train, val, job.seed, progress=progress)
-        model_cfg, extra = cfg.cnmp, {"z_dim": train.z_dim}
-    elif spec.family == "bc":
-        states, actions = bc_pairs(train, spec.include_p)
-        v_states, v_actions = bc_pairs(val, spec.include_p)
-        model, hist = train_bc(cfg.bc, states, actions, v_states, v_actions, job.seed, progress)
-        model_cfg = cfg.bc
-        extra = {"state_dim": int(states.shape[1]), "include_p": spec.include_p}
-    else:
-        raise ValueError(f"method {job.method!r}: family {spec.family!r} is not in this stage")
+    fam = family(spec.family)
+    model, hist, extra = fam.train(model_cfg, train, val, spec.include_p, job.seed, progress)
     info = {
         "method": job.method,
         "family": spec.family,
@@ -784,7 +789,7 @@ def make_jobs(
             raise ValueError(
                 f"n_runs: expected 1..{s.n_folds} (the folds of {s.name}), got {n_runs}"
             )
-    order = sorted(METHODS, key=lambda m: METHOD_SPECS[m].family != "cnmp")
+    order = sorted(METHODS, key=lambda m: -family(METHOD_SPECS[m].family).cost)
     return [
         RealWorldJob(d, m, r, run_seed(seed, r), cfg, str(windows_paths[d]), str(store_root), force)
         for m in order

@@ -48,25 +48,15 @@ from socialnav_lib.artefacts import (
     save_state_dict,
     verify,
 )
-from socialnav_lib.bc import BC, BCConfig, bc_episodes, bc_pairs, train_bc
-from socialnav_lib.cnmp import CNMP, CNMPConfig, train_cnmp
 from socialnav_lib.dataset import Dataset, load_dataset
-from socialnav_lib.diffusion import DiffusionConfig, DiffusionPolicy, train_diffusion
 from socialnav_lib.evaluation import EvalConfig, eval_configs, evaluate, planning_latency
 from socialnav_lib.executor import make_executor, map_jobs
-from socialnav_lib.gfae import GFAE, load_gfae
+from socialnav_lib.families import family
+from socialnav_lib.gfae import GFAE
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
 from socialnav_lib.learning import Trajectories, parameter_count
 from socialnav_lib.metrics import success
-from socialnav_lib.policies import (
-    BCPlanConfig,
-    BCPolicy,
-    CNMPPlanConfig,
-    CNMPPolicy,
-    CrowdEncoder,
-    DiffusionPlanConfig,
-    DiffusionPolicyWrapper,
-)
+from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig, CrowdEncoder, DiffusionPlanConfig
 from socialnav_lib.records import EpisodeRecord, load_records, save_records
 from socialnav_lib.rollout import Policy
 from socialnav_lib.sim.state import ScenarioConfig
@@ -93,19 +83,25 @@ class MethodSpec:
     name: str
     """Method name (Table I row; written into every episode record)."""
     family: str
-    """Model family: "cnmp", "bc" or "diffusion"."""
+    """Model family: a name of ``families.FAMILIES`` ("cnmp", "bc", "diffusion")."""
     crowd: str
     """Crowd state z: "gfae" (the run's GFAE embedding) or "raw" (padded raw positions)."""
     lambda_state: float | None = None
-    """CNMP only: lambda of L_state for this method (None: the profile's CNMPConfig)."""
+    """lambda of L_state for this method, for a family whose config has that field (CNMP);
+    None: the profile's config as it is."""
 
     def __post_init__(self) -> None:
-        if self.family not in ("cnmp", "bc", "diffusion"):
-            raise ValueError(
-                f"MethodSpec.family: expected cnmp, bc or diffusion, got {self.family!r}"
-            )
+        try:
+            family(self.family)
+        except ValueError as exc:
+            raise ValueError(f"MethodSpec.family: {exc}") from None
         if self.crowd not in ("gfae", "raw"):
             raise ValueError(f"MethodSpec.crowd: expected 'gfae' or 'raw', got {self.crowd!r}")
+
+    @property
+    def overrides(self) -> dict[str, Any]:
+        """The fields of the family's config this method sets (``Family.configure``)."""
+        return {} if self.lambda_state is None else {"lambda_state": self.lambda_state}
 
     @property
     def include_p(self) -> bool:
@@ -125,11 +121,8 @@ METHODS: dict[str, MethodSpec] = {
         MethodSpec("CNMP (raw states)", "cnmp", "raw"),
     )
 }
-"""Table I's four methods (paper order) and our two GE+CNMP ablations."""
-COST_ORDER = ("demonstrator", "diffusion", "cnmp", "bc")
-"""Job families from the slowest to the fastest (pending jobs are submitted in this order, so
-that the long jobs do not end up last on one worker); "demonstrator": its rollouts in the crowds
-of ``crowd_scaling``, which plan with foresight."""
+"""Table I's four methods (paper order) and our two GE+CNMP ablations: a new variant is one
+entry here, a new family one module of ``socialnav_lib.families``."""
 
 
 # --- training data -----------------------------------------------------------------------------
@@ -182,8 +175,8 @@ class TrainJob:
     """Run index r: the GE methods use run r's GFAE embeddings."""
     seed: int
     """Training seed (``embeddings.run_seed(root seed, run)``)."""
-    model_cfg: CNMPConfig | BCConfig | DiffusionConfig
-    """The model's config (for CNMP with this method's lambda)."""
+    model_cfg: Any
+    """The model's config (the family's, with the method's overrides: :func:`model_config`)."""
     out_dir: str
     """Project root: ``data/demonstrations``, ``data/embeddings`` and the cache ``data/cache``."""
     n_max: int
@@ -205,6 +198,11 @@ class TrainJob:
     def family(self) -> str:
         """The model family trained."""
         return self.spec.family
+
+    @property
+    def cost(self) -> int:
+        """The family's cost rank (:func:`run_cached` submits the costly jobs first)."""
+        return family(self.family).cost
 
     @property
     def config(self) -> dict:
@@ -234,30 +232,30 @@ def cache_root(out_dir: str | Path) -> Path:
     return Path(out_dir) / "data" / "cache"
 
 
-def model_config(spec: MethodSpec, cnmp: CNMPConfig, bc: BCConfig, diffusion: DiffusionConfig):
-    """The model config of ``spec``'s family (CNMP with the method's lambda, if it sets one)."""
-    if spec.family == "cnmp":
-        if spec.lambda_state is None:
-            return cnmp
-        return dataclasses.replace(cnmp, lambda_state=spec.lambda_state)
-    return bc if spec.family == "bc" else diffusion
+def model_config(spec: MethodSpec, models: Mapping[str, Any]):
+    """The model config of ``spec``: ``models[spec.family]`` (one config per family, e.g.
+    ``Profile.models``) with the method's overrides (``MethodSpec.overrides``); ValueError
+    naming the family when ``models`` has none for it."""
+    if spec.family not in models:
+        raise ValueError(
+            f"models: no config of family {spec.family!r} (method {spec.name}); got {sorted(models)}"
+        )
+    return family(spec.family).configure(models[spec.family], spec.overrides)
 
 
 def training_jobs(
     out_dir: str | Path,
     n_runs: int | Sequence[int],
-    cnmp: CNMPConfig,
-    bc: BCConfig,
-    diffusion: DiffusionConfig,
+    models: Mapping[str, Any],
     seed: int = 0,
     methods: Sequence[str] = tuple(METHODS),
     force: Force = False,
     holds: Mapping[str, Sequence[float]] | None = None,
 ) -> list[TrainJob]:
     """The jobs of every run (``range(n_runs)``, or the runs listed), method and hold time
-    (run-major, methods in ``methods`` order, then ``holds[method]``, default ``(0.0,)``).
-    Reads the dataset's manifest (n_max) and digests the dataset and each run's embeddings (GE
-    methods)."""
+    (run-major, methods in ``methods`` order, then ``holds[method]``, default ``(0.0,)``), with
+    the model configs ``models`` (one per family: :func:`model_config`). Reads the dataset's
+    manifest (n_max) and digests the dataset and each run's embeddings (GE methods)."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods: unknown {unknown}; expected names of {list(METHODS)}")
@@ -280,7 +278,7 @@ def training_jobs(
                         )
                     emb_digest = digest(path)
                 inputs.append(emb_digest)
-            cfg = model_config(spec, cnmp, bc, diffusion)
+            cfg = model_config(spec, models)
             run_seed = embeddings.run_seed(seed, run)
             jobs += [
                 TrainJob(name, run, run_seed, cfg, str(out_dir), n_max, tuple(inputs), h, force)
@@ -302,17 +300,7 @@ def _train(job: TrainJob, dataset: Dataset, zs: Sequence[np.ndarray], progress: 
         for split in ("train", "val")
     }
     train, val = trajs["train"], trajs["val"]
-    if spec.family == "cnmp":
-        model, hist = train_cnmp(cfg, train, val, job.seed, progress=progress)
-        return model, hist, {"z_dim": train.z_dim}
-    if spec.family == "bc":
-        states, actions = bc_pairs(train, spec.include_p)
-        v_states, v_actions = bc_pairs(val, spec.include_p)
-        model, hist = train_bc(cfg, states, actions, v_states, v_actions, job.seed, progress)
-        return model, hist, {"state_dim": int(states.shape[1]), "include_p": spec.include_p}
-    episodes = bc_episodes(train, include_p=False)
-    model, hist = train_diffusion(cfg, episodes, bc_episodes(val, False), job.seed, progress)
-    return model, hist, {"obs_dim": model.obs_dim, "act_dim": model.act_dim}
+    return family(spec.family).train(cfg, train, val, spec.include_p, job.seed, progress)
 
 
 def crowd_states(job_crowd: str, out_dir: str | Path, run: int, dataset: Dataset, n_max: int):
@@ -380,10 +368,9 @@ def run_training(
 
 def run_cached(jobs, fn, workers: int, address: str | None, desc: str, progress: bool) -> list:
     """``[fn(job) for job in jobs]``: jobs whose artefact is cached (``job.cached()``) are read
-    here; the others go through ``executor.make_executor(workers, address)``, the slowest
-    method families first (``job.family`` in :data:`COST_ORDER`, so that the long jobs do not
-    end up last on one worker), each installing its artefact as soon as it finishes (an
-    interrupted call resumes)."""
+    here; the others go through ``executor.make_executor(workers, address)``, the costliest
+    first (``job.cost``, so that the long jobs do not end up last on one worker), each
+    installing its artefact as soon as it finishes (an interrupted call resumes)."""
     results: list = [None] * len(jobs)
     pending = []
     for i, job in enumerate(jobs):
@@ -391,7 +378,7 @@ def run_cached(jobs, fn, workers: int, address: str | None, desc: str, progress:
             results[i] = fn(job)
         else:
             pending.append(i)
-    pending.sort(key=lambda i: COST_ORDER.index(jobs[i].family))
+    pending.sort(key=lambda i: -jobs[i].cost)
     if pending:
         with make_executor(workers, address) as executor:
             done = map_jobs(executor, fn, [jobs[i] for i in pending], desc, progress)
@@ -478,16 +465,11 @@ def load_model(entry: str | Path) -> tuple[torch.nn.Module, dict]:
     safetensors (weights only, nothing unpickled) into a model built from ``info.json``."""
     info = read_info(entry)
     state, _ = load_state_dict(Path(entry) / MODEL_FILE)
-    family, cfg_json = info["family"], info["model_config"]
-    if family == "cnmp":
-        model = CNMP(_config_from_json(CNMPConfig, cfg_json), info["z_dim"])
-    elif family == "bc":
-        model = BC(_config_from_json(BCConfig, cfg_json), info["state_dim"])
-    elif family == "diffusion":
-        cfg = dataclasses.replace(_config_from_json(DiffusionConfig, cfg_json), device="cpu")
-        model = DiffusionPolicy(cfg, info["obs_dim"], info["act_dim"])
-    else:
-        raise ValueError(f"{Path(entry) / INFO_FILE}: field 'family' is {family!r}")
+    try:
+        fam = family(info["family"])
+    except ValueError as exc:
+        raise ValueError(f"{Path(entry) / INFO_FILE}: field 'family': {exc}") from None
+    model = fam.build(_config_from_json(fam.config, info["model_config"]), info)
     model.load_state_dict(state)
     return model.eval(), info
 
@@ -502,6 +484,13 @@ class PlanConfigs:
     """BC and GE+BC."""
     diffusion: DiffusionPlanConfig = DiffusionPlanConfig()
     """Diffusion Policy."""
+
+    def for_family(self, name: str) -> Any:
+        """The planning config of family ``name``: its field here, or for a family without one
+        the default of its plan config class (``Family.plan``)."""
+        if name in {f.name for f in dataclasses.fields(self)}:
+            return getattr(self, name)
+        return family(name).plan()
 
 
 def make_policy(
@@ -521,14 +510,8 @@ def make_policy(
         raise ValueError(f"gfae: {info['method']} needs its run's GFAE, got None")
     gfae = gfae if info["crowd"] == "gfae" else None
     encoder = CrowdEncoder(gfae, info["n_max"], info["centre"], info["scale"], nearest)
-    name, family = name or info["method"], info["family"]
-    if family == "cnmp":
-        return CNMPPolicy(name, model, encoder, plans.cnmp)
-    if family == "bc":
-        return BCPolicy(name, model, encoder, info["include_p"], info["step_dt"], plans.bc)
-    return DiffusionPolicyWrapper(
-        name, model, encoder, info["step_dt"], info["seed"], plans.diffusion
-    )
+    fam = family(info["family"])
+    return fam.policy(name or info["method"], model, encoder, info, plans.for_family(fam.name))
 
 
 # --- evaluation jobs ---------------------------------------------------------------------------
@@ -561,6 +544,11 @@ class EvalJob:
     def family(self) -> str:
         """The model family of the checkpoint (from its ``info.json``)."""
         return read_info(self.checkpoint)["family"]
+
+    @property
+    def cost(self) -> int:
+        """The family's cost rank (:func:`run_cached` submits the costly jobs first)."""
+        return family(self.family).cost
 
     @property
     def inputs(self) -> list[str]:
@@ -650,7 +638,7 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
     try:
 
         def compute(tmp: Path) -> None:
-            gfae = load_gfae(job.gfae_path)[0] if job.gfae_path is not None else None
+            gfae = None if job.gfae_path is None else embeddings.load_run_gfae(job.gfae_path)
             policy = make_policy(job.checkpoint, gfae, job.plans, job.method, job.eval_cfg.nearest)
             configs = eval_configs(job.eval_cfg, job.world)
             start, cpu = time.perf_counter(), time.process_time()
@@ -703,7 +691,7 @@ def planning_latencies(
         out = {}
         for r in train_results:
             path = embeddings.gfae_path(out_dir, r["run"]) if r["crowd"] == "gfae" else None
-            gfae = load_gfae(path)[0] if path is not None else None
+            gfae = embeddings.load_run_gfae(path) if path is not None else None
             plan = plans if isinstance(plans, PlanConfigs) else plans[r["method"]]
             policy = make_policy(r["artefact"], gfae, plan)
             out[r["method"]] = planning_latency(policy, world, config, n_calls=n_calls)

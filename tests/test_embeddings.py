@@ -14,7 +14,7 @@ from socialnav_lib import embeddings as emb
 from socialnav_lib.artefacts import ArtefactStore, digest
 from socialnav_lib.dataset import Dataset, split_indices
 from socialnav_lib.executor import JobError
-from socialnav_lib.gfae import GFAEConfig, embed, load_gfae, run_ablation_job, save_gfae
+from socialnav_lib.gfae import GFAEConfig, embed, load_gfae, run_ablation_job
 from socialnav_lib.graphs import crowd_graphs, graphs_from_records, raw_states
 from socialnav_lib.plots import plot_tsne
 from socialnav_lib.records import EpisodeRecord
@@ -171,6 +171,16 @@ def test_results_file_and_main_gfae(tmp_path, graphs_path, dataset) -> None:
         ref, _ = load_gfae(f"{r['artefact']}/{emb.MODEL_FILE}")
         main = emb.load_main_gfae(tmp_path, r["run"])
         np.testing.assert_array_equal(embed(main, graphs), embed(ref, graphs))
+    # a damaged or replaced exported model is never used: its checksum sidecar says so
+    path = emb.gfae_path(tmp_path, 1)
+    data = bytearray(path.read_bytes())
+    data[-1] ^= 0x01
+    path.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match="gfae_run1.json field 'sha256'"):
+        emb.load_main_gfae(tmp_path, 1)
+    path.with_suffix(".json").unlink()
+    with pytest.raises(FileNotFoundError, match="gfae_run1.json"):
+        emb.load_run_gfae(path)
 
 
 def test_embeddings_aligned_and_deterministic(tmp_path, graphs_path, dataset) -> None:
@@ -191,11 +201,11 @@ def test_embeddings_aligned_and_deterministic(tmp_path, graphs_path, dataset) ->
     loaded = emb.load_embeddings(tmp_path, 0, dataset.records)
     assert all(np.array_equal(a, b) for a, b in zip(zs, loaded, strict=True))
     assert emb.embed_dataset(tmp_path, dataset, "sha256:d", run=0) == (path, True)
-    save_gfae(emb.gfae_path(tmp_path, 0), model, model.cfg)  # the same model, saved again
+    emb.save_run_gfae(tmp_path, 0, model, model.cfg)  # the same model, saved again
     assert emb.embed_dataset(tmp_path, dataset, "sha256:d", run=0) == (path, True)
     with torch.no_grad():
         next(model.parameters())[0] += 1e-3
-    save_gfae(emb.gfae_path(tmp_path, 0), model, model.cfg)  # another model
+    emb.save_run_gfae(tmp_path, 0, model, model.cfg)  # another model
     assert emb.embed_dataset(tmp_path, dataset, "sha256:d", run=0) == (path, False)
     assert emb.embed_dataset(tmp_path, dataset, "sha256:e", run=0) == (path, False)
     with pytest.raises(ValueError, match="lengths"):

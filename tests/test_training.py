@@ -16,18 +16,14 @@ from socialnav_lib.artefacts import load_state_dict
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.crowd_scaling import CrowdScalingConfig
-from socialnav_lib.dataset import Dataset, save_dataset, split_indices
 from socialnav_lib.diffusion import DiffusionConfig
 from socialnav_lib.evaluation import EvalConfig
 from socialnav_lib.executor import JobError
-from socialnav_lib.gfae import GFAE, GFAEConfig, load_gfae, save_gfae
+from socialnav_lib.gfae import load_gfae
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
 from socialnav_lib.learning import parameter_count
-from socialnav_lib.reference_policies import StraightLine
 from socialnav_lib.report_tables import training_table
-from socialnav_lib.rollout import rollout
 from socialnav_lib.scenarios import DEMO_SEED_BASE, config_seed, make_config
-from socialnav_lib.seeding import torch_generator
 from socialnav_lib.sim import WorldConfig
 
 WORLD = WorldConfig()
@@ -36,40 +32,13 @@ BC_CFG = BCConfig(hidden=16, epochs=2)
 DIFF_CFG = DiffusionConfig(
     down_dims=(8, 16), step_embed_dim=8, epochs=1, lr_warmup_steps=2, n_val_windows=64
 )
-
-
-@pytest.fixture(scope="module")
-def project(tmp_path_factory):
-    """A project root with a tiny dataset (2 sub-scenarios x 3, split 1/1/1, 20 s episodes),
-    run 0's GFAE and its embeddings, laid out as the notebooks 02-04 write them."""
-    out = tmp_path_factory.mktemp("project")
-    configs = [
-        make_config(s, n, config_seed(s, n, i, DEMO_SEED_BASE), WORLD)
-        for s, n in ((1, 4), (3, 7))
-        for i in range(3)
-    ]
-    records = rollout(
-        WORLD,
-        configs,
-        StraightLine(speed=0.7, times=np.linspace(0.1, 4.0, 40)),
-        time_limit=20.0,
-        progress=False,
-    )
-    generator = {"world": {"n_max": WORLD.n_max}, "demos": {"stop_radius": 0.1, "hold_time": 10.0}}
-    dataset = Dataset(records, split_indices(records, (1, 1, 1)), generator)
-    save_dataset(out / "data" / "demonstrations", dataset)
-    cfg = GFAEConfig(hidden=8, decoder_hidden=8)
-    gfae = GFAE(cfg, WORLD.n_max + 1, torch_generator(0, "gfae"))
-    save_gfae(embeddings.gfae_path(out, 0), gfae, cfg)
-    zs = embeddings.embed_records(gfae, records, WORLD.n_max)
-    embeddings.save_embeddings(out, 0, zs, {"test": True})
-    return out, dataset
+MODELS = {"cnmp": CNMP_CFG, "bc": BC_CFG, "diffusion": DIFF_CFG}
 
 
 @pytest.fixture(scope="module")
 def trained(project):
     out, _ = project
-    jobs = training.training_jobs(out, 1, CNMP_CFG, BC_CFG, DIFF_CFG)
+    jobs = training.training_jobs(out, 1, MODELS)
     first = training.run_training(jobs, workers=0, progress=False)
     return jobs, first
 
@@ -102,7 +71,7 @@ def test_jobs_cover_every_method_and_their_keys_follow_config_and_inputs(project
     assert replace(ge, seed=7).entry != ge.entry
     assert ge.hold == 0.0 and replace(ge, hold=5.0).entry != ge.entry
     held = training.training_jobs(
-        out, [0], CNMP_CFG, BC_CFG, DIFF_CFG, methods=("BC", "GE+CNMP"),
+        out, [0], MODELS, methods=("BC", "GE+CNMP"),
         holds={"GE+CNMP": (0.0, 5.0, 10.0)},
     )  # fmt: skip
     assert [(j.method, j.hold) for j in held] == [
@@ -110,7 +79,7 @@ def test_jobs_cover_every_method_and_their_keys_follow_config_and_inputs(project
     ]  # fmt: skip
     assert held[1].entry == ge.entry
     with pytest.raises(ValueError, match="unknown"):
-        training.training_jobs(out, 1, CNMP_CFG, BC_CFG, DIFF_CFG, methods=("GE+MPC",))
+        training.training_jobs(out, 1, MODELS, methods=("GE+MPC",))
 
 
 def test_training_jobs_are_cached_and_checkpoints_load_weights_only(trained):
