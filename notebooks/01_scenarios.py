@@ -28,11 +28,11 @@ from IPython.display import Image, display
 from socialnav_lib import plots, scenarios
 from socialnav_lib.artefacts import force_once
 from socialnav_lib.profiles import get_profile
-from socialnav_lib.sim import Kind, WorldConfig
+from socialnav_lib.sim import Kind
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (this stage is the same in all)
-seed = 0  # index of the shown configuration in the demonstration seed range
+seed = 0  # root seed: the shown configurations are the first of its demonstration range
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # unused: this figure is cheap and always redrawn
 force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
@@ -42,12 +42,10 @@ robot_speed = 0.0  # m/s of the straight-driving robot in the preview (0: it sta
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile)
-world = WorldConfig()
+cfg = get_profile(profile, seed)
+world = cfg.world
 figure_path = Path(out_dir) / "figures" / "scenarios.png"
-seeds = {
-    s: scenarios.config_seed(s, n_peds, seed, scenarios.DEMO_SEED_BASE) for s in scenarios.SCENARIOS
-}
+seeds = {s: scenarios.config_seed(s, n_peds, 0, cfg.demos.seed_base) for s in scenarios.SCENARIOS}
 
 # %%
 configs = {s: scenarios.make_config(s, n_peds, seeds[s], world) for s in scenarios.SCENARIOS}

@@ -41,19 +41,18 @@ from socialnav_lib import plots
 from socialnav_lib.artefacts import force_once, write_json
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.scenarios import SCENARIOS
-from socialnav_lib.sim import WorldConfig
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (sets the number of demos)
-seed = 0  # unused: the demonstrations are fixed by the profile's seed base (same for every run)
+seed = 0  # root seed: the demonstrations' configurations come from its seed range
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # recollect the demonstrations even if a matching dataset is stored
 force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile).demos
-world = WorldConfig()
+prof = get_profile(profile, seed)
+cfg, world = prof.demos, prof.world
 out = Path(out_dir)
 data_dir = out / "data" / "demonstrations"
 quality_path = out / "data" / "results" / "demonstrations_quality.json"

@@ -49,7 +49,7 @@ force_since = 0.0  # with force: keep the artefacts made after this Unix time (0
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile)
+cfg = get_profile(profile, seed)
 out = Path(out_dir)
 data_dir = out / "data" / "demonstrations"
 store = ArtefactStore(out / "data" / "cache")

@@ -36,7 +36,6 @@ from socialnav_lib import choices, training
 from socialnav_lib.artefacts import force_once, write_json
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_tables import choices_table
-from socialnav_lib.sim import WorldConfig
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (study runs, episodes, sizes)
@@ -47,8 +46,8 @@ force_since = 0.0  # with force: keep the artefacts made after this Unix time (0
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile)
-world = WorldConfig()
+cfg = get_profile(profile, seed)
+world = cfg.world
 out = Path(out_dir)
 results_path = out / "data" / "results" / choices.RESULTS_FILE
 n_candidates = sum(len(choices.candidates(m, cfg.choices.hold_times)) for m in choices.STUDIED)

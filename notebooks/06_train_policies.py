@@ -54,7 +54,7 @@ force_since = 0.0  # with force: keep the artefacts made after this Unix time (0
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile)
+cfg = get_profile(profile, seed)
 out = Path(out_dir)
 results_path = out / "data" / "results" / "training.json"
 print(

@@ -49,12 +49,11 @@ from socialnav_lib.profiles import get_profile
 from socialnav_lib.records import save_records
 from socialnav_lib.report_tables import open_loop_table, table_i_section
 from socialnav_lib.scenarios import SCENARIOS
-from socialnav_lib.sim import WorldConfig
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (protocol, runs, workers)
-seed = 0  # root seed of the trained runs (as in notebook 06)
+seed = 0  # root seed of the trained runs (as in notebook 06) and of the configurations
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # re-run every evaluation rollout even if its artefact is cached
 force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
@@ -64,8 +63,8 @@ shown_n_peds = 7  # pedestrians in the shown episodes (the largest N if none has
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile)
-world = WorldConfig()
+cfg = get_profile(profile, seed)
+world = cfg.world
 out = Path(out_dir)
 episodes_dir = out / "data" / "episodes" / "simulation"
 results_path = out / "data" / "results" / "sim_eval.json"

@@ -62,7 +62,7 @@ data_dir = "data/real_world"  # fetched real-world data (relative to the working
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-prof = get_profile(profile)
+prof = get_profile(profile, seed)
 cfg = prof.real_world
 out = Path(out_dir)
 rwe.require_data(data_dir, cfg.sources)  # stops here, naming the fetch command, without data

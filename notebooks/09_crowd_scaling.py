@@ -40,21 +40,20 @@ from socialnav_lib import choices, crowd_scaling, plots, training
 from socialnav_lib.artefacts import force_once, write_json
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_claims import crowd_scaling_section
-from socialnav_lib.sim import WorldConfig
 from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (crowd configurations, runs)
-seed = 0  # root seed of the trained runs (as in notebook 06)
+seed = 0  # root seed of the trained runs (as in notebook 06) and of the crowds
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # re-run every crowd rollout even if its artefact is cached
 force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile)
+cfg = get_profile(profile, seed)
 study = cfg.crowd_scaling
-world = WorldConfig()
+world = cfg.world
 out = Path(out_dir)
 results_path = out / "data" / "results" / crowd_scaling.RESULTS_FILE
 figure_path = out / "figures" / "crowd_scaling.png"

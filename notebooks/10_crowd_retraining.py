@@ -43,7 +43,6 @@ from socialnav_lib.gfae import load_gfae
 from socialnav_lib.graph_layers import POOLINGS
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_claims import crowd_retraining_section
-from socialnav_lib.sim import WorldConfig
 from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
@@ -55,7 +54,7 @@ force_since = 0.0  # with force: keep the artefacts made after this Unix time (0
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile)
+cfg = get_profile(profile, seed)
 study = cfg.crowd_scaling
 out = Path(out_dir)
 root = crowd_scaling.retrain_root(out)
@@ -123,7 +122,7 @@ holds = {m: (picks[m].hold,) for m in study.retrain_methods}
 jobs = training.training_jobs(root, runs, cfg.models, seed, study.retrain_methods, force, holds)
 trained = training.run_training(jobs, workers=cfg.workers)
 plans = {m: choices.plan_configs(picks[m]) for m in study.retrain_methods}
-table_i_jobs = training.eval_jobs(trained, root, cfg.eval, WorldConfig(), plans, force)
+table_i_jobs = training.eval_jobs(trained, root, cfg.eval, cfg.world, plans, force)
 crowd_jobs = [
     job
     for n in crowd_scaling.UNSEEN_NS
@@ -132,7 +131,7 @@ crowd_jobs = [
     )
 ]
 demonstrator = training.run_cached(
-    crowd_scaling.demonstrator_jobs(study, cfg.eval, WorldConfig(), cfg.demos, out),
+    crowd_scaling.demonstrator_jobs(study, cfg.eval, cfg.world, cfg.demos, out),
     crowd_scaling.demonstrator_job,
     cfg.workers,
     None,

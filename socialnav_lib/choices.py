@@ -100,7 +100,7 @@ class ChoiceStudyConfig:
             raise ValueError(
                 f"ChoiceStudyConfig.runs: expected distinct runs >= 0, got {self.runs}"
             )
-        if self.eval.seed_base != scenarios.VALIDATION_SEED_BASE:
+        if self.eval.seed_base % scenarios.ROOT_STRIDE != scenarios.VALIDATION_SEED_BASE:
             raise ValueError(
                 f"ChoiceStudyConfig.eval.seed_base: expected the validation range "
                 f"{scenarios.VALIDATION_SEED_BASE}, got {self.eval.seed_base}"

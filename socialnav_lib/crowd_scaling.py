@@ -149,7 +149,9 @@ class CrowdScalingConfig:
         cfg = dataclasses.replace(
             table_i,
             per_sub_scenario=self.per_sub_scenario,
-            seed_base=scenarios.CROWD_SEED_BASE,
+            seed_base=scenarios.seed_range(
+                scenarios.CROWD_SEED_BASE, scenarios.root_of(table_i.seed_base)
+            ),
             crowd_size=n_peds,
             nearest=nearest,
         )
@@ -341,12 +343,9 @@ def crowd_demo_jobs(demos: DemoConfig, out_dir: str | Path, force: Force = False
     sub-scenario (one job per N, in a world of exactly N slots; seeds ``CROWD_DEMO_SEED_BASE``),
     with the demonstrations' constants, ending and time limit; cached in ``out_dir``'s store."""
     jobs = []
+    base = scenarios.seed_range(scenarios.CROWD_DEMO_SEED_BASE, scenarios.root_of(demos.seed_base))
     for n in UNSEEN_NS:
-        configs = EvalConfig(
-            per_sub_scenario=demos.per_sub_scenario,
-            seed_base=scenarios.CROWD_DEMO_SEED_BASE,
-            crowd_size=n,
-        )
+        configs = EvalConfig(per_sub_scenario=demos.per_sub_scenario, seed_base=base, crowd_size=n)
         jobs.append(DemonstratorJob(configs, WorldConfig(n_max=n), demos, str(out_dir), force))
     return jobs
 
@@ -369,7 +368,9 @@ def crowd_dataset(
             "table_i_digest": table_i_digest,
             "sizes": list(UNSEEN_NS),
             "per_sub_scenario": demos.per_sub_scenario,
-            "seed_base": scenarios.CROWD_DEMO_SEED_BASE,
+            "seed_base": scenarios.seed_range(
+                scenarios.CROWD_DEMO_SEED_BASE, scenarios.root_of(demos.seed_base)
+            ),
             "seeds": sorted(int(r.seed) for r in crowd),
         },
     }

@@ -96,10 +96,12 @@ class EvalConfig:
             raise ValueError(
                 f"EvalConfig.crowd_size: expected 0 or one of {sizes}, got {self.crowd_size}"
             )
-        if self.crowd_size and self.seed_base not in scenarios.CROWD_SEED_BASES:
+        in_range = self.seed_base % scenarios.ROOT_STRIDE in scenarios.CROWD_SEED_BASES
+        if self.crowd_size and not in_range:
             raise ValueError(
                 f"EvalConfig.seed_base: the crowds are drawn from one of CROWD_SEED_BASES = "
-                f"{scenarios.CROWD_SEED_BASES}, got {self.seed_base}"
+                f"{scenarios.CROWD_SEED_BASES} (of a root seed: + k ROOT_STRIDE), got "
+                f"{self.seed_base}"
             )
 
     @property

@@ -23,7 +23,8 @@ from socialnav_lib.diffusion import DiffusionConfig
 from socialnav_lib.evaluation import EvalConfig
 from socialnav_lib.gfae import GFAEConfig
 from socialnav_lib.real_world_experiment import RealWorldConfig, smoke_real_world
-from socialnav_lib.scenarios import VALIDATION_SEED_BASE
+from socialnav_lib.scenarios import VALIDATION_SEED_BASE, seed_range
+from socialnav_lib.sim.world import WorldConfig
 
 PROFILE_NAMES = ("smoke", "default", "paper")
 
@@ -38,6 +39,9 @@ class Profile:
     """Independent runs (seeds 0..n_runs-1) of every trained thing; the paper uses 5."""
     workers: int = 2
     """Local worker processes for independent jobs (runs x methods)."""
+    world: WorldConfig = field(default_factory=WorldConfig)
+    """The simulated warehouse of the demonstrations and of Table I (its ``n_max`` = 7
+    pedestrian slots is the models' N_max)."""
     demos: DemoConfig = field(default_factory=DemoConfig)
     """Demonstration dataset: 10 per sub-scenario, split 7/1/2 (paper Sec. IV-A)."""
     gfae: GFAEConfig = field(default_factory=lambda: GFAEConfig(max_epochs=50, patience=8))
@@ -84,6 +88,22 @@ class Profile:
     """Real-world stage (Table III, Fig. 6): windows, GFAE / GE+CNMP / BC sizes, replay limit
     (sized so both datasets x 5 runs take at most 8 min on 2 cores)."""
 
+    def seeded(self, root: int) -> Profile:
+        """This profile under root seed ``root``: the seed ranges of the demonstrations, Table
+        I's and the validation configurations shifted to root ``root``'s
+        (``scenarios.seed_range``; root 0 keeps the base ranges). With the run seeds
+        (``embeddings.run_seed``) and the crowd ranges, which follow Table I's and the
+        demonstrations' root, every stochastic step of a run draws from its root seed."""
+        choices_eval = replace(
+            self.choices.eval, seed_base=seed_range(self.choices.eval.seed_base, root)
+        )
+        return replace(
+            self,
+            demos=replace(self.demos, seed_base=seed_range(self.demos.seed_base, root)),
+            eval=replace(self.eval, seed_base=seed_range(self.eval.seed_base, root)),
+            choices=replace(self.choices, eval=choices_eval),
+        )
+
     @property
     def models(self) -> dict[str, Any]:
         """The model config of every method family, by family name (``families.FAMILIES``):
@@ -127,9 +147,10 @@ def _profiles() -> dict[str, Profile]:
     }
 
 
-def get_profile(name: str) -> Profile:
-    """The profile called ``name``; ValueError naming the known profiles otherwise."""
+def get_profile(name: str, seed: int = 0) -> Profile:
+    """The profile called ``name`` under root seed ``seed`` (:meth:`Profile.seeded`);
+    ValueError naming the known profiles otherwise."""
     profiles = _profiles()
     if name not in profiles:
         raise ValueError(f"unknown profile {name!r}; expected one of {', '.join(PROFILE_NAMES)}")
-    return profiles[name]
+    return profiles[name].seeded(seed)

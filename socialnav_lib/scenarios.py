@@ -151,6 +151,10 @@ CROWD_DEMO_SEED_BASE = 3_200_000
 (issue 14, way b): the range after CROWD_SEED_BASE's, so disjoint from every other."""
 CROWD_SEED_BASES = (CROWD_SEED_BASE, CROWD_DEMO_SEED_BASE)
 """The seed ranges of the crowd sub-scenarios (:func:`crowd_config_seed`)."""
+ROOT_STRIDE = 10_000_000
+"""The seed ranges of root seed k are those of root 0 (all below 3,400,000) shifted by k
+ROOT_STRIDE (:func:`seed_range`), so runs of different root seeds never share a configuration,
+and each root keeps its ranges disjoint."""
 CROWD_N_MAX = max(DENSE_N)
 """Pedestrian slots a world needs for every crowd sub-scenario (``WorldConfig.n_max``)."""
 CROWD_SEPARATION = 1.2
@@ -589,6 +593,19 @@ def _check_index(index: int) -> None:
         raise ValueError(f"index: expected 0 <= index < {SEEDS_PER_SUB_SCENARIO}, got {index}")
 
 
+def seed_range(base: int, root: int) -> int:
+    """The first seed of range ``base`` (a root-0 base such as ``EVAL_SEED_BASE``, or a range of
+    any root: its root-0 part is taken) under root seed ``root``: base + ROOT_STRIDE root."""
+    if isinstance(root, bool) or not isinstance(root, int) or root < 0:
+        raise ValueError(f"root: expected an integer seed >= 0, got {root!r}")
+    return base % ROOT_STRIDE + ROOT_STRIDE * root
+
+
+def root_of(base: int) -> int:
+    """The root seed whose range ``base`` is (:func:`seed_range`)."""
+    return base // ROOT_STRIDE
+
+
 def crowd_config_seed(scenario: int, n_peds: int, index: int, base: int = CROWD_SEED_BASE) -> int:
     """Seed of configuration ``index`` of crowd sub-scenario (scenario, n_peds) in the range
     ``base`` (one of :data:`CROWD_SEED_BASES`): base + SEEDS_PER_SUB_SCENARIO * position in
@@ -598,8 +615,10 @@ def crowd_config_seed(scenario: int, n_peds: int, index: int, base: int = CROWD_
     """
     _check_sub_scenario(scenario, n_peds, CROWD_N + DENSE_N)
     _check_index(index)
-    if base not in CROWD_SEED_BASES:
-        raise ValueError(f"base: expected one of {CROWD_SEED_BASES}, got {base!r}")
+    if base % ROOT_STRIDE not in CROWD_SEED_BASES:
+        raise ValueError(
+            f"base: expected one of {CROWD_SEED_BASES} (+ a multiple of ROOT_STRIDE), got {base!r}"
+        )
     position = CROWD_SUB_SCENARIOS.index((scenario, n_peds))
     return base + SEEDS_PER_SUB_SCENARIO * position + index
 
