@@ -38,6 +38,7 @@ from IPython.display import Image, display
 
 from socialnav_lib import choices, crowd_scaling, plots, training
 from socialnav_lib.artefacts import force_once, write_json
+from socialnav_lib.executor import run_jobs
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_claims import crowd_scaling_section
 from socialnav_lib.stats import load_paper_reference
@@ -79,9 +80,7 @@ crowds = [
     for job in training.eval_jobs(trained, out, *study.protocol(n, cfg.eval), plans, force)
 ]
 demo_jobs = crowd_scaling.demonstrator_jobs(study, cfg.eval, world, cfg.demos, out, force)
-demos = training.run_cached(
-    demo_jobs, crowd_scaling.demonstrator_job, cfg.workers, None, "demonstrator", True
-)
+demos = run_jobs(demo_jobs, crowd_scaling.demonstrator_job, cfg.workers, None, "demonstrator", True)
 evals = training.run_evaluations(table_i + crowds, workers=cfg.workers)
 done = [*demos, *evals]
 print(f"{sum(not r['cached'] for r in done)} of {len(done)} rollouts run")

@@ -39,6 +39,7 @@ from IPython.display import Image, display
 from socialnav_lib import choices, crowd_scaling, embeddings, plots, training
 from socialnav_lib import dataset as demo_data
 from socialnav_lib.artefacts import ArtefactStore, digest, force_once, write_json
+from socialnav_lib.executor import run_jobs
 from socialnav_lib.gfae import load_gfae
 from socialnav_lib.graph_layers import POOLINGS
 from socialnav_lib.profiles import get_profile
@@ -75,7 +76,7 @@ start = time.perf_counter()
 table_i_dir = out / "data" / "demonstrations"
 table_i = demo_data.load_dataset(table_i_dir)
 demo_jobs = crowd_scaling.crowd_demo_jobs(cfg.demos, out, force)
-recorded = training.run_cached(
+recorded = run_jobs(
     demo_jobs, crowd_scaling.demonstrator_job, cfg.workers, None, "crowd demonstrations", True
 )
 crowd = [r for records in crowd_scaling.load_job_records(recorded) for r in records]
@@ -130,7 +131,7 @@ crowd_jobs = [
         trained, root, *study.protocol(n, cfg.eval, nearest=False), plans, force
     )
 ]
-demonstrator = training.run_cached(
+demonstrator = run_jobs(
     crowd_scaling.demonstrator_jobs(study, cfg.eval, cfg.world, cfg.demos, out),
     crowd_scaling.demonstrator_job,
     cfg.workers,

@@ -177,7 +177,7 @@ class DemonstratorJob:
     """Recompute even if the artefact exists."""
 
     cost = 4
-    """The cost rank for ``training.run_cached``: above every method family's (it plans with
+    """The cost rank for ``executor.run_jobs``: above every method family's (it plans with
     foresight)."""
 
     @property

@@ -52,7 +52,7 @@ from socialnav_lib.artefacts import (
     write_json,
 )
 from socialnav_lib.dataset import Dataset
-from socialnav_lib.executor import make_executor, map_jobs
+from socialnav_lib.executor import run_jobs
 from socialnav_lib.gfae import (
     GFAE,
     AblationJob,
@@ -246,19 +246,8 @@ def run_ablation(
     as it finishes, so after an interruption (or a failing job) a new call redoes only the
     unfinished ones. ``job_fn`` must be picklable (a module-level function) for process pools.
     """
-    pending = [i for i, cj in enumerate(jobs) if not cj.cached()]
-    results: list = [None] * len(jobs)
-    for i in sorted(set(range(len(jobs))) - set(pending)):
-        results[i] = _read_result(jobs[i], jobs[i].entry, cached=True)
-    if pending:
-        fn = partial(run_cached_job, job_fn=job_fn)
-        with make_executor(workers, address) as executor:
-            done = map_jobs(
-                executor, fn, [jobs[i] for i in pending], "GFAE ablation", progress=progress
-            )
-        for i, result in zip(pending, done, strict=True):
-            results[i] = result
-    return results
+    fn = partial(run_cached_job, job_fn=job_fn)
+    return run_jobs(jobs, fn, workers, address, "GFAE ablation", progress)
 
 
 def ablation_runs(results: Sequence[dict]) -> dict[str, list[float]]:

@@ -136,3 +136,36 @@ def map_jobs(
                 future.cancel()
             raise
     return results
+
+
+def run_jobs(
+    jobs: Sequence[Any],
+    fn: Callable[[Any], Any],
+    workers: int = 2,
+    address: str | None = None,
+    desc: str = "jobs",
+    progress: bool = True,
+) -> list:
+    """``[fn(job) for job in jobs]``, in job order: the one runner of every stage's cached jobs.
+
+    A job whose artefacts are all cached (``job.cached()``) is read here, in this process; the
+    others go through :func:`make_executor` (``workers``, ``address``), the costliest first
+    (``job.cost``, 0 for a job without one), so that the long ones do not end up last on one
+    worker. ``fn`` installs each job's artefacts as soon as the job is done, so an interrupted
+    call resumes; the first failure raises :class:`JobError` naming the job. ``fn`` must be
+    picklable (a module-level function, or a ``functools.partial`` of one) for process pools.
+    """
+    results: list = [None] * len(jobs)
+    pending = []
+    for i, job in enumerate(jobs):
+        if job.cached():
+            results[i] = fn(job)
+        else:
+            pending.append(i)
+    pending.sort(key=lambda i: -getattr(jobs[i], "cost", 0))
+    if pending:
+        with make_executor(workers, address) as executor:
+            done = map_jobs(executor, fn, [jobs[i] for i in pending], desc, progress)
+        for i, result in zip(pending, done, strict=True):
+            results[i] = result
+    return results

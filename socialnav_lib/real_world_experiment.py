@@ -21,7 +21,7 @@ Per run r and learnt method, one job (:class:`RealWorldJob`, :func:`run_job`) of
 artefacts: the GFAE of run r on the train windows' crowd graphs (GE+CNMP only), the model
 (GE+CNMP on (t, p_t, z_t, g); BC on [raw padded state, g]) trained on the train windows with model
 selection on the validation windows, and its replay evaluation on the test windows. Jobs go
-through ``executor.make_executor`` / ``map_jobs``; an interrupted stage resumes from the finished
+through ``executor.run_jobs``; an interrupted stage resumes from the finished
 artefacts. The rows that learn nothing are scored in the stage itself (:func:`reference_records`):
 
 - **Straight line** (``reference_policies.StraightLine``): to g at the recorded robot's mean
@@ -78,7 +78,7 @@ from typing import Protocol
 import numpy as np
 import torch
 
-from socialnav_lib import metrics
+from socialnav_lib import executor, metrics
 from socialnav_lib.artefacts import (
     ArtefactStore,
     Force,
@@ -95,7 +95,6 @@ from socialnav_lib.clip_windows import NavWareSetSource
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.eth_ucy_windows import EthUcySource, EthUcyWindowConfig
 from socialnav_lib.evaluation import json_float
-from socialnav_lib.executor import make_executor, map_jobs
 from socialnav_lib.families import family
 from socialnav_lib.gfae import GFAEConfig, load_gfae, save_gfae, train_gfae
 from socialnav_lib.graphs import CrowdGraphs
@@ -584,6 +583,15 @@ class RealWorldJob:
         return self.cfg.source(self.dataset)
 
     @property
+    def cost(self) -> int:
+        """The method family's cost rank (``executor.run_jobs`` submits the costly first)."""
+        return family(METHOD_SPECS[self.method].family).cost
+
+    def cached(self) -> bool:
+        """Whether every artefact of the job is cached (:func:`job_cached`)."""
+        return job_cached(self)
+
+    @property
     def frame(self) -> dict:
         """How positions enter the models (part of every key)."""
         c = self.cfg
@@ -824,24 +832,10 @@ def run_jobs(
     address: str | None = None,
     progress: bool = True,
 ) -> list[dict]:
-    """:func:`run_job` of every job in job order: fully cached jobs are read here, the others go
-    through ``executor.make_executor(workers, address)`` and install each artefact as it is
-    done (an interrupted stage resumes)."""
-    results: list = [None] * len(jobs)
-    pending = []
-    for i, job in enumerate(jobs):
-        if job_cached(job):
-            results[i] = run_job(job)
-        else:
-            pending.append(i)
-    if pending:
-        with make_executor(workers, address) as executor:
-            done = map_jobs(
-                executor, run_job, [jobs[i] for i in pending], "real-world jobs", progress
-            )
-        for i, result in zip(pending, done, strict=True):
-            results[i] = result
-    return results
+    """:func:`run_job` of every job in job order (``executor.run_jobs``: fully cached jobs are
+    read here, the others install each artefact as it is done, so an interrupted stage
+    resumes)."""
+    return executor.run_jobs(jobs, run_job, workers, address, "real-world jobs", progress)
 
 
 # --- the stage -----------------------------------------------------------------------------------

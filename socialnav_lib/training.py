@@ -50,7 +50,7 @@ from socialnav_lib.artefacts import (
 )
 from socialnav_lib.dataset import Dataset, load_dataset
 from socialnav_lib.evaluation import EvalConfig, eval_configs, evaluate, planning_latency
-from socialnav_lib.executor import make_executor, map_jobs
+from socialnav_lib.executor import run_jobs
 from socialnav_lib.families import family
 from socialnav_lib.gfae import GFAE
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
@@ -201,7 +201,7 @@ class TrainJob:
 
     @property
     def cost(self) -> int:
-        """The family's cost rank (:func:`run_cached` submits the costly jobs first)."""
+        """The family's cost rank (``executor.run_jobs`` submits the costly jobs first)."""
         return family(self.family).cost
 
     @property
@@ -362,29 +362,8 @@ def train_job(job: TrainJob, progress: bool = False) -> dict:
 def run_training(
     jobs: Sequence[TrainJob], workers: int = 2, address: str | None = None, progress: bool = True
 ) -> list[dict]:
-    """:func:`train_job` of every job, in job order (:func:`run_cached`)."""
-    return run_cached(jobs, train_job, workers, address, "train policies", progress)
-
-
-def run_cached(jobs, fn, workers: int, address: str | None, desc: str, progress: bool) -> list:
-    """``[fn(job) for job in jobs]``: jobs whose artefact is cached (``job.cached()``) are read
-    here; the others go through ``executor.make_executor(workers, address)``, the costliest
-    first (``job.cost``, so that the long jobs do not end up last on one worker), each
-    installing its artefact as soon as it finishes (an interrupted call resumes)."""
-    results: list = [None] * len(jobs)
-    pending = []
-    for i, job in enumerate(jobs):
-        if job.cached():
-            results[i] = fn(job)
-        else:
-            pending.append(i)
-    pending.sort(key=lambda i: -jobs[i].cost)
-    if pending:
-        with make_executor(workers, address) as executor:
-            done = map_jobs(executor, fn, [jobs[i] for i in pending], desc, progress)
-        for i, result in zip(pending, done, strict=True):
-            results[i] = result
-    return results
+    """:func:`train_job` of every job, in job order (``executor.run_jobs``)."""
+    return run_jobs(jobs, train_job, workers, address, "train policies", progress)
 
 
 def load_trained(jobs: Sequence[TrainJob]) -> list[dict]:
@@ -547,7 +526,7 @@ class EvalJob:
 
     @property
     def cost(self) -> int:
-        """The family's cost rank (:func:`run_cached` submits the costly jobs first)."""
+        """The family's cost rank (``executor.run_jobs`` submits the costly jobs first)."""
         return family(self.family).cost
 
     @property
@@ -669,8 +648,8 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
 def run_evaluations(
     jobs: Sequence[EvalJob], workers: int = 2, address: str | None = None, progress: bool = True
 ) -> list[dict]:
-    """:func:`eval_job` of every job, in job order (:func:`run_cached`)."""
-    return run_cached(jobs, eval_job, workers, address, "evaluate policies", progress)
+    """:func:`eval_job` of every job, in job order (``executor.run_jobs``)."""
+    return run_jobs(jobs, eval_job, workers, address, "evaluate policies", progress)
 
 
 def planning_latencies(

@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from socialnav_lib.executor import JobError, SerialExecutor, make_executor, map_jobs
+from socialnav_lib.executor import JobError, SerialExecutor, make_executor, map_jobs, run_jobs
 
 
 def job_fn(job: dict) -> tuple[int, float]:
@@ -74,3 +74,29 @@ def test_missing_dask_gives_install_hint(monkeypatch):
     monkeypatch.setattr(builtins, "__import__", no_distributed)
     with pytest.raises(ImportError, match=r"pip install 'socialnav_lib\[dask\]'"):
         make_executor(address="tcp://127.0.0.1:1")
+
+
+class _Job:
+    """A job for run_jobs: cached or not, with a cost; running it appends its name to a log."""
+
+    def __init__(self, name, cached, cost=None):
+        self.name, self._cached = name, cached
+        if cost is not None:
+            self.cost = cost
+
+    def cached(self):
+        return self._cached
+
+
+def test_run_jobs_reads_cached_jobs_first_and_runs_the_costliest_first():
+    log = []
+
+    def fn(job):
+        log.append(job.name)
+        return job.name.upper()
+
+    jobs = [_Job("a", False, 1), _Job("b", True, 5), _Job("c", False), _Job("d", False, 3)]
+    assert run_jobs(jobs, fn, workers=0, progress=False) == ["A", "B", "C", "D"]  # job order
+    assert log == ["b", "d", "a", "c"]  # cached in-process, then by cost (none: 0)
+    with pytest.raises(JobError, match="jobs: job 0"):
+        run_jobs([_Job("x", False)], lambda job: 1 / 0, workers=0, progress=False)
