@@ -46,7 +46,7 @@ from socialnav_lib.dataset import load_dataset
 from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
 from socialnav_lib.metrics import success
 from socialnav_lib.profiles import get_profile
-from socialnav_lib.records import save_records
+from socialnav_lib.records import records_by_method_run, save_records
 from socialnav_lib.report_tables import open_loop_table, table_i_section
 from socialnav_lib.scenarios import SCENARIOS
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
@@ -86,7 +86,7 @@ trained = training.load_trained(jobs)
 evals = training.run_evaluations(
     choices.table_i_eval_jobs(trained, picks, out, cfg.eval, world, force), workers=cfg.workers
 )
-records = training.records_by_method_run(evals)
+records = records_by_method_run(evals)
 for name, runs in records.items():
     for run, recs in enumerate(runs):
         save_records(records_path(episodes_dir, name, run), recs)

@@ -86,14 +86,7 @@ done = [*demos, *evals]
 print(f"{sum(not r['cached'] for r in done)} of {len(done)} rollouts run")
 
 # %%
-demo_records = crowd_scaling.load_job_records(demos)
-summary = crowd_scaling.summarise(
-    training.records_by_method_run(evals[: len(table_i)]),
-    training.records_by_method_run(evals[len(table_i) :]),
-    demo_records[0],
-    [r for records in demo_records[1:] for r in records],
-    cfg.demos.ending,
-)
+summary = crowd_scaling.summarise_jobs(evals, len(table_i), demos, cfg.demos.ending)
 summary |= training.stage_seconds(results_path, done, time.perf_counter() - start)
 write_json(results_path, summary)
 print(f"wrote {results_path.resolve()} (stage: {summary['seconds'] / 60:.1f} min)")

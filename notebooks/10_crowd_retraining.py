@@ -142,14 +142,9 @@ demonstrator = run_jobs(
 evals = training.run_evaluations(table_i_jobs + crowd_jobs, workers=cfg.workers)
 
 # %%
-demo_records = crowd_scaling.load_job_records(demonstrator)
-summary = crowd_scaling.summarise(
-    training.records_by_method_run(evals[: len(table_i_jobs)]),
-    training.records_by_method_run(evals[len(table_i_jobs) :]),
-    demo_records[0],
-    [r for records in demo_records[1:] for r in records],
-    cfg.demos.ending,
-    view=f"every pedestrian (N_max = {crowd_scaling.scenarios.CROWD_N_MAX} slots, retrained)",
+view = f"every pedestrian (N_max = {crowd_scaling.scenarios.CROWD_N_MAX} slots, retrained)"
+summary = crowd_scaling.summarise_jobs(
+    evals, len(table_i_jobs), demonstrator, cfg.demos.ending, view
 )
 summary |= {
     "gfae_mse": gfae_mse,

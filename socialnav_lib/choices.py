@@ -50,7 +50,7 @@ from socialnav_lib import metrics, scenarios, training
 from socialnav_lib.artefacts import Force, canonical
 from socialnav_lib.evaluation import EvalConfig, json_float
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig
-from socialnav_lib.records import load_records
+from socialnav_lib.records import RECORDS_FILE, load_records
 from socialnav_lib.sim import WorldConfig
 from socialnav_lib.training import PlanConfigs
 
@@ -278,7 +278,7 @@ def run_study(
     table: dict[Choice, dict[str, dict[int, float | None]]] = {}
     n_episodes = set()
     for (c, run), e in zip(index, done, strict=True):
-        records = load_records(Path(e["artefact"]) / training.RECORDS_FILE)
+        records = load_records(Path(e["artefact"]) / RECORDS_FILE)
         n_episodes.add(len(records))
         values = metrics.aggregate(records)
         row = table.setdefault(c, {k: {} for k in STUDY_METRICS})

@@ -71,7 +71,13 @@ from socialnav_lib.demonstrator import Demonstrator
 from socialnav_lib.evaluation import EvalConfig, eval_configs, json_float
 from socialnav_lib.gfae import GFAE, reconstruction_mse
 from socialnav_lib.graphs import graphs_from_records
-from socialnav_lib.records import EpisodeRecord, load_records, save_records
+from socialnav_lib.records import (
+    RECORDS_FILE,
+    EpisodeRecord,
+    load_records,
+    records_by_method_run,
+    save_records,
+)
 from socialnav_lib.rollout import rollout
 from socialnav_lib.sim.world import WorldConfig
 
@@ -85,12 +91,12 @@ METHODS = ("BC", "Diffusion Policy", "GE+BC", "GE+CNMP")
 """Table I's methods, in the paper's order."""
 DEMONSTRATOR = "Demonstrator"
 """The row of the demonstrator."""
+VIEW_NEAREST = "the nearest N_max = 7 pedestrians to the robot (CrowdEncoder(nearest=True))"
+"""How way (a)'s models see a crowd (the ``view`` of its results)."""
 RESULTS_FILE = "crowd_scaling.json"
 """The stage's results under ``data/results/``."""
 STAGE = "crowd_demonstrator"
 """Artefact stage of one demonstrator rollout."""
-RECORDS_FILE = "records.npz"
-"""Episode records inside a demonstrator artefact."""
 FORMAT = 1
 """Version of the demonstrator artefacts and the results file; part of every key."""
 RETRAIN_METHODS = ("BC", "GE+BC", "GE+CNMP")
@@ -275,7 +281,7 @@ def summarise(
     demonstrator_table_i: Sequence[EpisodeRecord],
     demonstrator_crowds: Sequence[EpisodeRecord],
     ending,
-    view: str = "the nearest N_max = 7 pedestrians to the robot (CrowdEncoder(nearest=True))",
+    view: str = VIEW_NEAREST,
 ) -> dict:
     """The ``crowd_scaling.json`` contents.
 
@@ -327,6 +333,27 @@ def summarise(
 def load_job_records(results: Sequence[Mapping]) -> list[list[EpisodeRecord]]:
     """The records of demonstrator job results (:func:`demonstrator_job`), in order."""
     return [load_records(Path(r["artefact"]) / RECORDS_FILE) for r in results]
+
+
+def summarise_jobs(
+    evals: Sequence[Mapping],
+    n_table_i: int,
+    demonstrator: Sequence[Mapping],
+    ending,
+    view: str = VIEW_NEAREST,
+) -> dict:
+    """:func:`summarise` of job results: ``evals``, the evaluation jobs' (Table I's first
+    ``n_table_i``, then the crowds'), and ``demonstrator``, the demonstrator jobs'
+    (:func:`demonstrator_jobs`: Table I's first)."""
+    demo = load_job_records(demonstrator)
+    return summarise(
+        records_by_method_run(evals[:n_table_i]),
+        records_by_method_run(evals[n_table_i:]),
+        demo[0],
+        [r for records in demo[1:] for r in records],
+        ending,
+        view,
+    )
 
 
 # --- way (b): retrained with N_max = 30 --------------------------------------------------------

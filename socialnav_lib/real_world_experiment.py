@@ -101,7 +101,14 @@ from socialnav_lib.graphs import CrowdGraphs
 from socialnav_lib.learning import Trajectories, parameter_count
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig, CrowdEncoder
 from socialnav_lib.real_world import DEFAULT_DEST, FETCH_COMMAND
-from socialnav_lib.records import EpisodeRecord, Thresholds, load_records, save_npz, save_records
+from socialnav_lib.records import (
+    RECORDS_FILE,
+    EpisodeRecord,
+    Thresholds,
+    load_records,
+    save_npz,
+    save_records,
+)
 from socialnav_lib.reference_policies import StandStill, StraightLine
 from socialnav_lib.rollout import Policy, rollout
 from socialnav_lib.sim.world import WorldConfig
@@ -139,8 +146,6 @@ WINDOWS_FILE = "windows.npz"
 """The windows inside their artefact (:func:`save_windows`)."""
 GFAE_FILE = "gfae.safetensors"
 """The GFAE inside its artefact (``gfae.save_gfae``)."""
-RECORDS_FILE = "records.npz"
-"""The replay episodes inside an evaluation artefact (``records.save_records``)."""
 FORMAT = 2
 """Version of the data layout, training recipe and results file; part of every key (bump on a
 change)."""

@@ -212,3 +212,19 @@ def load_records(path: str | Path) -> list[EpisodeRecord]:
         except ValueError as exc:
             raise ValueError(f"{path}: record {i}: {exc}") from exc
     return records
+
+
+RECORDS_FILE = "records.npz"
+"""The episode records inside a rollout artefact (an evaluation or a demonstrator job's)."""
+
+
+def records_by_method_run(results) -> dict[str, list[list[EpisodeRecord]]]:
+    """{method: [records of run 0, run 1, ...]} of rollout job results (dicts with ``method``,
+    ``run`` and ``artefact``, whose :data:`RECORDS_FILE` holds the records); the records of
+    several results of one (method, run), e.g. one per crowd size, are joined in the order of
+    ``results``."""
+    out: dict[str, dict[int, list[EpisodeRecord]]] = {}
+    for r in results:
+        runs = out.setdefault(r["method"], {})
+        runs.setdefault(int(r["run"]), []).extend(load_records(Path(r["artefact"]) / RECORDS_FILE))
+    return {m: [runs[k] for k in sorted(runs)] for m, runs in out.items()}

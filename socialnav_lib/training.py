@@ -57,7 +57,7 @@ from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw
 from socialnav_lib.learning import Trajectories, parameter_count
 from socialnav_lib.metrics import success
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig, CrowdEncoder, DiffusionPlanConfig
-from socialnav_lib.records import EpisodeRecord, load_records, save_records
+from socialnav_lib.records import RECORDS_FILE, EpisodeRecord, save_records
 from socialnav_lib.rollout import Policy
 from socialnav_lib.sim.state import ScenarioConfig
 from socialnav_lib.sim.world import WorldConfig
@@ -70,8 +70,6 @@ MODEL_FILE = "model.safetensors"
 """Checkpoint inside a training artefact."""
 INFO_FILE = "info.json"
 """What a checkpoint is (method, family, sizes, frame) and how its training went."""
-RECORDS_FILE = "records.npz"
-"""Episode records inside an evaluation artefact."""
 FORMAT = 1
 """Version of the training data and artefact layout; part of every key (bump on a change)."""
 
@@ -689,14 +687,3 @@ def shown_episodes(records: Sequence[EpisodeRecord], n_peds: int) -> dict[int, E
         candidates = [r for r in in_s if r.n_peds == n]
         out[s] = next((r for r in candidates if success(r)), candidates[0])
     return out
-
-
-def records_by_method_run(results: Sequence[dict]) -> dict[str, list[list[EpisodeRecord]]]:
-    """{method: [records of run 0, run 1, ...]} from :func:`run_evaluations`' results; the
-    records of several results of one (method, run), e.g. one per crowd size, are joined in
-    the order of ``results``."""
-    out: dict[str, dict[int, list[EpisodeRecord]]] = {}
-    for r in results:
-        runs = out.setdefault(r["method"], {})
-        runs.setdefault(int(r["run"]), []).extend(load_records(Path(r["artefact"]) / RECORDS_FILE))
-    return {m: [runs[k] for k in sorted(runs)] for m, runs in out.items()}

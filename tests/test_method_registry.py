@@ -19,6 +19,7 @@ from socialnav_lib.evaluation import EvalConfig
 from socialnav_lib.families import FAMILIES, Family, family
 from socialnav_lib.learning import TrainHistory
 from socialnav_lib.metrics import success
+from socialnav_lib.records import records_by_method_run
 from socialnav_lib.reference_policies import StraightLine
 from socialnav_lib.sim import WorldConfig
 
@@ -104,7 +105,7 @@ def test_a_toy_family_trains_loads_and_drives_through_the_registry(project, toy)
     job = training.eval_job_for(result, out, EvalConfig(per_sub_scenario=1), WorldConfig())
     assert job.cost == 0
     (evaluated,) = training.run_evaluations([job], workers=0, progress=False)
-    records = training.records_by_method_run([evaluated])["Toy"][0]
+    records = records_by_method_run([evaluated])["Toy"][0]
     assert len(records) == 16 and all(r.method == "Toy" for r in records)
     speed = float(model.speed.detach()) * info["scale"]
     assert np.mean([success(r) for r in records]) > 0.5

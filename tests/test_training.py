@@ -22,6 +22,7 @@ from socialnav_lib.executor import JobError
 from socialnav_lib.gfae import load_gfae
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
 from socialnav_lib.learning import parameter_count
+from socialnav_lib.records import records_by_method_run
 from socialnav_lib.report_tables import training_table
 from socialnav_lib.scenarios import DEMO_SEED_BASE, config_seed, make_config
 from socialnav_lib.sim import WorldConfig
@@ -139,7 +140,7 @@ def test_every_checkpoint_becomes_a_policy_and_evaluations_are_cached(project, t
     first = training.run_evaluations(jobs, workers=0, progress=False)
     again = training.run_evaluations(jobs, workers=0, progress=False)
     assert not any(r["cached"] for r in first) and all(r["cached"] for r in again)
-    by_method = training.records_by_method_run(again)
+    by_method = records_by_method_run(again)
     assert list(by_method) == [r["method"] for r in results[:3]]
     for name, runs in by_method.items():
         assert len(runs) == 1 and len(runs[0]) == cfg.episodes_per_run
@@ -168,7 +169,7 @@ def test_every_checkpoint_drives_a_crowd_of_12_seeing_the_nearest_7(project, tra
     plain = training.eval_jobs(results, out, table_i, WORLD)
     assert {j.entry for j in jobs}.isdisjoint(j.entry for j in plain)
     done = training.run_evaluations(jobs, workers=0, progress=False)
-    for name, runs in training.records_by_method_run(done).items():
+    for name, runs in records_by_method_run(done).items():
         assert [(r.scenario, r.n_peds) for r in runs[0]] == [(s, 12) for s in (1, 2, 3, 4)], name
     blind = replace(jobs[0], eval_cfg=replace(crowd, nearest=False))  # 12 slots for 7: an error
     with pytest.raises(JobError):
