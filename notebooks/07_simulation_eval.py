@@ -46,15 +46,14 @@ from socialnav_lib.dataset import load_dataset
 from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
 from socialnav_lib.metrics import success
 from socialnav_lib.profiles import get_profile
-from socialnav_lib.records import save_records
+from socialnav_lib.records import records_by_method_run, save_records
 from socialnav_lib.report_tables import open_loop_table, table_i_section
 from socialnav_lib.scenarios import SCENARIOS
-from socialnav_lib.sim import WorldConfig
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (protocol, runs, workers)
-seed = 0  # root seed of the trained runs (as in notebook 06)
+seed = 0  # root seed of the trained runs (as in notebook 06) and of the configurations
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # re-run every evaluation rollout even if its artefact is cached
 force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
@@ -64,8 +63,8 @@ shown_n_peds = 7  # pedestrians in the shown episodes (the largest N if none has
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile)
-world = WorldConfig()
+cfg = get_profile(profile, seed)
+world = cfg.world
 out = Path(out_dir)
 episodes_dir = out / "data" / "episodes" / "simulation"
 results_path = out / "data" / "results" / "sim_eval.json"
@@ -82,12 +81,12 @@ print(
 start = time.perf_counter()
 picks = choices.load_picks(out)
 holds = {m: (picks[m].hold,) for m in training.METHODS}
-jobs = training.training_jobs(out, cfg.n_runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed, holds=holds)
+jobs = training.training_jobs(out, cfg.n_runs, cfg.models, seed, holds=holds)
 trained = training.load_trained(jobs)
 evals = training.run_evaluations(
     choices.table_i_eval_jobs(trained, picks, out, cfg.eval, world, force), workers=cfg.workers
 )
-records = training.records_by_method_run(evals)
+records = records_by_method_run(evals)
 for name, runs in records.items():
     for run, recs in enumerate(runs):
         save_records(records_path(episodes_dir, name, run), recs)

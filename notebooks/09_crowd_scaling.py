@@ -38,23 +38,23 @@ from IPython.display import Image, display
 
 from socialnav_lib import choices, crowd_scaling, plots, training
 from socialnav_lib.artefacts import force_once, write_json
+from socialnav_lib.executor import run_jobs
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_claims import crowd_scaling_section
-from socialnav_lib.sim import WorldConfig
 from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (crowd configurations, runs)
-seed = 0  # root seed of the trained runs (as in notebook 06)
+seed = 0  # root seed of the trained runs (as in notebook 06) and of the crowds
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # re-run every crowd rollout even if its artefact is cached
 force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile)
+cfg = get_profile(profile, seed)
 study = cfg.crowd_scaling
-world = WorldConfig()
+world = cfg.world
 out = Path(out_dir)
 results_path = out / "data" / "results" / crowd_scaling.RESULTS_FILE
 figure_path = out / "figures" / "crowd_scaling.png"
@@ -70,9 +70,7 @@ print(
 start = time.perf_counter()
 picks = choices.load_picks(out)
 holds = {m: (picks[m].hold,) for m in study.methods}
-jobs = training.training_jobs(
-    out, cfg.n_runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed, study.methods, holds=holds
-)
+jobs = training.training_jobs(out, cfg.n_runs, cfg.models, seed, study.methods, holds=holds)
 trained = training.load_trained(jobs)
 plans = {m: choices.plan_configs(picks[m]) for m in study.methods}
 table_i = training.eval_jobs(trained, out, cfg.eval, world, plans)
@@ -82,22 +80,13 @@ crowds = [
     for job in training.eval_jobs(trained, out, *study.protocol(n, cfg.eval), plans, force)
 ]
 demo_jobs = crowd_scaling.demonstrator_jobs(study, cfg.eval, world, cfg.demos, out, force)
-demos = training.run_cached(
-    demo_jobs, crowd_scaling.demonstrator_job, cfg.workers, None, "demonstrator", True
-)
+demos = run_jobs(demo_jobs, crowd_scaling.demonstrator_job, cfg.workers, None, "demonstrator", True)
 evals = training.run_evaluations(table_i + crowds, workers=cfg.workers)
 done = [*demos, *evals]
 print(f"{sum(not r['cached'] for r in done)} of {len(done)} rollouts run")
 
 # %%
-demo_records = crowd_scaling.load_job_records(demos)
-summary = crowd_scaling.summarise(
-    training.records_by_method_run(evals[: len(table_i)]),
-    training.records_by_method_run(evals[len(table_i) :]),
-    demo_records[0],
-    [r for records in demo_records[1:] for r in records],
-    cfg.demos.ending,
-)
+summary = crowd_scaling.summarise_jobs(evals, len(table_i), demos, cfg.demos.ending)
 summary |= training.stage_seconds(results_path, done, time.perf_counter() - start)
 write_json(results_path, summary)
 print(f"wrote {results_path.resolve()} (stage: {summary['seconds'] / 60:.1f} min)")

@@ -39,11 +39,11 @@ from IPython.display import Image, display
 from socialnav_lib import choices, crowd_scaling, embeddings, plots, training
 from socialnav_lib import dataset as demo_data
 from socialnav_lib.artefacts import ArtefactStore, digest, force_once, write_json
+from socialnav_lib.executor import run_jobs
 from socialnav_lib.gfae import load_gfae
 from socialnav_lib.graph_layers import POOLINGS
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_claims import crowd_retraining_section
-from socialnav_lib.sim import WorldConfig
 from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
@@ -55,7 +55,7 @@ force_since = 0.0  # with force: keep the artefacts made after this Unix time (0
 
 # %%
 force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile)
+cfg = get_profile(profile, seed)
 study = cfg.crowd_scaling
 out = Path(out_dir)
 root = crowd_scaling.retrain_root(out)
@@ -76,7 +76,7 @@ start = time.perf_counter()
 table_i_dir = out / "data" / "demonstrations"
 table_i = demo_data.load_dataset(table_i_dir)
 demo_jobs = crowd_scaling.crowd_demo_jobs(cfg.demos, out, force)
-recorded = training.run_cached(
+recorded = run_jobs(
     demo_jobs, crowd_scaling.demonstrator_job, cfg.workers, None, "crowd demonstrations", True
 )
 crowd = [r for records in crowd_scaling.load_job_records(recorded) for r in records]
@@ -120,12 +120,10 @@ print({p: {n: sum(v) / len(v) for n, v in row.items()} for p, row in gfae_mse["p
 # %%
 picks = choices.load_picks(out)
 holds = {m: (picks[m].hold,) for m in study.retrain_methods}
-jobs = training.training_jobs(
-    root, runs, cfg.cnmp, cfg.bc, cfg.diffusion, seed, study.retrain_methods, force, holds
-)
+jobs = training.training_jobs(root, runs, cfg.models, seed, study.retrain_methods, force, holds)
 trained = training.run_training(jobs, workers=cfg.workers)
 plans = {m: choices.plan_configs(picks[m]) for m in study.retrain_methods}
-table_i_jobs = training.eval_jobs(trained, root, cfg.eval, WorldConfig(), plans, force)
+table_i_jobs = training.eval_jobs(trained, root, cfg.eval, cfg.world, plans, force)
 crowd_jobs = [
     job
     for n in crowd_scaling.UNSEEN_NS
@@ -133,8 +131,8 @@ crowd_jobs = [
         trained, root, *study.protocol(n, cfg.eval, nearest=False), plans, force
     )
 ]
-demonstrator = training.run_cached(
-    crowd_scaling.demonstrator_jobs(study, cfg.eval, WorldConfig(), cfg.demos, out),
+demonstrator = run_jobs(
+    crowd_scaling.demonstrator_jobs(study, cfg.eval, cfg.world, cfg.demos, out),
     crowd_scaling.demonstrator_job,
     cfg.workers,
     None,
@@ -144,14 +142,9 @@ demonstrator = training.run_cached(
 evals = training.run_evaluations(table_i_jobs + crowd_jobs, workers=cfg.workers)
 
 # %%
-demo_records = crowd_scaling.load_job_records(demonstrator)
-summary = crowd_scaling.summarise(
-    training.records_by_method_run(evals[: len(table_i_jobs)]),
-    training.records_by_method_run(evals[len(table_i_jobs) :]),
-    demo_records[0],
-    [r for records in demo_records[1:] for r in records],
-    cfg.demos.ending,
-    view=f"every pedestrian (N_max = {crowd_scaling.scenarios.CROWD_N_MAX} slots, retrained)",
+view = f"every pedestrian (N_max = {crowd_scaling.scenarios.CROWD_N_MAX} slots, retrained)"
+summary = crowd_scaling.summarise_jobs(
+    evals, len(table_i_jobs), demonstrator, cfg.demos.ending, view
 )
 summary |= {
     "gfae_mse": gfae_mse,

@@ -48,12 +48,9 @@ import numpy as np
 
 from socialnav_lib import metrics, scenarios, training
 from socialnav_lib.artefacts import Force, canonical
-from socialnav_lib.bc import BCConfig
-from socialnav_lib.cnmp import CNMPConfig
-from socialnav_lib.diffusion import DiffusionConfig
 from socialnav_lib.evaluation import EvalConfig, json_float
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig
-from socialnav_lib.records import load_records
+from socialnav_lib.records import RECORDS_FILE, load_records
 from socialnav_lib.sim import WorldConfig
 from socialnav_lib.training import PlanConfigs
 
@@ -103,7 +100,7 @@ class ChoiceStudyConfig:
             raise ValueError(
                 f"ChoiceStudyConfig.runs: expected distinct runs >= 0, got {self.runs}"
             )
-        if self.eval.seed_base != scenarios.VALIDATION_SEED_BASE:
+        if self.eval.seed_base % scenarios.ROOT_STRIDE != scenarios.VALIDATION_SEED_BASE:
             raise ValueError(
                 f"ChoiceStudyConfig.eval.seed_base: expected the validation range "
                 f"{scenarios.VALIDATION_SEED_BASE}, got {self.eval.seed_base}"
@@ -252,9 +249,7 @@ def variant_name(choice: Choice) -> str:
 def run_study(
     out_dir: str | Path,
     study: ChoiceStudyConfig,
-    cnmp: CNMPConfig,
-    bc: BCConfig,
-    diffusion: DiffusionConfig,
+    models: Mapping[str, Any],
     world: WorldConfig,
     seed: int = 0,
     workers: int = 2,
@@ -269,9 +264,7 @@ def run_study(
     artefacts, so an interrupted study resumes, and the picked checkpoints are those Table I's
     runs reuse."""
     holds = {m: study.hold_times for m in STUDIED}
-    jobs = training.training_jobs(
-        out_dir, study.runs, cnmp, bc, diffusion, seed, tuple(STUDIED), force, holds
-    )
+    jobs = training.training_jobs(out_dir, study.runs, models, seed, tuple(STUDIED), force, holds)
     trained = training.run_training(jobs, workers=workers)
     evals, index = [], []
     for r in trained:
@@ -285,7 +278,7 @@ def run_study(
     table: dict[Choice, dict[str, dict[int, float | None]]] = {}
     n_episodes = set()
     for (c, run), e in zip(index, done, strict=True):
-        records = load_records(Path(e["artefact"]) / training.RECORDS_FILE)
+        records = load_records(Path(e["artefact"]) / RECORDS_FILE)
         n_episodes.add(len(records))
         values = metrics.aggregate(records)
         row = table.setdefault(c, {k: {} for k in STUDY_METRICS})

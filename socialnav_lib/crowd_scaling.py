@@ -71,7 +71,13 @@ from socialnav_lib.demonstrator import Demonstrator
 from socialnav_lib.evaluation import EvalConfig, eval_configs, json_float
 from socialnav_lib.gfae import GFAE, reconstruction_mse
 from socialnav_lib.graphs import graphs_from_records
-from socialnav_lib.records import EpisodeRecord, load_records, save_records
+from socialnav_lib.records import (
+    RECORDS_FILE,
+    EpisodeRecord,
+    load_records,
+    records_by_method_run,
+    save_records,
+)
 from socialnav_lib.rollout import rollout
 from socialnav_lib.sim.world import WorldConfig
 
@@ -85,12 +91,12 @@ METHODS = ("BC", "Diffusion Policy", "GE+BC", "GE+CNMP")
 """Table I's methods, in the paper's order."""
 DEMONSTRATOR = "Demonstrator"
 """The row of the demonstrator."""
+VIEW_NEAREST = "the nearest N_max = 7 pedestrians to the robot (CrowdEncoder(nearest=True))"
+"""How way (a)'s models see a crowd (the ``view`` of its results)."""
 RESULTS_FILE = "crowd_scaling.json"
 """The stage's results under ``data/results/``."""
 STAGE = "crowd_demonstrator"
 """Artefact stage of one demonstrator rollout."""
-RECORDS_FILE = "records.npz"
-"""Episode records inside a demonstrator artefact."""
 FORMAT = 1
 """Version of the demonstrator artefacts and the results file; part of every key."""
 RETRAIN_METHODS = ("BC", "GE+BC", "GE+CNMP")
@@ -149,7 +155,9 @@ class CrowdScalingConfig:
         cfg = dataclasses.replace(
             table_i,
             per_sub_scenario=self.per_sub_scenario,
-            seed_base=scenarios.CROWD_SEED_BASE,
+            seed_base=scenarios.seed_range(
+                scenarios.CROWD_SEED_BASE, scenarios.root_of(table_i.seed_base)
+            ),
             crowd_size=n_peds,
             nearest=nearest,
         )
@@ -174,8 +182,9 @@ class DemonstratorJob:
     force: Force = False
     """Recompute even if the artefact exists."""
 
-    family = "demonstrator"
-    """The cost class for ``training.run_cached`` (the slowest: it plans with foresight)."""
+    cost = 4
+    """The cost rank for ``executor.run_jobs``: above every method family's (it plans with
+    foresight)."""
 
     @property
     def config(self) -> dict:
@@ -272,7 +281,7 @@ def summarise(
     demonstrator_table_i: Sequence[EpisodeRecord],
     demonstrator_crowds: Sequence[EpisodeRecord],
     ending,
-    view: str = "the nearest N_max = 7 pedestrians to the robot (CrowdEncoder(nearest=True))",
+    view: str = VIEW_NEAREST,
 ) -> dict:
     """The ``crowd_scaling.json`` contents.
 
@@ -326,6 +335,27 @@ def load_job_records(results: Sequence[Mapping]) -> list[list[EpisodeRecord]]:
     return [load_records(Path(r["artefact"]) / RECORDS_FILE) for r in results]
 
 
+def summarise_jobs(
+    evals: Sequence[Mapping],
+    n_table_i: int,
+    demonstrator: Sequence[Mapping],
+    ending,
+    view: str = VIEW_NEAREST,
+) -> dict:
+    """:func:`summarise` of job results: ``evals``, the evaluation jobs' (Table I's first
+    ``n_table_i``, then the crowds'), and ``demonstrator``, the demonstrator jobs'
+    (:func:`demonstrator_jobs`: Table I's first)."""
+    demo = load_job_records(demonstrator)
+    return summarise(
+        records_by_method_run(evals[:n_table_i]),
+        records_by_method_run(evals[n_table_i:]),
+        demo[0],
+        [r for records in demo[1:] for r in records],
+        ending,
+        view,
+    )
+
+
 # --- way (b): retrained with N_max = 30 --------------------------------------------------------
 
 
@@ -340,12 +370,9 @@ def crowd_demo_jobs(demos: DemoConfig, out_dir: str | Path, force: Force = False
     sub-scenario (one job per N, in a world of exactly N slots; seeds ``CROWD_DEMO_SEED_BASE``),
     with the demonstrations' constants, ending and time limit; cached in ``out_dir``'s store."""
     jobs = []
+    base = scenarios.seed_range(scenarios.CROWD_DEMO_SEED_BASE, scenarios.root_of(demos.seed_base))
     for n in UNSEEN_NS:
-        configs = EvalConfig(
-            per_sub_scenario=demos.per_sub_scenario,
-            seed_base=scenarios.CROWD_DEMO_SEED_BASE,
-            crowd_size=n,
-        )
+        configs = EvalConfig(per_sub_scenario=demos.per_sub_scenario, seed_base=base, crowd_size=n)
         jobs.append(DemonstratorJob(configs, WorldConfig(n_max=n), demos, str(out_dir), force))
     return jobs
 
@@ -368,7 +395,9 @@ def crowd_dataset(
             "table_i_digest": table_i_digest,
             "sizes": list(UNSEEN_NS),
             "per_sub_scenario": demos.per_sub_scenario,
-            "seed_base": scenarios.CROWD_DEMO_SEED_BASE,
+            "seed_base": scenarios.seed_range(
+                scenarios.CROWD_DEMO_SEED_BASE, scenarios.root_of(demos.seed_base)
+            ),
             "seeds": sorted(int(r.seed) for r in crowd),
         },
     }

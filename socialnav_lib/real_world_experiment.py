@@ -21,7 +21,7 @@ Per run r and learnt method, one job (:class:`RealWorldJob`, :func:`run_job`) of
 artefacts: the GFAE of run r on the train windows' crowd graphs (GE+CNMP only), the model
 (GE+CNMP on (t, p_t, z_t, g); BC on [raw padded state, g]) trained on the train windows with model
 selection on the validation windows, and its replay evaluation on the test windows. Jobs go
-through ``executor.make_executor`` / ``map_jobs``; an interrupted stage resumes from the finished
+through ``executor.run_jobs``; an interrupted stage resumes from the finished
 artefacts. The rows that learn nothing are scored in the stage itself (:func:`reference_records`):
 
 - **Straight line** (``reference_policies.StraightLine``): to g at the recorded robot's mean
@@ -78,7 +78,7 @@ from typing import Protocol
 import numpy as np
 import torch
 
-from socialnav_lib import metrics
+from socialnav_lib import executor, metrics
 from socialnav_lib.artefacts import (
     ArtefactStore,
     Force,
@@ -90,23 +90,37 @@ from socialnav_lib.artefacts import (
     sha256_file,
     write_json,
 )
-from socialnav_lib.bc import BCConfig, bc_pairs, train_bc
+from socialnav_lib.bc import BCConfig
 from socialnav_lib.clip_windows import NavWareSetSource
-from socialnav_lib.cnmp import CNMPConfig, train_cnmp
+from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.eth_ucy_windows import EthUcySource, EthUcyWindowConfig
 from socialnav_lib.evaluation import json_float
-from socialnav_lib.executor import make_executor, map_jobs
+from socialnav_lib.families import family
 from socialnav_lib.gfae import GFAEConfig, load_gfae, save_gfae, train_gfae
 from socialnav_lib.graphs import CrowdGraphs
 from socialnav_lib.learning import Trajectories, parameter_count
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig, CrowdEncoder
 from socialnav_lib.real_world import DEFAULT_DEST, FETCH_COMMAND
-from socialnav_lib.records import EpisodeRecord, Thresholds, load_records, save_npz, save_records
+from socialnav_lib.records import (
+    RECORDS_FILE,
+    EpisodeRecord,
+    Thresholds,
+    load_records,
+    save_npz,
+    save_records,
+)
 from socialnav_lib.reference_policies import StandStill, StraightLine
 from socialnav_lib.rollout import Policy, rollout
 from socialnav_lib.sim.world import WorldConfig
 from socialnav_lib.stats import bootstrap_difference, bootstrap_interval
-from socialnav_lib.training import INFO_FILE, MODEL_FILE, PlanConfigs, cache_root, make_policy
+from socialnav_lib.training import (
+    INFO_FILE,
+    MODEL_FILE,
+    PlanConfigs,
+    cache_root,
+    make_policy,
+    model_config,
+)
 from socialnav_lib.training import METHODS as METHOD_SPECS
 from socialnav_lib.windows import Window, ground_truth_record, window_to_config
 
@@ -132,8 +146,6 @@ WINDOWS_FILE = "windows.npz"
 """The windows inside their artefact (:func:`save_windows`)."""
 GFAE_FILE = "gfae.safetensors"
 """The GFAE inside its artefact (``gfae.save_gfae``)."""
-RECORDS_FILE = "records.npz"
-"""The replay episodes inside an evaluation artefact (``records.save_records``)."""
 FORMAT = 2
 """Version of the data layout, training recipe and results file; part of every key (bump on a
 change)."""
@@ -267,6 +279,11 @@ class RealWorldConfig:
     def plans(self) -> PlanConfigs:
         """The wrappers' planning settings (``training.make_policy``)."""
         return PlanConfigs(cnmp=self.cnmp_plan, bc=self.bc_plan)
+
+    @property
+    def models(self) -> dict[str, CNMPConfig | BCConfig]:
+        """The model config of each family this stage trains (``training.model_config``)."""
+        return {"cnmp": self.cnmp, "bc": self.bc}
 
 
 WINDOW_RATE = 20.0
@@ -571,6 +588,15 @@ class RealWorldJob:
         return self.cfg.source(self.dataset)
 
     @property
+    def cost(self) -> int:
+        """The method family's cost rank (``executor.run_jobs`` submits the costly first)."""
+        return family(METHOD_SPECS[self.method].family).cost
+
+    def cached(self) -> bool:
+        """Whether every artefact of the job is cached (:func:`job_cached`)."""
+        return job_cached(self)
+
+    @property
     def frame(self) -> dict:
         """How positions enter the models (part of every key)."""
         c = self.cfg
@@ -595,7 +621,7 @@ class RealWorldJob:
     def train_config(self) -> dict:
         """What the model artefact's key hashes (with the windows' and GFAE's digests)."""
         spec = METHOD_SPECS[self.method]
-        model = self.cfg.cnmp if spec.family == "cnmp" else self.cfg.bc
+        model = model_config(spec, self.cfg.models)
         return {
             "format": FORMAT,
             "dataset": self.dataset,
@@ -650,18 +676,10 @@ def _train_model(
     crowd = gfae if spec.crowd == "gfae" else None
     train = window_trajectories(split["train"], cfg, scale, crowd)
     val = window_trajectories(split["val"], cfg, scale, crowd)
+    model_cfg = model_config(spec, cfg.models)
     start = time.perf_counter()
-    if spec.family == "cnmp":
-        model, hist = train_cnmp(cfg.cnmp, train, val, job.seed, progress=progress)
-        model_cfg, extra = cfg.cnmp, {"z_dim": train.z_dim}
-    elif spec.family == "bc":
-        states, actions = bc_pairs(train, spec.include_p)
-        v_states, v_actions = bc_pairs(val, spec.include_p)
-        model, hist = train_bc(cfg.bc, states, actions, v_states, v_actions, job.seed, progress)
-        model_cfg = cfg.bc
-        extra = {"state_dim": int(states.shape[1]), "include_p": spec.include_p}
-    else:
-        raise ValueError(f"method {job.method!r}: family {spec.family!r} is not in this stage")
+    fam = family(spec.family)
+    model, hist, extra = fam.train(model_cfg, train, val, spec.include_p, job.seed, progress)
     info = {
         "method": job.method,
         "family": spec.family,
@@ -784,7 +802,7 @@ def make_jobs(
             raise ValueError(
                 f"n_runs: expected 1..{s.n_folds} (the folds of {s.name}), got {n_runs}"
             )
-    order = sorted(METHODS, key=lambda m: METHOD_SPECS[m].family != "cnmp")
+    order = sorted(METHODS, key=lambda m: -family(METHOD_SPECS[m].family).cost)
     return [
         RealWorldJob(d, m, r, run_seed(seed, r), cfg, str(windows_paths[d]), str(store_root), force)
         for m in order
@@ -819,24 +837,10 @@ def run_jobs(
     address: str | None = None,
     progress: bool = True,
 ) -> list[dict]:
-    """:func:`run_job` of every job in job order: fully cached jobs are read here, the others go
-    through ``executor.make_executor(workers, address)`` and install each artefact as it is
-    done (an interrupted stage resumes)."""
-    results: list = [None] * len(jobs)
-    pending = []
-    for i, job in enumerate(jobs):
-        if job_cached(job):
-            results[i] = run_job(job)
-        else:
-            pending.append(i)
-    if pending:
-        with make_executor(workers, address) as executor:
-            done = map_jobs(
-                executor, run_job, [jobs[i] for i in pending], "real-world jobs", progress
-            )
-        for i, result in zip(pending, done, strict=True):
-            results[i] = result
-    return results
+    """:func:`run_job` of every job in job order (``executor.run_jobs``: fully cached jobs are
+    read here, the others install each artefact as it is done, so an interrupted stage
+    resumes)."""
+    return executor.run_jobs(jobs, run_job, workers, address, "real-world jobs", progress)
 
 
 # --- the stage -----------------------------------------------------------------------------------
