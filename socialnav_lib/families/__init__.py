@@ -11,7 +11,9 @@ trajectories, how to rebuild it from a checkpoint's ``info.json`` and how to wra
 
 The methods (Table I's rows and our ablations) are data: ``training.METHODS`` names a family
 and a crowd state per method. A new family is one module that calls :func:`register`; no other
-module compares family names.
+module compares family names. Jobs carry a family's name, never the object, and worker
+processes look it up in their own registry: a family must be registered on import of a module
+the workers import too (as the built-in ones are on import of this package).
 """
 
 from __future__ import annotations
