@@ -593,8 +593,23 @@ class RealWorldJob:
         return family(METHOD_SPECS[self.method].family).cost
 
     def cached(self) -> bool:
-        """Whether every artefact of the job is cached (:func:`job_cached`)."""
-        return job_cached(self)
+        """Whether every artefact of the job exists, verifies and is kept under ``force``
+        (:func:`artefacts.reusable`; then :func:`run_job` only reads)."""
+        store = ArtefactStore(self.store_root)
+        try:
+            inputs = [digest(Path(self.windows_path).parent)]
+            if METHOD_SPECS[self.method].crowd == "gfae":
+                g = store.path_for(GFAE_STAGE, key(self.gfae_config, inputs))
+                if not reusable(g, self.force):
+                    return False
+                inputs.append(digest(g))
+            t = store.path_for(TRAIN_STAGE, key(self.train_config, inputs))
+            if not reusable(t, self.force):
+                return False
+            e = store.path_for(EVAL_STAGE, key(self.eval_config, [digest(t)] + inputs[1:]))
+            return reusable(e, self.force)
+        except (FileNotFoundError, ValueError):
+            return False
 
     @property
     def frame(self) -> dict:
@@ -809,26 +824,6 @@ def make_jobs(
         for d in cfg.datasets
         for r in range(n_runs)
     ]
-
-
-def job_cached(job: RealWorldJob) -> bool:
-    """Whether every artefact of ``job`` exists, verifies and is kept under ``job.force``
-    (:func:`artefacts.reusable`; then :func:`run_job` only reads)."""
-    store = ArtefactStore(job.store_root)
-    try:
-        inputs = [digest(Path(job.windows_path).parent)]
-        if METHOD_SPECS[job.method].crowd == "gfae":
-            g = store.path_for(GFAE_STAGE, key(job.gfae_config, inputs))
-            if not reusable(g, job.force):
-                return False
-            inputs.append(digest(g))
-        t = store.path_for(TRAIN_STAGE, key(job.train_config, inputs))
-        if not reusable(t, job.force):
-            return False
-        e = store.path_for(EVAL_STAGE, key(job.eval_config, [digest(t)] + inputs[1:]))
-        return reusable(e, job.force)
-    except (FileNotFoundError, ValueError):
-        return False
 
 
 def run_jobs(

@@ -284,10 +284,10 @@ def test_jobs_are_cached_and_resumable(tmp_path):
         rwe.make_jobs(cfg, paths, tmp_path / "cache", n_runs=3)
     jobs = rwe.make_jobs(cfg, paths, tmp_path / "cache", n_runs=1, seed=3)
     assert [(j.method, j.run, j.seed) for j in jobs] == [("GE+CNMP", 0, 3000), ("BC", 0, 3000)]
-    assert not any(rwe.job_cached(j) for j in jobs)
+    assert not any(j.cached() for j in jobs)
     first = rwe.run_jobs(jobs, workers=1, progress=False)
     assert [r["computed"] for r in first] == [["gfae", "train", "eval"], ["train", "eval"]]
-    assert all(rwe.job_cached(j) for j in jobs)
+    assert all(j.cached() for j in jobs)
     again = rwe.run_jobs(jobs, workers=1, progress=False)
     assert [r["computed"] for r in again] == [[], []]
     for a, b in zip(first, again, strict=True):
