@@ -33,17 +33,17 @@
 # (method, run) is one job through the profile's worker processes, seeded with 1000 seed + r, and an
 # artefact under `data/cache/policies/` keyed by its config, seed and the digests of the dataset
 # and the embeddings (an interrupted stage resumes). Sizes come from the profile
-# (`socialnav_lib/profiles.py`); `socialnav_lib/training.py` builds the data. Writes
-# `data/results/training.json`.
+# (`socialnav_lib/profiles.py`); `socialnav_lib/stages/train_policies.py` runs the stage and
+# `socialnav_lib/training.py` builds the data. Writes `data/results/training.json`.
 
 # %%
-import time
 from pathlib import Path
 
-from socialnav_lib import choices, training
-from socialnav_lib.artefacts import force_once, write_json
+from socialnav_lib.artefacts import force_once
+from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_tables import training_table
+from socialnav_lib.stages import train_policies
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (model sizes, runs, workers)
@@ -53,32 +53,10 @@ force = False  # retrain every job even if its artefact is cached
 force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
-force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile, seed)
-out = Path(out_dir)
-results_path = out / "data" / "results" / "training.json"
-print(
-    f"profile {profile}: {cfg.n_runs} runs x {len(training.METHODS)} methods, {cfg.workers} workers"
+results = train_policies.run(
+    get_profile(profile, seed), Layout(Path(out_dir)), seed, force_once(force, force_since)
 )
-print(*cfg.models.values(), sep="\n")
-picks = choices.load_picks(out)
-holds = {m: (picks[m].hold,) for m in training.METHODS}
-print("hold times (s):", {m: h[0] for m, h in holds.items()})
-
-# %%
-start = time.perf_counter()
-jobs = training.training_jobs(out, cfg.n_runs, cfg.models, seed, force=force, holds=holds)
-print(f"{len(jobs)} jobs, {sum(j.cached() for j in jobs)} cached")
-results = training.run_training(jobs, workers=cfg.workers)
-seconds = time.perf_counter() - start
-
-# %%
-summary = training.training_summary(results, seconds, results_path)
-write_json(results_path, summary)
-print(
-    f"{summary['jobs_trained']} jobs trained in {seconds / 60:.1f} min (stage: {summary['seconds'] / 60:.1f} min)"
-)
-print(f"wrote {results_path.resolve()}")
+print(f"stage: {results.seconds / 60:.1f} min")
 
 # %% [markdown]
 # ## Parameter counts, training time and the selected validation loss
@@ -87,4 +65,4 @@ print(f"wrote {results_path.resolve()}")
 # MSE of standardised displacements (BC), denoising MSE (Diffusion Policy).
 
 # %%
-print(training_table(summary))
+print(training_table(results.to_json()))

@@ -49,6 +49,7 @@ import numpy as np
 from socialnav_lib import metrics, scenarios, training
 from socialnav_lib.artefacts import Force, canonical
 from socialnav_lib.evaluation import EvalConfig, json_float
+from socialnav_lib.layout import Layout
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig
 from socialnav_lib.records import RECORDS_FILE, load_records
 from socialnav_lib.sim import WorldConfig
@@ -247,7 +248,7 @@ def variant_name(choice: Choice) -> str:
 
 
 def run_study(
-    out_dir: str | Path,
+    layout: Layout,
     study: ChoiceStudyConfig,
     models: Mapping[str, Any],
     world: WorldConfig,
@@ -264,13 +265,13 @@ def run_study(
     artefacts, so an interrupted study resumes, and the picked checkpoints are those Table I's
     runs reuse."""
     holds = {m: study.hold_times for m in STUDIED}
-    jobs = training.training_jobs(out_dir, study.runs, models, seed, tuple(STUDIED), force, holds)
+    jobs = training.training_jobs(layout, study.runs, models, seed, tuple(STUDIED), force, holds)
     trained = training.run_training(jobs, workers=workers)
     evals, index = [], []
     for r in trained:
         for c in candidates(r["method"], [r["hold"]]):
             job = training.eval_job_for(
-                r, out_dir, study.eval, world, plan_configs(c), force, variant_name(c)
+                r, layout, study.eval, world, plan_configs(c), force, variant_name(c)
             )
             evals.append(job)
             index.append((c, int(r["run"])))
@@ -302,10 +303,10 @@ def run_study(
     return summary, [*trained, *done]
 
 
-def load_picks(out_dir: str | Path) -> dict[str, Choice]:
+def load_picks(layout: Layout) -> dict[str, Choice]:
     """{method: the picked :class:`Choice`} from ``data/results/choices.json``;
     FileNotFoundError naming the stage to run first, ValueError naming the field."""
-    path = Path(out_dir) / "data" / "results" / RESULTS_FILE
+    path = layout.results(RESULTS_FILE)
     if not path.is_file():
         raise FileNotFoundError(
             f"{path}: no choices made yet (run stage choose_settings with the same profile and "
@@ -330,7 +331,7 @@ def ablation_of_anchoring(pick_: Choice) -> tuple[str, PlanConfigs]:
 def table_i_eval_jobs(
     trained: Sequence[Mapping],
     picks: Mapping[str, Choice],
-    out_dir: str | Path,
+    layout: Layout,
     eval_cfg: EvalConfig,
     world: WorldConfig,
     force: Force = False,
@@ -339,11 +340,11 @@ def table_i_eval_jobs(
     then GE+CNMP's checkpoints once more with the other anchoring (the ablation row of
     :func:`ablation_of_anchoring`)."""
     plans = {r["method"]: plan_configs(picks[r["method"]]) for r in trained}
-    jobs = training.eval_jobs(trained, out_dir, eval_cfg, world, plans, force)
+    jobs = training.eval_jobs(trained, layout, eval_cfg, world, plans, force)
     if "GE+CNMP" in picks:
         name, flipped = ablation_of_anchoring(picks["GE+CNMP"])
         jobs += [
-            training.eval_job_for(r, out_dir, eval_cfg, world, flipped, force, name)
+            training.eval_job_for(r, layout, eval_cfg, world, flipped, force, name)
             for r in trained
             if r["method"] == "GE+CNMP"
         ]

@@ -64,6 +64,7 @@ from socialnav_lib.gfae import (
     save_gfae,
 )
 from socialnav_lib.graph_layers import LAYERS, POOLINGS
+from socialnav_lib.layout import Layout
 from socialnav_lib.graphs import (
     SIM_CENTRE,
     SIM_SCALE,
@@ -321,20 +322,14 @@ def table_ii(summary: dict, digits: int = 5) -> str:
     )
 
 
-def gfae_path(out_dir: str | Path, run: int) -> Path:
-    """``<out_dir>/data/models/gfae_run{run}.safetensors``: the GFAE of run ``run`` (with its
-    checksum beside it, ``gfae_run{run}.json``: :func:`save_run_gfae`, :func:`load_run_gfae`)."""
-    return Path(out_dir) / "data" / "models" / f"gfae_run{run}.safetensors"
-
-
 def _seal(path: Path) -> None:
     """Write ``path``'s SHA-256 into its sidecar ``<stem>.json`` (atomically)."""
     write_json(path.with_suffix(".json"), {"file": path.name, "sha256": sha256_file(path)})
 
 
-def save_run_gfae(out_dir: str | Path, run: int, model: GFAE, cfg: GFAEConfig) -> Path:
-    """Save ``model`` as the GFAE of run ``run`` (:func:`gfae_path`) with its checksum."""
-    path = gfae_path(out_dir, run)
+def save_run_gfae(layout: Layout, run: int, model: GFAE, cfg: GFAEConfig) -> Path:
+    """Save ``model`` as the GFAE of run ``run`` (``layout.gfae(run)``) with its checksum."""
+    path = layout.gfae(run)
     path.with_suffix(".json").unlink(missing_ok=True)  # no valid checksum while rewriting
     save_gfae(path, model, cfg)
     _seal(path)
@@ -342,7 +337,7 @@ def save_run_gfae(out_dir: str | Path, run: int, model: GFAE, cfg: GFAEConfig) -
 
 
 def load_run_gfae(path: str | Path) -> GFAE:
-    """The GFAE at ``path`` (a :func:`gfae_path`), in eval mode on the CPU, after checking it
+    """The GFAE at ``path`` (a ``Layout.gfae``), in eval mode on the CPU, after checking it
     against its sidecar checksum: FileNotFoundError naming the missing file, ValueError naming
     the file and field when the checksum differs (a damaged or replaced model is never used)."""
     path = Path(path)
@@ -359,8 +354,8 @@ def load_run_gfae(path: str | Path) -> GFAE:
     return load_gfae(path)[0]
 
 
-def export_main_gfae(out_dir: str | Path, results: Sequence[dict]) -> list[Path]:
-    """Copy the (TransformerConv, max) model of each run r to :func:`gfae_path` (atomically):
+def export_main_gfae(layout: Layout, results: Sequence[dict]) -> list[Path]:
+    """Copy the (TransformerConv, max) model of each run r to ``layout.gfae(r)`` (atomically):
     the GFAE of every later stage of run r. Returns the paths, by run."""
     main = sorted(
         (r for r in results if (r["layer"], r["pooling"]) == (MAIN_LAYER, MAIN_POOLING)),
@@ -370,7 +365,7 @@ def export_main_gfae(out_dir: str | Path, results: Sequence[dict]) -> list[Path]
         raise ValueError(f"results: no {MAIN_LAYER}/{MAIN_POOLING} job to export")
     paths = []
     for r in main:
-        dst = gfae_path(out_dir, r["run"])
+        dst = layout.gfae(r["run"])
         dst.with_suffix(".json").unlink(missing_ok=True)  # no valid checksum while rewriting
         write_bytes(dst, (Path(r["artefact"]) / MODEL_FILE).read_bytes())
         _seal(dst)
@@ -394,9 +389,9 @@ def model_digest(path: str | Path) -> str:
     return "sha256:" + h.hexdigest()
 
 
-def load_main_gfae(out_dir: str | Path, run: int) -> GFAE:
+def load_main_gfae(layout: Layout, run: int) -> GFAE:
     """The GFAE of run ``run`` (:func:`export_main_gfae`), in eval mode on the CPU."""
-    return load_run_gfae(gfae_path(out_dir, run))
+    return load_run_gfae(layout.gfae(run))
 
 
 # --- embeddings z_t ----------------------------------------------------------------------------
@@ -413,17 +408,11 @@ def embed_records(model: GFAE, records: Sequence[EpisodeRecord], n_max: int) -> 
     return np.split(z, np.cumsum(lengths)[:-1]) if records else []
 
 
-def embeddings_paths(out_dir: str | Path, run: int) -> tuple[Path, Path]:
-    """(``data/embeddings/run{run}.npz``, its manifest ``run{run}.json``) under ``out_dir``."""
-    folder = Path(out_dir) / "data" / "embeddings"
-    return folder / f"run{run}.npz", folder / f"run{run}.json"
-
-
-def save_embeddings(out_dir: str | Path, run: int, zs: Sequence[np.ndarray], meta: dict) -> Path:
+def save_embeddings(layout: Layout, run: int, zs: Sequence[np.ndarray], meta: dict) -> Path:
     """Write run ``run``'s embeddings: ``z`` (sum T_i, d) float32 and ``offsets`` (n + 1,)
     int64 (record i is ``z[offsets[i]:offsets[i + 1]]``), then the manifest (``meta`` plus the
     file's SHA-256, the record lengths and d), each atomically. Returns the ``.npz`` path."""
-    npz, manifest = embeddings_paths(out_dir, run)
+    npz, manifest = layout.embeddings(run)
     lengths = [int(len(z)) for z in zs]
     d = int(zs[0].shape[1]) if zs else 0
     z = np.concatenate(zs).astype(np.float32) if zs else np.zeros((0, d), np.float32)
@@ -438,22 +427,22 @@ def save_embeddings(out_dir: str | Path, run: int, zs: Sequence[np.ndarray], met
     return npz
 
 
-def read_embeddings_manifest(out_dir: str | Path, run: int) -> dict | None:
+def read_embeddings_manifest(layout: Layout, run: int) -> dict | None:
     """The manifest of run ``run``'s embeddings, or None when absent or unreadable."""
     try:
-        return json.loads(embeddings_paths(out_dir, run)[1].read_text())
+        return json.loads(layout.embeddings(run)[1].read_text())
     except (OSError, ValueError):
         return None
 
 
 def load_embeddings(
-    out_dir: str | Path, run: int, records: Sequence[EpisodeRecord] | None = None
+    layout: Layout, run: int, records: Sequence[EpisodeRecord] | None = None
 ) -> list[np.ndarray]:
     """Run ``run``'s embeddings z_t, one (T_i, d) float32 array per dataset record, in the
     dataset's record order. FileNotFoundError if missing; ValueError naming the file and field
     for a checksum or shape mismatch, or (given ``records``) a length that is not T_i."""
-    npz, mpath = embeddings_paths(out_dir, run)
-    manifest = read_embeddings_manifest(out_dir, run)
+    npz, mpath = layout.embeddings(run)
+    manifest = read_embeddings_manifest(layout, run)
     if manifest is None or not npz.is_file():
         raise FileNotFoundError(f"{mpath}: no embeddings of run {run} (run embeddings_tsne)")
     if sha256_file(npz) != manifest.get("sha256"):
@@ -474,7 +463,7 @@ def load_embeddings(
 
 
 def embed_dataset(
-    out_dir: str | Path,
+    layout: Layout,
     dataset: Dataset,
     dataset_digest: str,
     run: int,
@@ -483,20 +472,20 @@ def embed_dataset(
     """Embeddings of every state of every demonstration with run ``run``'s GFAE, saved with
     :func:`save_embeddings`; reused when the stored manifest names the same GFAE
     (:func:`model_digest`) and dataset digest. Returns (the ``.npz`` path, whether it was reused)."""
-    model_path = gfae_path(out_dir, run)
+    model_path = layout.gfae(run)
     if not model_path.is_file():
         raise FileNotFoundError(f"{model_path}: no GFAE of run {run} (run gfae_ablation first)")
     meta = {"model_digest": model_digest(model_path), "dataset_digest": dataset_digest}
-    stored = read_embeddings_manifest(out_dir, run)
-    npz = embeddings_paths(out_dir, run)[0]
+    stored = read_embeddings_manifest(layout, run)
+    npz = layout.embeddings(run)[0]
     if not force and stored is not None and all(stored.get(k) == v for k, v in meta.items()):
         try:
-            load_embeddings(out_dir, run, dataset.records)
+            load_embeddings(layout, run, dataset.records)
             return npz, True
         except (OSError, ValueError):
             pass  # damaged: recompute
     zs = embed_records(load_run_gfae(model_path), dataset.records, dataset_n_max(dataset))
-    return save_embeddings(out_dir, run, zs, meta), False
+    return save_embeddings(layout, run, zs, meta), False
 
 
 # --- t-SNE (Fig. 5) ----------------------------------------------------------------------------

@@ -18,53 +18,16 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 from socialnav_lib.artefacts import write_json
+from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import PROFILE_NAMES, get_profile
+from socialnav_lib.results import Environment
+from socialnav_lib.stages import STAGES
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
-
-
-@dataclass(frozen=True)
-class Stage:
-    """One pipeline stage."""
-
-    name: str
-    """Short name used by ``--only``."""
-    notebook: str
-    """File name under ``notebooks/``."""
-    needs: tuple[str, ...] = ()
-    """Names of the earlier stages whose artefacts this stage reads directly."""
-
-
-STAGES = (
-    Stage("scenarios", "01_scenarios.py"),
-    Stage("demonstrations", "02_demonstrations.py"),
-    Stage("gfae_ablation", "03_gfae_ablation.py", ("demonstrations",)),
-    Stage("embeddings_tsne", "04_embeddings_tsne.py", ("demonstrations", "gfae_ablation")),
-    Stage("choose_settings", "05_choose_settings.py", ("demonstrations", "embeddings_tsne")),
-    Stage(
-        "train_policies",
-        "06_train_policies.py",
-        ("demonstrations", "embeddings_tsne", "choose_settings"),
-    ),
-    Stage(
-        "simulation_eval",
-        "07_simulation_eval.py",
-        ("demonstrations", "choose_settings", "train_policies"),
-    ),
-    Stage("real_world", "08_real_world.py"),
-    Stage(
-        "crowd_scaling",
-        "09_crowd_scaling.py",
-        ("demonstrations", "choose_settings", "train_policies", "simulation_eval"),
-    ),
-    Stage("crowd_retraining", "10_crowd_retraining.py", ("demonstrations", "choose_settings")),
-)
-"""Stages in pipeline order; names are the keys of ``timings_<profile>.json``."""
 
 
 def prerequisites(name: str) -> list[str]:
@@ -150,9 +113,10 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
                 f"unknown stage {name!r} for --only; expected one of {', '.join(known)}"
             )
     out_dir = out_dir.resolve()
-    timings_path = out_dir / "data" / "results" / f"timings_{profile}.json"
+    layout = Layout(out_dir)
+    timings_path = layout.timings(profile)
     timings = json.loads(timings_path.read_text()) if timings_path.is_file() else {}
-    write_json(out_dir / "data" / "results" / "environment.json", environment(profile, seed), 2)
+    write_json(layout.results(Environment.FILE), environment(profile, seed), 2)
     start_all = time.perf_counter()
     force_since = time.time() if force else 0.0  # artefacts made after it count as fresh
     failed = []
@@ -164,7 +128,7 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
         try:
             run_notebook(
                 NOTEBOOKS / stage.notebook,
-                out_dir / "data" / "executed" / profile / stage.notebook.replace(".py", ".ipynb"),
+                layout.executed(profile, stage.notebook),
                 {
                     "profile": profile,
                     "seed": seed,
@@ -209,7 +173,7 @@ def compare_results(dir_a: Path, dir_b: Path) -> list[str]:
     """Differences between two runs' ``data/results/*.json``, wall times and the machine
     description left out; an empty list means the runs gave identical results."""
     skip = ("environment.json", "timings_")
-    res_a, res_b = (Path(d) / "data" / "results" for d in (dir_a, dir_b))
+    res_a, res_b = (Layout(d).results_dir for d in (dir_a, dir_b))
     names = sorted({p.name for r in (res_a, res_b) for p in r.glob("*.json")})
     diffs = []
     for name in names:

@@ -109,6 +109,7 @@ from socialnav_lib.records import (
     save_npz,
     save_records,
 )
+from socialnav_lib.layout import Layout
 from socialnav_lib.reference_policies import StandStill, StraightLine
 from socialnav_lib.rollout import Policy, rollout
 from socialnav_lib.sim.world import WorldConfig
@@ -117,7 +118,6 @@ from socialnav_lib.training import (
     INFO_FILE,
     MODEL_FILE,
     PlanConfigs,
-    cache_root,
     make_policy,
     model_config,
 )
@@ -578,7 +578,7 @@ class RealWorldJob:
     windows_path: str
     """The dataset's ``windows.npz`` (:func:`cached_windows`)."""
     store_root: str
-    """Root of the artefact store (``training.cache_root(out_dir)``)."""
+    """Root of the artefact store (``Layout.cache``)."""
     force: Force = False
     """Recompute every artefact of the job even when cached (a Unix time: those made before)."""
 
@@ -868,7 +868,7 @@ class DatasetOutcome:
 
 def run_experiment(
     cfg: RealWorldConfig,
-    out_dir: str | Path,
+    layout: Layout,
     data_dir: str | Path = DEFAULT_DEST,
     n_runs: int = 5,
     seed: int = 0,
@@ -879,7 +879,7 @@ def run_experiment(
 ) -> dict[str, DatasetOutcome]:
     """The whole stage except writing results: windows, jobs of every dataset together (so the
     workers stay busy), the rows that learn nothing. Writes only into the artefact cache
-    ``training.cache_root(out_dir)``; FileNotFoundError naming the fetch command first if the
+    ``layout.cache``; FileNotFoundError naming the fetch command first if the
     data are missing."""
     require_data(data_dir, cfg.sources)
     if abs(cfg.step_dt - WorldConfig().dt) > 1e-9:
@@ -887,7 +887,7 @@ def run_experiment(
             f"RealWorldConfig.step_stride: a model step of {cfg.step_dt} s must equal the "
             f"control step dt = {WorldConfig().dt} s"
         )
-    store = ArtefactStore(cache_root(out_dir))
+    store = ArtefactStore(layout.cache)
     paths = {s.name: cached_windows(store, s, data_dir, force, progress) for s in cfg.sources}
     jobs = make_jobs(cfg, paths, store.root, n_runs, seed, force)
     done = run_jobs(jobs, workers, address, progress)
@@ -1066,14 +1066,14 @@ def results_json(
     return out
 
 
-def results_path(out_dir: str | Path, dataset: str) -> Path:
-    """``out_dir/data/results/real_world_<dataset>.json``."""
-    return Path(out_dir) / "data" / "results" / f"real_world_{dataset}.json"
+def results_path(layout: Layout, dataset: str) -> Path:
+    """The results file of ``dataset`` (``real_world_<dataset>.json``) under ``layout``."""
+    return layout.results(f"real_world_{dataset}.json")
 
 
-def write_results(out_dir: str | Path, results: Mapping[str, dict]) -> list[Path]:
+def write_results(layout: Layout, results: Mapping[str, dict]) -> list[Path]:
     """Write each dataset's :func:`results_json` atomically; returns the paths."""
-    return [write_json(results_path(out_dir, d), r) for d, r in results.items()]
+    return [write_json(results_path(layout, d), r) for d, r in results.items()]
 
 
 # --- Fig. 6 --------------------------------------------------------------------------------------

@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from socialnav_lib.artefacts import write_text
+from socialnav_lib.layout import Layout
 from socialnav_lib.report_claims import claims_section, crowd_scaling_section, evaluate_claims
 from socialnav_lib.report_tables import (
     choices_section,
@@ -34,22 +35,9 @@ from socialnav_lib.report_tables import (
     training_section,
     tsne_section,
 )
+from socialnav_lib.stages import STAGES
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
 
-REPORT_NAME = "paper_results.md"
-STAGES = (
-    "scenarios",
-    "demonstrations",
-    "gfae_ablation",
-    "embeddings_tsne",
-    "choose_settings",
-    "train_policies",
-    "simulation_eval",
-    "real_world",
-    "crowd_scaling",
-    "crowd_retraining",
-)
-"""Pipeline stages in order (keys of ``timings_<profile>.json``)."""
 FIGURES = (
     ("figures/scenarios.png", "Fig. 2 (the four scenarios)"),
     ("figures/snapshots_ge_cnmp.png", "Fig. 3 (GE+CNMP snapshots)"),
@@ -96,7 +84,7 @@ DEVIATIONS = (
 def load_results(out_dir: str | Path) -> dict[str, dict]:
     """Every ``out_dir/data/results/*.json`` as {file name: parsed object}, sorted by name;
     ValueError naming the file when one is not a JSON object."""
-    folder = Path(out_dir) / "data" / "results"
+    folder = Layout(out_dir).results_dir
     results = {}
     for path in sorted(folder.glob("*.json")):
         try:
@@ -186,10 +174,11 @@ def _wall_time(results: dict) -> str:
             out.append(not_run(name))
             continue
         t = {k: float(v) for k, v in results[name].items() if k != "deviations"}
-        order = [s for s in STAGES if s in t] + sorted(set(t) - set(STAGES))
+        stages = [s.name for s in STAGES]
+        order = [s for s in stages if s in t] + sorted(set(t) - set(stages))
         lines = [f"`{name}`:\n", "| Stage | Seconds | Minutes |", "|:---|---:|---:|"]
         lines += [f"| {s} | {t[s]:.1f} | {t[s] / 60:.1f} |" for s in order]
-        lines += [f"| {s} | not run yet | — |" for s in STAGES if s not in t]
+        lines += [f"| {s} | not run yet | — |" for s in stages if s not in t]
         total = sum(t.values())
         lines.append(f"| **total** | **{total:.1f}** | **{total / 60:.1f}** |")
         out.append("\n".join(lines) + "\n")
@@ -224,13 +213,13 @@ def build_report(out_dir: str | Path, reference: str | Path = PAPER_REFERENCE) -
 
 def write_report(out_dir: str | Path, text: str) -> Path:
     """Write ``text`` to ``out_dir/paper_results.md`` atomically (temporary file + rename)."""
-    return write_text(Path(out_dir) / REPORT_NAME, text)
+    return write_text(Layout(out_dir).report, text)
 
 
 def check_report(out_dir: str | Path, text: str, max_lines: int = 40) -> tuple[bool, str]:
     """(whether ``out_dir/paper_results.md`` equals ``text``, a summary of the differences:
     counts of changed lines and the first ``max_lines`` lines of the unified diff)."""
-    path = Path(out_dir) / REPORT_NAME
+    path = Layout(out_dir).report
     if not path.is_file():
         return False, f"{path} does not exist; run `python -m socialnav_lib.report` to write it"
     old = path.read_text(encoding="utf-8")

@@ -54,6 +54,7 @@ from socialnav_lib.executor import run_jobs
 from socialnav_lib.families import family
 from socialnav_lib.gfae import GFAE
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
+from socialnav_lib.layout import Layout
 from socialnav_lib.learning import Trajectories, parameter_count
 from socialnav_lib.metrics import success
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig, CrowdEncoder, DiffusionPlanConfig
@@ -176,7 +177,8 @@ class TrainJob:
     model_cfg: Any
     """The model's config (the family's, with the method's overrides: :func:`model_config`)."""
     out_dir: str
-    """Project root: ``data/demonstrations``, ``data/embeddings`` and the cache ``data/cache``."""
+    """Project root (a :class:`~socialnav_lib.layout.Layout`'s): its demonstrations, embeddings
+    and artefact store."""
     n_max: int
     """Pedestrian slots of the demonstrations' world."""
     inputs: tuple[str, ...]
@@ -217,17 +219,12 @@ class TrainJob:
     @property
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
-        store = ArtefactStore(cache_root(self.out_dir))
+        store = ArtefactStore(Layout(self.out_dir).cache)
         return store.path_for(TRAIN_STAGE, key(self.config, list(self.inputs)))
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
         return reusable(self.entry, self.force)
-
-
-def cache_root(out_dir: str | Path) -> Path:
-    """``<out_dir>/data/cache``: the artefact store of every stage."""
-    return Path(out_dir) / "data" / "cache"
 
 
 def model_config(spec: MethodSpec, models: Mapping[str, Any]):
@@ -242,7 +239,7 @@ def model_config(spec: MethodSpec, models: Mapping[str, Any]):
 
 
 def training_jobs(
-    out_dir: str | Path,
+    layout: Layout,
     n_runs: int | Sequence[int],
     models: Mapping[str, Any],
     seed: int = 0,
@@ -258,7 +255,7 @@ def training_jobs(
     if unknown:
         raise ValueError(f"methods: unknown {unknown}; expected names of {list(METHODS)}")
     holds = holds or {}
-    data_dir = Path(out_dir) / "data" / "demonstrations"
+    data_dir = layout.demonstrations
     dataset_digest = digest(data_dir)
     n_max = embeddings.dataset_n_max(load_dataset(data_dir))
     jobs = []
@@ -269,7 +266,7 @@ def training_jobs(
             inputs = [dataset_digest]
             if spec.crowd == "gfae":
                 if emb_digest is None:
-                    path = embeddings.embeddings_paths(out_dir, run)[0]
+                    path = layout.embeddings(run)[0]
                     if not path.is_file():
                         raise FileNotFoundError(
                             f"{path}: no embeddings of run {run} (run stage embeddings_tsne first)"
@@ -279,7 +276,7 @@ def training_jobs(
             cfg = model_config(spec, models)
             run_seed = embeddings.run_seed(seed, run)
             jobs += [
-                TrainJob(name, run, run_seed, cfg, str(out_dir), n_max, tuple(inputs), h, force)
+                TrainJob(name, run, run_seed, cfg, str(layout.root), n_max, tuple(inputs), h, force)
                 for h in holds.get(name, (0.0,))
             ]
     return jobs
@@ -301,11 +298,11 @@ def _train(job: TrainJob, dataset: Dataset, zs: Sequence[np.ndarray], progress: 
     return family(spec.family).train(cfg, train, val, spec.include_p, job.seed, progress)
 
 
-def crowd_states(job_crowd: str, out_dir: str | Path, run: int, dataset: Dataset, n_max: int):
+def crowd_states(job_crowd: str, layout: Layout, run: int, dataset: Dataset, n_max: int):
     """The crowd state of every step of every record: run ``run``'s embeddings ("gfae") or raw
     padded states ("raw"), aligned with ``dataset.records``."""
     if job_crowd == "gfae":
-        return embeddings.load_embeddings(out_dir, run, dataset.records)
+        return embeddings.load_embeddings(layout, run, dataset.records)
     return raw_crowd_states(dataset.records, n_max)
 
 
@@ -319,8 +316,9 @@ def train_job(job: TrainJob, progress: bool = False) -> dict:
     try:
 
         def compute(tmp: Path) -> None:
-            dataset = load_dataset(Path(job.out_dir) / "data" / "demonstrations")
-            zs = crowd_states(job.spec.crowd, job.out_dir, job.run, dataset, job.n_max)
+            layout = Layout(job.out_dir)
+            dataset = load_dataset(layout.demonstrations)
+            zs = crowd_states(job.spec.crowd, layout, job.run, dataset, job.n_max)
             start, cpu = time.perf_counter(), time.process_time()
             model, hist, extra = _train(job, dataset, zs, progress)
             seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
@@ -349,7 +347,7 @@ def train_job(job: TrainJob, progress: bool = False) -> dict:
             (tmp / INFO_FILE).write_text(json.dumps(info, indent=1, sort_keys=True))
             computed.append(True)
 
-        store = ArtefactStore(cache_root(job.out_dir))
+        store = ArtefactStore(Layout(job.out_dir).cache)
         entry = store.load_or_compute(TRAIN_STAGE, job.config, list(job.inputs), compute, job.force)
     finally:
         torch.set_num_threads(threads)
@@ -505,7 +503,7 @@ class EvalJob:
     checkpoint: str
     """The training artefact directory."""
     gfae_path: str | None
-    """Run r's GFAE (``embeddings.gfae_path``) for the GE methods, else None."""
+    """Run r's GFAE (``Layout.gfae``) for the GE methods, else None."""
     eval_cfg: EvalConfig
     """The protocol (configurations, time limit)."""
     world: WorldConfig
@@ -547,7 +545,7 @@ class EvalJob:
     @property
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
-        store = ArtefactStore(cache_root(self.out_dir))
+        store = ArtefactStore(Layout(self.out_dir).cache)
         return store.path_for(EVAL_STAGE, key(self.config, self.inputs))
 
     def cached(self) -> bool:
@@ -557,7 +555,7 @@ class EvalJob:
 
 def eval_job_for(
     result: Mapping[str, Any],
-    out_dir: str | Path,
+    layout: Layout,
     eval_cfg: EvalConfig,
     world: WorldConfig,
     plans: PlanConfigs = PlanConfigs(),  # noqa: B008
@@ -568,7 +566,7 @@ def eval_job_for(
     named ``name`` (default: the trained method's; another name makes an evaluation-only
     variant of the same checkpoint, e.g. another way of planning)."""
     run = result["run"]
-    gfae = str(embeddings.gfae_path(out_dir, run)) if result["crowd"] == "gfae" else None
+    gfae = str(layout.gfae(run)) if result["crowd"] == "gfae" else None
     return EvalJob(
         name or result["method"],
         run,
@@ -576,7 +574,7 @@ def eval_job_for(
         gfae,
         eval_cfg,
         world,
-        str(out_dir),
+        str(layout.root),
         plans,
         force,
     )
@@ -584,7 +582,7 @@ def eval_job_for(
 
 def eval_jobs(
     train_results: Sequence[dict],
-    out_dir: str | Path,
+    layout: Layout,
     eval_cfg: EvalConfig,
     world: WorldConfig,
     plans: PlanConfigs | Mapping[str, PlanConfigs] = PlanConfigs(),  # noqa: B008
@@ -595,7 +593,7 @@ def eval_jobs(
     return [
         eval_job_for(
             r,
-            out_dir,
+            layout,
             eval_cfg,
             world,
             plans if isinstance(plans, PlanConfigs) else plans[r["method"]],
@@ -628,7 +626,7 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
             (tmp / INFO_FILE).write_text(json.dumps(times))
             computed.append(True)
 
-        store = ArtefactStore(cache_root(job.out_dir))
+        store = ArtefactStore(Layout(job.out_dir).cache)
         entry = store.load_or_compute(EVAL_STAGE, job.config, job.inputs, compute, job.force)
     finally:
         torch.set_num_threads(threads)
@@ -652,7 +650,7 @@ def run_evaluations(
 
 def planning_latencies(
     train_results: Sequence[dict],
-    out_dir: str | Path,
+    layout: Layout,
     world: WorldConfig,
     config: ScenarioConfig,
     n_calls: int,
@@ -667,7 +665,7 @@ def planning_latencies(
     try:
         out = {}
         for r in train_results:
-            path = embeddings.gfae_path(out_dir, r["run"]) if r["crowd"] == "gfae" else None
+            path = layout.gfae(r["run"]) if r["crowd"] == "gfae" else None
             gfae = embeddings.load_run_gfae(path) if path is not None else None
             plan = plans if isinstance(plans, PlanConfigs) else plans[r["method"]]
             policy = make_policy(r["artefact"], gfae, plan)

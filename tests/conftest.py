@@ -8,6 +8,7 @@ import torch
 from socialnav_lib import embeddings
 from socialnav_lib.dataset import Dataset, save_dataset, split_indices
 from socialnav_lib.gfae import GFAE, GFAEConfig
+from socialnav_lib.layout import Layout
 from socialnav_lib.reference_policies import StraightLine
 from socialnav_lib.rollout import rollout
 from socialnav_lib.scenarios import DEMO_SEED_BASE, config_seed, make_config
@@ -22,8 +23,9 @@ WORLD = WorldConfig()
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
     """A project root with a tiny dataset (2 sub-scenarios x 3, split 1/1/1, 20 s episodes),
-    run 0's GFAE and its embeddings, laid out as the notebooks 02-04 write them."""
-    out = tmp_path_factory.mktemp("project")
+    run 0's GFAE and its embeddings, laid out as the notebooks 02-04 write them: (its
+    :class:`Layout`, the dataset)."""
+    out = Layout(tmp_path_factory.mktemp("project"))
     configs = [
         make_config(s, n, config_seed(s, n, i, DEMO_SEED_BASE), WORLD)
         for s, n in ((1, 4), (3, 7))
@@ -38,7 +40,7 @@ def project(tmp_path_factory):
     )
     generator = {"world": {"n_max": WORLD.n_max}, "demos": {"stop_radius": 0.1, "hold_time": 10.0}}
     dataset = Dataset(records, split_indices(records, (1, 1, 1)), generator)
-    save_dataset(out / "data" / "demonstrations", dataset)
+    save_dataset(out.demonstrations, dataset)
     cfg = GFAEConfig(hidden=8, decoder_hidden=8)
     gfae = GFAE(cfg, WORLD.n_max + 1, torch_generator(0, "gfae"))
     embeddings.save_run_gfae(out, 0, gfae, cfg)

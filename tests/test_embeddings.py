@@ -16,6 +16,7 @@ from socialnav_lib.dataset import Dataset, split_indices
 from socialnav_lib.executor import JobError
 from socialnav_lib.gfae import GFAEConfig, embed, load_gfae, run_ablation_job
 from socialnav_lib.graphs import crowd_graphs, graphs_from_records, raw_states
+from socialnav_lib.layout import Layout
 from socialnav_lib.plots import plot_tsne
 from socialnav_lib.records import EpisodeRecord
 from socialnav_lib.report_tables import ablation_runs
@@ -164,20 +165,20 @@ def test_results_file_and_main_gfae(tmp_path, graphs_path, dataset) -> None:
     cached = emb.run_ablation(_jobs(tmp_path, graphs_path, n_runs=2), workers=0, progress=False)
     again = emb.write_ablation_results(path, cached, seconds=0.5)
     assert again["seconds"] == 12.0 and again["seconds_this_call"] == 0.5  # training time kept
-    paths = emb.export_main_gfae(tmp_path, results)
-    assert paths == [emb.gfae_path(tmp_path, 0), emb.gfae_path(tmp_path, 1)]
+    paths = emb.export_main_gfae(Layout(tmp_path), results)
+    assert paths == [Layout(tmp_path).gfae(0), Layout(tmp_path).gfae(1)]
     graphs, _ = graphs_from_records(dataset.records[:2], N_MAX)
     for r in tm:
         ref, _ = load_gfae(f"{r['artefact']}/{emb.MODEL_FILE}")
-        main = emb.load_main_gfae(tmp_path, r["run"])
+        main = emb.load_main_gfae(Layout(tmp_path), r["run"])
         np.testing.assert_array_equal(embed(main, graphs), embed(ref, graphs))
     # a damaged or replaced exported model is never used: its checksum sidecar says so
-    path = emb.gfae_path(tmp_path, 1)
+    path = Layout(tmp_path).gfae(1)
     data = bytearray(path.read_bytes())
     data[-1] ^= 0x01
     path.write_bytes(bytes(data))
     with pytest.raises(ValueError, match="gfae_run1.json field 'sha256'"):
-        emb.load_main_gfae(tmp_path, 1)
+        emb.load_main_gfae(Layout(tmp_path), 1)
     path.with_suffix(".json").unlink()
     with pytest.raises(FileNotFoundError, match="gfae_run1.json"):
         emb.load_run_gfae(path)
@@ -185,8 +186,8 @@ def test_results_file_and_main_gfae(tmp_path, graphs_path, dataset) -> None:
 
 def test_embeddings_aligned_and_deterministic(tmp_path, graphs_path, dataset) -> None:
     results = emb.run_ablation(_jobs(tmp_path, graphs_path), workers=0, progress=False)
-    emb.export_main_gfae(tmp_path, results)
-    model = emb.load_main_gfae(tmp_path, 0)
+    emb.export_main_gfae(Layout(tmp_path), results)
+    model = emb.load_main_gfae(Layout(tmp_path), 0)
     zs = emb.embed_records(model, dataset.records, N_MAX)
     assert [len(z) for z in zs] == [len(r.t) for r in dataset.records]  # one z per step
     assert all(z.shape[1] == TINY.embedding_dim and z.dtype == np.float32 for z in zs)
@@ -196,25 +197,25 @@ def test_embeddings_aligned_and_deterministic(tmp_path, graphs_path, dataset) ->
     again = emb.embed_records(model, dataset.records, N_MAX)
     assert all(np.array_equal(a, b) for a, b in zip(zs, again, strict=True))
 
-    path, reused = emb.embed_dataset(tmp_path, dataset, "sha256:d", run=0)
+    path, reused = emb.embed_dataset(Layout(tmp_path), dataset, "sha256:d", run=0)
     assert not reused
-    loaded = emb.load_embeddings(tmp_path, 0, dataset.records)
+    loaded = emb.load_embeddings(Layout(tmp_path), 0, dataset.records)
     assert all(np.array_equal(a, b) for a, b in zip(zs, loaded, strict=True))
-    assert emb.embed_dataset(tmp_path, dataset, "sha256:d", run=0) == (path, True)
-    emb.save_run_gfae(tmp_path, 0, model, model.cfg)  # the same model, saved again
-    assert emb.embed_dataset(tmp_path, dataset, "sha256:d", run=0) == (path, True)
+    assert emb.embed_dataset(Layout(tmp_path), dataset, "sha256:d", run=0) == (path, True)
+    emb.save_run_gfae(Layout(tmp_path), 0, model, model.cfg)  # the same model, saved again
+    assert emb.embed_dataset(Layout(tmp_path), dataset, "sha256:d", run=0) == (path, True)
     with torch.no_grad():
         next(model.parameters())[0] += 1e-3
-    emb.save_run_gfae(tmp_path, 0, model, model.cfg)  # another model
-    assert emb.embed_dataset(tmp_path, dataset, "sha256:d", run=0) == (path, False)
-    assert emb.embed_dataset(tmp_path, dataset, "sha256:e", run=0) == (path, False)
+    emb.save_run_gfae(Layout(tmp_path), 0, model, model.cfg)  # another model
+    assert emb.embed_dataset(Layout(tmp_path), dataset, "sha256:d", run=0) == (path, False)
+    assert emb.embed_dataset(Layout(tmp_path), dataset, "sha256:e", run=0) == (path, False)
     with pytest.raises(ValueError, match="lengths"):
-        emb.load_embeddings(tmp_path, 0, dataset.records[1:] + dataset.records[:1])
+        emb.load_embeddings(Layout(tmp_path), 0, dataset.records[1:] + dataset.records[:1])
     path.write_bytes(path.read_bytes()[:-8])  # truncated
     with pytest.raises(ValueError, match="checksum"):
-        emb.load_embeddings(tmp_path, 0)
+        emb.load_embeddings(Layout(tmp_path), 0)
     with pytest.raises(FileNotFoundError, match="run 3"):
-        emb.load_embeddings(tmp_path, 3)
+        emb.load_embeddings(Layout(tmp_path), 3)
 
 
 def test_tsne_uses_the_same_states_in_both_spaces(tmp_path, dataset) -> None:

@@ -19,6 +19,7 @@ from socialnav_lib import windows as W
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.gfae import GFAEConfig
+from socialnav_lib.layout import Layout
 from socialnav_lib.records import load_records
 from socialnav_lib.rollout import ReferencePath
 
@@ -200,7 +201,7 @@ def test_missing_data_names_the_fetch_command_and_writes_nothing(tmp_path):
     out.mkdir()
     cfg = rwe.RealWorldConfig(sources=(ToySource(),))
     with pytest.raises(FileNotFoundError) as err:
-        rwe.run_experiment(cfg, out, data_dir=tmp_path / "no_data", n_runs=1, progress=False)
+        rwe.run_experiment(cfg, Layout(out), data_dir=tmp_path / "no_data", n_runs=1, progress=False)
     assert "python -m socialnav_lib.real_world fetch --from ../shared/data" in str(err.value)
     assert str(tmp_path / "no_data") in str(err.value)
     assert list(out.iterdir()) == []
@@ -220,7 +221,7 @@ def test_the_stage_runs_folds_and_writes_format_2_results(tmp_path):
     (tmp_path / "data").mkdir()
     (tmp_path / "data" / "toy.txt").write_text("toy")
     cfg = tiny_cfg()
-    out = rwe.run_experiment(cfg, tmp_path, tmp_path / "data", n_runs=2, workers=1, progress=False)
+    out = rwe.run_experiment(cfg, Layout(tmp_path), tmp_path / "data", n_runs=2, workers=1, progress=False)
     outcome = out["toy"]
     assert outcome.rows == [
         "BC",
@@ -255,7 +256,7 @@ def test_the_stage_runs_folds_and_writes_format_2_results(tmp_path):
     assert (
         check["mdtp"]["difference"] == pytest.approx(0.0, abs=1e-12) and not check["mdtp"]["better"]
     )
-    (path,) = rwe.write_results(tmp_path, {"toy": res})
+    (path,) = rwe.write_results(Layout(tmp_path), {"toy": res})
     assert json.loads(path.read_text())["rows"] == res["rows"]
     windows, records = rwe.samples(outcome, 1)
     assert list(records) == ["BC", "GE+CNMP", "Straight line"] and len(windows) == 1

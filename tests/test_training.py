@@ -128,7 +128,7 @@ def test_training_summary_has_one_value_per_run_and_keeps_the_computing_time(tra
 def test_every_checkpoint_becomes_a_policy_and_evaluations_are_cached(project, trained):
     out, _ = project
     _, results = trained
-    gfae = load_gfae(embeddings.gfae_path(out, 0))[0]
+    gfae = load_gfae(out.gfae(0))[0]
     with pytest.raises(ValueError, match="gfae"):
         training.make_policy(next(r for r in results if r["crowd"] == "gfae")["artefact"], None)
     for r in results:

@@ -1,0 +1,339 @@
+"""The results files, typed: one dataclass per ``data/results/*.json``.
+
+A stage returns its :class:`Results` and writes it with :meth:`Results.write`; a later stage
+reads it with :meth:`Results.read`, which checks every top-level field, naming the file and the
+field, before anything uses it. (The report reads the files as JSON and checks each field where
+it uses it, ``report_tables.field``, so that it can render a partial run.) The JSON written is
+exactly the dataclass's fields (sorted keys, as ``artefacts.write_json``), so a results file
+written before these classes existed reads unchanged. The nested values stay JSON (dicts and
+lists); their layout is documented by the stage that writes them.
+"""
+
+from __future__ import annotations
+
+import json
+import types
+import typing
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar
+
+from socialnav_lib.artefacts import write_json
+from socialnav_lib.layout import Layout
+
+_JSON_TYPES = {int: (int,), float: (int, float), str: (str,), bool: (bool,), dict: (dict,)}
+_JSON_TYPES[list] = (list,)
+
+R = TypeVar("R", bound="Results")
+
+
+def _allowed(annotation: Any) -> tuple[tuple[type, ...], bool]:
+    """(the JSON types a field of ``annotation`` accepts, whether null is accepted)."""
+    origin = typing.get_origin(annotation)
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(annotation)
+        kinds = tuple(t for a in args if a is not type(None) for t in _allowed(a)[0])
+        return kinds, type(None) in args
+    base = origin or annotation
+    return _JSON_TYPES[base], False
+
+
+@dataclass(frozen=True)
+class Results:
+    """Base of the results files. Subclasses set ``FILE`` (the file name under
+    ``data/results/``) and ``STAGE`` (the pipeline stage that writes it) and list the top-level
+    fields; a field with a default may be absent from the file (and is left out when it is
+    None)."""
+
+    FILE: ClassVar[str]
+    STAGE: ClassVar[str]
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object of the file (fields that may be absent are left out when None)."""
+        out = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is None and f.default is None:
+                continue
+            out[f.name] = value
+        return out
+
+    @classmethod
+    def from_json(cls: type[R], obj: Any, source: str | None = None) -> R:
+        """Check and wrap ``obj`` (the parsed file): ValueError naming ``source`` (default the
+        file name) and the field when a field is missing, unknown or of the wrong type."""
+        where = source or cls.FILE
+        if not isinstance(obj, dict):
+            raise ValueError(f"{where}: expected a JSON object, got {type(obj).__name__}")
+        hints = typing.get_type_hints(cls)
+        known = {f.name: f for f in fields(cls)}
+        unknown = sorted(set(obj) - set(known))
+        if unknown:
+            raise ValueError(f"{where}: unknown field(s) {', '.join(map(repr, unknown))}")
+        values = {}
+        for name, f in known.items():
+            if name not in obj:
+                if f.default is None:
+                    continue
+                raise ValueError(f"{where}: missing field {name!r} (written by stage {cls.STAGE})")
+            kinds, nullable = _allowed(hints[name])
+            value = obj[name]
+            ok = (value is None and nullable) or (
+                isinstance(value, kinds) and not (isinstance(value, bool) and bool not in kinds)
+            )
+            if not ok:
+                expected = " or ".join(k.__name__ for k in kinds) + (" or null" if nullable else "")
+                raise ValueError(
+                    f"{where}: field {name!r}: expected {expected}, got {type(value).__name__}"
+                )
+            values[name] = value
+        return cls(**values)
+
+    @classmethod
+    def read_path(cls: type[R], path: str | Path) -> R:
+        """The results file at ``path``; FileNotFoundError names it and the stage to run."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: missing (run stage {cls.STAGE} first)")
+        try:
+            obj = json.loads(path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{path}: not valid JSON ({exc})") from None
+        return cls.from_json(obj, str(path))
+
+    @classmethod
+    def read(cls: type[R], layout: Layout, name: str | None = None) -> R:
+        """The results file ``name`` (default ``FILE``) of ``layout``."""
+        return cls.read_path(layout.results(name or cls.FILE))
+
+    def write(self, layout: Layout, name: str | None = None) -> Path:
+        """Write the file ``name`` (default ``FILE``) of ``layout`` atomically; its path."""
+        return write_json(layout.results(name or self.FILE), self.to_json())
+
+
+@dataclass(frozen=True)
+class DemonstrationsQuality(Results):
+    """How well the demonstrator did on the demonstrations' configurations."""
+
+    FILE = "demonstrations_quality.json"
+    STAGE = "demonstrations"
+    collection_seconds: float
+    method: str
+    n_demos: int
+    overall: dict
+    per_scenario: dict
+    stop: dict
+
+
+@dataclass(frozen=True)
+class GFAEAblation(Results):
+    """Paper Table II: the GFAE's test reconstruction MSE per layer, pooling and run."""
+
+    FILE = "gfae_ablation.json"
+    STAGE = "gfae_ablation"
+    cpu_seconds: float
+    jobs: list
+    jobs_trained: int
+    keys: list
+    provenance: dict
+    runs: dict
+    seconds: float
+    seconds_this_call: float
+
+
+@dataclass(frozen=True)
+class TSNE(Results):
+    """Fig. 4: t-SNE of raw states and of GFAE embeddings, with the kNN scores."""
+
+    FILE = "tsne.json"
+    STAGE = "embeddings_tsne"
+    gfae: dict
+    gfae_tsne2d: dict
+    k: int
+    n_points: int
+    per_scenario: dict
+    perplexity: float
+    raw: dict
+    raw_tsne2d: dict
+    run: int
+    seconds: float
+    seed: int
+    spaces: dict
+
+
+@dataclass(frozen=True)
+class Choices(Results):
+    """The settings the paper leaves open, picked per method on validation episodes."""
+
+    FILE = "choices.json"
+    STAGE = "choose_settings"
+    candidates: list
+    episodes_per_run: int
+    inherited: dict
+    keys: list
+    n_jobs: dict
+    picked: dict
+    rule: str
+    runs: list
+    seconds: float
+    seconds_this_call: float
+    seed_base: int
+
+
+@dataclass(frozen=True)
+class Training(Results):
+    """Every (method, run) trained: parameter counts, times and validation losses."""
+
+    FILE = "training.json"
+    STAGE = "train_policies"
+    jobs: int
+    jobs_trained: int
+    keys: list
+    methods: dict
+    seconds: float
+    seconds_this_call: float
+
+
+@dataclass(frozen=True)
+class SimEval(Results):
+    """Paper Table I: every method's metrics over the evaluation configurations."""
+
+    FILE = "sim_eval.json"
+    STAGE = "simulation_eval"
+    episodes_per_run: int
+    failures: dict
+    keys: list
+    latency_ms: dict
+    methods: dict
+    n_runs: int
+    param_counts: dict
+    per_scenario: dict
+    rollout_seconds: dict
+    seconds: float
+    seconds_this_call: float
+
+
+@dataclass(frozen=True)
+class OpenLoop(Results):
+    """The CNMP's open-loop mean path checked against the demonstrations."""
+
+    FILE = "open_loop.json"
+    STAGE = "simulation_eval"
+    after_seconds: float
+    method: str
+    n_demos: int
+    n_runs: int
+    per_scenario: dict
+
+
+@dataclass(frozen=True)
+class RealWorld(Results):
+    """Paper Table III on one real-world dataset (file ``real_world_<dataset>.json``)."""
+
+    FILE = "real_world_{dataset}.json"
+    STAGE = "real_world"
+    dataset: str
+    dataset_name: str
+    eval_seconds: dict
+    folds: list
+    format: int
+    frame: dict
+    intervals: dict
+    keys: list
+    methods: dict
+    n_runs: int
+    n_test_windows: int
+    n_windows: dict
+    parameter_count: dict
+    robots: dict
+    rows: list
+    rules: dict
+    scenes: dict
+    seconds: float
+    time_limit: float
+    train_seconds: dict
+    ground_truth_check: dict | None = None
+
+    @staticmethod
+    def file_of(dataset: str) -> str:
+        return RealWorld.FILE.format(dataset=dataset)
+
+
+@dataclass(frozen=True)
+class CrowdScaling(Results):
+    """Navigation against crowd size, way (a): Table I's models in larger crowds."""
+
+    FILE = "crowd_scaling.json"
+    STAGE = "crowd_scaling"
+    demonstrator: dict
+    episodes: dict
+    format: int
+    keys: list
+    methods: dict
+    n_runs: int
+    ns: list
+    paper_ns: list
+    seconds: float
+    seconds_this_call: float
+    unseen_ns: list
+    view: str
+
+
+@dataclass(frozen=True)
+class CrowdRetraining(CrowdScaling):
+    """Navigation against crowd size, way (b): models retrained with N_max = 30."""
+
+    FILE = "crowd_retraining.json"
+    STAGE = "crowd_retraining"
+    crowd_demonstrations_quality: dict | None = None
+    demonstrations: dict | None = None
+    gfae_mse: dict | None = None
+    gfae_stride: int | None = None
+
+
+@dataclass(frozen=True)
+class Environment(Results):
+    """The machine and library versions of a pipeline call."""
+
+    FILE = "environment.json"
+    STAGE = "(any: the pipeline writes it)"
+    cores: int
+    cpu: str
+    libraries: dict
+    platform: str
+    profile: str
+    python: str
+    seed: int
+
+
+@dataclass(frozen=True)
+class BenchScaling(Results):
+    """Cost against crowd size (``nox -s bench``)."""
+
+    FILE = "bench_scaling.json"
+    STAGE = "(nox -s bench)"
+    clock: str
+    costs: dict
+    goals: dict
+    machine: dict
+    quick: bool
+    ratios: dict
+    sizes: dict
+    threads: int
+    versions: dict
+
+
+TYPED = (
+    DemonstrationsQuality,
+    GFAEAblation,
+    TSNE,
+    Choices,
+    Training,
+    SimEval,
+    OpenLoop,
+    CrowdScaling,
+    CrowdRetraining,
+    Environment,
+    BenchScaling,
+)
+"""Every results file with one fixed name, in pipeline order."""

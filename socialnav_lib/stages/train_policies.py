@@ -1,0 +1,37 @@
+"""Stage train_policies (notebook 06): every method of Table I trained, run by run.
+
+Each (method, run) is one job (``training.training_jobs``) through the profile's worker
+processes, cut at the hold time picked for its method on validation episodes (stage
+choose_settings, ``choices.json``); an artefact under the cache keyed by its config, seed and
+the digests of the dataset and the embeddings, so an interrupted stage resumes.
+"""
+
+from __future__ import annotations
+
+import time
+
+from socialnav_lib import choices, training
+from socialnav_lib.artefacts import Force
+from socialnav_lib.layout import Layout
+from socialnav_lib.profiles import Profile
+from socialnav_lib.results import Training
+
+
+def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> Training:
+    """Train every method of ``training.METHODS`` for ``profile.n_runs`` runs; writes and
+    returns ``training.json``."""
+    picks = choices.load_picks(layout)
+    holds = {m: (picks[m].hold,) for m in training.METHODS}
+    print(f"{profile.n_runs} runs x {len(training.METHODS)} methods, {profile.workers} workers")
+    print("hold times (s):", {m: h[0] for m, h in holds.items()})
+    start = time.perf_counter()
+    jobs = training.training_jobs(
+        layout, profile.n_runs, profile.models, seed, force=force, holds=holds
+    )
+    print(f"{len(jobs)} jobs, {sum(j.cached() for j in jobs)} cached")
+    trained = training.run_training(jobs, workers=profile.workers)
+    path = layout.results(Training.FILE)
+    results = Training(**training.training_summary(trained, time.perf_counter() - start, path))
+    results.write(layout)
+    print(f"{results.jobs_trained} jobs trained; wrote {path}")
+    return results
