@@ -64,7 +64,6 @@ from socialnav_lib.gfae import (
     save_gfae,
 )
 from socialnav_lib.graph_layers import LAYERS, POOLINGS
-from socialnav_lib.layout import Layout
 from socialnav_lib.graphs import (
     SIM_CENTRE,
     SIM_SCALE,
@@ -73,6 +72,7 @@ from socialnav_lib.graphs import (
     raw_states,
     save_graph_splits,
 )
+from socialnav_lib.layout import Layout
 from socialnav_lib.records import EpisodeRecord, save_npz
 from socialnav_lib.seeding import seed_sequence
 from socialnav_lib.stats import bold_set, clustering_scores, format_table, summarise

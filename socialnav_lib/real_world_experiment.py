@@ -98,6 +98,7 @@ from socialnav_lib.evaluation import json_float
 from socialnav_lib.families import family
 from socialnav_lib.gfae import GFAEConfig, load_gfae, save_gfae, train_gfae
 from socialnav_lib.graphs import CrowdGraphs
+from socialnav_lib.layout import Layout
 from socialnav_lib.learning import Trajectories, parameter_count
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig, CrowdEncoder
 from socialnav_lib.real_world import DEFAULT_DEST, FETCH_COMMAND
@@ -109,7 +110,6 @@ from socialnav_lib.records import (
     save_npz,
     save_records,
 )
-from socialnav_lib.layout import Layout
 from socialnav_lib.reference_policies import StandStill, StraightLine
 from socialnav_lib.rollout import Policy, rollout
 from socialnav_lib.sim.world import WorldConfig

@@ -201,7 +201,9 @@ def test_missing_data_names_the_fetch_command_and_writes_nothing(tmp_path):
     out.mkdir()
     cfg = rwe.RealWorldConfig(sources=(ToySource(),))
     with pytest.raises(FileNotFoundError) as err:
-        rwe.run_experiment(cfg, Layout(out), data_dir=tmp_path / "no_data", n_runs=1, progress=False)
+        rwe.run_experiment(
+            cfg, Layout(out), data_dir=tmp_path / "no_data", n_runs=1, progress=False
+        )
     assert "python -m socialnav_lib.real_world fetch --from ../shared/data" in str(err.value)
     assert str(tmp_path / "no_data") in str(err.value)
     assert list(out.iterdir()) == []
@@ -221,7 +223,9 @@ def test_the_stage_runs_folds_and_writes_format_2_results(tmp_path):
     (tmp_path / "data").mkdir()
     (tmp_path / "data" / "toy.txt").write_text("toy")
     cfg = tiny_cfg()
-    out = rwe.run_experiment(cfg, Layout(tmp_path), tmp_path / "data", n_runs=2, workers=1, progress=False)
+    out = rwe.run_experiment(
+        cfg, Layout(tmp_path), tmp_path / "data", n_runs=2, workers=1, progress=False
+    )
     outcome = out["toy"]
     assert outcome.rows == [
         "BC",

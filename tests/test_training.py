@@ -11,7 +11,7 @@ import pytest
 import torch
 from safetensors import safe_open
 
-from socialnav_lib import embeddings, training
+from socialnav_lib import training
 from socialnav_lib.artefacts import load_state_dict
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
