@@ -17,7 +17,8 @@
 # One configuration of each scenario with `n_peds` pedestrians, drawn from the demonstration
 # seed range, and the pedestrians' paths over `duration` seconds in the simulator while the
 # robot stands at its start (or drives straight at `robot_speed`). Layouts, timing and the
-# kinds per sub-scenario are documented in `socialnav_lib/scenarios.py`.
+# kinds per sub-scenario are documented in `socialnav_lib/scenarios.py`;
+# `socialnav_lib/stages/scenarios.py` runs the stage.
 # Writes `figures/scenarios.png` under `out_dir`.
 
 # %%
@@ -25,10 +26,10 @@ from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib import plots, scenarios
 from socialnav_lib.artefacts import force_once
+from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
-from socialnav_lib.sim import Kind
+from socialnav_lib.stages import scenarios
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (this stage is the same in all)
@@ -41,33 +42,15 @@ duration = 30.0  # simulated seconds of pedestrian paths
 robot_speed = 0.0  # m/s of the straight-driving robot in the preview (0: it stands still)
 
 # %%
-force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile, seed)
-world = cfg.world
-figure_path = Path(out_dir) / "figures" / "scenarios.png"
-seeds = {s: scenarios.config_seed(s, n_peds, 0, cfg.demos.seed_base) for s in scenarios.SCENARIOS}
-
-# %%
-configs = {s: scenarios.make_config(s, n_peds, seeds[s], world) for s in scenarios.SCENARIOS}
-for s, c in configs.items():
-    kinds = ", ".join(Kind(k).name.lower() for k in c.ped_kind)
-    print(f"scenario {s} (seed {c.seed}): {kinds}")
-
-# %%
-ped_paths, robot_paths = scenarios.preview_paths(
-    list(configs.values()), world, duration=duration, robot_speed=robot_speed
+results = scenarios.run(
+    get_profile(profile, seed),
+    Layout(Path(out_dir)),
+    seed,
+    force_once(force, force_since),
+    n_peds=n_peds,
+    duration=duration,
+    robot_speed=robot_speed,
 )
 
 # %%
-written = plots.plot_scenarios(
-    world,
-    configs,
-    dict(zip(configs, ped_paths, strict=True)),
-    figure_path,
-    titles=scenarios.SCENARIO_TITLES,
-    robot_paths_by_scenario=dict(zip(configs, robot_paths, strict=True)),
-)
-print(f"wrote {written.resolve()}")
-
-# %%
-display(Image(filename=str(written)))
+display(Image(filename=str(results.figure)))

@@ -29,18 +29,19 @@
 # Reuses `data/demonstrations/` under `out_dir` when its manifest was written by the same
 # generator config (else, or with `force`, collects anew). Writes
 # `data/results/demonstrations_quality.json`, `figures/demonstrations.png` and
-# `figures/demonstrations_scenario{1..4}.gif`.
+# `figures/demonstrations_scenario{1..4}.gif`; `socialnav_lib/stages/demonstrations.py` runs the
+# stage.
 
 # %%
 from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib import dataset as demo_data
-from socialnav_lib import plots
-from socialnav_lib.artefacts import force_once, write_json
+from socialnav_lib.artefacts import force_once
+from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
-from socialnav_lib.scenarios import SCENARIOS
+from socialnav_lib.report_tables import quality_table
+from socialnav_lib.stages import demonstrations
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (sets the number of demos)
@@ -50,51 +51,20 @@ force = False  # recollect the demonstrations even if a matching dataset is stor
 force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
-force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-prof = get_profile(profile, seed)
-cfg, world = prof.demos, prof.world
-out = Path(out_dir)
-data_dir = out / "data" / "demonstrations"
-quality_path = out / "data" / "results" / "demonstrations_quality.json"
-figure_path = out / "figures" / "demonstrations.png"
-gif_paths = {s: out / "figures" / f"demonstrations_scenario{s}.gif" for s in SCENARIOS}
-generator = demo_data.generator_config(cfg, world)
-stored = demo_data.read_manifest(data_dir)
-reuse = not force and stored is not None and stored.get("generator") == generator
-print(
-    f"profile {profile}: {cfg.per_sub_scenario} demonstrations per sub-scenario, split {cfg.split}"
+results = demonstrations.run(
+    get_profile(profile, seed), Layout(Path(out_dir)), seed, force_once(force, force_since)
 )
-print(f"{'reusing' if reuse else 'collecting'} {data_dir}")
-
-# %%
-if reuse:
-    dataset = demo_data.load_dataset(data_dir)
-else:
-    dataset = demo_data.collect_demonstrations(cfg, world)
-    demo_data.save_dataset(data_dir, dataset)
-print(f"{len(dataset.records)} demonstrations, collected in {dataset.collection_seconds} s")
-print({name: len(getattr(dataset, name)) for name in demo_data.SPLITS})
 
 # %% [markdown]
 # ## Quality of the demonstrations (Table I's metrics)
 
 # %%
-quality = demo_data.quality(list(dataset.records), dataset.ending)
-quality["collection_seconds"] = dataset.collection_seconds
-write_json(quality_path, quality)
-print(demo_data.quality_table(quality))
-print(f"wrote {quality_path.resolve()}")
+print(quality_table(results.to_json()))
 
 # %% [markdown]
-# ## Robot paths over the pedestrians' paths, and one demonstration per scenario animated
+# ## Robot paths over the pedestrians' paths
+#
+# One demonstration per scenario is animated in `figures/demonstrations_scenario{1..4}.gif`.
 
 # %%
-written = plots.plot_demonstrations(world, dataset.records, figure_path)
-print(f"wrote {written.resolve()}")
-display(Image(filename=str(written)))
-
-# %%
-for s, gif in gif_paths.items():
-    shown = next(r for r in dataset.records if r.scenario == s and r.n_peds == 7)
-    plots.save_episode_gif(world, shown, gif)
-    print(f"wrote {gif.resolve()} (seed {shown.seed}, {gif.stat().st_size / 1e6:.2f} MB)")
+display(Image(filename=str(Layout(Path(out_dir)).figure(demonstrations.FIGURE))))

@@ -27,18 +27,19 @@
 # 2-D t-SNE coordinates (`raw_tsne2d`, `gfae_tsne2d`). States 0.1 s apart are near-duplicates,
 # so the 5-NN accuracy with folds over states is close to 1 in any space;
 # `knn_accuracy_by_demo` keeps a state's own demonstration out of its neighbours. Writes
-# `data/results/tsne.json` and `figures/tsne_raw_vs_gfae.png`.
+# `data/results/tsne.json` and `figures/tsne_raw_vs_gfae.png`;
+# `socialnav_lib/stages/embeddings_tsne.py` runs the stage.
 
 # %%
-import time
 from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib import dataset as demo_data
-from socialnav_lib import embeddings, plots
-from socialnav_lib.artefacts import digest, force_once, write_json
+from socialnav_lib.artefacts import force_once
+from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
+from socialnav_lib.report_tables import tsne_table
+from socialnav_lib.stages import embeddings_tsne
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (sets the number of runs)
@@ -48,46 +49,12 @@ force = False  # recompute the embeddings even if stored ones match their GFAE a
 force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
-force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile, seed)
-tsne_cfg = embeddings.TSNEConfig(n_points=cfg.tsne_points)
-out = Path(out_dir)
-data_dir = out / "data" / "demonstrations"
-tsne_path = out / "data" / "results" / "tsne.json"
-figure_path = out / "figures" / "tsne_raw_vs_gfae.png"
-print(f"profile {profile}: {cfg.n_runs} runs; {tsne_cfg}")
-
-# %%
-dataset_digest = digest(data_dir)
-dataset = demo_data.load_dataset(data_dir)
-for run in range(cfg.n_runs):
-    path, reused = embeddings.embed_dataset(out, dataset, dataset_digest, run, force)
-    print(f"{'reused' if reused else 'wrote'} {path.resolve()}")
-
-# %%
-start = time.perf_counter()
-zs = embeddings.load_embeddings(out, tsne_cfg.run, dataset.records)
-states = embeddings.tsne_states(
-    dataset.records, zs, tsne_cfg.n_points, embeddings.dataset_n_max(dataset)
+results = embeddings_tsne.run(
+    get_profile(profile, seed), Layout(Path(out_dir)), seed, force_once(force, force_since)
 )
-tsne = embeddings.tsne_analysis(states, seed, tsne_cfg)
-tsne["scores"]["seconds"] = round(time.perf_counter() - start, 1)
-print(f"{len(states.scenario)} of {sum(len(z) for z in zs)} states, {tsne['scores']['seconds']} s")
 
 # %%
-write_json(tsne_path, tsne["scores"])
-print(embeddings.tsne_table(tsne["scores"]))
-print(f"wrote {tsne_path.resolve()}")
+print(tsne_table(results.to_json()))
 
 # %%
-notes = [
-    f"full-dim: silhouette {tsne['scores'][k]['silhouette']:.2f}, {tsne_cfg.k}-NN accuracy "
-    f"{tsne['scores'][k]['knn_accuracy']:.2f} (other demos only: "
-    f"{tsne['scores'][k]['knn_accuracy_by_demo']:.2f})"
-    for k in ("raw", "gfae")
-]
-written = plots.plot_tsne(
-    tsne["raw_2d"], tsne["gfae_2d"], states.scenario, figure_path, notes=notes
-)
-print(f"wrote {written.resolve()}")
-display(Image(filename=str(written)))
+display(Image(filename=str(Layout(Path(out_dir)).figure(embeddings_tsne.FIGURE))))

@@ -35,7 +35,6 @@ from socialnav_lib.records import EpisodeRecord, load_records, save_records
 from socialnav_lib.rollout import Ending, rollout
 from socialnav_lib.scenarios import DEMO_SEED_BASE, SUB_SCENARIOS, config_seed, make_config
 from socialnav_lib.sim import WorldConfig
-from socialnav_lib.stats import format_table
 
 SCHEMA_VERSION = 2
 """Version of the on-disk layout; bump it when the manifest or the records change meaning
@@ -46,8 +45,6 @@ MANIFEST_FILE = "manifest.json"
 """File of the manifest inside a dataset directory."""
 SPLITS = ("train", "val", "test")
 """Split names, in order."""
-QUALITY_KEYS = ("izic", "pzic", "mdtp", "collisions", "navigation_time", "success")
-"""The six metrics of the paper's Table I, in its column order."""
 
 
 @dataclass(frozen=True)
@@ -359,13 +356,3 @@ def quality(records: list[EpisodeRecord], ending: Ending | None = None) -> dict:
             "max_final_distance": max(last) if last else None,
         }
     return out
-
-
-def quality_table(q: dict) -> str:
-    """Markdown table of :func:`quality`'s result: Table I's six metrics, one row per scenario
-    and one overall (single values: the demonstrations are one run)."""
-    rows = {f"scenario {s}": row for s, row in q["per_scenario"].items()} | {"all": q["overall"]}
-    cells = {(r, k): (row[k], float("nan")) for r, row in rows.items() for k in QUALITY_KEYS}
-    names = {"izic": "IZIC", "pzic": "PZIC", "mdtp": "MDTP (m)", "collisions": "Collisions"}
-    names |= {"navigation_time": "Navigation Time (s)", "success": "Success Rate (%)"}
-    return format_table(list(rows), QUALITY_KEYS, cells, row_label=q["method"], column_names=names)

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -39,7 +38,6 @@ from pathlib import Path
 
 import numpy as np
 
-from socialnav_lib import report_tables
 from socialnav_lib.artefacts import (
     ArtefactStore,
     Force,
@@ -75,7 +73,7 @@ from socialnav_lib.graphs import (
 from socialnav_lib.layout import Layout
 from socialnav_lib.records import EpisodeRecord, save_npz
 from socialnav_lib.seeding import seed_sequence
-from socialnav_lib.stats import bold_set, clustering_scores, format_table, summarise
+from socialnav_lib.stats import clustering_scores
 
 GRAPHS_STAGE = "gfae_graphs"
 """Artefact stage of the crowd-graph splits."""
@@ -264,17 +262,17 @@ def ablation_runs(results: Sequence[dict]) -> dict[str, list[float]]:
     return out
 
 
-def write_ablation_results(
-    path: str | Path, results: Sequence[dict], seconds: float, provenance: dict | None = None
+def ablation_summary(
+    results: Sequence[dict], seconds: float, path: str | Path, provenance: dict | None = None
 ) -> dict:
-    """Write ``gfae_ablation.json`` atomically and return what was written:
+    """``gfae_ablation.json`` (to be written at ``path``, ``results.GFAEAblation``):
     ``runs`` ({"<layer>/<pooling>": per-run test MSE}, read by ``report_tables``), ``seconds``
     (wall time of the stage), ``jobs`` (each job's result without its local path) and
     ``keys`` (the jobs' artefact keys), ``cpu_seconds`` (the jobs' total CPU time; divided by
     the workers it is what the stage takes on otherwise idle cores) and ``provenance`` (e.g. the
     profile, the dataset digest and the graph counts, as given).
 
-    When every job came from the cache and the file already holds the same keys, its
+    When every job came from the cache and the file at ``path`` already holds the same keys, its
     ``seconds`` (the run that trained them) is kept; ``seconds_this_call`` is this call's."""
     path = Path(path)
     keys = sorted(Path(r["artefact"]).name for r in results)
@@ -290,7 +288,7 @@ def write_ablation_results(
         reported = float(previous.get("seconds", this_call))
     jobs = [{k: v for k, v in r.items() if k != "artefact"} for r in results]
     cpu = [r.get("cpu_seconds") for r in results]
-    summary = {
+    return {
         "runs": ablation_runs(results),
         "seconds": round(reported, 1),
         "seconds_this_call": round(this_call, 1),
@@ -300,26 +298,6 @@ def write_ablation_results(
         "keys": keys,
         "provenance": canonical(provenance or {}, "provenance"),
     }
-    write_json(path, summary)
-    return summary
-
-
-def table_ii(summary: dict, digits: int = 5) -> str:
-    """Table II of ``gfae_ablation.json``'s ``summary`` as markdown, mean ± sample std over
-    runs with ``digits`` decimals (the report prints the paper's 3, too few for MSEs of about
-    1e-3), bold over all 9 cells by ``stats.bold_set`` (the lowest and every cell whose paired
-    t-test against it has p > 0.05), as the paper."""
-    runs = report_tables.ablation_runs({"gfae_ablation.json": summary})  # {(row, pooling): MSEs}
-    cells = {k: summarise(v) for k, v in runs.items()}
-    return format_table(
-        list(report_tables.LAYERS.values()),
-        report_tables.POOLINGS,
-        cells,
-        bold_set(runs, higher_is_better=False),
-        digits,
-        row_label="Graph Layer",
-        column_names={c: c.capitalize() for c in report_tables.POOLINGS},
-    )
 
 
 def _seal(path: Path) -> None:
@@ -609,26 +587,3 @@ def tsne_analysis(states: TSNEStates, seed: int, cfg: TSNEConfig = TSNEConfig())
         "seed": seed,
     }
     return {"scores": scores, "raw_2d": raw_2d, "gfae_2d": gfae_2d}
-
-
-def tsne_table(scores: dict) -> str:
-    """Markdown table of :func:`tsne_analysis`'s scores, full-dimensional and 2-D spaces."""
-    names = {
-        "raw": "Raw padded states (full-dim)",
-        "gfae": "GFAE z (full-dim)",
-        "raw_tsne2d": "Raw states, 2-D t-SNE",
-        "gfae_tsne2d": "GFAE z, 2-D t-SNE",
-    }
-    lines = [
-        "| Space | Silhouette | k-NN scenario accuracy | k-NN, other demos only | Chance |",
-        "|:---|---:|---:|---:|---:|",
-    ]
-    for k, name in names.items():
-        s = scores[k]
-        cells = [s["silhouette"], s["knn_accuracy"], s["knn_accuracy_by_demo"], s["chance"]]
-        lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
-def _fmt(x: float) -> str:
-    return "n/a" if math.isnan(x) else f"{x:.3f}"

@@ -379,6 +379,24 @@ def training_section(results: Mapping) -> str:
     return head + intro + training_table(results["training.json"])
 
 
+def table_ii(summary: Mapping, digits: int = 5) -> str:
+    """Table II of ``gfae_ablation.json``'s ``summary`` as markdown, mean ± sample std over
+    runs with ``digits`` decimals (:func:`table_ii_section` prints the paper's 3, too few for
+    MSEs of about 1e-3), bold over all 9 cells by ``stats.bold_set`` (the lowest and every cell
+    whose paired t-test against it has p > 0.05), as the paper."""
+    runs = ablation_runs({"gfae_ablation.json": summary})  # {(row, pooling): MSEs}
+    cells = {k: summarise(v) for k, v in runs.items()}
+    return format_table(
+        list(LAYERS.values()),
+        POOLINGS,
+        cells,
+        bold_set(runs, higher_is_better=False),
+        digits,
+        row_label="Graph Layer",
+        column_names={c: c.capitalize() for c in POOLINGS},
+    )
+
+
 def table_ii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
     """Table II: the GFAE ablation, bold over the 9 cells (best and p > 0.05), side by side."""
     t = paper["table_II"]
@@ -422,6 +440,52 @@ def tsne_section(results: Mapping) -> str:
         chance = float(field(s, "chance", f"tsne.json: {key}"))
         lines.append(f"| {name} | {vals[0]:.3f} | {vals[1]:.3f} | {chance:.3f} |")
     return head + "\n".join(lines) + "\n"
+
+
+TSNE_SPACES = {
+    "raw": "Raw padded states (full-dim)",
+    "gfae": "GFAE z (full-dim)",
+    "raw_tsne2d": "Raw states, 2-D t-SNE",
+    "gfae_tsne2d": "GFAE z, 2-D t-SNE",
+}
+"""The spaces of ``tsne.json`` (``embeddings.tsne_analysis``) and their names in
+:func:`tsne_table`."""
+
+
+def tsne_table(scores: Mapping) -> str:
+    """Markdown table of ``tsne.json`` (``embeddings.tsne_analysis``'s scores): silhouette,
+    k-NN scenario accuracy (with folds over states and over demonstrations) and chance, in the
+    full-dimensional and the 2-D t-SNE spaces; ``n/a`` for a NaN score."""
+    lines = [
+        "| Space | Silhouette | k-NN scenario accuracy | k-NN, other demos only | Chance |",
+        "|:---|---:|---:|---:|---:|",
+    ]
+    for key, name in TSNE_SPACES.items():
+        s = field(scores, key, "tsne.json")
+        cells = [s["silhouette"], s["knn_accuracy"], s["knn_accuracy_by_demo"], s["chance"]]
+        lines.append(f"| {name} | " + " | ".join(_score(c) for c in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _score(x: float) -> str:
+    return "n/a" if math.isnan(x) else f"{x:.3f}"
+
+
+# --- the demonstrations' quality -------------------------------------------------------------
+
+QUALITY_KEYS = ("izic", "pzic", "mdtp", "collisions", "navigation_time", "success")
+"""The six metrics of the paper's Table I, in its column order (:func:`quality_table`)."""
+
+
+def quality_table(q: Mapping) -> str:
+    """Markdown table of ``demonstrations_quality.json`` (``dataset.quality``): Table I's six
+    metrics, one row per scenario and one overall (single values: the demonstrations are one
+    run)."""
+    rows = {f"scenario {s}": row for s, row in q["per_scenario"].items()} | {"all": q["overall"]}
+    cells = {(r, k): (row[k], float("nan")) for r, row in rows.items() for k in QUALITY_KEYS}
+    names = {"izic": "IZIC", "pzic": "PZIC", "mdtp": "MDTP (m)", "collisions": "Collisions"}
+    names |= {"navigation_time": "Navigation Time (s)", "success": "Success Rate (%)"}
+    return format_table(list(rows), QUALITY_KEYS, cells, row_label=q["method"], column_names=names)
 
 
 # --- Table III -------------------------------------------------------------------------------

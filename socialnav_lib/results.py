@@ -117,7 +117,7 @@ class DemonstrationsQuality(Results):
 
     FILE = "demonstrations_quality.json"
     STAGE = "demonstrations"
-    collection_seconds: float
+    collection_seconds: float | None
     method: str
     n_demos: int
     overall: dict
@@ -131,7 +131,7 @@ class GFAEAblation(Results):
 
     FILE = "gfae_ablation.json"
     STAGE = "gfae_ablation"
-    cpu_seconds: float
+    cpu_seconds: float | None
     jobs: list
     jobs_trained: int
     keys: list

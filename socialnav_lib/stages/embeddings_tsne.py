@@ -1,0 +1,57 @@
+"""Stage embeddings_tsne (notebook 04): the crowd embeddings z_t and their t-SNE (paper Fig. 5).
+
+Every control step of every demonstration (stage demonstrations) is embedded with each run's
+GFAE (``layout.gfae(r)``, stage gfae_ablation) into ``layout.embeddings(r)``: the state
+representation z_t of GE+BC and GE+CNMP, reused when its manifest names the same GFAE and
+dataset. Then the t-SNE of the raw padded states and of z (run ``TSNEConfig.run``) for the
+profile's ``tsne_points`` states, and how well the scenario labels cluster in each space
+(``embeddings.tsne_analysis``). Writes ``tsne.json`` and the figure ``tsne_raw_vs_gfae.png``.
+"""
+
+from __future__ import annotations
+
+import time
+
+from socialnav_lib import dataset as demo_data
+from socialnav_lib import embeddings, plots
+from socialnav_lib.artefacts import Force, digest
+from socialnav_lib.layout import Layout
+from socialnav_lib.profiles import Profile
+from socialnav_lib.results import TSNE
+
+FIGURE = "tsne_raw_vs_gfae.png"
+"""File name of Fig. 5 under ``layout.figures``."""
+
+
+def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> TSNE:
+    """Embed the demonstrations with every run's GFAE, then the t-SNE and clustering scores
+    under root ``seed`` (the t-SNE's and the k-NN folds'); writes and returns ``tsne.json``."""
+    tsne_cfg = embeddings.TSNEConfig(n_points=profile.tsne_points)
+    print(f"profile {profile.name}: {profile.n_runs} runs; {tsne_cfg}")
+    dataset_digest = digest(layout.demonstrations)
+    dataset = demo_data.load_dataset(layout.demonstrations)
+    for r in range(profile.n_runs):
+        path, reused = embeddings.embed_dataset(layout, dataset, dataset_digest, r, force)
+        print(f"{'reused' if reused else 'wrote'} {path.resolve()}")
+
+    start = time.perf_counter()
+    zs = embeddings.load_embeddings(layout, tsne_cfg.run, dataset.records)
+    states = embeddings.tsne_states(
+        dataset.records, zs, tsne_cfg.n_points, embeddings.dataset_n_max(dataset)
+    )
+    tsne = embeddings.tsne_analysis(states, seed, tsne_cfg)
+    results = TSNE(**tsne["scores"], seconds=round(time.perf_counter() - start, 1))
+    print(f"{len(states.scenario)} of {sum(len(z) for z in zs)} states, {results.seconds} s")
+    path = results.write(layout)
+    print(f"wrote {path.resolve()}")
+
+    notes = [
+        f"full-dim: silhouette {s['silhouette']:.2f}, {tsne_cfg.k}-NN accuracy "
+        f"{s['knn_accuracy']:.2f} (other demos only: {s['knn_accuracy_by_demo']:.2f})"
+        for s in (results.raw, results.gfae)
+    ]
+    written = plots.plot_tsne(
+        tsne["raw_2d"], tsne["gfae_2d"], states.scenario, layout.figure(FIGURE), notes=notes
+    )
+    print(f"wrote {written.resolve()}")
+    return results
