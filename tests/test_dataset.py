@@ -11,6 +11,7 @@ import pytest
 
 from socialnav_lib import dataset as ds
 from socialnav_lib.records import load_records, save_records
+from socialnav_lib.report_tables import quality_table
 from socialnav_lib.sim import WorldConfig
 
 WORLD = WorldConfig()
@@ -141,6 +142,6 @@ def test_same_seed_same_records_whatever_the_batching(tiny):
 def test_quality_table_has_the_six_metrics(tiny):
     q = ds.quality(list(tiny.records))
     assert set(q["per_scenario"]) == {"1", "4"} and q["overall"]["n_episodes"] == 6
-    table = ds.quality_table(q)
+    table = quality_table(q)
     for name in ("IZIC", "PZIC", "MDTP", "Collisions", "Navigation Time", "Success"):
         assert name in table

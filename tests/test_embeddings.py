@@ -19,7 +19,8 @@ from socialnav_lib.graphs import crowd_graphs, graphs_from_records, raw_states
 from socialnav_lib.layout import Layout
 from socialnav_lib.plots import plot_tsne
 from socialnav_lib.records import EpisodeRecord
-from socialnav_lib.report_tables import ablation_runs
+from socialnav_lib.report_tables import ablation_runs, table_ii, tsne_table
+from socialnav_lib.results import GFAEAblation
 from socialnav_lib.seeding import rng
 from socialnav_lib.stats import clustering_scores
 
@@ -150,20 +151,23 @@ def test_interrupted_ablation_resumes(tmp_path, graphs_path) -> None:
 
 def test_results_file_and_main_gfae(tmp_path, graphs_path, dataset) -> None:
     results = emb.run_ablation(_jobs(tmp_path, graphs_path, n_runs=2), workers=0, progress=False)
-    path = tmp_path / "data" / "results" / "gfae_ablation.json"
-    summary = emb.write_ablation_results(path, results, seconds=12.0)
+    layout = Layout(tmp_path)
+    path = layout.results(GFAEAblation.FILE)
+    summary = GFAEAblation(**emb.ablation_summary(results, 12.0, path))
+    summary.write(layout)
     on_disk = json.loads(path.read_text())
-    assert on_disk == summary and on_disk["seconds"] == 12.0 and on_disk["jobs_trained"] == 18
+    assert GFAEAblation.read(layout) == summary
+    assert on_disk["seconds"] == 12.0 and on_disk["jobs_trained"] == 18
     runs = ablation_runs({"gfae_ablation.json": on_disk})  # what the report reads
     assert len(runs) == 9 and all(len(v) == 2 for v in runs.values())
-    table = emb.table_ii(on_disk)
+    table = table_ii(on_disk)
     best = min(runs, key=lambda k: np.mean(runs[k]))
     row = next(line for line in table.splitlines() if line.startswith(f"| {best[0]} "))
     assert f"**{np.mean(runs[best]):.5f} ±" in row and len(table.splitlines()) == 5
     tm = [r for r in results if (r["layer"], r["pooling"]) == ("transformer", "max")]
     assert on_disk["runs"]["transformer/max"] == [r["test_mse"] for r in tm]
     cached = emb.run_ablation(_jobs(tmp_path, graphs_path, n_runs=2), workers=0, progress=False)
-    again = emb.write_ablation_results(path, cached, seconds=0.5)
+    again = emb.ablation_summary(cached, 0.5, path)
     assert again["seconds"] == 12.0 and again["seconds_this_call"] == 0.5  # training time kept
     paths = emb.export_main_gfae(Layout(tmp_path), results)
     assert paths == [Layout(tmp_path).gfae(0), Layout(tmp_path).gfae(1)]
@@ -242,7 +246,7 @@ def test_tsne_uses_the_same_states_in_both_spaces(tmp_path, dataset) -> None:
     assert scores["raw"]["knn_accuracy_by_demo"] == grouped
     assert out["raw_2d"].shape == out["gfae_2d"].shape == (80, 2)
     np.testing.assert_array_equal(emb.tsne_analysis(states, 0, cfg)["gfae_2d"], out["gfae_2d"])
-    assert "GFAE z, 2-D t-SNE" in emb.tsne_table(scores)
+    assert "GFAE z, 2-D t-SNE" in tsne_table(scores)
     png = plot_tsne(out["raw_2d"], out["gfae_2d"], states.scenario, tmp_path / "t.png")
     assert png.read_bytes()[:4] == b"\x89PNG"
 

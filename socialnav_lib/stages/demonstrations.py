@@ -62,7 +62,14 @@ def run(
     written = plots.plot_demonstrations(world, dataset.records, layout.figure(FIGURE))
     print(f"wrote {written.resolve()}")
     for s in SCENARIOS:
-        shown = next(r for r in dataset.records if r.scenario == s and r.n_peds == GIF_N_PEDS)
+        shown = next(
+            (r for r in dataset.records if r.scenario == s and r.n_peds == GIF_N_PEDS), None
+        )
+        if shown is None:
+            raise ValueError(
+                f"{data_dir}: no demonstration of scenario {s} with {GIF_N_PEDS} pedestrians "
+                "to animate (profile field 'demos.sub_scenarios')"
+            )
         gif = plots.save_episode_gif(world, shown, layout.figure(gif_name(s)))
         print(f"wrote {gif.resolve()} (seed {shown.seed}, {gif.stat().st_size / 1e6:.2f} MB)")
     return results
