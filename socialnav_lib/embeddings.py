@@ -9,16 +9,16 @@ Stage ``gfae_ablation`` (paper Sec. IV-B "Results", Table II):
    Executor, each job an artefact ``<cache>/gfae_ablation/<key>/`` (``result.json`` and
    ``model.safetensors``) keyed by its config, its training seed and the graphs' digest, so an
    interrupted ablation resumes without redoing finished jobs;
-3. the test-split reconstruction MSE per job in ``data/results/gfae_ablation.json``
-   (:func:`write_ablation_results`) and the (TransformerConv, max) model of run r copied to
-   ``data/models/gfae_run{r}.safetensors`` (:func:`export_main_gfae`): the GFAE every later
-   stage of run r uses (the paper's choice, Sec. IV-A).
+3. the test-split reconstruction MSE per job in ``gfae_ablation.json``
+   (:func:`ablation_summary`, ``results.GFAEAblation``) and the (TransformerConv, max) model of
+   run r copied to ``Layout.gfae(r)`` (:func:`export_main_gfae`): the GFAE every later stage of
+   run r uses (the paper's choice, Sec. IV-A).
 
 Stage ``embeddings_tsne`` (paper Fig. 5):
 
 4. z_t for every control step of every demonstration with each run's GFAE
-   (:func:`embed_records`), in ``data/embeddings/run{r}.npz`` with a manifest ``run{r}.json``
-   (:func:`save_embeddings`, :func:`load_embeddings`);
+   (:func:`embed_records`), in ``Layout.embeddings(r)`` (``run{r}.npz`` with a manifest
+   ``run{r}.json``; :func:`save_embeddings`, :func:`load_embeddings`);
 5. t-SNE of raw padded states and of z (run 0) for the same evenly subsampled states, and how
    well the scenario labels cluster in each space (:func:`tsne_analysis`).
 
