@@ -113,52 +113,83 @@ class Results:
 
 @dataclass(frozen=True)
 class DemonstrationsQuality(Results):
-    """How well the demonstrator did on the demonstrations' configurations."""
+    """How well the demonstrator did on the demonstrations' configurations (Table I's
+    "Demonstrations" row; ``dataset.quality``)."""
 
     FILE = "demonstrations_quality.json"
     STAGE = "demonstrations"
     collection_seconds: float | None
+    """Wall time of the collection [s] (null when the dataset's manifest lacks it)."""
     method: str
+    """Method name of the records (the demonstrator's)."""
     n_demos: int
+    """Demonstrations scored."""
     overall: dict
+    """``metrics.aggregate`` over every demonstration: {metric: value}."""
     per_scenario: dict
+    """{"<scenario>": the same over that scenario's demonstrations}."""
     stop: dict
+    """How they end: ``radius`` [m] and ``hold_time`` [s] of the recording, ``arrived``
+    (count), ``mean_stop_time`` [s], ``max_final_distance`` [m] to the goal."""
 
 
 @dataclass(frozen=True)
 class GFAEAblation(Results):
-    """Paper Table II: the GFAE's test reconstruction MSE per layer, pooling and run."""
+    """Paper Table II: the GFAE's test reconstruction MSE per layer, pooling and run
+    (``embeddings.ablation_summary``)."""
 
     FILE = "gfae_ablation.json"
     STAGE = "gfae_ablation"
     cpu_seconds: float | None
+    """The jobs' total process CPU time [s] (null when a job did not record it)."""
     jobs: list
+    """Each job's result (layer, pooling, run, seed, test and val MSE, epochs, seconds,
+    whether it came from the cache)."""
     jobs_trained: int
+    """Jobs trained in this call (the others came from the cache)."""
     keys: list
+    """The jobs' artefact keys, sorted."""
     provenance: dict
+    """Profile name, GFAE config, stride, dataset digest and graph counts per split."""
     runs: dict
+    """{"<layer>/<pooling>": [test MSE of run 0, 1, ...]} (normalised positions)."""
     seconds: float
+    """Wall time of the call that trained the jobs [s]."""
     seconds_this_call: float
+    """Wall time of this call [s]."""
 
 
 @dataclass(frozen=True)
 class TSNE(Results):
-    """Fig. 4: t-SNE of raw states and of GFAE embeddings, with the kNN scores."""
+    """Paper Fig. 5 made numbers: how well the scenario labels cluster in the raw state space
+    and in the GFAE embedding space (``embeddings.tsne_analysis``)."""
 
     FILE = "tsne.json"
     STAGE = "embeddings_tsne"
     gfae: dict
+    """``stats.clustering_scores`` (and ``knn_accuracy_by_demo``) on z, full-dimensional."""
     gfae_tsne2d: dict
+    """The same on the 2-D t-SNE coordinates of z."""
     k: int
+    """Neighbours of the k-NN scenario classifier."""
     n_points: int
+    """States scored."""
     per_scenario: dict
+    """{"<scenario>": states of that scenario}."""
     perplexity: float
+    """The t-SNE perplexity."""
     raw: dict
+    """The scores on the raw padded states, full-dimensional."""
     raw_tsne2d: dict
+    """The same on their 2-D t-SNE coordinates."""
     run: int
+    """The run whose GFAE embedded the states."""
     seconds: float
+    """Wall time of the t-SNE and the scores [s]."""
     seed: int
+    """Root seed of the t-SNE and the k-NN folds."""
     spaces: dict
+    """{space: what it is, in words}."""
 
 
 @dataclass(frozen=True)
