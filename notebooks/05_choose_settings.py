@@ -26,16 +26,17 @@
 # period. Diffusion Policy takes BC's hold time; the GE+CNMP ablations take GE+CNMP's choices.
 #
 # Training and evaluation jobs are cached artefacts (the picked checkpoints are the ones Table
-# I's runs 0 and 1 reuse). Writes `data/results/choices.json`.
+# I's runs 0 and 1 reuse). `socialnav_lib/stages/choose_settings.py` runs the stage. Writes
+# `data/results/choices.json`.
 
 # %%
-import time
 from pathlib import Path
 
-from socialnav_lib import choices, training
-from socialnav_lib.artefacts import force_once, write_json
+from socialnav_lib.artefacts import force_once
+from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_tables import choices_table
+from socialnav_lib.stages import choose_settings
 
 # %% tags=["parameters"]
 profile = "default"  # profile name, see socialnav_lib.profiles (study runs, episodes, sizes)
@@ -45,26 +46,13 @@ force = False  # retrain and re-evaluate every candidate even if its artefact is
 force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
 
 # %%
-force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile, seed)
-world = cfg.world
-out = Path(out_dir)
-results_path = out / "data" / "results" / choices.RESULTS_FILE
-n_candidates = sum(len(choices.candidates(m, cfg.choices.hold_times)) for m in choices.STUDIED)
-print(
-    f"profile {profile}: {n_candidates} candidates of {list(choices.STUDIED)} x runs "
-    f"{cfg.choices.runs} on {cfg.choices.eval.episodes_per_run} validation episodes each"
+results = choose_settings.run(
+    get_profile(profile, seed), Layout(Path(out_dir)), seed, force_once(force, force_since)
 )
-
-# %%
-start = time.perf_counter()
-study, jobs = choices.run_study(out, cfg.choices, cfg.models, world, seed, cfg.workers, force)
-study |= training.stage_seconds(results_path, jobs, time.perf_counter() - start)
-write_json(results_path, study)
-print(f"wrote {results_path.resolve()} ({study['seconds'] / 60:.1f} min)")
+print(f"stage: {results.seconds / 60:.1f} min")
 
 # %% [markdown]
 # ## The candidates on the validation episodes, and the picked settings
 
 # %%
-print(choices_table(study))
+print(choices_table(results.to_json()))

@@ -24,7 +24,8 @@
 # `data/results/choices.json`); GE+CNMP is evaluated once more with the other anchoring of its
 # mean path, as an ablation row.
 # Each (method, run) rollout is an artefact under `data/cache/sim_eval/` keyed by the
-# checkpoint's digest and the protocol (an interrupted stage resumes).
+# checkpoint's digest and the protocol (an interrupted stage resumes);
+# `socialnav_lib/stages/simulation_eval.py` runs the stage.
 #
 # Table I: mean +- sample std over runs; bold per column the best and every method whose paired
 # t-test against it has p > 0.05, as in the paper; the Demonstrations row is our demonstrator.
@@ -35,20 +36,16 @@
 
 # %%
 import json
-import time
 from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib import choices, open_loop, plots, training
-from socialnav_lib.artefacts import force_once, write_json
-from socialnav_lib.dataset import load_dataset
-from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
-from socialnav_lib.metrics import success
+from socialnav_lib.artefacts import force_once
+from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
-from socialnav_lib.records import records_by_method_run, save_records
+from socialnav_lib.report import load_results
 from socialnav_lib.report_tables import open_loop_table, table_i_section
-from socialnav_lib.scenarios import SCENARIOS
+from socialnav_lib.stages import simulation_eval
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
 
 # %% tags=["parameters"]
@@ -62,66 +59,27 @@ shown_run = 0  # run of the shown episodes
 shown_n_peds = 7  # pedestrians in the shown episodes (the largest N if none has this many)
 
 # %%
-force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-cfg = get_profile(profile, seed)
-world = cfg.world
-out = Path(out_dir)
-episodes_dir = out / "data" / "episodes" / "simulation"
-results_path = out / "data" / "results" / "sim_eval.json"
-quality_path = out / "data" / "results" / "demonstrations_quality.json"
-open_loop_path = out / "data" / "results" / "open_loop.json"
-snapshots_path = out / "figures" / "snapshots_ge_cnmp.png"
-gif_paths = {s: out / "figures" / f"ge_cnmp_scenario{s}.gif" for s in SCENARIOS}
-configs = eval_configs(cfg.eval, world)
-print(
-    f"profile {profile}: {cfg.n_runs} runs x {len(training.METHODS)} methods x {len(configs)} episodes"
+results = simulation_eval.run(
+    get_profile(profile, seed),
+    Layout(Path(out_dir)),
+    seed,
+    force_once(force, force_since),
+    shown_method,
+    shown_run,
+    shown_n_peds,
 )
-
-# %%
-start = time.perf_counter()
-picks = choices.load_picks(out)
-holds = {m: (picks[m].hold,) for m in training.METHODS}
-jobs = training.training_jobs(out, cfg.n_runs, cfg.models, seed, holds=holds)
-trained = training.load_trained(jobs)
-evals = training.run_evaluations(
-    choices.table_i_eval_jobs(trained, picks, out, cfg.eval, world, force), workers=cfg.workers
-)
-records = records_by_method_run(evals)
-for name, runs in records.items():
-    for run, recs in enumerate(runs):
-        save_records(records_path(episodes_dir, name, run), recs)
-print(f"{sum(not e['cached'] for e in evals)} rollouts run; episodes in {episodes_dir.resolve()}")
-
-# %% [markdown]
-# ## Parameters and planning latency (median ms of one planning call for one robot, run 0)
-
-# %%
-run0 = [r for r in trained if r["run"] == 0]
-param_counts = {r["method"]: r["parameter_count"] for r in run0}
-latency_config = next(c for c in configs if c.n_peds == max(x.n_peds for x in configs))
-plans = {m: choices.plan_configs(picks[m]) for m in param_counts}
-latency_ms = training.planning_latencies(
-    run0, out, world, latency_config, cfg.eval.latency_calls, plans
-)
-for name in param_counts:
-    print(f"{name:22s} {param_counts[name]:>10,} parameters  {latency_ms[name]:8.2f} ms")
-
-# %%
-summary = summarise_runs(records, param_counts, latency_ms)
-summary |= training.stage_seconds(results_path, evals, time.perf_counter() - start)
-summary["rollout_seconds"] = {m: [e["seconds"] for e in evals if e["method"] == m] for m in records}
-write_json(results_path, summary)
-print(f"wrote {results_path.resolve()} (stage: {summary['seconds'] / 60:.1f} min)")
+print(f"stage: {results.sim_eval.seconds / 60:.1f} min")
 
 # %% [markdown]
 # ## Table I, our extra rows and metrics, and the per-scenario breakdown
+#
+# With the parameter counts and the planning latency (median ms of one planning call for one
+# robot, run 0) beside the paper's; the Demonstrations row from
+# `data/results/demonstrations_quality.json` (notebook 02).
 
 # %%
-results = {"sim_eval.json": summary}
-if quality_path.is_file():
-    results["demonstrations_quality.json"] = json.loads(quality_path.read_text())
 paper_params = json.loads(PAPER_REFERENCE.read_text())["param_counts"]["approximate"]
-print(table_i_section(results, load_paper_reference(), paper_params))
+print(table_i_section(load_results(Path(out_dir)), load_paper_reference(), paper_params))
 
 # %% [markdown]
 # ## Open-loop check: where does GE+CNMP's mean path end?
@@ -131,24 +89,12 @@ print(table_i_section(results, load_paper_reference(), paper_params))
 # demonstration's end and 10 s later, and its closest approach (every run's GE+CNMP).
 
 # %%
-dataset = load_dataset(out / "data" / "demonstrations")
-check = open_loop.check_checkpoints([r for r in trained if r["method"] == "GE+CNMP"], out, dataset)
-write_json(open_loop_path, check)
-print(open_loop_table(check))
-print(f"wrote {open_loop_path.resolve()}")
+print(open_loop_table(results.open_loop.to_json()))
 
 # %% [markdown]
 # ## Qualitative episodes (paper Fig. 3): one per scenario, time from left to right
+#
+# Also written as one GIF per scenario, `figures/ge_cnmp_scenario{1..4}.gif`.
 
 # %%
-shown = training.shown_episodes(records[shown_method][shown_run], shown_n_peds)
-for s, rec in shown.items():
-    print(f"scenario {s}: seed {rec.seed}, N = {rec.n_peds}, success {success(rec)}")
-written = plots.plot_snapshots(world, shown, snapshots_path)
-print(f"wrote {written.resolve()}")
-display(Image(filename=str(written)))
-
-# %%
-for s, gif in gif_paths.items():
-    plots.save_episode_gif(world, shown[s], gif)
-    print(f"wrote {gif.resolve()} ({gif.stat().st_size / 1e6:.2f} MB)")
+display(Image(filename=str(Layout(Path(out_dir)).figure(simulation_eval.SNAPSHOTS_FIGURE))))

@@ -37,7 +37,6 @@ differs.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -52,6 +51,7 @@ from socialnav_lib.evaluation import EvalConfig, json_float
 from socialnav_lib.layout import Layout
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig
 from socialnav_lib.records import RECORDS_FILE, load_records
+from socialnav_lib.results import Choices
 from socialnav_lib.sim import WorldConfig
 from socialnav_lib.training import PlanConfigs
 
@@ -227,8 +227,6 @@ def inherited(picks: Mapping[str, Choice]) -> dict[str, Choice]:
 
 # --- the study -----------------------------------------------------------------------------
 
-RESULTS_FILE = "choices.json"
-"""The study's results under ``data/results/``."""
 STUDY_METRICS = ("success", "pzic", "izic", "mdtp", "collisions", "navigation_time")
 """Metrics recorded per candidate and validation run."""
 
@@ -304,18 +302,12 @@ def run_study(
 
 
 def load_picks(layout: Layout) -> dict[str, Choice]:
-    """{method: the picked :class:`Choice`} from ``data/results/choices.json``;
-    FileNotFoundError naming the stage to run first, ValueError naming the field."""
-    path = layout.results(RESULTS_FILE)
-    if not path.is_file():
-        raise FileNotFoundError(
-            f"{path}: no choices made yet (run stage choose_settings with the same profile and "
-            "seed first)"
-        )
-    data = json.loads(path.read_text())
-    if not isinstance(data.get("picked"), dict):
-        raise ValueError(f"{path}: missing field 'picked'")
-    return {m: Choice.from_json(c, f"{path}: picked.{m}") for m, c in data["picked"].items()}
+    """{method: the picked :class:`Choice`} from ``choices.json`` (``results.Choices``, read
+    and checked field by field); FileNotFoundError naming the stage to run first
+    (choose_settings), ValueError naming the file and the field."""
+    path = layout.results(Choices.FILE)
+    picked = Choices.read(layout).picked
+    return {m: Choice.from_json(c, f"{path}: picked.{m}") for m, c in picked.items()}
 
 
 def ablation_of_anchoring(pick_: Choice) -> tuple[str, PlanConfigs]:

@@ -21,7 +21,7 @@ protocol keeps the nearest 10); the metrics count every pedestrian of the crowd.
   on the crowds is scored as the Demonstrations row is (``dataset.quality``). It is deterministic:
   one run.
 
-Results (:func:`summarise`, ``data/results/crowd_scaling.json``): per method per N per metric the
+Results (:func:`summarise`, ``results.CrowdScaling``): per method per N per metric the
 value of every run; the report (``report_claims.crowd_scaling_section``) tests every method
 against GE+CNMP per N and says by a rule written there whether GE+CNMP's advantage changes with N.
 
@@ -33,8 +33,8 @@ the pooling itself is tested at size.
   demonstrations (10) of every crowd sub-scenario, recorded by the same demonstrator with the same
   ending (:func:`crowd_demo_jobs`; seeds from ``CROWD_DEMO_SEED_BASE``, disjoint from the crowds
   evaluated here), split per sub-scenario as Table I's (7 / 1 / 2). It lives in a project root of
-  its own, :func:`retrain_root` (``data/crowd_nmax30/``), so that every stage function of the
-  paper's pipeline (graphs, GFAE trainings, embeddings, policy trainings, evaluations) runs on it
+  its own, ``Layout.crowd_retraining`` (a :class:`~socialnav_lib.layout.Layout` of its own),
+  so that every stage function of the paper's pipeline (graphs, GFAE trainings, embeddings, policy trainings, evaluations) runs on it
   unchanged, with its own cache.
 - **GFAE**: TransformerConv with each pooling (mean, max, attention), :attr:`CrowdScalingConfig.
   retrain_runs` runs, on every ``retrain_gfae_stride``-th step; the max-pooled one is the GFAE of
@@ -69,8 +69,10 @@ from socialnav_lib.dataset import (
 )
 from socialnav_lib.demonstrator import Demonstrator
 from socialnav_lib.evaluation import EvalConfig, eval_configs, json_float
+from socialnav_lib.executor import run_jobs
 from socialnav_lib.gfae import GFAE, reconstruction_mse
 from socialnav_lib.graphs import graphs_from_records
+from socialnav_lib.layout import Layout
 from socialnav_lib.records import (
     RECORDS_FILE,
     EpisodeRecord,
@@ -93,8 +95,8 @@ DEMONSTRATOR = "Demonstrator"
 """The row of the demonstrator."""
 VIEW_NEAREST = "the nearest N_max = 7 pedestrians to the robot (CrowdEncoder(nearest=True))"
 """How way (a)'s models see a crowd (the ``view`` of its results)."""
-RESULTS_FILE = "crowd_scaling.json"
-"""The stage's results under ``data/results/``."""
+VIEW_EVERYONE = f"every pedestrian (N_max = {scenarios.CROWD_N_MAX} slots, retrained)"
+"""How way (b)'s models see a crowd (the ``view`` of its results)."""
 STAGE = "crowd_demonstrator"
 """Artefact stage of one demonstrator rollout."""
 FORMAT = 1
@@ -102,8 +104,6 @@ FORMAT = 1
 RETRAIN_METHODS = ("BC", "GE+BC", "GE+CNMP")
 """The methods retrained with N_max = 30 (way b; Diffusion Policy is left out, as the issue
 asks, for the CPU budget)."""
-RETRAIN_RESULTS_FILE = "crowd_retraining.json"
-"""Way (b)'s results under ``data/results/``."""
 
 
 @dataclass(frozen=True)
@@ -178,7 +178,7 @@ class DemonstratorJob:
     demos: DemoConfig
     """The demonstrator's constants, ending and time limit (those of the demonstrations)."""
     out_dir: str
-    """Project root (the cache is ``data/cache``)."""
+    """Project root (a :class:`~socialnav_lib.layout.Layout`'s: its artefact store)."""
     force: Force = False
     """Recompute even if the artefact exists."""
 
@@ -201,9 +201,7 @@ class DemonstratorJob:
     @property
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
-        return ArtefactStore(Path(self.out_dir) / "data" / "cache").path_for(
-            STAGE, key(self.config)
-        )
+        return ArtefactStore(Layout(self.out_dir).cache).path_for(STAGE, key(self.config))
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
@@ -234,7 +232,7 @@ def demonstrator_job(job: DemonstratorJob, progress: bool = False) -> dict:
             (tmp / "info.json").write_text(json.dumps(seconds))
             computed.append(True)
 
-        store = ArtefactStore(Path(job.out_dir) / "data" / "cache")
+        store = ArtefactStore(Layout(job.out_dir).cache)
         entry = store.load_or_compute(STAGE, job.config, [], compute, job.force)
     finally:
         torch.set_num_threads(threads)
@@ -253,13 +251,22 @@ def demonstrator_jobs(
     table_i: EvalConfig,
     world: WorldConfig,
     demos: DemoConfig,
-    out_dir: str | Path,
+    layout: Layout,
     force: Force = False,
 ) -> list[DemonstratorJob]:
     """The demonstrator on Table I's configurations (``table_i`` in ``world``), then on the
-    crowds of every unseen size (:meth:`CrowdScalingConfig.protocol`)."""
+    crowds of every unseen size (:meth:`CrowdScalingConfig.protocol`); cached in ``layout``'s
+    store."""
     protocols = [(table_i, world)] + [cfg.protocol(n, table_i) for n in UNSEEN_NS]
-    return [DemonstratorJob(e, w, demos, str(out_dir), force) for e, w in protocols]
+    return [DemonstratorJob(e, w, demos, str(layout.root), force) for e, w in protocols]
+
+
+def run_demonstrator(
+    jobs: Sequence[DemonstratorJob], workers: int = 2, desc: str = "demonstrator"
+) -> list[dict]:
+    """:func:`demonstrator_job` of every job, in job order (``executor.run_jobs``, with a
+    progress bar named ``desc``)."""
+    return run_jobs(jobs, demonstrator_job, workers, None, desc, True)
 
 
 # --- results ---------------------------------------------------------------------------------
@@ -359,21 +366,17 @@ def summarise_jobs(
 # --- way (b): retrained with N_max = 30 --------------------------------------------------------
 
 
-def retrain_root(out_dir: str | Path) -> Path:
-    """``<out_dir>/data/crowd_nmax30``: the project root of way (b), laid out as the main one
-    (``data/demonstrations``, ``data/models``, ``data/embeddings``, ``data/cache``)."""
-    return Path(out_dir) / "data" / "crowd_nmax30"
-
-
-def crowd_demo_jobs(demos: DemoConfig, out_dir: str | Path, force: Force = False):
+def crowd_demo_jobs(
+    demos: DemoConfig, layout: Layout, force: Force = False
+) -> list[DemonstratorJob]:
     """The demonstrator recording ``demos.per_sub_scenario`` demonstrations of every crowd
     sub-scenario (one job per N, in a world of exactly N slots; seeds ``CROWD_DEMO_SEED_BASE``),
-    with the demonstrations' constants, ending and time limit; cached in ``out_dir``'s store."""
+    with the demonstrations' constants, ending and time limit; cached in ``layout``'s store."""
     jobs = []
     base = scenarios.seed_range(scenarios.CROWD_DEMO_SEED_BASE, scenarios.root_of(demos.seed_base))
     for n in UNSEEN_NS:
         configs = EvalConfig(per_sub_scenario=demos.per_sub_scenario, seed_base=base, crowd_size=n)
-        jobs.append(DemonstratorJob(configs, WorldConfig(n_max=n), demos, str(out_dir), force))
+        jobs.append(DemonstratorJob(configs, WorldConfig(n_max=n), demos, str(layout.root), force))
     return jobs
 
 

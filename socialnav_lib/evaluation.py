@@ -9,7 +9,7 @@ Typical use (one method, one run)::
 
     configs = eval_configs(EvalConfig(), world)
     records = evaluate(policy, world, configs)
-    save_records(records_path(out_dir, policy.name, run), records)
+    save_records(records_path(layout.episodes, policy.name, run), records)
     ...
     results = summarise_runs({name: [records_run0, ...]}, param_counts, latency_ms)
 
@@ -217,13 +217,14 @@ def planning_latency(
     return float(np.median(ms)) if ms else float("nan")
 
 
-def records_path(out_dir: str | Path, method: str, run: int) -> Path:
-    """Where the episode records of ``method``'s run ``run`` are kept:
-    ``out_dir/<method slug>_run<run>.npz`` (slug: lower case, non-alphanumerics -> '-')."""
+def records_path(folder: str | Path, method: str, run: int) -> Path:
+    """Where the episode records of ``method``'s run ``run`` are kept in ``folder`` (Table I's:
+    ``Layout.episodes``): ``folder/<method slug>_run<run>.npz`` (slug: lower case,
+    non-alphanumerics -> '-')."""
     slug = re.sub(r"[^a-z0-9]+", "-", method.lower()).strip("-")
     if not slug:
         raise ValueError(f"method: expected a name with a letter or digit, got {method!r}")
-    return Path(out_dir) / f"{slug}_run{int(run)}.npz"
+    return Path(folder) / f"{slug}_run{int(run)}.npz"
 
 
 def json_float(x: float) -> float | None:

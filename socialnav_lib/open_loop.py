@@ -24,6 +24,7 @@ import numpy as np
 from socialnav_lib import training
 from socialnav_lib.cnmp import CNMP
 from socialnav_lib.dataset import Dataset
+from socialnav_lib.layout import Layout
 from socialnav_lib.records import EpisodeRecord, Thresholds
 from socialnav_lib.rollout import Ending
 
@@ -113,18 +114,20 @@ def summarise(rows_by_run: Mapping[int, Sequence[Mapping]]) -> dict:
 
 
 def check_checkpoints(
-    results: Sequence[Mapping], out_dir, dataset: Dataset, split: str = "test"
+    results: Sequence[Mapping], layout: Layout, dataset: Dataset, split: str = "test"
 ) -> dict:
     """:func:`summarise` of :func:`mean_path_check` of the CNMP checkpoints ``results``
     (``training.run_training`` results, one per run) on the ``split`` demonstrations, each
-    cut at the hold its checkpoint was trained with, on the crowd states it was trained on."""
+    cut at the hold its checkpoint was trained with, on the crowd states it was trained on
+    (run r's embeddings of ``layout``, or raw states). Returns the ``open_loop.json``
+    contents (``results.OpenLoop``): the summary and ``method``."""
     rows = {}
     for r in results:
         model, info = training.load_model(r["artefact"])
         if info["family"] != "cnmp":
             raise ValueError(f"{r['artefact']}: expected a CNMP checkpoint, got {info['family']}")
         records = dataset.with_hold(float(info.get("hold", 0.0)))
-        zs = training.crowd_states(info["crowd"], out_dir, info["run"], dataset, info["n_max"])
+        zs = training.crowd_states(info["crowd"], layout, info["run"], dataset, info["n_max"])
         idx = dataset.split[split]
         rows[int(info["run"])] = mean_path_check(
             model,

@@ -168,7 +168,8 @@ class Choices(Results):
     FILE = "choices.json"
     STAGE = "choose_settings"
     candidates: list
-    episodes_per_run: int
+    episodes_per_run: int | list
+    """Validation episodes per run (a sorted list of the counts if they differ)."""
     inherited: dict
     keys: list
     n_jobs: dict

@@ -15,6 +15,7 @@ from socialnav_lib.dataset import Dataset, DemoConfig, generator_config, split_i
 from socialnav_lib.evaluation import EvalConfig, eval_configs
 from socialnav_lib.gfae import GFAE, GFAEConfig, reconstruction_mse
 from socialnav_lib.graphs import graphs_from_records
+from socialnav_lib.layout import Layout
 from socialnav_lib.plots import plot_gfae_mse_by_n
 from socialnav_lib.records import EpisodeRecord
 from socialnav_lib.report_claims import (
@@ -58,7 +59,7 @@ def _datasets():
 
 
 def test_crowd_demonstrations_draw_seeds_of_their_own_range():
-    jobs = crowd_scaling.crowd_demo_jobs(DEMOS, "/nowhere")
+    jobs = crowd_scaling.crowd_demo_jobs(DEMOS, Layout("/nowhere"))
     assert [j.world.n_max for j in jobs] == list(crowd_scaling.UNSEEN_NS)
     demo_seeds, eval_seeds = set(), set()
     for job in jobs:

@@ -14,6 +14,7 @@ from PIL import Image
 from socialnav_lib import crowd_scaling, metrics, scenarios
 from socialnav_lib.dataset import DemoConfig
 from socialnav_lib.evaluation import EvalConfig, eval_configs, evaluate
+from socialnav_lib.layout import Layout
 from socialnav_lib.plots import plot_crowd_scaling
 from socialnav_lib.reference_policies import StandStill, StraightLine
 from socialnav_lib.report_claims import crowd_scaling_section, crowd_verdict
@@ -48,7 +49,7 @@ def test_crowd_protocol_draws_n_people_in_n_slots_from_the_crowd_seeds():
 
 def test_demonstrator_jobs_cover_table_i_and_every_crowd_and_are_cached(tmp_path):
     demos = DemoConfig(time_limit=2.0)  # 2 s of each: the job, not the planner, is tested
-    jobs = crowd_scaling.demonstrator_jobs(STUDY, TABLE_I, WorldConfig(), demos, tmp_path)
+    jobs = crowd_scaling.demonstrator_jobs(STUDY, TABLE_I, WorldConfig(), demos, Layout(tmp_path))
     assert [j.eval_cfg.crowd_size for j in jobs] == [0, *crowd_scaling.UNSEEN_NS]
     job = jobs[1]  # N = 8
     first = crowd_scaling.demonstrator_job(job)

@@ -9,6 +9,7 @@ import pytest
 from socialnav_lib import crowd_scaling, scenarios
 from socialnav_lib.embeddings import run_seed
 from socialnav_lib.evaluation import eval_configs
+from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
 
 
@@ -30,7 +31,7 @@ def _seeds(root: int) -> dict[str, set[int]]:
     for n in crowd_scaling.UNSEEN_NS:
         protocol, world = cfg.crowd_scaling.protocol(n, cfg.eval)
         out["crowds"] |= {c.seed for c in eval_configs(protocol, world)}
-    for job in crowd_scaling.crowd_demo_jobs(cfg.demos, "/nowhere"):
+    for job in crowd_scaling.crowd_demo_jobs(cfg.demos, Layout("/nowhere")):
         out["crowd_demos"] |= {c.seed for c in eval_configs(job.eval_cfg, job.world)}
     return out
 

@@ -1,0 +1,67 @@
+"""Stage crowd_scaling (notebook 09): navigation against crowd size, way (a).
+
+Table I's models as they are (stage train_policies, with the settings picked in stage
+choose_settings) drive in crowds no model saw (N = 8, 10, 12, 20, 30; seeing the nearest
+N_max = 7 pedestrians, ``CrowdScalingConfig.protocol``), and on Table I's own configurations
+(N = 4..7: the cached evaluations of stage simulation_eval); the demonstrator drives the same
+configurations as a reference row. Every rollout is a cached artefact (``crowd_scaling``
+holds the protocol).
+"""
+
+from __future__ import annotations
+
+import time
+
+from socialnav_lib import choices, crowd_scaling, plots, training
+from socialnav_lib.artefacts import Force
+from socialnav_lib.layout import Layout
+from socialnav_lib.profiles import Profile
+from socialnav_lib.results import CrowdScaling
+
+FIGURE = "crowd_scaling.png"
+"""Every metric against N, per method."""
+
+
+def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> CrowdScaling:
+    """Evaluate every run of ``profile.crowd_scaling.methods`` and the demonstrator on Table
+    I's configurations and on the crowds of every unseen N; writes and returns
+    ``crowd_scaling.json`` and writes its figure."""
+    study, world, table_i_cfg = profile.crowd_scaling, profile.world, profile.eval
+    print(
+        f"profile {profile.name}: {profile.n_runs} runs x {len(study.methods)} methods; "
+        f"{study.per_sub_scenario} configurations per crowd sub-scenario, N = {crowd_scaling.NS}"
+    )
+    start = time.perf_counter()
+    picks = choices.load_picks(layout)
+    holds = {m: (picks[m].hold,) for m in study.methods}
+    jobs = training.training_jobs(
+        layout, profile.n_runs, profile.models, seed, study.methods, holds=holds
+    )
+    trained = training.load_trained(jobs)
+    plans = {m: choices.plan_configs(picks[m]) for m in study.methods}
+    table_i = training.eval_jobs(trained, layout, table_i_cfg, world, plans)
+    crowds = [
+        job
+        for n in crowd_scaling.UNSEEN_NS
+        for job in training.eval_jobs(
+            trained, layout, *study.protocol(n, table_i_cfg), plans, force
+        )
+    ]
+    demo_jobs = crowd_scaling.demonstrator_jobs(
+        study, table_i_cfg, world, profile.demos, layout, force
+    )
+    demos = crowd_scaling.run_demonstrator(demo_jobs, profile.workers)
+    evals = training.run_evaluations(table_i + crowds, workers=profile.workers)
+    done = [*demos, *evals]
+    print(f"{sum(not r['cached'] for r in done)} of {len(done)} rollouts run")
+
+    path = layout.results(CrowdScaling.FILE)
+    results = CrowdScaling(
+        **crowd_scaling.summarise_jobs(evals, len(table_i), demos, profile.demos.ending),
+        **training.stage_seconds(path, done, time.perf_counter() - start),
+    )
+    results.write(layout)
+    print(f"wrote {path.resolve()} (stage: {results.seconds / 60:.1f} min)")
+    written = plots.plot_crowd_scaling(results.to_json(), layout.figure(FIGURE))
+    print(f"wrote {written.resolve()}")
+    return results

@@ -1,0 +1,114 @@
+"""Stage simulation_eval (notebook 07): paper Table I and Fig. 3, and the open-loop check.
+
+Every trained method (stage train_policies, with the hold time picked for it in stage
+choose_settings) drives the robot in closed loop on the same evaluation configurations, for
+every run, planning with the settings picked for it (``choices.table_i_eval_jobs``; GE+CNMP once
+more with the other anchoring, as an ablation row). Each (method, run) rollout is an artefact
+under the cache keyed by the checkpoint's digest and the protocol, so an interrupted stage
+resumes; the episodes are also written to ``Layout.episodes``. The open-loop check
+(``open_loop.check_checkpoints``) conditions every run's GE+CNMP on the held-out
+demonstrations; the figures show one episode per scenario of ``shown_method``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from socialnav_lib import choices, open_loop, plots, training
+from socialnav_lib.artefacts import Force
+from socialnav_lib.dataset import load_dataset
+from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
+from socialnav_lib.layout import Layout
+from socialnav_lib.metrics import success
+from socialnav_lib.profiles import Profile
+from socialnav_lib.records import records_by_method_run, save_records
+from socialnav_lib.results import OpenLoop, SimEval
+from socialnav_lib.scenarios import SCENARIOS
+
+SNAPSHOTS_FIGURE = "snapshots_ge_cnmp.png"
+"""The figure of the shown episodes, time from left to right (paper Fig. 3)."""
+OPEN_LOOP_METHOD = "GE+CNMP"
+"""The method whose mean path the open-loop check conditions."""
+
+
+def gif_figure(scenario: int) -> str:
+    """The figure name of the shown episode of ``scenario`` as an animation."""
+    return f"ge_cnmp_scenario{int(scenario)}.gif"
+
+
+@dataclass(frozen=True)
+class SimulationEval:
+    """The two results files of the stage."""
+
+    sim_eval: SimEval
+    """Table I: every method's metrics, parameters, latency and failures."""
+    open_loop: OpenLoop
+    """The open-loop check of GE+CNMP's mean path."""
+
+
+def run(
+    profile: Profile,
+    layout: Layout,
+    seed: int = 0,
+    force: Force = False,
+    shown_method: str = "GE+CNMP",
+    shown_run: int = 0,
+    shown_n_peds: int = 7,
+) -> SimulationEval:
+    """Evaluate every (method, run) of ``training.METHODS`` on ``profile.eval``'s
+    configurations, time one planning call of run 0's checkpoints, check GE+CNMP open loop, and
+    draw one episode per scenario of ``shown_method``'s run ``shown_run`` with ``shown_n_peds``
+    pedestrians (``training.shown_episodes``); writes ``sim_eval.json``, ``open_loop.json``,
+    the episodes and the figures, and returns both results."""
+    world = profile.world
+    configs = eval_configs(profile.eval, world)
+    print(
+        f"profile {profile.name}: {profile.n_runs} runs x {len(training.METHODS)} methods x "
+        f"{len(configs)} episodes"
+    )
+    start = time.perf_counter()
+    picks = choices.load_picks(layout)
+    holds = {m: (picks[m].hold,) for m in training.METHODS}
+    jobs = training.training_jobs(layout, profile.n_runs, profile.models, seed, holds=holds)
+    trained = training.load_trained(jobs)
+    evals = training.run_evaluations(
+        choices.table_i_eval_jobs(trained, picks, layout, profile.eval, world, force),
+        workers=profile.workers,
+    )
+    records = records_by_method_run(evals)
+    for name, runs in records.items():
+        for r, recs in enumerate(runs):
+            save_records(records_path(layout.episodes, name, r), recs)
+    print(f"{sum(not e['cached'] for e in evals)} rollouts run; episodes in {layout.episodes}")
+
+    run0 = [r for r in trained if r["run"] == 0]
+    param_counts = {r["method"]: r["parameter_count"] for r in run0}
+    latency_config = next(c for c in configs if c.n_peds == max(x.n_peds for x in configs))
+    plans = {m: choices.plan_configs(picks[m]) for m in param_counts}
+    latency_ms = training.planning_latencies(
+        run0, layout, world, latency_config, profile.eval.latency_calls, plans
+    )
+    path = layout.results(SimEval.FILE)
+    sim_eval = SimEval(
+        **summarise_runs(records, param_counts, latency_ms),
+        **training.stage_seconds(path, evals, time.perf_counter() - start),
+        rollout_seconds={m: [e["seconds"] for e in evals if e["method"] == m] for m in records},
+    )
+    sim_eval.write(layout)
+    print(f"wrote {path.resolve()} (stage: {sim_eval.seconds / 60:.1f} min)")
+
+    dataset = load_dataset(layout.demonstrations)
+    checked = [r for r in trained if r["method"] == OPEN_LOOP_METHOD]
+    check = OpenLoop(**open_loop.check_checkpoints(checked, layout, dataset))
+    print(f"wrote {check.write(layout).resolve()}")
+
+    shown = training.shown_episodes(records[shown_method][shown_run], shown_n_peds)
+    for s, rec in shown.items():
+        print(f"scenario {s}: seed {rec.seed}, N = {rec.n_peds}, success {success(rec)}")
+    written = plots.plot_snapshots(world, shown, layout.figure(SNAPSHOTS_FIGURE))
+    print(f"wrote {written.resolve()}")
+    for s in SCENARIOS:
+        gif = plots.save_episode_gif(world, shown[s], layout.figure(gif_figure(s)))
+        print(f"wrote {gif.resolve()} ({gif.stat().st_size / 1e6:.2f} MB)")
+    return SimulationEval(sim_eval, check)

@@ -1,0 +1,141 @@
+"""The stages choose_settings, simulation_eval, crowd_scaling and crowd_retraining at toy size
+on the tiny project root (``conftest.project``): each returns the typed results it wrote, a
+later stage reads what an earlier one wrote (and names the stage to run when it is missing),
+and the figures are where the layout says."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import replace
+
+import pytest
+
+from socialnav_lib import choices
+from socialnav_lib.bc import BCConfig
+from socialnav_lib.cnmp import CNMPConfig
+from socialnav_lib.crowd_scaling import VIEW_EVERYONE, VIEW_NEAREST, CrowdScalingConfig
+from socialnav_lib.dataset import DemoConfig, load_dataset
+from socialnav_lib.diffusion import DiffusionConfig
+from socialnav_lib.evaluation import EvalConfig, records_path
+from socialnav_lib.gfae import GFAEConfig
+from socialnav_lib.layout import Layout
+from socialnav_lib.profiles import get_profile
+from socialnav_lib.records import load_records
+from socialnav_lib.results import Choices, CrowdRetraining, CrowdScaling, OpenLoop, SimEval
+from socialnav_lib.scenarios import SCENARIOS, VALIDATION_SEED_BASE
+from socialnav_lib.stages import (
+    choose_settings,
+    crowd_retraining,
+    crowd_scaling,
+    simulation_eval,
+    train_policies,
+)
+
+SHORT = 2.0  # [s] of every episode: the stages, not the policies, are tested
+TINY = replace(
+    get_profile("smoke"),
+    n_runs=1,
+    workers=1,
+    demos=DemoConfig(per_sub_scenario=3, split=(1, 1, 1), time_limit=SHORT),
+    gfae=GFAEConfig(hidden=8, decoder_hidden=8, max_epochs=1, patience=1),
+    cnmp=CNMPConfig(hidden=8, iterations=4, eval_every=2, n_val_tasks=4),
+    bc=BCConfig(hidden=8, epochs=1),
+    diffusion=DiffusionConfig(down_dims=(8, 16), step_embed_dim=8, epochs=1, lr_warmup_steps=1),
+    eval=EvalConfig(per_sub_scenario=1, time_limit=SHORT, latency_calls=1),
+    choices=choices.ChoiceStudyConfig(
+        runs=(0,),
+        eval=EvalConfig(per_sub_scenario=1, seed_base=VALIDATION_SEED_BASE, time_limit=SHORT),
+        hold_times=(0.0,),
+    ),
+    crowd_scaling=CrowdScalingConfig(per_sub_scenario=1, retrain_runs=1, retrain_gfae_stride=20),
+)
+
+
+def _file(layout: Layout, cls) -> dict:
+    return json.loads(layout.results(cls.FILE).read_text())
+
+
+@pytest.fixture(scope="module")
+def root(project, tmp_path_factory):
+    """A copy of the tiny project root, for the stages to write into."""
+    layout = Layout(tmp_path_factory.mktemp("stages") / "root")
+    shutil.copytree(project[0].root, layout.root)
+    return layout
+
+
+@pytest.fixture(scope="module")
+def chosen(root):
+    return choose_settings.run(TINY, root)
+
+
+@pytest.fixture(scope="module")
+def evaluated(root, chosen):
+    train_policies.run(TINY, root)
+    return simulation_eval.run(TINY, root, shown_n_peds=4)
+
+
+def test_a_stage_without_choices_names_stage_choose_settings(project, tmp_path):
+    empty = Layout(tmp_path)
+    with pytest.raises(FileNotFoundError, match="choose_settings"):
+        choices.load_picks(empty)
+    shutil.copytree(project[0].root, tmp_path / "copy")
+    for stage in (simulation_eval, crowd_scaling, crowd_retraining):
+        with pytest.raises(FileNotFoundError, match="choices.json.*choose_settings"):
+            stage.run(TINY, Layout(tmp_path / "copy"))
+
+
+def test_choose_settings_returns_what_it_wrote_and_picks_every_method(root, chosen):
+    assert Choices.read(root) == chosen and _file(root, Choices) == chosen.to_json()
+    assert chosen.n_jobs == {"trainings": 3, "evaluations": 8 + 2 + 2}  # one hold time
+    picks = choices.load_picks(root)
+    assert set(picks) == set(choices.STUDIED) | set(choices.INHERITS)
+    assert all(picks[m].to_json() == chosen.picked[m] for m in picks)
+    assert chosen.episodes_per_run == TINY.choices.eval.episodes_per_run
+    again = choose_settings.run(TINY, root)  # every job cached: the stage's seconds are kept
+    assert again.keys == chosen.keys and again.seconds == chosen.seconds
+
+
+def test_simulation_eval_writes_both_results_the_episodes_and_the_figures(root, evaluated):
+    assert SimEval.read(root) == evaluated.sim_eval and OpenLoop.read(root) == evaluated.open_loop
+    sim = evaluated.sim_eval
+    assert _file(root, SimEval) == sim.to_json()
+    assert "GE+CNMP (anchored)" in sim.methods  # the anchoring ablation row, evaluation only
+    assert set(sim.rollout_seconds) == set(sim.methods)
+    assert sim.n_runs == 1 and sim.episodes_per_run == TINY.eval.episodes_per_run
+    episodes = load_records(records_path(root.episodes, "GE+CNMP", 0))
+    assert len(episodes) == sim.episodes_per_run
+    assert evaluated.open_loop.method == "GE+CNMP"
+    assert evaluated.open_loop.n_demos == len(load_dataset(root.demonstrations).test)
+    assert root.figure(simulation_eval.SNAPSHOTS_FIGURE).stat().st_size > 0
+    for s in SCENARIOS:
+        assert root.figure(simulation_eval.gif_figure(s)).is_file()
+
+
+def test_crowd_scaling_reuses_table_i_and_returns_what_it_wrote(root, evaluated):
+    results = crowd_scaling.run(TINY, root)
+    assert CrowdScaling.read(root) == results and _file(root, CrowdScaling) == results.to_json()
+    assert results.view == VIEW_NEAREST and results.n_runs == 1
+    assert set(results.methods) == set(TINY.crowd_scaling.methods)
+    sim = evaluated.sim_eval.methods
+    for m, row in results.methods.items():  # N = 4..7 are Table I's own episodes
+        assert row["paper_crowds"]["pzic"] == sim[m]["pzic"]
+    assert root.figure(crowd_scaling.FIGURE).is_file()
+
+
+def test_crowd_retraining_builds_its_whole_result_in_its_own_root(root, chosen):
+    results = crowd_retraining.run(TINY, root)
+    assert CrowdRetraining.read(root) == results
+    assert _file(root, CrowdRetraining) == results.to_json()
+    assert results.view == VIEW_EVERYONE and results.gfae_stride == 20
+    assert set(results.methods) == set(TINY.crowd_scaling.retrain_methods)
+    assert set(results.gfae_mse["poolings"]) == {"mean", "max", "attention"}
+    crowd = root.crowd_retraining
+    assert results.demonstrations == {
+        name: len(getattr(load_dataset(crowd.demonstrations), name))
+        for name in ("train", "val", "test")
+    }
+    assert results.crowd_demonstrations_quality["n_demos"] == 5 * 4 * 3
+    assert crowd.gfae(0).is_file() and crowd.embeddings(0)[0].is_file()
+    for name in (crowd_retraining.FIGURE, crowd_retraining.MSE_FIGURE):
+        assert root.figure(name).is_file()
