@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import pytest
 
-from socialnav_lib import choices
+from socialnav_lib import choices, training
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.crowd_scaling import VIEW_EVERYONE, VIEW_NEAREST, CrowdScalingConfig
@@ -22,7 +22,7 @@ from socialnav_lib.gfae import GFAEConfig
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.records import load_records
-from socialnav_lib.results import Choices, CrowdRetraining, CrowdScaling, OpenLoop, SimEval
+from socialnav_lib.results import Choices
 from socialnav_lib.scenarios import SCENARIOS, VALIDATION_SEED_BASE
 from socialnav_lib.stages import (
     choose_settings,
@@ -52,8 +52,13 @@ TINY = replace(
 )
 
 
-def _file(layout: Layout, cls) -> dict:
-    return json.loads(layout.results(cls.FILE).read_text())
+def _written(layout: Layout, results) -> bool:
+    """Whether ``results`` is what its file holds, read raw and through its class (compared as
+    JSON text: a nan, of a quality the crowds' short episodes leave undefined, equals itself)."""
+    text = json.dumps(results.to_json(), sort_keys=True)
+    raw = json.loads(layout.results(results.FILE).read_text())
+    typed = type(results).read(layout).to_json()
+    return json.dumps(raw, sort_keys=True) == text == json.dumps(typed, sort_keys=True)
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +91,7 @@ def test_a_stage_without_choices_names_stage_choose_settings(project, tmp_path):
 
 
 def test_choose_settings_returns_what_it_wrote_and_picks_every_method(root, chosen):
-    assert Choices.read(root) == chosen and _file(root, Choices) == chosen.to_json()
+    assert _written(root, chosen) and Choices.read(root) == chosen
     assert chosen.n_jobs == {"trainings": 3, "evaluations": 8 + 2 + 2}  # one hold time
     picks = choices.load_picks(root)
     assert set(picks) == set(choices.STUDIED) | set(choices.INHERITS)
@@ -97,10 +102,10 @@ def test_choose_settings_returns_what_it_wrote_and_picks_every_method(root, chos
 
 
 def test_simulation_eval_writes_both_results_the_episodes_and_the_figures(root, evaluated):
-    assert SimEval.read(root) == evaluated.sim_eval and OpenLoop.read(root) == evaluated.open_loop
+    assert _written(root, evaluated.sim_eval) and _written(root, evaluated.open_loop)
     sim = evaluated.sim_eval
-    assert _file(root, SimEval) == sim.to_json()
-    assert "GE+CNMP (anchored)" in sim.methods  # the anchoring ablation row, evaluation only
+    ablation, _ = choices.ablation_of_anchoring(choices.load_picks(root)["GE+CNMP"])
+    assert set(sim.methods) == set(training.METHODS) | {ablation}  # the ablation: eval only
     assert set(sim.rollout_seconds) == set(sim.methods)
     assert sim.n_runs == 1 and sim.episodes_per_run == TINY.eval.episodes_per_run
     episodes = load_records(records_path(root.episodes, "GE+CNMP", 0))
@@ -114,7 +119,7 @@ def test_simulation_eval_writes_both_results_the_episodes_and_the_figures(root, 
 
 def test_crowd_scaling_reuses_table_i_and_returns_what_it_wrote(root, evaluated):
     results = crowd_scaling.run(TINY, root)
-    assert CrowdScaling.read(root) == results and _file(root, CrowdScaling) == results.to_json()
+    assert _written(root, results)
     assert results.view == VIEW_NEAREST and results.n_runs == 1
     assert set(results.methods) == set(TINY.crowd_scaling.methods)
     sim = evaluated.sim_eval.methods
@@ -125,8 +130,7 @@ def test_crowd_scaling_reuses_table_i_and_returns_what_it_wrote(root, evaluated)
 
 def test_crowd_retraining_builds_its_whole_result_in_its_own_root(root, chosen):
     results = crowd_retraining.run(TINY, root)
-    assert CrowdRetraining.read(root) == results
-    assert _file(root, CrowdRetraining) == results.to_json()
+    assert _written(root, results)
     assert results.view == VIEW_EVERYONE and results.gfae_stride == 20
     assert set(results.methods) == set(TINY.crowd_scaling.retrain_methods)
     assert set(results.gfae_mse["poolings"]) == {"mean", "max", "attention"}
