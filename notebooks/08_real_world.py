@@ -31,25 +31,25 @@
 # goal at the recorded speed, ignoring people), **Stand still** (the collisions the replay alone
 # causes) and the recorded robots. Each cell: mean ± std over the 5 folds, and a bootstrap 95 %
 # interval over the test windows. Choices are documented in
-# `socialnav_lib/real_world_experiment.py`.
+# `socialnav_lib/real_world_experiment.py`, `real_world_windows.py` and `real_world_replay.py`.
 #
-# Needs `data/real_world/` (relative to the working directory, the project root under the
-# pipeline), filled by `python -m socialnav_lib.real_world fetch --from ../shared/data`; without
-# it the stage stops before writing anything. Every job is cached under `out_dir/data/cache/`.
-# Writes `data/results/real_world_{navwareset,eth_ucy}.json` and
+# Needs `out_dir/data/real_world/`, filled by `python -m socialnav_lib.real_world fetch` (its
+# `--dest` names the folder; see `socialnav_lib/real_world.py`); without it the stage stops before
+# writing anything. Every job is cached under `out_dir/data/cache/`.
+# `socialnav_lib/stages/real_world.py` runs the stage. Writes
+# `data/results/real_world_{navwareset,eth_ucy}.json` and
 # `figures/real_world_samples_{navwareset,eth_ucy}.png`.
 
 # %%
-import time
 from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib import plots
-from socialnav_lib import real_world_experiment as rwe
 from socialnav_lib.artefacts import force_once
+from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_tables import table_iii_dataset
+from socialnav_lib.stages import real_world
 from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
@@ -58,50 +58,23 @@ seed = 0  # root seed: run r (fold r) trains with seed 1000 seed + r
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain and re-evaluate even when cached
 force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
-data_dir = "data/real_world"  # fetched real-world data (relative to the working directory)
 
 # %%
-force = force_once(force, force_since)  # pipeline --force: each artefact once per call
-prof = get_profile(profile, seed)
-cfg = prof.real_world
-out = Path(out_dir)
-rwe.require_data(data_dir, cfg.sources)  # stops here, naming the fetch command, without data
-figure_paths = {d: out / "figures" / f"real_world_samples_{d}.png" for d in cfg.datasets}
-print(
-    f"profile {profile}: {prof.n_runs} folds x {len(rwe.METHODS)} learnt methods x "
-    f"{len(cfg.datasets)} datasets, {prof.workers} workers"
-)
-
-# %%
-start = time.perf_counter()
-outcomes = rwe.run_experiment(
-    cfg, out, data_dir, n_runs=prof.n_runs, seed=seed, workers=prof.workers, force=force
-)
-seconds = time.perf_counter() - start
-results = {d: rwe.results_json(o, cfg, seconds) for d, o in outcomes.items()}
-n_computed = sum(bool(j["computed"]) for o in outcomes.values() for j in o.jobs)
-print(f"real-world stage in {seconds / 60:.1f} min ({n_computed} jobs computed, others cached)")
+layout = Layout(Path(out_dir))
+results = real_world.run(get_profile(profile, seed), layout, seed, force_once(force, force_since))
 
 # %% [markdown]
 # ## Table III per dataset (bold: significantly better, paired t-test over folds, p < 0.05)
 
 # %%
 paper = load_paper_reference()
-for path in rwe.write_results(out, results):
-    print(f"wrote {path.resolve()}")
-for d, r in results.items():
-    print(f"\n{r['dataset_name']}: {r['n_test_windows']} test windows over {r['n_runs']} folds")
-    print(table_iii_dataset(r, d, paper))
+for d, r in results.datasets.items():
+    print(f"\n{r.dataset_name}: {r.n_test_windows} test windows over {r.n_runs} folds")
+    print(table_iii_dataset(r.to_json(), d, paper))
 
 # %% [markdown]
-# ## Fig. 6: sample test windows (run 0), chosen by a rule
+# ## Fig. 6: sample test windows (run 0), chosen by a rule (printed by the stage)
 
 # %%
-print(f"rule: {rwe.SAMPLE_RULE}")
-for d, o in outcomes.items():
-    windows, records = rwe.samples(o, cfg.n_samples)
-    written = plots.plot_real_world_samples(
-        windows, records, figure_paths[d], title=f"{o.source.title}: sample test windows"
-    )
-    print(f"wrote {written.resolve()}")
-    display(Image(filename=str(written)))
+for d in results.datasets:
+    display(Image(filename=str(real_world.figure_path(layout, d))))

@@ -42,9 +42,11 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from socialnav_lib.artefacts import write_bytes
+from socialnav_lib.layout import Layout
 
-DEFAULT_DEST = "data/real_world"
-"""Where the fetched files go, relative to the project root (ignored by git)."""
+DEFAULT_DEST = str(Layout(Path()).real_world_data)
+"""Where the fetched files go, relative to the project root (``Layout.real_world_data``;
+ignored by git)."""
 DEFAULT_SOURCE_DIR = "../shared/data"
 """Default local folder for ``fetch --from`` (relative to the project root)."""
 FETCH_COMMAND = f"python -m socialnav_lib.real_world fetch --from {DEFAULT_SOURCE_DIR}"

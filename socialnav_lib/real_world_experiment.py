@@ -2,58 +2,26 @@
 replay on scenes they never saw, beside two policies that ignore people and the recorded robots
 (paper Sec. IV-B "Real-World Dataset Experiments", Table III and Fig. 6).
 
-**Datasets** are window sources (:data:`SOURCES`; one table entry and one module each):
+The windows, their sources and their frame are ``real_world_windows``; the replay and the rows
+that learn nothing ``real_world_replay``; the results file and Fig. 6's samples
+``real_world_results``; the stage ``stages.real_world``. This module holds the stage's sizes
+(:class:`RealWorldConfig`), the models' view of a window (:func:`window_graphs`,
+:func:`window_trajectories`), the jobs and :func:`run_experiment`.
 
-- ``navwareset`` (``clip_windows.NavWareSetSource``): NavWareSet's robot clips of 34 scenes;
-  the models learn from the 15 *compliant* scenes (a robot driven with social awareness), 5
-  folds by scene; the recorded *non-compliant* robots of the same scenarios are a reference row.
-- ``eth_ucy`` (``eth_ucy_windows.EthUcySource``): the five ETH/UCY scenes, one pedestrian of
-  each window taken as the ego, leave one scene out.
-
-A source cuts every kept window of every part (scene or scene group) once; the stage moves them
-into their window frames (:func:`to_window_frame`) and stores them as one artefact
-(:func:`cached_windows`). Run r is fold r: ``source.split(parts, r)`` gives its train, val and
-test windows (test: *interaction windows* only, where a person would enter the personal zone of
-a robot driving the straight line at the recorded speed; ``clip_windows.is_interaction``), so
-the runs' spread includes test-set variation and paired t-tests pair folds.
-
+Run r is fold r, so the runs' spread includes test-set variation and paired t-tests pair folds.
 Per run r and learnt method, one job (:class:`RealWorldJob`, :func:`run_job`) of cached
 artefacts: the GFAE of run r on the train windows' crowd graphs (GE+CNMP only), the model
 (GE+CNMP on (t, p_t, z_t, g); BC on [raw padded state, g]) trained on the train windows with model
 selection on the validation windows, and its replay evaluation on the test windows. Jobs go
-through ``executor.run_jobs``; an interrupted stage resumes from the finished
-artefacts. The rows that learn nothing are scored in the stage itself (:func:`reference_records`):
+through ``executor.run_jobs``; an interrupted stage resumes from the finished artefacts. The rows
+that learn nothing are scored in the stage itself (``real_world_replay.reference_records``).
 
-- **Straight line** (``reference_policies.StraightLine``): to g at the recorded robot's mean
-  speed in that window, ignoring people. A method whose social metrics are no better than this
-  has not shown that it learnt social behaviour.
-- **Stand still**: the collisions the replay alone causes (replayed people do not react).
-- **Ground Truth**: the recorded robot (ego) of each test window, scored with the same metrics;
-  **Ground Truth, non-compliant** (NavWareSet): the recorded non-compliant robot of run r's
-  reference windows, cut by the same rules.
+Choices the paper leaves open (README "Deviations"; the replay and the window frame are
+documented in ``real_world_replay`` and ``real_world_windows``):
 
-Results (:func:`results_json`, ``data/results/real_world_<dataset>.json``): per row and metric the
-mean over each run's windows, a bootstrap 95 % interval over the windows of all runs
-(``stats.bootstrap_interval``), the folds, the scenes' window counts, the robots' limits, the
-rules, and for NavWareSet the check the paper cannot make: does the compliant Ground Truth score
-better than the non-compliant one (MDTP, PZIC)? Fig. 6's windows are chosen by a rule
-(:func:`samples`).
-
-Choices the paper leaves open (README "Deviations"):
-
-- **Replay.** The simulated robot (``sim``, replay mode, no walls, 10 pedestrian slots) starts at
-  rest at the ego's start with the ego's initial heading and is driven by the policy through the
-  shared ``CarrotController`` while the recorded people are replayed (they do not react); they
-  hold their last recorded position after the window's end. Its speed and acceleration limits
-  are those of the robot that drove the clip (``info["v_max"]``, ``info["a_max"]``: HSR or
-  Jackal, ``clip_windows.robot_limits``; the warehouse robot's for a pedestrian ego). Time limit
-  1.5 x the window length (7.5 s). Success: within 0.75 m of g before the limit (the episode
-  ends there), as in simulation.
-- **Window frame.** Each window is moved rigidly so that the ego starts at the origin heading
-  along +x (its initial heading from its first 0.2 m of motion). Every distance, hence every
-  metric, is unchanged; training and inference see the same frame, as the robot knows its start
-  pose. Models see positions divided by the source's ``scale`` (about the longest ego path a
-  window keeps: 6 m NavWareSet, 4 m ETH/UCY), the GFAE's node positions, the raw state, p_t and
+- **Time limit** 1.5 x the window length (7.5 s), each source's ``time_limit``.
+- **Scale.** Models see positions divided by the source's ``scale`` (about the longest ego path
+  a window keeps: 6 m NavWareSet, 4 m ETH/UCY), the GFAE's node positions, the raw state, p_t and
   g alike (``policies.CrowdEncoder`` with centre (0, 0)).
 - **Model step.** Windows are resampled at 20 Hz (paper); the models see every ``step_stride``-th
   sample (10 Hz = the simulator's 0.1 s control step), so one BC action is the displacement over
@@ -70,15 +38,14 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 import torch
 
-from socialnav_lib import executor, metrics
+from socialnav_lib import executor
 from socialnav_lib.artefacts import (
     ArtefactStore,
     Force,
@@ -87,33 +54,35 @@ from socialnav_lib.artefacts import (
     key,
     reusable,
     save_state_dict,
-    sha256_file,
-    write_json,
 )
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.clip_windows import NavWareSetSource
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.eth_ucy_windows import EthUcySource, EthUcyWindowConfig
-from socialnav_lib.evaluation import json_float
 from socialnav_lib.families import family
 from socialnav_lib.gfae import GFAEConfig, load_gfae, save_gfae, train_gfae
 from socialnav_lib.graphs import CrowdGraphs
 from socialnav_lib.layout import Layout
 from socialnav_lib.learning import Trajectories, parameter_count
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig, CrowdEncoder
-from socialnav_lib.real_world import DEFAULT_DEST, FETCH_COMMAND
-from socialnav_lib.records import (
-    RECORDS_FILE,
-    EpisodeRecord,
-    Thresholds,
-    load_records,
-    save_npz,
-    save_records,
+from socialnav_lib.real_world_replay import (
+    GROUND_TRUTH,
+    STAND_STILL,
+    STRAIGHT_LINE,
+    evaluate_policy,
+    reference_records,
 )
-from socialnav_lib.reference_policies import StandStill, StraightLine
-from socialnav_lib.rollout import Policy, rollout
+from socialnav_lib.real_world_windows import (
+    FORMAT,
+    SOURCES,
+    WINDOW_RATE,
+    WindowSource,
+    cached_windows,
+    load_windows,
+    require_data,
+)
+from socialnav_lib.records import RECORDS_FILE, load_records, save_records
 from socialnav_lib.sim.world import WorldConfig
-from socialnav_lib.stats import bootstrap_difference, bootstrap_interval
 from socialnav_lib.training import (
     INFO_FILE,
     MODEL_FILE,
@@ -122,77 +91,18 @@ from socialnav_lib.training import (
     model_config,
 )
 from socialnav_lib.training import METHODS as METHOD_SPECS
-from socialnav_lib.windows import Window, ground_truth_record, window_to_config
+from socialnav_lib.windows import Window
 
 METHODS = ("BC", "GE+CNMP")
 """The learnt methods of Table III (paper order); their specs are ``training.METHODS``."""
-STRAIGHT_LINE = "Straight line"
-"""Table III's row of ``reference_policies.StraightLine`` at the recorded mean speed."""
-STAND_STILL = "Stand still"
-"""Table III's row of ``reference_policies.StandStill``."""
-GROUND_TRUTH = "Ground Truth"
-"""Table III's row of the recorded ego trajectories of the test windows."""
-REFERENCE_SPLIT = "reference"
-"""The split of a source's reference windows (its ``reference`` row: a second recorded robot)."""
-WINDOWS_STAGE = "real_world_windows"
-"""Artefact stage of one dataset's windows (``windows.npz``)."""
 GFAE_STAGE = "real_world_gfae"
 """Artefact stage of one run's GFAE on one dataset (``gfae.safetensors`` + ``info.json``)."""
 TRAIN_STAGE = "real_world_policies"
 """Artefact stage of one trained model (``training.MODEL_FILE`` + ``training.INFO_FILE``)."""
 EVAL_STAGE = "real_world_eval"
 """Artefact stage of one replay evaluation (``records.npz`` + ``info.json``)."""
-WINDOWS_FILE = "windows.npz"
-"""The windows inside their artefact (:func:`save_windows`)."""
 GFAE_FILE = "gfae.safetensors"
 """The GFAE inside its artefact (``gfae.save_gfae``)."""
-FORMAT = 2
-"""Version of the data layout, training recipe and results file; part of every key (bump on a
-change)."""
-RESULTS_FORMAT = 2
-"""``format`` of ``real_world_<dataset>.json`` (2: folds by scene, reference rows, intervals)."""
-
-
-class WindowSource(Protocol):
-    """A real-world dataset of Table III: how its windows are cut and split into folds."""
-
-    name: str
-    """Key of :data:`SOURCES` and of ``real_world_<name>.json``."""
-    title: str
-    """Printed name."""
-    scale: float
-    """Position scale of the models' inputs [m]."""
-    n_folds: int
-    """Folds; run r is fold r."""
-    reference: str | None
-    """Name of the reference row (a second recorded robot, its windows the split
-    :data:`REFERENCE_SPLIT`), or None."""
-    time_limit: float
-    """Episode time limit [s]."""
-    config: object
-    """Its window rules: ``windows`` (a ``windows.WindowConfig``) and ``min_travel`` [m]."""
-    fold_rule: str
-    """One sentence on how runs are split into folds (printed in the report)."""
-
-    def input_files(self, root: str | Path) -> list[Path]:
-        """The data files the windows are cut from (their SHA-256 key the windows)."""
-
-    def parts(self, root: str | Path, progress: bool) -> dict[str, list[Window]]:
-        """Every kept window of every part, world frame; ``info`` holds ``scene``, ``part``,
-        ``robot``, ``v_max``, ``a_max``, ``mean_speed`` and ``interaction``."""
-
-    def split(self, parts: Mapping[str, list[Window]], r: int) -> dict[str, list[Window]]:
-        """Run r's ``train``, ``val``, ``test`` (and :data:`REFERENCE_SPLIT`) windows."""
-
-    def fold_info(self, parts: Mapping[str, list[Window]], r: int) -> dict:
-        """Run r's scene names per split (``train_scenes``, ...)."""
-
-
-SOURCES: dict[str, type] = {"navwareset": NavWareSetSource, "eth_ucy": EthUcySource}
-"""Dataset name -> its window source class (default-constructed in :class:`RealWorldConfig`),
-in Table III's order."""
-DATASETS = tuple(SOURCES)
-"""The real-world datasets, in Table III's order."""
 
 
 def _default_gfae() -> GFAEConfig:
@@ -286,10 +196,6 @@ class RealWorldConfig:
         return {"cnmp": self.cnmp, "bc": self.bc}
 
 
-WINDOW_RATE = 20.0
-"""The windows' sampling rate [Hz] (paper: 20 Hz; every source's ``WindowConfig.rate``)."""
-
-
 def smoke_real_world() -> RealWorldConfig:
     """The ``smoke`` profile's stage: a few windows per run, models trained for a few steps."""
     return RealWorldConfig(
@@ -307,127 +213,6 @@ def smoke_real_world() -> RealWorldConfig:
         bc=replace(_default_bc(), hidden=32, epochs=2),
         n_samples=2,
     )
-
-
-# --- data --------------------------------------------------------------------------------------
-
-
-def require_data(data_dir: str | Path = DEFAULT_DEST, sources: Sequence = ()) -> None:
-    """FileNotFoundError naming the missing file and the fetch command unless every input file
-    of ``sources`` (default: every dataset's) is under ``data_dir`` (checked before the stage
-    writes anything)."""
-    for source in sources or [cls() for cls in SOURCES.values()]:
-        for path in source.input_files(data_dir):
-            if not Path(path).is_file():
-                raise FileNotFoundError(
-                    f"{path}: real-world data of {source.name!r} not found; the real-world "
-                    f"stage needs {data_dir}/ filled first with: {FETCH_COMMAND} (run from the "
-                    "project root; or --download from the public sources)"
-                )
-
-
-def to_window_frame(window: Window) -> Window:
-    """``window`` moved rigidly into its frame: ego start at (0, 0), initial heading along +x.
-
-    p' = R(-theta_0) (p - p_0) for the ego, the crowd and g; ``ego_heading0`` becomes 0 and
-    ``info`` keeps ``frame_origin`` (p_0) and ``frame_heading`` (theta_0). Distances are kept.
-    """
-    origin, theta = window.ego_xy[0].copy(), float(window.ego_heading0)
-    c, s = np.cos(theta), np.sin(theta)
-    rot = np.array([[c, s], [-s, c]])  # R(-theta): world -> frame
-
-    def move(xy: np.ndarray) -> np.ndarray:
-        return (np.asarray(xy, dtype=np.float64) - origin) @ rot.T
-
-    info = dict(window.info) | {"frame_origin": origin.tolist(), "frame_heading": theta}
-    return replace(
-        window,
-        ego_xy=move(window.ego_xy),
-        peds_xy=move(window.peds_xy),
-        goal=move(window.goal),
-        ego_heading0=0.0,
-        info=info,
-    )
-
-
-_WINDOW_ARRAYS = ("t", "ego_xy", "peds_xy", "peds_present", "peds_id", "goal")
-
-
-def save_windows(path: str | Path, windows: Mapping[str, Sequence[Window]]) -> None:
-    """Write named lists of windows (e.g. the splits) to one ``.npz``, atomically. The windows
-    of one list share their shapes (one :class:`~socialnav_lib.windows.WindowConfig`)."""
-    arrays, meta = {}, {}
-    for name, ws in windows.items():
-        if not ws:
-            raise ValueError(f"windows[{name!r}]: expected at least one window")
-        for a in _WINDOW_ARRAYS:
-            arrays[f"{name}/{a}"] = np.stack([getattr(w, a) for w in ws])
-        arrays[f"{name}/ego_heading0"] = np.array([w.ego_heading0 for w in ws])
-        arrays[f"{name}/t_start"] = np.array([w.t_start for w in ws])
-        arrays[f"{name}/ego_id"] = np.array([w.ego_id for w in ws], dtype=np.int64)
-        meta[name] = [{"dataset": w.dataset, "scene": w.scene, "info": w.info} for w in ws]
-    arrays["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
-    save_npz(path, arrays)
-
-
-def load_windows(path: str | Path) -> dict[str, list[Window]]:
-    """Read what :func:`save_windows` wrote; ValueError naming the file and field if bad."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such windows file")
-    with np.load(path, allow_pickle=False) as data:
-        contents = {k: data[k] for k in data.files}
-    if "meta" not in contents:
-        raise ValueError(f"{path}: missing field 'meta'")
-    meta = json.loads(contents["meta"].tobytes().decode("utf-8"))
-    out = {}
-    for name, entries in meta.items():
-        fields_ = (*_WINDOW_ARRAYS, "ego_heading0", "t_start", "ego_id")
-        missing = [f for f in fields_ if f"{name}/{f}" not in contents]
-        if missing:
-            raise ValueError(f"{path}: windows {name!r} lack field {missing[0]!r}")
-        get = {f: contents[f"{name}/{f}"] for f in fields_}
-        out[name] = [
-            Window(
-                t=get["t"][i],
-                ego_xy=get["ego_xy"][i],
-                ego_heading0=float(get["ego_heading0"][i]),
-                peds_xy=get["peds_xy"][i],
-                peds_present=get["peds_present"][i].astype(bool),
-                peds_id=get["peds_id"][i],
-                goal=get["goal"][i],
-                dataset=e["dataset"],
-                scene=e["scene"],
-                t_start=float(get["t_start"][i]),
-                ego_id=int(get["ego_id"][i]),
-                info=e["info"],
-            )
-            for i, e in enumerate(entries)
-        ]
-    return out
-
-
-def cached_windows(
-    store: ArtefactStore,
-    source: WindowSource,
-    data_dir: str | Path = DEFAULT_DEST,
-    force: Force = False,
-    progress: bool = True,
-) -> Path:
-    """Path of the ``.npz`` (:func:`save_windows`) holding every part of ``source`` (its kept
-    windows in their window frames, :func:`to_window_frame`): an artefact keyed by the source
-    (its settings) and the SHA-256 of its input files."""
-    require_data(data_dir, [source])
-    inputs = ["sha256:" + sha256_file(p) for p in source.input_files(data_dir)]
-    config = {"format": FORMAT, "dataset": source.name, "source": source, "frame": "ego start, +x"}
-
-    def compute(tmp: Path) -> None:
-        parts = source.parts(data_dir, progress)
-        save_windows(
-            tmp / WINDOWS_FILE, {p: [to_window_frame(w) for w in ws] for p, ws in parts.items()}
-        )
-
-    return store.load_or_compute(WINDOWS_STAGE, config, inputs, compute, force) / WINDOWS_FILE
 
 
 # --- the models' view of a window ----------------------------------------------------------------
@@ -474,87 +259,6 @@ def window_trajectories(
         z=tuple(z),
         g=np.stack([encoder.normalise(w.goal) for w in windows]),
     )
-
-
-# --- replay --------------------------------------------------------------------------------------
-
-
-def replay_world(window: Window, n_crowd: int = 10) -> WorldConfig:
-    """The replay world of ``window``: no walls, ``n_crowd`` pedestrian slots, the speed and
-    acceleration limits of the robot that drove it (``info["v_max"]``, ``info["a_max"]``)."""
-    for k in ("v_max", "a_max"):
-        if k not in window.info:
-            raise ValueError(f"window {window.scene}@{window.t_start:.2f}s: info lacks {k!r}")
-    return WorldConfig(
-        hall=None, n_max=n_crowd, v_max=window.info["v_max"], a_max=window.info["a_max"]
-    )
-
-
-def thresholds(time_limit: float) -> Thresholds:
-    """The metric thresholds of every replay episode: the world's radii, ``time_limit``."""
-    w = WorldConfig()
-    return Thresholds(ped_radius=w.ped_radius, robot_radius=w.robot_radius, time_limit=time_limit)
-
-
-def evaluate_policy(
-    policy_for: Callable[[Sequence[Window]], Policy],
-    windows: Sequence[Window],
-    time_limit: float,
-    n_crowd: int = 10,
-    progress: bool = False,
-) -> list[EpisodeRecord]:
-    """One replay episode per window (module doc), the windows of one robot stepped together
-    with the policy ``policy_for(those windows)``: the robot starts at rest at the ego's start
-    with its initial heading and drives through the shared carrot controller among the replayed
-    people until it is within 0.75 m of g or ``time_limit``. One record per window, in order."""
-    groups: dict[tuple, list[int]] = {}
-    for i, w in enumerate(windows):
-        groups.setdefault((w.info.get("v_max"), w.info.get("a_max")), []).append(i)
-    out: list = [None] * len(windows)
-    for idx in groups.values():
-        mine = [windows[i] for i in idx]
-        records = rollout(
-            replay_world(mine[0], n_crowd),
-            [window_to_config(w) for w in mine],
-            policy_for(mine),
-            time_limit=time_limit,
-            progress=progress,
-        )
-        for i, rec in zip(idx, records, strict=True):
-            out[i] = rec
-    return out
-
-
-def ground_truth_records(windows: Sequence[Window], time_limit: float) -> list[EpisodeRecord]:
-    """The recorded ego of each window as an episode record every control step, ended at its
-    arrival within 0.75 m of g, with the stage's thresholds."""
-    th = thresholds(time_limit)
-    return [ground_truth_record(w, WorldConfig().dt, th) for w in windows]
-
-
-def straight_line(windows: Sequence[Window]) -> StraightLine:
-    """:class:`StraightLine` at each window's recorded mean speed (``info["mean_speed"]``)."""
-    return StraightLine([w.info["mean_speed"] for w in windows], name=STRAIGHT_LINE)
-
-
-def reference_records(
-    split: Mapping[str, Sequence[Window]],
-    time_limit: float,
-    reference: str | None = None,
-    n_crowd: int = 10,
-) -> dict[str, list[EpisodeRecord]]:
-    """The rows of one run that learn nothing, from its ``split``: Straight line and Stand still
-    replayed on the test windows, the Ground Truth of the test windows, and, named
-    ``reference`` when given, the Ground Truth of the :data:`REFERENCE_SPLIT` windows."""
-    test = split["test"]
-    out = {
-        STRAIGHT_LINE: evaluate_policy(straight_line, test, time_limit, n_crowd),
-        STAND_STILL: evaluate_policy(lambda ws: StandStill(STAND_STILL), test, time_limit, n_crowd),
-        GROUND_TRUTH: ground_truth_records(test, time_limit),
-    }
-    if reference is not None:
-        out[reference] = ground_truth_records(split[REFERENCE_SPLIT], time_limit)
-    return out
 
 
 # --- jobs ----------------------------------------------------------------------------------------
@@ -838,7 +542,7 @@ def run_jobs(
     return executor.run_jobs(jobs, run_job, workers, address, "real-world jobs", progress)
 
 
-# --- the stage -----------------------------------------------------------------------------------
+# --- the experiment -----------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -869,7 +573,6 @@ class DatasetOutcome:
 def run_experiment(
     cfg: RealWorldConfig,
     layout: Layout,
-    data_dir: str | Path = DEFAULT_DEST,
     n_runs: int = 5,
     seed: int = 0,
     workers: int = 2,
@@ -877,10 +580,11 @@ def run_experiment(
     force: Force = False,
     progress: bool = True,
 ) -> dict[str, DatasetOutcome]:
-    """The whole stage except writing results: windows, jobs of every dataset together (so the
-    workers stay busy), the rows that learn nothing. Writes only into the artefact cache
-    ``layout.cache``; FileNotFoundError naming the fetch command first if the
-    data are missing."""
+    """The whole experiment except writing results: windows (read from
+    ``layout.real_world_data``), jobs of every dataset together (so the workers stay busy), the
+    rows that learn nothing. Writes only into the artefact cache ``layout.cache``;
+    FileNotFoundError naming the fetch command first if the data are missing."""
+    data_dir = layout.real_world_data
     require_data(data_dir, cfg.sources)
     if abs(cfg.step_dt - WorldConfig().dt) > 1e-9:
         raise ValueError(
@@ -911,230 +615,16 @@ def run_experiment(
     return out
 
 
-# --- results -------------------------------------------------------------------------------------
-
-
-def window_values(records: Sequence[EpisodeRecord]) -> dict[str, np.ndarray]:
-    """Per metric of ``metrics.METRIC_KEYS``, one value per episode as a run's mean counts it
-    (``metrics.aggregate``): success in % (0 or 100), navigation time nan unless successful,
-    MDTP nan without a pedestrian."""
-    rows = [metrics.episode_metrics(r) for r in records]
-    out = {k: np.array([row[k] for row in rows], dtype=float) for k in metrics.METRIC_KEYS}
-    ok = out["success"] > 0
-    out["success"] = 100.0 * ok
-    out["navigation_time"] = np.where(ok, out["navigation_time"], np.nan)
-    return out
-
-
-def _pooled(per_run: Sequence[Sequence[EpisodeRecord]]) -> dict[str, np.ndarray]:
-    return window_values([rec for recs in per_run for rec in recs])
-
-
-_EPS = 1e-9  # a difference of floating-point noise is none
-GROUND_TRUTH_CHECK = {"mdtp": True, "pzic": False}
-"""The metrics of the compliant-vs-non-compliant check -> whether higher is better."""
-
-
-def ground_truth_check(outcome: DatasetOutcome) -> dict | None:
-    """Does the compliant Ground Truth score better than the reference (non-compliant) one?
-    Per metric of :data:`GROUND_TRUTH_CHECK`: both means over the windows of all runs, their
-    difference (compliant - non-compliant) with its bootstrap 95 % interval
-    (``stats.bootstrap_difference``), and ``better``: the interval lies wholly on the good
-    side of 0. None when the source has no reference row."""
-    ref = outcome.source.reference
-    if ref is None:
-        return None
-    a, b = _pooled(outcome.records[GROUND_TRUTH]), _pooled(outcome.records[ref])
-    out = {}
-    for k, higher in GROUND_TRUTH_CHECK.items():
-        diff, (lo, hi) = bootstrap_difference(a[k], b[k])
-        out[k] = {
-            "compliant": json_float(np.nanmean(a[k])),
-            "non_compliant": json_float(np.nanmean(b[k])),
-            "difference": json_float(diff),
-            "interval": [json_float(lo), json_float(hi)],
-            "better": bool(lo > _EPS if higher else hi < -_EPS),
-        }
-    return out
-
-
-def _scenes(parts: Mapping[str, Sequence[Window]]) -> dict[str, dict]:
-    out: dict[str, dict] = {}
-    for ws in parts.values():
-        for w in ws:
-            s = out.setdefault(
-                w.info["scene"],
-                {
-                    "robot": w.info["robot"],
-                    "scenario": w.info.get("scenario"),
-                    "compliant": w.info.get("compliant"),
-                    "kept": 0,
-                    "interaction": 0,
-                },
-            )
-            s["kept"] += 1
-            s["interaction"] += int(bool(w.info["interaction"]))
-    return dict(sorted(out.items()))
-
-
-def _robots(parts: Mapping[str, Sequence[Window]]) -> dict[str, dict]:
-    return {
-        w.info["robot"]: {"v_max": w.info["v_max"], "a_max": w.info["a_max"]}
-        for ws in parts.values()
-        for w in ws
-    }
-
-
-def _rules(source: WindowSource) -> dict:
-    c = source.config
-    th = thresholds(source.time_limit)
-    return {
-        "window_length": c.windows.duration,
-        "rate": c.windows.rate,
-        "stride": c.windows.stride,
-        "n_crowd": c.windows.n_crowd,
-        "crowd_radius": c.windows.crowd_radius,
-        "min_travel": c.min_travel,
-        "time_limit": source.time_limit,
-        "personal_zone": th.personal,
-        "folds": source.fold_rule,
-    }
-
-
-def results_json(
-    outcome: DatasetOutcome, cfg: RealWorldConfig, seconds: float | None = None
-) -> dict:
-    """The ``real_world_<dataset>.json`` contents (format 2; read by the report's Table III):
-
-    ``rows``; ``methods`` {row: {metric: [mean over run r's windows, per run]}} (success in %,
-    nan -> null); ``intervals`` {row: {metric: [lo, hi]}} (bootstrap 95 % of the mean over the
-    windows of all runs); ``n_windows`` {row: [per run]}; ``folds`` (scenes and window counts per
-    run); ``scenes`` (kept and interaction windows per scene); ``robots`` (limits); ``rules``;
-    ``ground_truth_check`` (sources with a reference row); ``n_runs``, ``n_test_windows`` (all
-    runs), ``time_limit``, ``parameter_count``, ``train_seconds`` / ``eval_seconds`` {method:
-    [per run]}, ``seconds`` (the stage's wall time, if given), ``frame`` and ``keys``.
-    """
-    source = outcome.source
-    methods, intervals = {}, {}
-    for row in outcome.rows:
-        per_run = [metrics.aggregate(recs) for recs in outcome.records[row]]
-        methods[row] = {k: [json_float(v[k]) for v in per_run] for k in metrics.METRIC_KEYS}
-        pooled = _pooled(outcome.records[row])
-        intervals[row] = {
-            k: [json_float(x) for x in bootstrap_interval(pooled[k])] for k in metrics.METRIC_KEYS
-        }
-    by = {m: [j for j in outcome.jobs if j["method"] == m] for m in METHODS}
-    counts = {
-        k: [len(s.get(k, ())) for s in outcome.splits]
-        for k in ("train", "val", "test", REFERENCE_SPLIT)
-    }
-    folds = [
-        source.fold_info(outcome.parts, r) | {f"n_{k}": v[r] for k, v in counts.items()}
-        for r in range(len(outcome.splits))
-    ]
-    out = {
-        "format": RESULTS_FORMAT,
-        "dataset": outcome.dataset,
-        "dataset_name": source.title,
-        "rows": outcome.rows,
-        "methods": methods,
-        "intervals": intervals,
-        "n_windows": {row: [len(recs) for recs in outcome.records[row]] for row in outcome.rows},
-        "folds": folds,
-        "scenes": _scenes(outcome.parts),
-        "robots": _robots(outcome.parts),
-        "rules": _rules(source),
-        "n_runs": len(outcome.splits),
-        "n_test_windows": int(sum(counts["test"])),
-        "time_limit": source.time_limit,
-        "parameter_count": {m: int(by[m][0]["parameter_count"]) for m in METHODS if by[m]},
-        "train_seconds": {m: [j["train_seconds"] for j in by[m]] for m in METHODS},
-        "eval_seconds": {m: [j["eval_seconds"] for j in by[m]] for m in METHODS},
-        "seconds": None if seconds is None else round(float(seconds), 1),
-        "frame": {
-            "origin": "ego start",
-            "heading": "ego initial heading -> +x",
-            "scale_m": source.scale,
-        },
-        "keys": sorted(
-            Path(j[k]).name for j in outcome.jobs for k in ("train_artefact", "eval_artefact")
-        ),
-    }
-    check = ground_truth_check(outcome)
-    if check is not None:
-        out["ground_truth_check"] = check
-    return out
-
-
-def results_path(layout: Layout, dataset: str) -> Path:
-    """The results file of ``dataset`` (``real_world_<dataset>.json``) under ``layout``."""
-    return layout.results(f"real_world_{dataset}.json")
-
-
-def write_results(layout: Layout, results: Mapping[str, dict]) -> list[Path]:
-    """Write each dataset's :func:`results_json` atomically; returns the paths."""
-    return [write_json(results_path(layout, d), r) for d, r in results.items()]
-
-
-# --- Fig. 6 --------------------------------------------------------------------------------------
-
-SAMPLE_RULE = (
-    "run 0's test windows where the Straight line enters the intimate zone (IZIC > 0), first "
-    "by time (scene, clip, start); if too few, then those where it enters the personal zone, "
-    "then the others"
-)
-"""How Fig. 6's windows are chosen (:func:`samples`)."""
-SAMPLE_ROWS = (*METHODS, STRAIGHT_LINE)
-"""Fig. 6's columns."""
-
-
-def samples(outcome: DatasetOutcome, n: int, run: int = 0) -> tuple[list, dict]:
-    """Fig. 6's content by :data:`SAMPLE_RULE`: ``n`` test windows of run ``run`` and {row:
-    their records} for the rows of :data:`SAMPLE_ROWS`."""
-    test = outcome.splits[run]["test"]
-    straight = outcome.records[STRAIGHT_LINE][run]
-
-    def rank(i: int) -> tuple:
-        w, rec = test[i], straight[i]
-        tier = 0 if metrics.izic(rec) > 0 else 1 if metrics.pzic(rec) > 0 else 2
-        return tier, w.info["scene"], w.info.get("clip", ""), w.t_start
-
-    idx = sorted(range(len(test)), key=rank)[:n]
-    return [test[i] for i in idx], {
-        m: [outcome.records[m][run][i] for i in idx] for m in SAMPLE_ROWS
-    }
-
-
 __all__ = [
-    "DATASETS",
-    "GROUND_TRUTH",
     "METHODS",
-    "SOURCES",
-    "STAND_STILL",
-    "STRAIGHT_LINE",
     "DatasetOutcome",
     "RealWorldConfig",
     "RealWorldJob",
-    "WindowSource",
-    "cached_windows",
-    "evaluate_policy",
-    "ground_truth_check",
-    "ground_truth_records",
-    "load_windows",
     "make_jobs",
-    "reference_records",
-    "replay_world",
-    "require_data",
-    "results_json",
-    "results_path",
     "run_experiment",
     "run_job",
     "run_jobs",
-    "samples",
-    "save_windows",
-    "to_window_frame",
+    "smoke_real_world",
     "window_graphs",
     "window_trajectories",
-    "window_values",
-    "write_results",
 ]

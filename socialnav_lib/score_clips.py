@@ -26,7 +26,6 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from socialnav_lib import real_world_experiment as rwe
 from socialnav_lib.artefacts import write_json
 from socialnav_lib.clip_windows import (
     ClipWindowConfig,
@@ -39,6 +38,9 @@ from socialnav_lib.gfae import load_gfae
 from socialnav_lib.metrics import aggregate
 from socialnav_lib.navwareset_scenes import ROBOTS
 from socialnav_lib.real_world import read_navwareset_clip
+from socialnav_lib.real_world_experiment import GFAE_FILE, RealWorldConfig
+from socialnav_lib.real_world_replay import evaluate_policy, reference_records, window_values
+from socialnav_lib.real_world_windows import to_window_frame
 from socialnav_lib.stats import bootstrap_interval
 from socialnav_lib.training import INFO_FILE, MODEL_FILE, make_policy
 from socialnav_lib.windows import Window
@@ -71,7 +73,7 @@ def clip_folder_windows(
         "a_max": limits.a_max if a_max is None else a_max,
     }
     windows = [
-        rwe.to_window_frame(replace(w, info=w.info | extra | {"scene": w.scene}))
+        to_window_frame(replace(w, info=w.info | extra | {"scene": w.scene}))
         for c in clips
         for w in clip_windows(c, config)
     ]
@@ -89,7 +91,7 @@ def _gfae_of(checkpoint: Path, info: dict, gfae: str | Path | None):
     if info["crowd"] != "gfae":
         return None
     path = Path(gfae) if gfae else checkpoint.parent.parent / info.get("gfae_artefact", "?")
-    path = path / rwe.GFAE_FILE if path.is_dir() else path
+    path = path / GFAE_FILE if path.is_dir() else path
     if not path.is_file():
         raise FileNotFoundError(
             f"{path}: the GFAE of {info['method']} (checkpoint {checkpoint}) not found; "
@@ -113,14 +115,12 @@ def score(
             f"{checkpoint}: expected a training artefact ({MODEL_FILE} and {INFO_FILE})"
         )
     info = json.loads((checkpoint / INFO_FILE).read_text())
-    policy = make_policy(
-        checkpoint, _gfae_of(checkpoint, info, gfae), rwe.RealWorldConfig().plans()
-    )
-    rows = {info["method"]: rwe.evaluate_policy(lambda ws: policy, windows, time_limit, n_crowd)}
-    rows |= rwe.reference_records({"test": list(windows)}, time_limit, n_crowd=n_crowd)
+    policy = make_policy(checkpoint, _gfae_of(checkpoint, info, gfae), RealWorldConfig().plans())
+    rows = {info["method"]: evaluate_policy(lambda ws: policy, windows, time_limit, n_crowd)}
+    rows |= reference_records({"test": list(windows)}, time_limit, n_crowd=n_crowd)
     out: dict = {"n_windows": len(windows)}
     for row, records in rows.items():
-        means, pooled = aggregate(records), rwe.window_values(records)
+        means, pooled = aggregate(records), window_values(records)
         out[row] = {
             k: {
                 "mean": json_float(means[k]),

@@ -1,0 +1,212 @@
+"""What the real-world experiment reports (paper Table III and Fig. 6), from its outcomes.
+
+Results (:func:`results_json`, the file ``results.RealWorld.file_of(dataset)``): per row and
+metric the mean over each run's windows, a bootstrap 95 % interval over the windows of all runs
+(``stats.bootstrap_interval``), the folds, the scenes' window counts, the robots' limits, the
+rules, and for NavWareSet the check the paper cannot make: does the compliant Ground Truth score
+better than the non-compliant one (MDTP, PZIC)? Fig. 6's windows are chosen by a rule
+(:func:`samples`). The tables themselves are formatted by the report
+(``report_tables.table_iii_dataset``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from socialnav_lib import metrics
+from socialnav_lib.evaluation import json_float
+from socialnav_lib.real_world_experiment import METHODS, DatasetOutcome
+from socialnav_lib.real_world_replay import (
+    GROUND_TRUTH,
+    STRAIGHT_LINE,
+    thresholds,
+    window_values,
+)
+from socialnav_lib.real_world_windows import REFERENCE_SPLIT, WindowSource
+from socialnav_lib.records import EpisodeRecord
+from socialnav_lib.stats import bootstrap_difference, bootstrap_interval
+from socialnav_lib.windows import Window
+
+RESULTS_FORMAT = 2
+"""``format`` of ``real_world_<dataset>.json`` (2: folds by scene, reference rows, intervals)."""
+
+
+def _pooled(per_run: Sequence[Sequence[EpisodeRecord]]) -> dict[str, np.ndarray]:
+    return window_values([rec for recs in per_run for rec in recs])
+
+
+_EPS = 1e-9  # a difference of floating-point noise is none
+GROUND_TRUTH_CHECK = {"mdtp": True, "pzic": False}
+"""The metrics of the compliant-vs-non-compliant check -> whether higher is better."""
+
+
+def ground_truth_check(outcome: DatasetOutcome) -> dict | None:
+    """Does the compliant Ground Truth score better than the reference (non-compliant) one?
+    Per metric of :data:`GROUND_TRUTH_CHECK`: both means over the windows of all runs, their
+    difference (compliant - non-compliant) with its bootstrap 95 % interval
+    (``stats.bootstrap_difference``), and ``better``: the interval lies wholly on the good
+    side of 0. None when the source has no reference row."""
+    ref = outcome.source.reference
+    if ref is None:
+        return None
+    a, b = _pooled(outcome.records[GROUND_TRUTH]), _pooled(outcome.records[ref])
+    out = {}
+    for k, higher in GROUND_TRUTH_CHECK.items():
+        diff, (lo, hi) = bootstrap_difference(a[k], b[k])
+        out[k] = {
+            "compliant": json_float(np.nanmean(a[k])),
+            "non_compliant": json_float(np.nanmean(b[k])),
+            "difference": json_float(diff),
+            "interval": [json_float(lo), json_float(hi)],
+            "better": bool(lo > _EPS if higher else hi < -_EPS),
+        }
+    return out
+
+
+def _scenes(parts: Mapping[str, Sequence[Window]]) -> dict[str, dict]:
+    out: dict[str, dict] = {}
+    for ws in parts.values():
+        for w in ws:
+            s = out.setdefault(
+                w.info["scene"],
+                {
+                    "robot": w.info["robot"],
+                    "scenario": w.info.get("scenario"),
+                    "compliant": w.info.get("compliant"),
+                    "kept": 0,
+                    "interaction": 0,
+                },
+            )
+            s["kept"] += 1
+            s["interaction"] += int(bool(w.info["interaction"]))
+    return dict(sorted(out.items()))
+
+
+def _robots(parts: Mapping[str, Sequence[Window]]) -> dict[str, dict]:
+    return {
+        w.info["robot"]: {"v_max": w.info["v_max"], "a_max": w.info["a_max"]}
+        for ws in parts.values()
+        for w in ws
+    }
+
+
+def _rules(source: WindowSource) -> dict:
+    c = source.config
+    th = thresholds(source.time_limit)
+    return {
+        "window_length": c.windows.duration,
+        "rate": c.windows.rate,
+        "stride": c.windows.stride,
+        "n_crowd": c.windows.n_crowd,
+        "crowd_radius": c.windows.crowd_radius,
+        "min_travel": c.min_travel,
+        "time_limit": source.time_limit,
+        "personal_zone": th.personal,
+        "folds": source.fold_rule,
+    }
+
+
+def results_json(outcome: DatasetOutcome, seconds: float | None = None) -> dict:
+    """The ``real_world_<dataset>.json`` contents (format 2; read by the report's Table III):
+
+    ``rows``; ``methods`` {row: {metric: [mean over run r's windows, per run]}} (success in %,
+    nan -> null); ``intervals`` {row: {metric: [lo, hi]}} (bootstrap 95 % of the mean over the
+    windows of all runs); ``n_windows`` {row: [per run]}; ``folds`` (scenes and window counts per
+    run); ``scenes`` (kept and interaction windows per scene); ``robots`` (limits); ``rules``;
+    ``ground_truth_check`` (sources with a reference row); ``n_runs``, ``n_test_windows`` (all
+    runs), ``time_limit``, ``parameter_count``, ``train_seconds`` / ``eval_seconds`` {method:
+    [per run]}, ``seconds`` (the stage's wall time, if given), ``frame`` and ``keys``.
+    """
+    source = outcome.source
+    methods, intervals = {}, {}
+    for row in outcome.rows:
+        per_run = [metrics.aggregate(recs) for recs in outcome.records[row]]
+        methods[row] = {k: [json_float(v[k]) for v in per_run] for k in metrics.METRIC_KEYS}
+        pooled = _pooled(outcome.records[row])
+        intervals[row] = {
+            k: [json_float(x) for x in bootstrap_interval(pooled[k])] for k in metrics.METRIC_KEYS
+        }
+    by = {m: [j for j in outcome.jobs if j["method"] == m] for m in METHODS}
+    counts = {
+        k: [len(s.get(k, ())) for s in outcome.splits]
+        for k in ("train", "val", "test", REFERENCE_SPLIT)
+    }
+    folds = [
+        source.fold_info(outcome.parts, r) | {f"n_{k}": v[r] for k, v in counts.items()}
+        for r in range(len(outcome.splits))
+    ]
+    out = {
+        "format": RESULTS_FORMAT,
+        "dataset": outcome.dataset,
+        "dataset_name": source.title,
+        "rows": outcome.rows,
+        "methods": methods,
+        "intervals": intervals,
+        "n_windows": {row: [len(recs) for recs in outcome.records[row]] for row in outcome.rows},
+        "folds": folds,
+        "scenes": _scenes(outcome.parts),
+        "robots": _robots(outcome.parts),
+        "rules": _rules(source),
+        "n_runs": len(outcome.splits),
+        "n_test_windows": int(sum(counts["test"])),
+        "time_limit": source.time_limit,
+        "parameter_count": {m: int(by[m][0]["parameter_count"]) for m in METHODS if by[m]},
+        "train_seconds": {m: [j["train_seconds"] for j in by[m]] for m in METHODS},
+        "eval_seconds": {m: [j["eval_seconds"] for j in by[m]] for m in METHODS},
+        "seconds": None if seconds is None else round(float(seconds), 1),
+        "frame": {
+            "origin": "ego start",
+            "heading": "ego initial heading -> +x",
+            "scale_m": source.scale,
+        },
+        "keys": sorted(
+            Path(j[k]).name for j in outcome.jobs for k in ("train_artefact", "eval_artefact")
+        ),
+    }
+    check = ground_truth_check(outcome)
+    if check is not None:
+        out["ground_truth_check"] = check
+    return out
+
+
+# --- Fig. 6 --------------------------------------------------------------------------------------
+
+SAMPLE_RULE = (
+    "run 0's test windows where the Straight line enters the intimate zone (IZIC > 0), first "
+    "by time (scene, clip, start); if too few, then those where it enters the personal zone, "
+    "then the others"
+)
+"""How Fig. 6's windows are chosen (:func:`samples`)."""
+SAMPLE_ROWS = (*METHODS, STRAIGHT_LINE)
+"""Fig. 6's columns."""
+
+
+def samples(outcome: DatasetOutcome, n: int, run: int = 0) -> tuple[list, dict]:
+    """Fig. 6's content by :data:`SAMPLE_RULE`: ``n`` test windows of run ``run`` and {row:
+    their records} for the rows of :data:`SAMPLE_ROWS`."""
+    test = outcome.splits[run]["test"]
+    straight = outcome.records[STRAIGHT_LINE][run]
+
+    def rank(i: int) -> tuple:
+        w, rec = test[i], straight[i]
+        tier = 0 if metrics.izic(rec) > 0 else 1 if metrics.pzic(rec) > 0 else 2
+        return tier, w.info["scene"], w.info.get("clip", ""), w.t_start
+
+    idx = sorted(range(len(test)), key=rank)[:n]
+    return [test[i] for i in idx], {
+        m: [outcome.records[m][run][i] for i in idx] for m in SAMPLE_ROWS
+    }
+
+
+__all__ = [
+    "GROUND_TRUTH_CHECK",
+    "RESULTS_FORMAT",
+    "SAMPLE_ROWS",
+    "SAMPLE_RULE",
+    "ground_truth_check",
+    "results_json",
+    "samples",
+]

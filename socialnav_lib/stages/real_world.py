@@ -1,0 +1,73 @@
+"""Stage real_world (notebook 08): Table III and Fig. 6 on each real-world dataset.
+
+BC and GE+CNMP learn from 5 s windows of real data and are tested by replay on scenes they
+never saw, beside the Straight line, Stand still and the recorded robots
+(``real_world_experiment.run_experiment``: every fold of every dataset, jobs cached under the
+layout's cache). The windows are read from the fetched data, ``layout.real_world_data``
+(``python -m socialnav_lib.real_world fetch --dest <out_dir>/data/real_world``); without them the
+stage stops before writing anything, naming the fetch command. Writes one results file per
+dataset (``results.RealWorld.file_of(dataset)``) and its Fig. 6 (:func:`figure_path`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from socialnav_lib import plots
+from socialnav_lib.artefacts import Force
+from socialnav_lib.layout import Layout
+from socialnav_lib.profiles import Profile
+from socialnav_lib.real_world_experiment import METHODS, run_experiment
+from socialnav_lib.real_world_results import SAMPLE_RULE, results_json, samples
+from socialnav_lib.results import RealWorld
+
+FIGURE = "real_world_samples_{dataset}.png"
+"""Fig. 6's file name for one dataset, under ``layout.figures``."""
+
+
+@dataclass(frozen=True)
+class RealWorldResults:
+    """What stage real_world wrote: one Table III per dataset."""
+
+    datasets: dict[str, RealWorld]
+    """{dataset: its results (``RealWorld.file_of(dataset)``)}, in the profile's order."""
+
+
+def figure_path(layout: Layout, dataset: str) -> Path:
+    """Fig. 6 (sample test windows of run 0) of ``dataset`` under ``layout``."""
+    return layout.figure(FIGURE.format(dataset=dataset))
+
+
+def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> RealWorldResults:
+    """Run ``profile.real_world`` for ``profile.n_runs`` folds; writes and returns each dataset's
+    results and draws its Fig. 6 by ``real_world_results.SAMPLE_RULE``."""
+    cfg = profile.real_world
+    print(
+        f"profile {profile.name}: {profile.n_runs} folds x {len(METHODS)} learnt methods x "
+        f"{len(cfg.datasets)} datasets, {profile.workers} workers; data from "
+        f"{layout.real_world_data}"
+    )
+    start = time.perf_counter()
+    outcomes = run_experiment(
+        cfg, layout, n_runs=profile.n_runs, seed=seed, workers=profile.workers, force=force
+    )
+    seconds = time.perf_counter() - start
+    n_computed = sum(bool(j["computed"]) for o in outcomes.values() for j in o.jobs)
+    print(f"real-world stage in {seconds / 60:.1f} min ({n_computed} jobs computed, others cached)")
+    print(f"Fig. 6 rule: {SAMPLE_RULE}")
+    out = {}
+    for d, outcome in outcomes.items():
+        name = RealWorld.file_of(d)
+        out[d] = RealWorld.from_json(results_json(outcome, seconds), name)
+        print(f"wrote {out[d].write(layout, name)}")
+        windows, records = samples(outcome, cfg.n_samples)
+        figure = plots.plot_real_world_samples(
+            windows,
+            records,
+            figure_path(layout, d),
+            title=f"{outcome.source.title}: sample test windows",
+        )
+        print(f"wrote {figure}")
+    return RealWorldResults(out)
