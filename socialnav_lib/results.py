@@ -256,6 +256,7 @@ class RealWorld(Results):
 
     @staticmethod
     def file_of(dataset: str) -> str:
+        """The results file of ``dataset`` (``real_world_navwareset.json``)."""
         return RealWorld.FILE.format(dataset=dataset)
 
 

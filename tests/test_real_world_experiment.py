@@ -15,13 +15,19 @@ from socialnav_lib import clip_windows as C
 from socialnav_lib import metrics
 from socialnav_lib import real_world as rw
 from socialnav_lib import real_world_experiment as rwe
+from socialnav_lib import real_world_replay as rwr
+from socialnav_lib import real_world_results as rwres
+from socialnav_lib import real_world_windows as rww
 from socialnav_lib import windows as W
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.gfae import GFAEConfig
 from socialnav_lib.layout import Layout
-from socialnav_lib.records import load_records
+from socialnav_lib.profiles import get_profile
+from socialnav_lib.records import RECORDS_FILE, load_records
+from socialnav_lib.results import RealWorld
 from socialnav_lib.rollout import ReferencePath
+from socialnav_lib.stages import real_world as real_world_stage
 
 DATA = Path(rw.DEFAULT_DEST)
 HAVE_DATA = (DATA / "navwareset_tracks" / "01_poses").is_dir()
@@ -109,7 +115,7 @@ class ToySource:
             "test": parts[names[r]],
             "val": parts[names[r + 1]],
             "train": [w for n in names if n not in names[r : r + 2] for w in parts[n]],
-            rwe.REFERENCE_SPLIT: parts[names[-1]],
+            rww.REFERENCE_SPLIT: parts[names[-1]],
         }
 
     def fold_info(self, parts, r):
@@ -118,7 +124,7 @@ class ToySource:
 
 def test_window_frame_is_rigid_and_keeps_the_metrics():
     w = window(heading=2.0)
-    f = rwe.to_window_frame(w)
+    f = rww.to_window_frame(w)
     np.testing.assert_allclose(f.ego_xy[0], 0.0, atol=1e-12)
     assert f.ego_heading0 == 0.0 and f.goal[1] == pytest.approx(0.0, abs=1e-9)  # goal on +x
     assert f.goal[0] == pytest.approx(np.linalg.norm(w.goal - w.ego_xy[0]))
@@ -131,9 +137,9 @@ def test_window_frame_is_rigid_and_keeps_the_metrics():
 
 
 def test_windows_round_trip(tmp_path):
-    ws = {"train": [window(), window(t0=1.0)], "test": [rwe.to_window_frame(window(heading=1.0))]}
-    rwe.save_windows(tmp_path / "w.npz", ws)
-    back = rwe.load_windows(tmp_path / "w.npz")
+    ws = {"train": [window(), window(t0=1.0)], "test": [rww.to_window_frame(window(heading=1.0))]}
+    rww.save_windows(tmp_path / "w.npz", ws)
+    back = rww.load_windows(tmp_path / "w.npz")
     assert list(back) == ["train", "test"] and len(back["train"]) == 2
     for a, b in zip(ws["train"] + ws["test"], back["train"] + back["test"], strict=True):
         for name in ("t", "ego_xy", "peds_xy", "peds_present", "peds_id", "goal"):
@@ -148,28 +154,28 @@ def test_windows_round_trip(tmp_path):
 
 def test_each_window_is_replayed_with_the_limits_of_the_robot_that_drove_it():
     hsr, jackal = window(robot="HSR"), window(robot="Jackal", seed=1)
-    assert rwe.replay_world(hsr).v_max == 0.5 and rwe.replay_world(jackal).a_max == 1.4
+    assert rwr.replay_world(hsr).v_max == 0.5 and rwr.replay_world(jackal).a_max == 1.4
     seen = []
 
     def policy_for(ws):
         seen.append([w.info["robot"] for w in ws])
         return FollowRecorded(ws)
 
-    records = rwe.evaluate_policy(policy_for, [hsr, jackal, window(robot="HSR", seed=2)], LIMIT)
+    records = rwr.evaluate_policy(policy_for, [hsr, jackal, window(robot="HSR", seed=2)], LIMIT)
     assert seen == [["HSR", "HSR"], ["Jackal"]] and len(records) == 3
     speeds = [r.robot_vel[:, 0].max() for r in records]
     assert speeds[0] <= 0.5 + 1e-9 and speeds[2] <= 0.5 + 1e-9  # the HSR's limit, in order
     with pytest.raises(ValueError, match="v_max"):
-        rwe.replay_world(replace(hsr, info={}))
+        rwr.replay_world(replace(hsr, info={}))
 
 
 def test_replaying_the_recorded_path_reproduces_the_ground_truth_metrics():
     test = [
-        rwe.to_window_frame(window(heading=h, side=s, seed=i, robot="Jackal"))
+        rww.to_window_frame(window(heading=h, side=s, seed=i, robot="Jackal"))
         for i, (h, s) in enumerate(((0.0, 1.0), (1.5, 0.7), (-2.5, 1.5)))
     ]
-    records = rwe.evaluate_policy(FollowRecorded, test, LIMIT)
-    for rec, w, gt in zip(records, test, rwe.ground_truth_records(test, LIMIT), strict=True):
+    records = rwr.evaluate_policy(FollowRecorded, test, LIMIT)
+    for rec, w, gt in zip(records, test, rwr.ground_truth_records(test, LIMIT), strict=True):
         a, b = metrics.episode_metrics(rec), metrics.episode_metrics(gt)
         assert a["success"] == b["success"] == 1.0 and a["collisions"] == b["collisions"]
         assert a["mdtp"] == pytest.approx(b["mdtp"], abs=0.05)
@@ -185,9 +191,9 @@ def test_reference_rows_of_a_clip_through_the_pipeline(tmp_path):
     from tests.test_navwareset_clips import clip_tracks, detour_robot, standing
 
     (w,) = C.clip_windows(clip_tracks(tmp_path, detour_robot(), standing((2.0, 0.0))))
-    w = rwe.to_window_frame(replace(w, info=w.info | {"v_max": 1.3, "a_max": 1.4}))
-    split = {"test": [w], rwe.REFERENCE_SPLIT: [w]}
-    rows = rwe.reference_records(split, LIMIT, "Ground Truth, other")
+    w = rww.to_window_frame(replace(w, info=w.info | {"v_max": 1.3, "a_max": 1.4}))
+    split = {"test": [w], rww.REFERENCE_SPLIT: [w]}
+    rows = rwr.reference_records(split, LIMIT, "Ground Truth, other")
     assert list(rows) == ["Straight line", "Stand still", "Ground Truth", "Ground Truth, other"]
     assert metrics.aggregate(rows["Ground Truth"])["success"] == 100.0
     assert metrics.pzic(rows["Ground Truth"][0]) == 0
@@ -201,12 +207,18 @@ def test_missing_data_names_the_fetch_command_and_writes_nothing(tmp_path):
     out.mkdir()
     cfg = rwe.RealWorldConfig(sources=(ToySource(),))
     with pytest.raises(FileNotFoundError) as err:
-        rwe.run_experiment(
-            cfg, Layout(out), data_dir=tmp_path / "no_data", n_runs=1, progress=False
-        )
+        rwe.run_experiment(cfg, Layout(out), n_runs=1, progress=False)
     assert "python -m socialnav_lib.real_world fetch --from ../shared/data" in str(err.value)
-    assert str(tmp_path / "no_data") in str(err.value)
+    assert f"--dest {Layout(out).real_world_data}" in str(err.value)
     assert list(out.iterdir()) == []
+
+
+def toy_layout(root: Path) -> Layout:
+    """A project root whose fetched data are the toy source's one input file."""
+    layout = Layout(root)
+    layout.real_world_data.mkdir(parents=True)
+    (layout.real_world_data / "toy.txt").write_text("toy")
+    return layout
 
 
 def tiny_cfg(**source) -> rwe.RealWorldConfig:
@@ -220,12 +232,8 @@ def tiny_cfg(**source) -> rwe.RealWorldConfig:
 
 
 def test_the_stage_runs_folds_and_writes_format_2_results(tmp_path):
-    (tmp_path / "data").mkdir()
-    (tmp_path / "data" / "toy.txt").write_text("toy")
-    cfg = tiny_cfg()
-    out = rwe.run_experiment(
-        cfg, Layout(tmp_path), tmp_path / "data", n_runs=2, workers=1, progress=False
-    )
+    layout = toy_layout(tmp_path)
+    out = rwe.run_experiment(tiny_cfg(), layout, n_runs=2, workers=1, progress=False)
     outcome = out["toy"]
     assert outcome.rows == [
         "BC",
@@ -235,7 +243,7 @@ def test_the_stage_runs_folds_and_writes_format_2_results(tmp_path):
         "Ground Truth",
         "Ground Truth, other",
     ]
-    res = rwe.results_json(outcome, cfg, seconds=3.0)
+    res = rwres.results_json(outcome, seconds=3.0)
     assert res["format"] == 2 and res["n_runs"] == 2 and res["n_test_windows"] == 2
     for row in res["rows"]:
         assert set(res["methods"][row]) == set(metrics.METRIC_KEYS)
@@ -260,30 +268,47 @@ def test_the_stage_runs_folds_and_writes_format_2_results(tmp_path):
     assert (
         check["mdtp"]["difference"] == pytest.approx(0.0, abs=1e-12) and not check["mdtp"]["better"]
     )
-    (path,) = rwe.write_results(Layout(tmp_path), {"toy": res})
-    assert json.loads(path.read_text())["rows"] == res["rows"]
-    windows, records = rwe.samples(outcome, 1)
+    assert RealWorld.from_json(res).to_json() == res  # every field of the results class
+    windows, records = rwres.samples(outcome, 1)
     assert list(records) == ["BC", "GE+CNMP", "Straight line"] and len(windows) == 1
+
+
+def test_the_stage_writes_what_it_returns_and_its_figure(tmp_path, capsys):
+    layout = toy_layout(tmp_path)
+    profile = replace(get_profile("smoke"), real_world=tiny_cfg(), n_runs=2, workers=1)
+    results = real_world_stage.run(profile, layout, seed=1)
+    assert list(results.datasets) == ["toy"]
+    r = results.datasets["toy"]
+    path = layout.results(RealWorld.file_of("toy"))
+    assert path.name == "real_world_toy.json"
+    assert RealWorld.read(layout, path.name) == r
+    assert json.loads(path.read_text()) == r.to_json()
+    assert (r.dataset_name, r.n_runs, r.rows[:2]) == ("Toy", 2, ["BC", "GE+CNMP"])
+    assert r.methods["Ground Truth"]["success"] == [100.0, 100.0]
+    assert real_world_stage.figure_path(layout, "toy").stat().st_size > 0
+    assert f"wrote {path}" in capsys.readouterr().out
+    again = real_world_stage.run(profile, layout, seed=1)  # every job cached: the same results
+    assert replace(again.datasets["toy"], seconds=r.seconds) == r
 
 
 def test_samples_follow_the_rule_intimate_entries_first_then_by_time():
     test = [window(t0=t, seed=i) for i, t in enumerate((2.0, 1.0, 0.0))]
-    straight = rwe.ground_truth_records(test, LIMIT)
+    straight = rwr.ground_truth_records(test, LIMIT)
     near = replace(
         straight[2], ped_pos=np.repeat(straight[2].robot_pose[:, None, :2] + 0.3, 2, axis=1)
     )
-    records = {m: [straight] for m in rwe.SAMPLE_ROWS}
+    records = {m: [straight] for m in rwres.SAMPLE_ROWS}
     records["Straight line"] = [[straight[0], straight[1], near]]
     outcome = rwe.DatasetOutcome("toy", ToySource(), {}, [{"test": test}], records, [])
-    windows, _ = rwe.samples(outcome, 2)
+    windows, _ = rwres.samples(outcome, 2)
     assert [w.info["scene"] for w in windows] == ["toy_2", "toy_0"]  # IZIC > 0 first, then scene
 
 
 def test_jobs_are_cached_and_resumable(tmp_path):
     parts = ToySource().parts(None, False)
     (tmp_path / "windows").mkdir()
-    rwe.save_windows(tmp_path / "windows" / rwe.WINDOWS_FILE, parts)
-    paths = {"toy": tmp_path / "windows" / rwe.WINDOWS_FILE}
+    rww.save_windows(tmp_path / "windows" / rww.WINDOWS_FILE, parts)
+    paths = {"toy": tmp_path / "windows" / rww.WINDOWS_FILE}
     cfg = tiny_cfg()
     with pytest.raises(ValueError, match="n_runs: expected 1..2"):
         rwe.make_jobs(cfg, paths, tmp_path / "cache", n_runs=3)
@@ -299,7 +324,7 @@ def test_jobs_are_cached_and_resumable(tmp_path):
         assert (
             a["train_artefact"] == b["train_artefact"] and a["eval_artefact"] == b["eval_artefact"]
         )
-    records = load_records(Path(first[0]["eval_artefact"]) / rwe.RECORDS_FILE)
+    records = load_records(Path(first[0]["eval_artefact"]) / RECORDS_FILE)
     assert len(records) == 1 and {r.method for r in records} == {"GE+CNMP"}
     # another source setting is another job
     other = rwe.make_jobs(tiny_cfg(scale=5.0), paths, tmp_path / "cache", 1, seed=3)
@@ -318,7 +343,7 @@ def test_navwareset_folds_on_the_fetched_clips():
         scenes = {k: {w.info["scene"] for w in v} for k, v in split.items()}
         assert not (scenes["train"] & scenes["test"]) and not (scenes["val"] & scenes["test"])
         assert all(w.info["interaction"] and w.info["compliant"] for w in split["test"])
-        assert all(not w.info["compliant"] for w in split[rwe.REFERENCE_SPLIT])
+        assert all(not w.info["compliant"] for w in split[rww.REFERENCE_SPLIT])
         seen |= scenes["test"]
     assert len(seen) == 15  # every compliant scene is tested once
     speeds = {w.info["robot"]: w.info["v_max"] for ws in parts.values() for w in ws}
@@ -331,9 +356,9 @@ def test_a_user_scores_a_checkpoint_on_a_folder_of_clips_in_both_formats(tmp_pat
 
     parts = ToySource().parts(None, False)
     (tmp_path / "windows").mkdir()
-    rwe.save_windows(tmp_path / "windows" / rwe.WINDOWS_FILE, parts)
+    rww.save_windows(tmp_path / "windows" / rww.WINDOWS_FILE, parts)
     jobs = rwe.make_jobs(
-        tiny_cfg(), {"toy": tmp_path / "windows" / rwe.WINDOWS_FILE}, tmp_path / "cache", 1
+        tiny_cfg(), {"toy": tmp_path / "windows" / rww.WINDOWS_FILE}, tmp_path / "cache", 1
     )
     ge_cnmp = rwe.run_jobs(jobs, workers=1, progress=False)[0]["train_artefact"]
     clips = tmp_path / "clips"
