@@ -132,7 +132,8 @@ class RealWorldConfig:
     from the profile."""
 
     sources: tuple = field(default_factory=lambda: tuple(cls() for cls in SOURCES.values()))
-    """The window sources evaluated (:data:`SOURCES`), each giving one Table III."""
+    """The window sources evaluated (``real_world_windows.SOURCES``), each giving one Table
+    III."""
     n_crowd: int = 10
     """Crowd slots of a window (paper: the nearest 10 humans); the replay world's ``n_max``."""
     step_stride: int = 2
@@ -155,7 +156,7 @@ class RealWorldConfig:
     bc_plan: BCPlanConfig = field(default_factory=BCPlanConfig)
     """BC inference: roll the model 15 steps (1.5 s) forward every 0.2 s."""
     n_samples: int = 3
-    """Test windows shown in Fig. 6 (:func:`samples`)."""
+    """Test windows shown in Fig. 6 (``real_world_results.samples``)."""
 
     def __post_init__(self) -> None:
         names = [getattr(s, "name", None) for s in self.sources]
@@ -270,7 +271,7 @@ class RealWorldJob:
     each a cached artefact; picklable (for worker processes)."""
 
     dataset: str
-    """A name of :data:`SOURCES`."""
+    """A name of ``real_world_windows.SOURCES``."""
     method: str
     """A name of :data:`METHODS` (its spec in ``training.METHODS``)."""
     run: int
@@ -280,7 +281,7 @@ class RealWorldJob:
     cfg: RealWorldConfig
     """The stage's sizes."""
     windows_path: str
-    """The dataset's ``windows.npz`` (:func:`cached_windows`)."""
+    """The dataset's ``windows.npz`` (``real_world_windows.cached_windows``)."""
     store_root: str
     """Root of the artefact store (``Layout.cache``)."""
     force: Force = False
@@ -550,7 +551,7 @@ class DatasetOutcome:
     """What the stage produced for one dataset."""
 
     dataset: str
-    """A name of :data:`SOURCES`."""
+    """A name of ``real_world_windows.SOURCES``."""
     source: WindowSource
     """Its window source."""
     parts: dict

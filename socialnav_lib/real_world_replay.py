@@ -109,7 +109,8 @@ def reference_records(
 ) -> dict[str, list[EpisodeRecord]]:
     """The rows of one run that learn nothing, from its ``split``: Straight line and Stand still
     replayed on the test windows, the Ground Truth of the test windows, and, named
-    ``reference`` when given, the Ground Truth of the :data:`REFERENCE_SPLIT` windows."""
+    ``reference`` when given, the Ground Truth of the ``real_world_windows.REFERENCE_SPLIT``
+    windows."""
     test = split["test"]
     out = {
         STRAIGHT_LINE: evaluate_policy(straight_line, test, time_limit, n_crowd),

@@ -91,8 +91,8 @@ class WindowSource(Protocol):
 
 
 SOURCES: dict[str, type] = {"navwareset": NavWareSetSource, "eth_ucy": EthUcySource}
-"""Dataset name -> its window source class (default-constructed in :class:`RealWorldConfig`),
-in Table III's order."""
+"""Dataset name -> its window source class (default-constructed in
+``real_world_experiment.RealWorldConfig``), in Table III's order."""
 DATASETS = tuple(SOURCES)
 """The real-world datasets, in Table III's order."""
 
