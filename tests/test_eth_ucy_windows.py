@@ -10,10 +10,11 @@ import pytest
 
 from socialnav_lib import eth_ucy_windows as E
 from socialnav_lib import real_world as rw
+from socialnav_lib.layout import Layout
 from socialnav_lib.windows import WindowConfig
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT / rw.DEFAULT_DEST
+DATA = Layout(ROOT).real_world_data
 
 
 def make_tracks(xy, scene="hand_made", dt=0.1, present=None) -> rw.Tracks:

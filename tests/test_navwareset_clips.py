@@ -13,6 +13,7 @@ from socialnav_lib import clip_windows as C
 from socialnav_lib import metrics
 from socialnav_lib import navwareset_scenes as S
 from socialnav_lib import real_world as rw
+from socialnav_lib.layout import Layout
 from socialnav_lib.reference_policies import StandStill, StraightLine
 from socialnav_lib.rollout import rollout
 from socialnav_lib.windows import ground_truth_record, window_to_config
@@ -325,7 +326,7 @@ def test_robot_limits_are_the_95th_percentiles_of_a_known_speed_profile(tmp_path
 
 # --------------------------------------------------------------------------- the real clips
 
-DATA = ROOT / "data" / "real_world"
+DATA = Layout(ROOT).real_world_data
 
 
 @pytest.mark.skipif(not (DATA / rw.TRACKS_DIR).is_dir(), reason=f"{DATA} holds no NavWareSet clips")

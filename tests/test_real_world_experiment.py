@@ -1,6 +1,8 @@
-"""The real-world stage (Table III): window frame, replay evaluation with each robot's limits,
-the rows that learn nothing, results format 2, cached jobs, Fig. 6's rule. Tiny hand-made
-windows and a toy window source; the real data only where fetched."""
+"""The real-world experiment (Table III): window frame and files (``real_world_windows``),
+replay evaluation with each robot's limits and the rows that learn nothing
+(``real_world_replay``), results format 2 and Fig. 6's rule (``real_world_results``), cached
+jobs (``real_world_experiment``), the stage (``stages.real_world``). Tiny hand-made windows and a
+toy window source; the real data only where fetched."""
 
 from __future__ import annotations
 
@@ -29,7 +31,7 @@ from socialnav_lib.results import RealWorld
 from socialnav_lib.rollout import ReferencePath
 from socialnav_lib.stages import real_world as real_world_stage
 
-DATA = Path(rw.DEFAULT_DEST)
+DATA = Layout(Path(__file__).resolve().parents[1]).real_world_data
 HAVE_DATA = (DATA / "navwareset_tracks" / "01_poses").is_dir()
 LIMIT = 7.5
 
