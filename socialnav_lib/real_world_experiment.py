@@ -543,7 +543,7 @@ def run_jobs(
     return executor.run_jobs(jobs, run_job, workers, address, "real-world jobs", progress)
 
 
-# --- the experiment -----------------------------------------------------------------------------------
+# --- the experiment ------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
