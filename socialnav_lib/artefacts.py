@@ -7,9 +7,11 @@ temporary directory that is renamed into place, with a ``meta.json``, in one ato
 interrupted replication resumes where it stopped, and a corrupted or incomplete entry is
 detected by its checksums, deleted and recomputed, never used.
 
-``meta.json`` records the config, the inputs, the seed (if the config has one), library versions,
-wall time, creation time and the SHA-256 of every file. The key does not include the code
-version: after a change to the code that computes a stage, pass ``force=True``.
+The key also hashes the stage's code version (``code_versions.CODE_VERSIONS``; a stage without
+one is refused), so a stage whose computation changed gets new keys and never reuses the
+artefacts of the old code. ``meta.json`` records the config, the inputs, the code version, the
+seed (if the config has one), library versions, wall time, creation time and the SHA-256 of
+every file.
 """
 
 from __future__ import annotations
@@ -120,13 +122,21 @@ def _dumps(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=True)
 
 
-def key(config: Any, inputs: list[str] | tuple[str, ...] = ()) -> str:
+def key(
+    config: Any, inputs: list[str] | tuple[str, ...] = (), code_version: int | None = None
+) -> str:
     """Key of the artefact made by ``config`` (dict or dataclass) from ``inputs`` (strings, e.g.
-    :func:`digest` of other artefacts): the first 16 hex digits of a SHA-256 over canonical
-    JSON. Equal configs give equal keys whatever the dict order or container type."""
+    :func:`digest` of other artefacts) by the code of version ``code_version`` (the stage's, see
+    :meth:`ArtefactStore.key`): the first 16 hex digits of a SHA-256 over canonical JSON. Equal
+    configs give equal keys whatever the dict order or container type."""
     if not all(isinstance(i, str) for i in inputs):
         raise TypeError(f"inputs must be a list of str, got {inputs!r:.200}")
-    text = _dumps({"config": canonical(config), "inputs": list(inputs)})
+    hashed = {"config": canonical(config), "inputs": list(inputs)}
+    if code_version is not None:
+        if isinstance(code_version, bool) or not isinstance(code_version, int):
+            raise TypeError(f"code_version: expected an int, got {code_version!r}")
+        hashed["code_version"] = code_version
+    text = _dumps(hashed)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:_KEY_CHARS]
 
 
@@ -265,16 +275,36 @@ def reusable(entry: str | Path, force: Force = False) -> bool:
 
 
 class ArtefactStore:
-    """Artefacts under ``root``: ``root/<stage>/<key>/`` with a ``meta.json`` each."""
+    """Artefacts under ``root``: ``root/<stage>/<key>/`` with a ``meta.json`` each.
 
-    def __init__(self, root: str | Path):
+    ``versions`` ({stage: code version}) defaults to ``code_versions.CODE_VERSIONS``; every key
+    is computed here (:meth:`key`) with the stage's version."""
+
+    def __init__(self, root: str | Path, versions: Mapping[str, int] | None = None):
         self.root = Path(root)
+        self.versions = None if versions is None else dict(versions)
 
-    def path_for(self, stage: str, key: str) -> Path:
-        """Directory of the artefact ``key`` of ``stage`` (it may not exist yet)."""
+    def code_version(self, stage: str) -> int:
+        """The code version of ``stage``; ValueError naming a stage that has none."""
+        if self.versions is None:
+            from socialnav_lib.code_versions import version
+
+            return version(stage)
+        if stage not in self.versions:
+            raise ValueError(f"stage {stage!r}: no code version (known: {sorted(self.versions)})")
+        return self.versions[stage]
+
+    def key(self, stage: str, config: Any, inputs: list[str] | tuple[str, ...] = ()) -> str:
+        """The key of (``config``, ``inputs``) in ``stage``: :func:`key` with the stage's code
+        version (:meth:`code_version`)."""
+        return key(config, inputs, self.code_version(stage))
+
+    def entry(self, stage: str, config: Any, inputs: list[str] | tuple[str, ...] = ()) -> Path:
+        """Directory of the artefact of (``config``, ``inputs``) in ``stage`` (it may not exist
+        yet): what :meth:`load_or_compute` returns for them."""
         if not stage or "/" in stage or stage.startswith("."):
             raise ValueError(f"stage must be a plain directory name, got {stage!r}")
-        return self.root / stage / key
+        return self.root / stage / self.key(stage, config, inputs)
 
     def load_or_compute(
         self,
@@ -293,8 +323,8 @@ class ArtefactStore:
         ``force=True`` recomputes and replaces an existing entry; ``force`` a Unix time (the
         start of a pipeline call) does so only for an entry created before that time.
         """
-        k = key(config, inputs)
-        final = self.path_for(stage, k)
+        final = self.entry(stage, config, inputs)
+        k = final.name
         if final.exists() and force is not True:
             if reusable(final, force):
                 return final
@@ -317,13 +347,14 @@ class ArtefactStore:
                 "key": k,
                 "config": conf,
                 "inputs": list(inputs),
+                "code_version": self.code_version(stage),
                 "seed": conf.get("seed") if isinstance(conf, dict) else None,
                 "versions": library_versions(),
                 "created_at": created,
                 "wall_time_s": time.perf_counter() - start,
                 "files": _checksums(tmp),
             }
-            (tmp / META).write_text(json.dumps(meta, indent=1, sort_keys=True))
+            (tmp / META).write_text(json.dumps(meta, indent=1, sort_keys=True))  # tmp: installed atomically
             if force:
                 _remove(final)
             _install(tmp, final)
@@ -335,31 +366,3 @@ class ArtefactStore:
     def meta(self, entry: str | Path) -> dict:
         """The ``meta.json`` of an artefact directory."""
         return json.loads((Path(entry) / META).read_text())
-
-
-def save_state_dict(path: str | Path, state_dict: Mapping[str, Any], config: Any) -> None:
-    """Write a model checkpoint (safetensors, atomic): tensors of ``state_dict`` moved to CPU,
-    plus ``config`` as canonical JSON in the file's metadata. TypeError names a non-tensor."""
-    import torch
-    from safetensors.torch import save_file
-
-    tensors = {}
-    for name, value in state_dict.items():
-        if not isinstance(value, torch.Tensor):
-            raise TypeError(f"state_dict[{name!r}] must be a tensor, got {type(value).__name__}")
-        tensors[name] = value.detach().to("cpu").contiguous().clone()  # clone: no shared storage
-    with atomic_path(path) as tmp:
-        save_file(tensors, str(tmp), metadata={"config": _dumps(canonical(config))})
-
-
-def load_state_dict(path: str | Path) -> tuple[dict[str, Any], dict]:
-    """``(state_dict, config)`` of a checkpoint written by :func:`save_state_dict` (CPU tensors;
-    safetensors never unpickles, so loading cannot run code)."""
-    from safetensors import safe_open
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {path} does not exist")
-    with safe_open(str(path), framework="pt") as f:
-        config = json.loads((f.metadata() or {}).get("config", "null"))
-        return {name: f.get_tensor(name) for name in f.keys()}, config

@@ -57,7 +57,7 @@ from pathlib import Path
 import torch
 
 from socialnav_lib import metrics, scenarios
-from socialnav_lib.artefacts import ArtefactStore, Force, canonical, key, reusable
+from socialnav_lib.artefacts import ArtefactStore, Force, canonical, reusable
 from socialnav_lib.dataset import (
     Dataset,
     DemoConfig,
@@ -71,6 +71,7 @@ from socialnav_lib.demonstrator import Demonstrator
 from socialnav_lib.evaluation import EvalConfig, eval_configs, json_float
 from socialnav_lib.gfae import GFAE, reconstruction_mse
 from socialnav_lib.graphs import graphs_from_records
+from socialnav_lib.layout import Layout
 from socialnav_lib.records import (
     RECORDS_FILE,
     EpisodeRecord,
@@ -201,9 +202,7 @@ class DemonstratorJob:
     @property
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
-        return ArtefactStore(Path(self.out_dir) / "data" / "cache").path_for(
-            STAGE, key(self.config)
-        )
+        return ArtefactStore(Layout(self.out_dir).cache).entry(STAGE, self.config)
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
@@ -231,10 +230,10 @@ def demonstrator_job(job: DemonstratorJob, progress: bool = False) -> dict:
             )
             save_records(tmp / RECORDS_FILE, records)
             seconds = {"seconds": round(time.perf_counter() - start, 2)}
-            (tmp / "info.json").write_text(json.dumps(seconds))
+            (tmp / "info.json").write_text(json.dumps(seconds))  # tmp: installed atomically
             computed.append(True)
 
-        store = ArtefactStore(Path(job.out_dir) / "data" / "cache")
+        store = ArtefactStore(Layout(job.out_dir).cache)
         entry = store.load_or_compute(STAGE, job.config, [], compute, job.force)
     finally:
         torch.set_num_threads(threads)

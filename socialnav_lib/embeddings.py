@@ -45,12 +45,11 @@ from socialnav_lib.artefacts import (
     Force,
     canonical,
     digest,
-    key,
     reusable,
     sha256_file,
-    write_bytes,
     write_json,
 )
+from socialnav_lib.checkpoints import copy_checkpoint
 from socialnav_lib.dataset import Dataset
 from socialnav_lib.executor import run_jobs
 from socialnav_lib.gfae import (
@@ -176,13 +175,13 @@ class CachedJob:
 
     @property
     def key(self) -> str:
-        """The artefact key (``artefacts.key`` of :attr:`config` and the graphs' digest)."""
-        return key(self.config, [self.graphs_digest])
+        """The artefact key (``ArtefactStore.key`` of :attr:`config` and the graphs' digest)."""
+        return self.entry.name
 
     @property
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
-        return ArtefactStore(self.store_root).path_for(ABLATION_STAGE, self.key)
+        return ArtefactStore(self.store_root).entry(ABLATION_STAGE, self.config, [self.graphs_digest])
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
@@ -322,61 +321,39 @@ def table_ii(summary: dict, digits: int = 5) -> str:
     )
 
 
-def _seal(path: Path) -> None:
-    """Write ``path``'s SHA-256 into its sidecar ``<stem>.json`` (atomically)."""
-    write_json(path.with_suffix(".json"), {"file": path.name, "sha256": sha256_file(path)})
-
-
 def save_run_gfae(layout: Layout, run: int, model: GFAE, cfg: GFAEConfig) -> Path:
-    """Save ``model`` as the GFAE of run ``run`` (``layout.gfae(run)``) with its checksum."""
+    """Save ``model`` as the GFAE of run ``run`` (``layout.gfae(run)``, a checkpoint)."""
     path = layout.gfae(run)
-    path.with_suffix(".json").unlink(missing_ok=True)  # no valid checksum while rewriting
     save_gfae(path, model, cfg)
-    _seal(path)
     return path
 
 
 def load_run_gfae(path: str | Path) -> GFAE:
-    """The GFAE at ``path`` (a ``Layout.gfae``), in eval mode on the CPU, after checking it
-    against its sidecar checksum: FileNotFoundError naming the missing file, ValueError naming
-    the file and field when the checksum differs (a damaged or replaced model is never used)."""
-    path = Path(path)
-    sidecar = path.with_suffix(".json")
-    if not path.is_file() or not sidecar.is_file():
-        missing = path if not path.is_file() else sidecar
-        raise FileNotFoundError(f"{missing}: missing (run stage gfae_ablation first)")
-    try:
-        expected = json.loads(sidecar.read_text())["sha256"]
-    except (ValueError, KeyError, TypeError) as exc:
-        raise ValueError(f"{sidecar}: no field 'sha256' ({exc})") from None
-    if sha256_file(path) != expected:
-        raise ValueError(f"{path}: checksum mismatch with {sidecar.name} field 'sha256'")
+    """The GFAE at ``path`` (a ``Layout.gfae``), in eval mode on the CPU, verified by
+    ``checkpoints.load_checkpoint``: FileNotFoundError naming the missing file (run stage
+    gfae_ablation first), ValueError naming the file and field when it does not verify (a
+    damaged or replaced model is never used)."""
     return load_gfae(path)[0]
 
 
 def export_main_gfae(layout: Layout, results: Sequence[dict]) -> list[Path]:
-    """Copy the (TransformerConv, max) model of each run r to ``layout.gfae(r)`` (atomically):
-    the GFAE of every later stage of run r. Returns the paths, by run."""
+    """Copy the (TransformerConv, max) checkpoint of each run r to ``layout.gfae(r)``
+    (``checkpoints.copy_checkpoint``: both files, verified): the GFAE of every later stage of
+    run r. Returns the paths, by run."""
     main = sorted(
         (r for r in results if (r["layer"], r["pooling"]) == (MAIN_LAYER, MAIN_POOLING)),
         key=lambda r: r["run"],
     )
     if not main:
         raise ValueError(f"results: no {MAIN_LAYER}/{MAIN_POOLING} job to export")
-    paths = []
-    for r in main:
-        dst = layout.gfae(r["run"])
-        dst.with_suffix(".json").unlink(missing_ok=True)  # no valid checksum while rewriting
-        write_bytes(dst, (Path(r["artefact"]) / MODEL_FILE).read_bytes())
-        _seal(dst)
-        paths.append(dst)
-    return paths
+    return [copy_checkpoint(Path(r["artefact"]) / MODEL_FILE, layout.gfae(r["run"])) for r in main]
 
 
 def model_digest(path: str | Path) -> str:
     """Content digest of a safetensors file: SHA-256 over its metadata items and its tensors
     (name, dtype, shape, bytes) in sorted order. Not the file's SHA-256: safetensors writes the
-    metadata in no fixed order, so equal models saved twice can differ in their bytes."""
+    metadata in no fixed order, so equal models saved twice can differ in their bytes. (It
+    reads the tensors without verifying the checkpoint: ``checkpoints`` does that on load.)"""
     from safetensors import safe_open
 
     h = hashlib.sha256()

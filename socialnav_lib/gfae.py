@@ -15,7 +15,6 @@ Choices (paper silent; listed in the README):
 from __future__ import annotations
 
 import copy
-import json
 import math
 import time
 from collections.abc import Sequence
@@ -24,12 +23,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors import safe_open
-from safetensors.torch import save_file
 from torch import Tensor, nn
 from tqdm import tqdm
 
-from socialnav_lib.artefacts import atomic_path
+from socialnav_lib.checkpoints import load_checkpoint, save_checkpoint
 from socialnav_lib.graph_layers import LAYERS, POOLINGS, make_layer, make_pooling, reset_linear
 from socialnav_lib.graphs import POS_DIM, CrowdGraphs, load_graph_splits
 from socialnav_lib.seeding import torch_generator
@@ -225,31 +222,21 @@ def train_gfae(
     return model, history
 
 
-_FORMAT = "socialnav_lib.gfae/1"
-
-
 def save_gfae(path: str | Path, model: GFAE, cfg: GFAEConfig) -> None:
-    """Write weights (safetensors) with the config and slot count as metadata, atomically."""
-    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    meta = {"format": _FORMAT, "config": json.dumps(asdict(cfg)), "n_slots": str(model.n_slots)}
-    with atomic_path(path) as tmp:
-        save_file(state, str(tmp), metadata=meta)
+    """Write the GFAE as a checkpoint (``checkpoints.save_checkpoint``) whose info is
+    ``{"config": cfg's fields, "n_slots": model.n_slots}``."""
+    save_checkpoint(path, model.state_dict(), {"config": asdict(cfg), "n_slots": model.n_slots})
 
 
 def load_gfae(path: str | Path, device: str | torch.device = "cpu") -> tuple[GFAE, GFAEConfig]:
-    """Read what :func:`save_gfae` wrote -> (model in eval mode, its config)."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such GFAE file")
-    with safe_open(str(path), framework="pt", device="cpu") as f:
-        meta = f.metadata() or {}
-        if meta.get("format") != _FORMAT:
-            raise ValueError(
-                f"{path}: field 'format': expected {_FORMAT!r}, got {meta.get('format')!r}"
-            )
-        state = {k: f.get_tensor(k) for k in f.keys()}
-    cfg = GFAEConfig(**json.loads(meta["config"]))
-    model = GFAE(cfg, int(meta["n_slots"]))
+    """Read what :func:`save_gfae` wrote, verified (``checkpoints.load_checkpoint``) ->
+    (model in eval mode, its config). ValueError names the file and a missing info field."""
+    state, info = load_checkpoint(path)
+    try:
+        cfg = GFAEConfig(**info["config"])
+        model = GFAE(cfg, int(info["n_slots"]))
+    except (KeyError, TypeError) as exc:
+        raise ValueError(f"{path}: checkpoint field 'info': not a GFAE's ({exc})") from None
     model.load_state_dict(state)
     return model.to(device).eval(), cfg
 

@@ -84,13 +84,12 @@ from socialnav_lib.artefacts import (
     Force,
     canonical,
     digest,
-    key,
     reusable,
-    save_state_dict,
     sha256_file,
     write_json,
 )
 from socialnav_lib.bc import BCConfig
+from socialnav_lib.checkpoints import save_checkpoint
 from socialnav_lib.clip_windows import NavWareSetSource
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.eth_ucy_windows import EthUcySource, EthUcyWindowConfig
@@ -115,11 +114,11 @@ from socialnav_lib.rollout import Policy, rollout
 from socialnav_lib.sim.world import WorldConfig
 from socialnav_lib.stats import bootstrap_difference, bootstrap_interval
 from socialnav_lib.training import (
-    INFO_FILE,
     MODEL_FILE,
     PlanConfigs,
     make_policy,
     model_config,
+    read_info,
 )
 from socialnav_lib.training import METHODS as METHOD_SPECS
 from socialnav_lib.windows import Window, ground_truth_record, window_to_config
@@ -137,15 +136,19 @@ REFERENCE_SPLIT = "reference"
 WINDOWS_STAGE = "real_world_windows"
 """Artefact stage of one dataset's windows (``windows.npz``)."""
 GFAE_STAGE = "real_world_gfae"
-"""Artefact stage of one run's GFAE on one dataset (``gfae.safetensors`` + ``info.json``)."""
+"""Artefact stage of one run's GFAE on one dataset (checkpoint ``gfae.safetensors`` +
+``gfae.json``, and :data:`INFO_FILE` with how its training went)."""
 TRAIN_STAGE = "real_world_policies"
-"""Artefact stage of one trained model (``training.MODEL_FILE`` + ``training.INFO_FILE``)."""
+"""Artefact stage of one trained model (checkpoint ``training.MODEL_FILE``, its info what
+``training.make_policy`` reads)."""
 EVAL_STAGE = "real_world_eval"
-"""Artefact stage of one replay evaluation (``records.npz`` + ``info.json``)."""
+"""Artefact stage of one replay evaluation (``records.npz`` + :data:`INFO_FILE`)."""
 WINDOWS_FILE = "windows.npz"
 """The windows inside their artefact (:func:`save_windows`)."""
 GFAE_FILE = "gfae.safetensors"
-"""The GFAE inside its artefact (``gfae.save_gfae``)."""
+"""The GFAE inside its artefact (``gfae.save_gfae``: a checkpoint)."""
+INFO_FILE = "info.json"
+"""Seconds and sizes of a GFAE training or a replay evaluation, inside its artefact."""
 FORMAT = 2
 """Version of the data layout, training recipe and results file; part of every key (bump on a
 change)."""
@@ -599,14 +602,14 @@ class RealWorldJob:
         try:
             inputs = [digest(Path(self.windows_path).parent)]
             if METHOD_SPECS[self.method].crowd == "gfae":
-                g = store.path_for(GFAE_STAGE, key(self.gfae_config, inputs))
+                g = store.entry(GFAE_STAGE, self.gfae_config, inputs)
                 if not reusable(g, self.force):
                     return False
                 inputs.append(digest(g))
-            t = store.path_for(TRAIN_STAGE, key(self.train_config, inputs))
+            t = store.entry(TRAIN_STAGE, self.train_config, inputs)
             if not reusable(t, self.force):
                 return False
-            e = store.path_for(EVAL_STAGE, key(self.eval_config, [digest(t)] + inputs[1:]))
+            e = store.entry(EVAL_STAGE, self.eval_config, [digest(t)] + inputs[1:])
             return reusable(e, self.force)
         except (FileNotFoundError, ValueError):
             return False
@@ -684,7 +687,7 @@ def _train_model(
     job: RealWorldJob, split: dict, gfae_entry: Path | None, tmp: Path, progress: bool
 ) -> None:
     """Train the job's model on the train windows (validation windows for selection) and
-    write the checkpoint with the ``info.json`` that ``training.make_policy`` reads (and
+    write the checkpoint with the info that ``training.make_policy`` reads (and
     ``gfae_artefact``, the GFAE's folder relative to the store root, for GE methods)."""
     gfae = None if gfae_entry is None else load_gfae(Path(gfae_entry) / GFAE_FILE)[0]
     cfg, spec, scale = job.cfg, METHOD_SPECS[job.method], job.source.scale
@@ -717,8 +720,7 @@ def _train_model(
         "history": dataclasses.asdict(hist),
         "gfae_artefact": None if gfae_entry is None else f"{GFAE_STAGE}/{Path(gfae_entry).name}",
     } | extra
-    save_state_dict(tmp / MODEL_FILE, model.state_dict(), job.train_config)
-    (tmp / INFO_FILE).write_text(json.dumps(info, indent=1, sort_keys=True))
+    save_checkpoint(tmp / MODEL_FILE, model.state_dict(), info)
 
 
 def _evaluate(job: RealWorldJob, split: dict, train_entry: Path, gfae, tmp: Path) -> None:
@@ -783,7 +785,7 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
         )
     finally:
         torch.set_num_threads(threads)
-    info = json.loads((train_entry / INFO_FILE).read_text())
+    info = read_info(train_entry)
     eval_info = json.loads((eval_entry / INFO_FILE).read_text())
     return {
         "dataset": job.dataset,

@@ -6,7 +6,7 @@
         --clips my_clips/ --robot HSR [--out scores.json] [--all-windows]
 
 ``--checkpoint`` is a training artefact of the real-world stage (``model.safetensors`` and
-``info.json``; a GE+CNMP checkpoint finds its run's GFAE in the same cache, or take
+its sidecar ``model.json``; a GE+CNMP checkpoint finds its run's GFAE in the same cache, or take
 ``--gfae``). ``--clips`` holds clips in either NavWareSet CSV format
 (``real_world.read_navwareset_clip``). The windows are cut by the rules of Table III
 (``clip_windows``: 5 s at 20 Hz, the robot travels at least 1.5 m, interaction windows only
@@ -20,7 +20,6 @@ bootstrap 95 % interval. Prints the table; ``--out`` also writes it as JSON (ato
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 from dataclasses import replace
@@ -40,7 +39,7 @@ from socialnav_lib.metrics import aggregate
 from socialnav_lib.navwareset_scenes import ROBOTS
 from socialnav_lib.real_world import read_navwareset_clip
 from socialnav_lib.stats import bootstrap_interval
-from socialnav_lib.training import INFO_FILE, MODEL_FILE, make_policy
+from socialnav_lib.training import make_policy, read_info
 from socialnav_lib.windows import Window
 
 COLUMNS = ("mdtp", "collisions", "success", "pzic", "izic", "navigation_time", "path_length")
@@ -108,11 +107,7 @@ def score(
     """{row: {metric: {"mean", "interval"}}} for the checkpoint's method, Straight line, Stand
     still and Ground Truth on ``windows``, plus ``n_windows``."""
     checkpoint = Path(checkpoint)
-    if not (checkpoint / MODEL_FILE).is_file() or not (checkpoint / INFO_FILE).is_file():
-        raise FileNotFoundError(
-            f"{checkpoint}: expected a training artefact ({MODEL_FILE} and {INFO_FILE})"
-        )
-    info = json.loads((checkpoint / INFO_FILE).read_text())
+    info = read_info(checkpoint)  # FileNotFoundError / ValueError name the checkpoint's file
     policy = make_policy(
         checkpoint, _gfae_of(checkpoint, info, gfae), rwe.RealWorldConfig().plans()
     )

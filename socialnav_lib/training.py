@@ -5,16 +5,17 @@ each method of :data:`METHODS`, one training job (:class:`TrainJob`, :func:`trai
 train split with validation-based model selection (``learning.fit``), seeded with
 ``embeddings.run_seed(seed, r)`` and, for the GE methods, on the embeddings z_t of run r's GFAE
 (``embeddings.load_embeddings``). Each job is an artefact ``<cache>/policies/<key>/``
-(``model.safetensors`` + ``info.json``) keyed by the method, its model config, the seed and the
-digests of its inputs (the dataset, and the embeddings of run r), so an interrupted stage
-resumes. Checkpoints are safetensors (``artefacts.save_state_dict``): loading reads weights
-only and never unpickles.
+(the checkpoint ``model.safetensors`` + ``model.json``, ``checkpoints.save_checkpoint``, whose
+info says what the model is and how its training went) keyed by the method, its model config,
+the seed and the digests of its inputs (the dataset, and the embeddings of run r), so an
+interrupted stage resumes. Loading reads weights only, never unpickles, and verifies the
+checkpoint's checksum.
 
 Stage ``simulation_eval`` (Table I): each (method, run) is rolled out on the same evaluation
 configurations (:class:`EvalJob`, :func:`eval_job`), its episode records cached as an artefact
 ``<cache>/sim_eval/<key>/records.npz`` keyed by the checkpoint's digest (and the GFAE's), the
 evaluation protocol and the policy settings. :func:`make_policy` builds the policy of a
-checkpoint from its ``info.json`` (the method family and crowd state it records), so the
+checkpoint from its info (the method family and crowd state it records), so the
 evaluation never looks at a method's name.
 
 The training data of every method come from the same demonstrations, in one normalised frame
@@ -42,12 +43,11 @@ from socialnav_lib.artefacts import (
     Force,
     canonical,
     digest,
-    key,
-    load_state_dict,
     reusable,
-    save_state_dict,
     verify,
 )
+from socialnav_lib.checkpoints import load_checkpoint, save_checkpoint
+from socialnav_lib.checkpoints import read_info as read_checkpoint_info
 from socialnav_lib.dataset import Dataset, load_dataset
 from socialnav_lib.evaluation import EvalConfig, eval_configs, evaluate, planning_latency
 from socialnav_lib.executor import run_jobs
@@ -68,9 +68,10 @@ TRAIN_STAGE = "policies"
 EVAL_STAGE = "sim_eval"
 """Artefact stage of one (method, run) evaluation."""
 MODEL_FILE = "model.safetensors"
-"""Checkpoint inside a training artefact."""
-INFO_FILE = "info.json"
-"""What a checkpoint is (method, family, sizes, frame) and how its training went."""
+"""Checkpoint inside a training artefact (``checkpoints``; its info: what the model is (method,
+family, sizes, frame) and how its training went)."""
+TIMES_FILE = "times.json"
+"""Wall and CPU seconds of an evaluation, inside its artefact."""
 FORMAT = 1
 """Version of the training data and artefact layout; part of every key (bump on a change)."""
 
@@ -220,7 +221,7 @@ class TrainJob:
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
         store = ArtefactStore(Layout(self.out_dir).cache)
-        return store.path_for(TRAIN_STAGE, key(self.config, list(self.inputs)))
+        return store.entry(TRAIN_STAGE, self.config, list(self.inputs))
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
@@ -307,7 +308,7 @@ def crowd_states(job_crowd: str, layout: Layout, run: int, dataset: Dataset, n_m
 
 
 def train_job(job: TrainJob, progress: bool = False) -> dict:
-    """Train one job into its artefact, or reuse it -> its ``info.json`` contents plus
+    """Train one job into its artefact, or reuse it -> its checkpoint's info plus
     ``artefact`` (the directory) and ``cached`` (True when nothing was trained). Runs on one
     torch thread (jobs run in parallel processes, one core each)."""
     threads = torch.get_num_threads()
@@ -343,16 +344,14 @@ def train_job(job: TrainJob, progress: bool = False) -> dict:
                 "history": dataclasses.asdict(hist),
                 "inputs": list(job.inputs),
             } | extra
-            save_state_dict(tmp / MODEL_FILE, model.state_dict(), job.config)
-            (tmp / INFO_FILE).write_text(json.dumps(info, indent=1, sort_keys=True))
+            save_checkpoint(tmp / MODEL_FILE, model.state_dict(), info)
             computed.append(True)
 
         store = ArtefactStore(Layout(job.out_dir).cache)
         entry = store.load_or_compute(TRAIN_STAGE, job.config, list(job.inputs), compute, job.force)
     finally:
         torch.set_num_threads(threads)
-    info = json.loads((entry / INFO_FILE).read_text())
-    return info | {"artefact": str(entry), "cached": not computed}
+    return read_info(entry) | {"artefact": str(entry), "cached": not computed}
 
 
 def run_training(
@@ -428,22 +427,18 @@ def _config_from_json(cls: type, data: Mapping[str, Any]):
 
 
 def read_info(entry: str | Path) -> dict:
-    """The ``info.json`` of a training artefact."""
-    path = Path(entry) / INFO_FILE
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no training info (not a policies artefact?)")
-    return json.loads(path.read_text())
+    """The info of a training artefact's checkpoint (``checkpoints.read_info``, verified)."""
+    return read_checkpoint_info(Path(entry) / MODEL_FILE)
 
 
 def load_model(entry: str | Path) -> tuple[torch.nn.Module, dict]:
     """(model in eval mode on the CPU, info) of a training artefact; the weights are read from
-    safetensors (weights only, nothing unpickled) into a model built from ``info.json``."""
-    info = read_info(entry)
-    state, _ = load_state_dict(Path(entry) / MODEL_FILE)
+    checkpoint (weights only, nothing unpickled, verified) into a model built from its info."""
+    state, info = load_checkpoint(Path(entry) / MODEL_FILE)
     try:
         fam = family(info["family"])
     except ValueError as exc:
-        raise ValueError(f"{Path(entry) / INFO_FILE}: field 'family': {exc}") from None
+        raise ValueError(f"{Path(entry) / MODEL_FILE}: info field 'family': {exc}") from None
     model = fam.build(_config_from_json(fam.config, info["model_config"]), info)
     model.load_state_dict(state)
     return model.eval(), info
@@ -517,7 +512,7 @@ class EvalJob:
 
     @property
     def family(self) -> str:
-        """The model family of the checkpoint (from its ``info.json``)."""
+        """The model family of the checkpoint (from its checkpoint's info)."""
         return read_info(self.checkpoint)["family"]
 
     @property
@@ -546,7 +541,7 @@ class EvalJob:
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
         store = ArtefactStore(Layout(self.out_dir).cache)
-        return store.path_for(EVAL_STAGE, key(self.config, self.inputs))
+        return store.entry(EVAL_STAGE, self.config, self.inputs)
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this evaluation exists."""
@@ -623,14 +618,14 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
             seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
             save_records(tmp / RECORDS_FILE, records)
             times = {"seconds": round(seconds, 2), "cpu_seconds": round(cpu, 2)}
-            (tmp / INFO_FILE).write_text(json.dumps(times))
+            (tmp / TIMES_FILE).write_text(json.dumps(times))  # tmp: installed atomically
             computed.append(True)
 
         store = ArtefactStore(Layout(job.out_dir).cache)
         entry = store.load_or_compute(EVAL_STAGE, job.config, job.inputs, compute, job.force)
     finally:
         torch.set_num_threads(threads)
-    info = json.loads((entry / INFO_FILE).read_text())
+    info = json.loads((entry / TIMES_FILE).read_text())
     return {
         "method": job.method,
         "run": job.run,
