@@ -31,6 +31,8 @@ from pathlib import Path
 
 PACKAGE = "socialnav_lib"
 PACKAGE_DIR = Path(__file__).resolve().parent
+SELF = f"{PACKAGE}.code_versions"
+"""This module: in no closure (see :func:`closure`)."""
 FILE = PACKAGE_DIR / "code_versions.json"
 """Where the fingerprints are recorded (part of the package)."""
 
@@ -114,8 +116,10 @@ def normalised(source: str, where: str = "<source>") -> str:
 
 
 def closure(modules: tuple[str, ...] | list[str], package_dir: Path = PACKAGE_DIR) -> list[str]:
-    """``modules`` and every module of the package they import, transitively, sorted."""
-    seen: set[str] = set()
+    """``modules`` and every module of the package they import, transitively, sorted; never
+    this module (which ``artefacts`` imports for the versions: bumping one stage's version must
+    not change the fingerprint of the others)."""
+    seen: set[str] = {SELF}
     todo = list(modules)
     while todo:
         name = todo.pop()
@@ -126,7 +130,7 @@ def closure(modules: tuple[str, ...] | list[str], package_dir: Path = PACKAGE_DI
             raise ValueError(f"module {name!r}: no source file under {package_dir.name}/")
         seen.add(name)
         todo.extend(_imports(ast.parse(path.read_text(), str(path)), package_dir) - seen)
-    return sorted(seen)
+    return sorted(seen - {SELF})
 
 
 def fingerprint(
@@ -230,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
         help="record a changed fingerprint under an unchanged version, for this reason",
     )
     args = parser.parse_args(argv)
-    recorded, now = read_recorded(), current()
+    recorded, now = read_recorded(FILE), current(CODE_VERSIONS)
     diff = stale(recorded, now)
     if not args.update:
         print("\n".join(diff) if diff else f"{FILE.name}: up to date")
@@ -240,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"refused: {exc}", file=sys.stderr)
         return 2
-    write(stages)
+    write(stages, FILE)
     print(f"wrote {FILE} ({len(diff)} stage(s) changed)")
     return 0
 

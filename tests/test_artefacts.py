@@ -17,11 +17,12 @@ from socialnav_lib.artefacts import (
     digest,
     force_once,
     key,
-    load_state_dict,
     reusable,
-    save_state_dict,
     verify,
 )
+
+VERSIONS = {"demo": 1, "race": 1}
+"""The code versions of the toy stages of these tests."""
 
 
 @dataclass(frozen=True)
@@ -58,22 +59,24 @@ def _writer(calls: list):
 
 
 def test_compute_once_then_reuse_with_meta(tmp_path):
-    store, calls = ArtefactStore(tmp_path), []
+    store, calls = ArtefactStore(tmp_path, VERSIONS), []
     p1 = store.load_or_compute("demo", {"seed": 3}, ["sha256:in"], _writer(calls))
     p2 = store.load_or_compute("demo", {"seed": 3}, ["sha256:in"], _writer(calls))
-    assert p1 == p2 == store.path_for("demo", key({"seed": 3}, ["sha256:in"]))
+    assert p1 == p2 == store.entry("demo", {"seed": 3}, ["sha256:in"])
+    assert p1.name == key({"seed": 3}, ["sha256:in"], code_version=1)
     assert len(calls) == 1 and (p1 / "sub" / "b.bin").read_bytes() == bytes(range(10))
     meta = store.meta(p1)
     assert meta["seed"] == 3 and meta["inputs"] == ["sha256:in"] and meta["config"] == {"seed": 3}
     assert set(meta["files"]) == {"a.txt", "sub/b.bin"} and meta["wall_time_s"] >= 0
     assert set(meta["versions"]) == {"python", "numpy", "torch", "socialnav_lib"}
+    assert meta["code_version"] == 1
     store.load_or_compute("demo", {"seed": 3}, ["sha256:in"], _writer(calls), force=True)
     assert len(calls) == 2
     assert sorted(p.name for p in (tmp_path / "demo").iterdir()) == [p1.name]  # no leftovers
 
 
 def test_force_since_recomputes_each_artefact_at_most_once(tmp_path):
-    store, calls = ArtefactStore(tmp_path), []
+    store, calls = ArtefactStore(tmp_path, VERSIONS), []
     old = store.load_or_compute("demo", {"seed": 3}, [], _writer(calls))
     assert reusable(old) and not reusable(old, True)
     since = time.time() + 1e-3  # a pipeline call with --force starts after `old` was made
@@ -98,7 +101,7 @@ def test_force_since_recomputes_each_artefact_at_most_once(tmp_path):
 
 @pytest.mark.parametrize("damage", ["flip_byte", "delete_meta", "delete_file", "extra_file"])
 def test_corrupted_entry_is_detected_and_recomputed(tmp_path, damage):
-    store, calls = ArtefactStore(tmp_path), []
+    store, calls = ArtefactStore(tmp_path, VERSIONS), []
     entry = store.load_or_compute("demo", {"seed": 1}, [], _writer(calls))
     if damage == "flip_byte":
         blob = bytearray((entry / "sub" / "b.bin").read_bytes())
@@ -117,7 +120,7 @@ def test_corrupted_entry_is_detected_and_recomputed(tmp_path, damage):
 
 
 def test_interrupted_compute_leaves_no_entry(tmp_path):
-    store = ArtefactStore(tmp_path)
+    store = ArtefactStore(tmp_path, VERSIONS)
 
     def crash(tmp: Path) -> None:
         (tmp / "half.txt").write_text("partial")
@@ -132,7 +135,7 @@ def test_interrupted_compute_leaves_no_entry(tmp_path):
 
 def test_race_loser_discards_its_result(tmp_path):
     """The other process installs the key while this one computes: theirs is kept."""
-    store = ArtefactStore(tmp_path)
+    store = ArtefactStore(tmp_path, VERSIONS)
 
     def slow(tmp: Path) -> None:
         (tmp / "who.txt").write_text("loser")
@@ -148,7 +151,7 @@ def _race_worker(root: str, tag: str) -> str:
         (tmp / "who.txt").write_text(tag)
         time.sleep(0.5)
 
-    entry = ArtefactStore(root).load_or_compute("race", {"k": 1}, [], compute)
+    entry = ArtefactStore(root, VERSIONS).load_or_compute("race", {"k": 1}, [], compute)
     return (entry / "who.txt").read_text()
 
 
@@ -160,7 +163,7 @@ def test_two_processes_race_for_one_key(tmp_path):
 
 
 def test_digest_depends_on_content_only(tmp_path):
-    s1, s2 = ArtefactStore(tmp_path / "one"), ArtefactStore(tmp_path / "two")
+    s1, s2 = ArtefactStore(tmp_path / "one", VERSIONS), ArtefactStore(tmp_path / "two", VERSIONS)
     e1 = s1.load_or_compute("demo", {"a": 1}, [], _writer([]))
     e2 = s2.load_or_compute("demo", {"a": 2}, [], _writer([]))  # other config, same files
     assert digest(e1) == digest(e2) and digest(e1).startswith("sha256:")
@@ -170,19 +173,21 @@ def test_digest_depends_on_content_only(tmp_path):
         digest(e2)
 
 
-def test_state_dict_round_trip(tmp_path):
-    import torch  # here, so the spawned race workers need not import it
-
-    model = torch.nn.Linear(3, 2)
-    path = tmp_path / "ckpt" / "model.safetensors"
-    save_state_dict(path, model.state_dict(), {"hidden": (64, 64), "lr": 1e-3})
-    state, config = load_state_dict(path)
-    assert config == {"hidden": [64, 64], "lr": 1e-3}
-    assert set(state) == {"weight", "bias"}
-    assert all(torch.equal(state[k], v) for k, v in model.state_dict().items())
-    with pytest.raises(TypeError, match=r"state_dict\['step'\]"):
-        save_state_dict(path, {"step": 3}, {})
-    assert json.loads(json.dumps(config)) == config
+def test_the_key_hashes_the_stage_code_version_and_unknown_stages_are_refused(tmp_path):
+    old, new = ArtefactStore(tmp_path, {"demo": 1}), ArtefactStore(tmp_path, {"demo": 2})
+    assert old.key("demo", {"seed": 3}) == old.key("demo", {"seed": 3})
+    assert old.key("demo", {"seed": 3}) != new.key("demo", {"seed": 3})
+    assert key({"seed": 3}, code_version=1) != key({"seed": 3})
+    calls = []
+    first = old.load_or_compute("demo", {"seed": 3}, [], _writer(calls))
+    second = new.load_or_compute("demo", {"seed": 3}, [], _writer(calls))
+    assert first != second and len(calls) == 2  # a new version never reuses the old artefact
+    with pytest.raises(ValueError, match="stage 'other': no code version"):
+        old.entry("other", {"seed": 3})
+    with pytest.raises(ValueError, match="stage 'nonsense': no code version"):
+        ArtefactStore(tmp_path).load_or_compute("nonsense", {}, [], _writer(calls))
+    with pytest.raises(TypeError, match="code_version"):
+        key({}, code_version="1")
 
 
 def test_the_atomic_writer_leaves_the_old_file_or_the_whole_new_one(tmp_path):

@@ -117,6 +117,7 @@ def test_ablation_jobs_are_cached(tmp_path, graphs_path) -> None:
         assert entry.parent == tmp_path / "cache" / emb.ABLATION_STAGE
         assert {p.name for p in entry.iterdir()} == {
             "model.safetensors",
+            "model.json",
             "result.json",
             "meta.json",
         }
@@ -172,7 +173,7 @@ def test_results_file_and_main_gfae(tmp_path, graphs_path, dataset) -> None:
         ref, _ = load_gfae(f"{r['artefact']}/{emb.MODEL_FILE}")
         main = emb.load_main_gfae(Layout(tmp_path), r["run"])
         np.testing.assert_array_equal(embed(main, graphs), embed(ref, graphs))
-    # a damaged or replaced exported model is never used: its checksum sidecar says so
+    # a damaged or replaced exported model is never used: its checkpoint sidecar says so
     path = Layout(tmp_path).gfae(1)
     data = bytearray(path.read_bytes())
     data[-1] ^= 0x01

@@ -71,7 +71,7 @@ import json, os, sys
 from pathlib import Path
 from socialnav_lib.artefacts import ArtefactStore
 
-store, log = ArtefactStore(Path(sys.argv[1])), Path(sys.argv[2])
+store, log = ArtefactStore(Path(sys.argv[1]), {"toy": 1}), Path(sys.argv[2])
 for i in range(4):
     def compute(tmp, i=i):
         with log.open("a") as f:

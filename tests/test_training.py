@@ -12,7 +12,7 @@ import torch
 from safetensors import safe_open
 
 from socialnav_lib import training
-from socialnav_lib.artefacts import load_state_dict
+from socialnav_lib.checkpoints import load_checkpoint
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.crowd_scaling import CrowdScalingConfig
@@ -95,7 +95,7 @@ def test_training_jobs_are_cached_and_checkpoints_load_weights_only(trained):
         path = f"{r['artefact']}/{training.MODEL_FILE}"
         with safe_open(path, framework="pt") as f:  # safetensors: tensors only, no pickle
             assert all(torch.is_tensor(f.get_tensor(k)) for k in f.keys())
-        state, _ = load_state_dict(path)
+        state, _ = load_checkpoint(path)
         model, info = training.load_model(r["artefact"])
         assert info["method"] == r["method"] and info["parameter_count"] > 0
         assert sum(p.numel() for p in model.parameters()) == info["parameter_count"]
