@@ -354,7 +354,9 @@ class ArtefactStore:
                 "wall_time_s": time.perf_counter() - start,
                 "files": _checksums(tmp),
             }
-            (tmp / META).write_text(json.dumps(meta, indent=1, sort_keys=True))  # tmp: installed atomically
+            (tmp / META).write_text(
+                json.dumps(meta, indent=1, sort_keys=True)
+            )  # tmp: installed atomically
             if force:
                 _remove(final)
             _install(tmp, final)

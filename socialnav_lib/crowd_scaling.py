@@ -99,7 +99,8 @@ RESULTS_FILE = "crowd_scaling.json"
 STAGE = "crowd_demonstrator"
 """Artefact stage of one demonstrator rollout."""
 FORMAT = 1
-"""Version of the demonstrator artefacts and the results file; part of every key."""
+"""``format`` of the results file (the artefacts' keys carry the stage's code version,
+``code_versions``)."""
 RETRAIN_METHODS = ("BC", "GE+BC", "GE+CNMP")
 """The methods retrained with N_max = 30 (way b; Diffusion Policy is left out, as the issue
 asks, for the CPU budget)."""
@@ -191,7 +192,6 @@ class DemonstratorJob:
     def config(self) -> dict:
         """What the key hashes."""
         return {
-            "format": FORMAT,
             "eval": self.eval_cfg.key_config,
             "world": self.world,
             "demonstrator": self.demos.demonstrator,

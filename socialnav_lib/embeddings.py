@@ -181,7 +181,9 @@ class CachedJob:
     @property
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
-        return ArtefactStore(self.store_root).entry(ABLATION_STAGE, self.config, [self.graphs_digest])
+        return ArtefactStore(self.store_root).entry(
+            ABLATION_STAGE, self.config, [self.graphs_digest]
+        )
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""

@@ -113,6 +113,7 @@ from socialnav_lib.reference_policies import StandStill, StraightLine
 from socialnav_lib.rollout import Policy, rollout
 from socialnav_lib.sim.world import WorldConfig
 from socialnav_lib.stats import bootstrap_difference, bootstrap_interval
+from socialnav_lib.training import METHODS as METHOD_SPECS
 from socialnav_lib.training import (
     MODEL_FILE,
     PlanConfigs,
@@ -120,7 +121,6 @@ from socialnav_lib.training import (
     model_config,
     read_info,
 )
-from socialnav_lib.training import METHODS as METHOD_SPECS
 from socialnav_lib.windows import Window, ground_truth_record, window_to_config
 
 METHODS = ("BC", "GE+CNMP")
@@ -149,9 +149,6 @@ GFAE_FILE = "gfae.safetensors"
 """The GFAE inside its artefact (``gfae.save_gfae``: a checkpoint)."""
 INFO_FILE = "info.json"
 """Seconds and sizes of a GFAE training or a replay evaluation, inside its artefact."""
-FORMAT = 2
-"""Version of the data layout, training recipe and results file; part of every key (bump on a
-change)."""
 RESULTS_FORMAT = 2
 """``format`` of ``real_world_<dataset>.json`` (2: folds by scene, reference rows, intervals)."""
 
@@ -422,7 +419,7 @@ def cached_windows(
     (its settings) and the SHA-256 of its input files."""
     require_data(data_dir, [source])
     inputs = ["sha256:" + sha256_file(p) for p in source.input_files(data_dir)]
-    config = {"format": FORMAT, "dataset": source.name, "source": source, "frame": "ego start, +x"}
+    config = {"dataset": source.name, "source": source, "frame": "ego start, +x"}
 
     def compute(tmp: Path) -> None:
         parts = source.parts(data_dir, progress)
@@ -625,7 +622,6 @@ class RealWorldJob:
         """What the GFAE artefact's key hashes (with the windows' digest)."""
         c = self.cfg
         return {
-            "format": FORMAT,
             "dataset": self.dataset,
             "source": self.source,
             "fold": self.run,
@@ -641,7 +637,6 @@ class RealWorldJob:
         spec = METHOD_SPECS[self.method]
         model = model_config(spec, self.cfg.models)
         return {
-            "format": FORMAT,
             "dataset": self.dataset,
             "source": self.source,
             "fold": self.run,
@@ -655,7 +650,6 @@ class RealWorldJob:
     def eval_config(self) -> dict:
         """What the evaluation artefact's key hashes (with the model's and GFAE's digests)."""
         return {
-            "format": FORMAT,
             "dataset": self.dataset,
             "source": self.source,
             "fold": self.run,

@@ -72,8 +72,6 @@ MODEL_FILE = "model.safetensors"
 family, sizes, frame) and how its training went)."""
 TIMES_FILE = "times.json"
 """Wall and CPU seconds of an evaluation, inside its artefact."""
-FORMAT = 1
-"""Version of the training data and artefact layout; part of every key (bump on a change)."""
 
 
 @dataclass(frozen=True)
@@ -209,7 +207,6 @@ class TrainJob:
     def config(self) -> dict:
         """What the key hashes (everything that determines the checkpoint, no paths)."""
         return {
-            "format": FORMAT,
             "method": dataclasses.asdict(self.spec),
             "seed": self.seed,
             "model": self.model_cfg,
@@ -530,7 +527,6 @@ class EvalJob:
     def config(self) -> dict:
         """What the key hashes besides the inputs."""
         return {
-            "format": FORMAT,
             "method": self.method,
             "eval": self.eval_cfg.key_config,
             "world": self.world,

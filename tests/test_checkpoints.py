@@ -110,7 +110,9 @@ def _calls_safetensors(tree: ast.AST) -> list[str]:
     found = []
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("safetensors"):
-            found += [a.name for a in node.names if a.name in ("save_file", "safe_open", "load_file")]
+            found += [
+                a.name for a in node.names if a.name in ("save_file", "safe_open", "load_file")
+            ]
         if isinstance(node, ast.Attribute) and node.attr in ("save_file", "safe_open", "load_file"):
             found.append(node.attr)
     return found

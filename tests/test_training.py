@@ -12,8 +12,8 @@ import torch
 from safetensors import safe_open
 
 from socialnav_lib import training
-from socialnav_lib.checkpoints import load_checkpoint
 from socialnav_lib.bc import BCConfig
+from socialnav_lib.checkpoints import load_checkpoint
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.crowd_scaling import CrowdScalingConfig
 from socialnav_lib.diffusion import DiffusionConfig
