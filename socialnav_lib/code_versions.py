@@ -17,6 +17,9 @@ string statements, so comments, docstrings and formatting do not count.
   ``python -m socialnav_lib.code_versions --update --same-results "why"``: the reason is
   recorded in the file. Without ``--same-results`` the update refuses to record a new
   fingerprint under an unchanged version, so a change can never silently keep stale artefacts.
+
+``ast.dump`` may differ between Python minor versions, so the file records the Python it was
+taken with; under another the check is skipped and the command refuses.
 """
 
 from __future__ import annotations
@@ -217,11 +220,25 @@ def updated(
     return out
 
 
+def python_version() -> str:
+    """``major.minor`` of this Python: ``ast.dump`` may differ between minor versions, so a
+    fingerprint is only comparable with one taken under the same."""
+    return f"{sys.version_info.major}.{sys.version_info.minor}"
+
+
+def recorded_python(path: Path = FILE) -> str | None:
+    """The Python (``major.minor``) the fingerprints of ``path`` were taken with, or None."""
+    try:
+        return json.loads(path.read_text()).get("python")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
 def write(stages: Mapping[str, dict], path: Path = FILE) -> None:
-    """Write ``code_versions.json`` atomically."""
+    """Write ``code_versions.json`` atomically (with :func:`python_version`)."""
     from socialnav_lib.artefacts import write_json
 
-    write_json(path, {"stages": dict(sorted(stages.items()))})
+    write_json(path, {"python": python_version(), "stages": dict(sorted(stages.items()))})
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -235,6 +252,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     recorded, now = read_recorded(FILE), current(CODE_VERSIONS)
+    if recorded and recorded_python(FILE) != python_version():
+        print(
+            f"{FILE.name}: taken with Python {recorded_python(FILE)}, this is "
+            f"{python_version()}; fingerprints are not comparable (rerun under that Python)",
+            file=sys.stderr,
+        )
+        return 2
     diff = stale(recorded, now)
     if not args.update:
         print("\n".join(diff) if diff else f"{FILE.name}: up to date")

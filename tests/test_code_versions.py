@@ -26,6 +26,8 @@ def test_every_artefact_stage_has_a_version_and_nothing_else_does():
 
 
 def test_the_recorded_fingerprints_match_the_code():
+    if cv.recorded_python() != cv.python_version():  # ast.dump differs between Pythons
+        pytest.skip(f"{cv.FILE.name} was taken with Python {cv.recorded_python()}")
     stale = cv.stale(cv.read_recorded(), cv.current())
     assert not stale, (
         "the code of these artefact stages changed since code_versions.json was written:\n  "
