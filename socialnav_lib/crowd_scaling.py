@@ -57,7 +57,7 @@ from pathlib import Path
 import torch
 
 from socialnav_lib import metrics, scenarios
-from socialnav_lib.artefacts import ArtefactStore, Force, canonical, key, reusable
+from socialnav_lib.artefacts import ArtefactStore, Force, canonical, reusable
 from socialnav_lib.dataset import (
     Dataset,
     DemoConfig,
@@ -100,7 +100,8 @@ VIEW_EVERYONE = f"every pedestrian (N_max = {scenarios.CROWD_N_MAX} slots, retra
 STAGE = "crowd_demonstrator"
 """Artefact stage of one demonstrator rollout."""
 FORMAT = 1
-"""Version of the demonstrator artefacts and the results file; part of every key."""
+"""``format`` of the results file (the artefacts' keys carry the stage's code version,
+``code_versions``)."""
 RETRAIN_METHODS = ("BC", "GE+BC", "GE+CNMP")
 """The methods retrained with N_max = 30 (way b; Diffusion Policy is left out, as the issue
 asks, for the CPU budget)."""
@@ -190,7 +191,6 @@ class DemonstratorJob:
     def config(self) -> dict:
         """What the key hashes."""
         return {
-            "format": FORMAT,
             "eval": self.eval_cfg.key_config,
             "world": self.world,
             "demonstrator": self.demos.demonstrator,
@@ -201,7 +201,7 @@ class DemonstratorJob:
     @property
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
-        return ArtefactStore(Layout(self.out_dir).cache).path_for(STAGE, key(self.config))
+        return ArtefactStore(Layout(self.out_dir).cache).entry(STAGE, self.config)
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
@@ -229,7 +229,7 @@ def demonstrator_job(job: DemonstratorJob, progress: bool = False) -> dict:
             )
             save_records(tmp / RECORDS_FILE, records)
             seconds = {"seconds": round(time.perf_counter() - start, 2)}
-            (tmp / "info.json").write_text(json.dumps(seconds))
+            (tmp / "info.json").write_text(json.dumps(seconds))  # tmp: installed atomically
             computed.append(True)
 
         store = ArtefactStore(Layout(job.out_dir).cache)

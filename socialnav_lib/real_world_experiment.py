@@ -51,11 +51,10 @@ from socialnav_lib.artefacts import (
     Force,
     canonical,
     digest,
-    key,
     reusable,
-    save_state_dict,
 )
 from socialnav_lib.bc import BCConfig
+from socialnav_lib.checkpoints import save_checkpoint
 from socialnav_lib.clip_windows import NavWareSetSource
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.eth_ucy_windows import EthUcySource, EthUcyWindowConfig
@@ -73,7 +72,6 @@ from socialnav_lib.real_world_replay import (
     reference_records,
 )
 from socialnav_lib.real_world_windows import (
-    FORMAT,
     SOURCES,
     WINDOW_RATE,
     WindowSource,
@@ -84,11 +82,11 @@ from socialnav_lib.real_world_windows import (
 from socialnav_lib.records import RECORDS_FILE, load_records, save_records
 from socialnav_lib.sim.world import WorldConfig
 from socialnav_lib.training import (
-    INFO_FILE,
     MODEL_FILE,
     PlanConfigs,
     make_policy,
     model_config,
+    read_info,
 )
 from socialnav_lib.training import METHODS as METHOD_SPECS
 from socialnav_lib.windows import Window
@@ -96,13 +94,17 @@ from socialnav_lib.windows import Window
 METHODS = ("BC", "GE+CNMP")
 """The learnt methods of Table III (paper order); their specs are ``training.METHODS``."""
 GFAE_STAGE = "real_world_gfae"
-"""Artefact stage of one run's GFAE on one dataset (``gfae.safetensors`` + ``info.json``)."""
+"""Artefact stage of one run's GFAE on one dataset (checkpoint ``gfae.safetensors`` +
+``gfae.json``, and :data:`INFO_FILE` with how its training went)."""
 TRAIN_STAGE = "real_world_policies"
-"""Artefact stage of one trained model (``training.MODEL_FILE`` + ``training.INFO_FILE``)."""
+"""Artefact stage of one trained model (checkpoint ``training.MODEL_FILE``, its info what
+``training.make_policy`` reads)."""
 EVAL_STAGE = "real_world_eval"
-"""Artefact stage of one replay evaluation (``records.npz`` + ``info.json``)."""
+"""Artefact stage of one replay evaluation (``records.npz`` + :data:`INFO_FILE`)."""
 GFAE_FILE = "gfae.safetensors"
-"""The GFAE inside its artefact (``gfae.save_gfae``)."""
+"""The GFAE inside its artefact (``gfae.save_gfae``: a checkpoint)."""
+INFO_FILE = "info.json"
+"""Seconds and sizes of a GFAE training or a replay evaluation, inside its artefact."""
 
 
 def _default_gfae() -> GFAEConfig:
@@ -304,14 +306,14 @@ class RealWorldJob:
         try:
             inputs = [digest(Path(self.windows_path).parent)]
             if METHOD_SPECS[self.method].crowd == "gfae":
-                g = store.path_for(GFAE_STAGE, key(self.gfae_config, inputs))
+                g = store.entry(GFAE_STAGE, self.gfae_config, inputs)
                 if not reusable(g, self.force):
                     return False
                 inputs.append(digest(g))
-            t = store.path_for(TRAIN_STAGE, key(self.train_config, inputs))
+            t = store.entry(TRAIN_STAGE, self.train_config, inputs)
             if not reusable(t, self.force):
                 return False
-            e = store.path_for(EVAL_STAGE, key(self.eval_config, [digest(t)] + inputs[1:]))
+            e = store.entry(EVAL_STAGE, self.eval_config, [digest(t)] + inputs[1:])
             return reusable(e, self.force)
         except (FileNotFoundError, ValueError):
             return False
@@ -327,7 +329,6 @@ class RealWorldJob:
         """What the GFAE artefact's key hashes (with the windows' digest)."""
         c = self.cfg
         return {
-            "format": FORMAT,
             "dataset": self.dataset,
             "source": self.source,
             "fold": self.run,
@@ -343,7 +344,6 @@ class RealWorldJob:
         spec = METHOD_SPECS[self.method]
         model = model_config(spec, self.cfg.models)
         return {
-            "format": FORMAT,
             "dataset": self.dataset,
             "source": self.source,
             "fold": self.run,
@@ -357,7 +357,6 @@ class RealWorldJob:
     def eval_config(self) -> dict:
         """What the evaluation artefact's key hashes (with the model's and GFAE's digests)."""
         return {
-            "format": FORMAT,
             "dataset": self.dataset,
             "source": self.source,
             "fold": self.run,
@@ -389,7 +388,7 @@ def _train_model(
     job: RealWorldJob, split: dict, gfae_entry: Path | None, tmp: Path, progress: bool
 ) -> None:
     """Train the job's model on the train windows (validation windows for selection) and
-    write the checkpoint with the ``info.json`` that ``training.make_policy`` reads (and
+    write the checkpoint with the info that ``training.make_policy`` reads (and
     ``gfae_artefact``, the GFAE's folder relative to the store root, for GE methods)."""
     gfae = None if gfae_entry is None else load_gfae(Path(gfae_entry) / GFAE_FILE)[0]
     cfg, spec, scale = job.cfg, METHOD_SPECS[job.method], job.source.scale
@@ -422,8 +421,7 @@ def _train_model(
         "history": dataclasses.asdict(hist),
         "gfae_artefact": None if gfae_entry is None else f"{GFAE_STAGE}/{Path(gfae_entry).name}",
     } | extra
-    save_state_dict(tmp / MODEL_FILE, model.state_dict(), job.train_config)
-    (tmp / INFO_FILE).write_text(json.dumps(info, indent=1, sort_keys=True))
+    save_checkpoint(tmp / MODEL_FILE, model.state_dict(), info)
 
 
 def _evaluate(job: RealWorldJob, split: dict, train_entry: Path, gfae, tmp: Path) -> None:
@@ -488,7 +486,7 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
         )
     finally:
         torch.set_num_threads(threads)
-    info = json.loads((train_entry / INFO_FILE).read_text())
+    info = read_info(train_entry)
     eval_info = json.loads((eval_entry / INFO_FILE).read_text())
     return {
         "dataset": job.dataset,

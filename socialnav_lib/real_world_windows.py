@@ -48,9 +48,6 @@ WINDOWS_STAGE = "real_world_windows"
 """Artefact stage of one dataset's windows (``windows.npz``)."""
 WINDOWS_FILE = "windows.npz"
 """The windows inside their artefact (:func:`save_windows`)."""
-FORMAT = 2
-"""Version of the data layout, training recipe and results file; part of every key of the
-real-world artefacts (windows, GFAE, model, evaluation; bump on a change)."""
 WINDOW_RATE = 20.0
 """The windows' sampling rate [Hz] (paper: 20 Hz; every source's ``WindowConfig.rate``)."""
 
@@ -204,7 +201,7 @@ def cached_windows(
     (its settings) and the SHA-256 of its input files."""
     require_data(data_dir, [source])
     inputs = ["sha256:" + sha256_file(p) for p in source.input_files(data_dir)]
-    config = {"format": FORMAT, "dataset": source.name, "source": source, "frame": "ego start, +x"}
+    config = {"dataset": source.name, "source": source, "frame": "ego start, +x"}
 
     def compute(tmp: Path) -> None:
         parts = source.parts(data_dir, progress)
@@ -217,7 +214,6 @@ def cached_windows(
 
 __all__ = [
     "DATASETS",
-    "FORMAT",
     "REFERENCE_SPLIT",
     "SOURCES",
     "WINDOWS_FILE",
