@@ -17,7 +17,7 @@
 # Every control step of every demonstration is embedded with each run's GFAE (the
 # TransformerConv / max model of the ablation, `data/models/gfae_run{r}.safetensors`): the state
 # representation z_t of GE+BC and GE+CNMP. They are saved, with a manifest naming the GFAE and
-# the dataset, to `data/embeddings/run{r}.npz` (`socialnav_lib.embeddings.load_embeddings`).
+# the dataset, to `data/embeddings/run{r}.npz` (`socialnav_lib.embedding_store.load_embeddings`).
 #
 # The paper shows t-SNE maps of the raw state space and of the graph-embedding space, coloured
 # by scenario, and says the states cluster by scenario only in the latter. Here: the same states
@@ -38,6 +38,7 @@ from IPython.display import Image, display
 from socialnav_lib import dataset as demo_data
 from socialnav_lib import embeddings, plots
 from socialnav_lib.artefacts import digest, force_once, write_json
+from socialnav_lib.embedding_store import dataset_n_max, load_embeddings
 from socialnav_lib.profiles import get_profile
 
 # %% tags=["parameters"]
@@ -66,10 +67,8 @@ for run in range(cfg.n_runs):
 
 # %%
 start = time.perf_counter()
-zs = embeddings.load_embeddings(out, tsne_cfg.run, dataset.records)
-states = embeddings.tsne_states(
-    dataset.records, zs, tsne_cfg.n_points, embeddings.dataset_n_max(dataset)
-)
+zs = load_embeddings(out, tsne_cfg.run, dataset.records)
+states = embeddings.tsne_states(dataset.records, zs, tsne_cfg.n_points, dataset_n_max(dataset))
 tsne = embeddings.tsne_analysis(states, seed, tsne_cfg)
 tsne["scores"]["seconds"] = round(time.perf_counter() - start, 1)
 print(f"{len(states.scenario)} of {sum(len(z) for z in zs)} states, {tsne['scores']['seconds']} s")

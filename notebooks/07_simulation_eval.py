@@ -44,6 +44,7 @@ from socialnav_lib import choices, open_loop, plots, training
 from socialnav_lib.artefacts import force_once, write_json
 from socialnav_lib.dataset import load_dataset
 from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
+from socialnav_lib.families.methods import METHODS
 from socialnav_lib.metrics import success
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.records import records_by_method_run, save_records
@@ -73,14 +74,12 @@ open_loop_path = out / "data" / "results" / "open_loop.json"
 snapshots_path = out / "figures" / "snapshots_ge_cnmp.png"
 gif_paths = {s: out / "figures" / f"ge_cnmp_scenario{s}.gif" for s in SCENARIOS}
 configs = eval_configs(cfg.eval, world)
-print(
-    f"profile {profile}: {cfg.n_runs} runs x {len(training.METHODS)} methods x {len(configs)} episodes"
-)
+print(f"profile {profile}: {cfg.n_runs} runs x {len(METHODS)} methods x {len(configs)} episodes")
 
 # %%
 start = time.perf_counter()
 picks = choices.load_picks(out)
-holds = {m: (picks[m].hold,) for m in training.METHODS}
+holds = {m: (picks[m].hold,) for m in METHODS}
 jobs = training.training_jobs(out, cfg.n_runs, cfg.models, seed, holds=holds)
 trained = training.load_trained(jobs)
 evals = training.run_evaluations(

@@ -49,11 +49,11 @@ import numpy as np
 from socialnav_lib import metrics, scenarios, training
 from socialnav_lib.artefacts import Force, canonical
 from socialnav_lib.evaluation import EvalConfig, json_float
+from socialnav_lib.families.policy import PlanConfigs
 from socialnav_lib.layout import Layout
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig
 from socialnav_lib.records import RECORDS_FILE, load_records
 from socialnav_lib.sim import WorldConfig
-from socialnav_lib.training import PlanConfigs
 
 HOLD_TIMES = (0.0, 5.0, 10.0)
 """Hold times after the arrival on the goal that the study compares [s] (the demonstrations
@@ -117,7 +117,7 @@ class Choice:
     """One candidate setting of one method."""
 
     method: str
-    """Method name (a key of ``training.METHODS``)."""
+    """Method name (a key of ``families.methods.METHODS``)."""
     hold: float
     """Seconds of each demonstration kept after the arrival on the goal [s]."""
     plan: CNMPPlanConfig | BCPlanConfig | None

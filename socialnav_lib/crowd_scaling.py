@@ -114,7 +114,7 @@ class CrowdScalingConfig:
     """Configurations per crowd sub-scenario (scenario, N): 10 x 4 scenarios x 5 sizes = 200
     episodes per run beside Table I's 160 (as many per sub-scenario as Table I)."""
     methods: tuple[str, ...] = METHODS
-    """Methods evaluated (names of ``training.METHODS``)."""
+    """Methods evaluated (names of ``families.methods.METHODS``)."""
     retrain_runs: int = 3
     """Way (b): runs of every retrained GFAE and policy (3 instead of 5, for the CPU budget)."""
     retrain_gfae_stride: int = 16

@@ -18,12 +18,13 @@ Stage ``embeddings_tsne`` (paper Fig. 5):
 
 4. z_t for every control step of every demonstration with each run's GFAE
    (:func:`embed_records`), in ``data/embeddings/run{r}.npz`` with a manifest ``run{r}.json``
-   (:func:`save_embeddings`, :func:`load_embeddings`);
+   (``embedding_store.save_embeddings``, ``embedding_store.load_embeddings``);
 5. t-SNE of raw padded states and of z (run 0) for the same evenly subsampled states, and how
    well the scenario labels cluster in each space (:func:`tsne_analysis`).
 
-Run r trains with seed ``1000 seed + r`` (:func:`run_seed`; docs/protocol.md, Evaluation
-protocol: seeds 0..4 for seed 0), so the runs of two root seeds never share a training seed.
+Run r trains with seed ``1000 seed + r`` (``embedding_store.run_seed``; docs/protocol.md,
+Evaluation protocol: seeds 0..4 for seed 0), so the runs of two root seeds never share a
+training seed.
 """
 
 from __future__ import annotations
@@ -52,6 +53,13 @@ from socialnav_lib.artefacts import (
     write_json,
 )
 from socialnav_lib.dataset import Dataset
+from socialnav_lib.embedding_store import (
+    dataset_n_max,
+    load_embeddings,
+    read_embeddings_manifest,
+    run_seed,
+    save_embeddings,
+)
 from socialnav_lib.executor import run_jobs
 from socialnav_lib.gfae import (
     GFAE,
@@ -73,7 +81,7 @@ from socialnav_lib.graphs import (
     save_graph_splits,
 )
 from socialnav_lib.layout import Layout
-from socialnav_lib.records import EpisodeRecord, save_npz
+from socialnav_lib.records import EpisodeRecord
 from socialnav_lib.seeding import seed_sequence
 from socialnav_lib.stats import bold_set, clustering_scores, format_table, summarise
 
@@ -91,29 +99,7 @@ MAIN_LAYER, MAIN_POOLING = "transformer", "max"
 """The GFAE used downstream: TransformerConv with max pooling (paper Sec. IV-A, Table II)."""
 
 
-RUN_STRIDE = 1000
-"""Training seeds of one root seed: ``RUN_STRIDE * seed + r`` for r < RUN_STRIDE."""
-
-
-def run_seed(seed: int, run: int) -> int:
-    """Training seed of run ``run`` under root ``seed``: RUN_STRIDE * seed + run (seeds 0..4 for
-    seed 0, 1000..1004 for seed 1): the runs of different root seeds never coincide."""
-    if seed < 0 or run < 0:
-        raise ValueError(f"seed / run: expected >= 0, got {seed} / {run}")
-    if run >= RUN_STRIDE:
-        raise ValueError(f"run: expected < {RUN_STRIDE}, got {run}")
-    return RUN_STRIDE * seed + run
-
-
 # --- crowd graphs ------------------------------------------------------------------------------
-
-
-def dataset_n_max(dataset: Dataset) -> int:
-    """Pedestrian slots n_max of the world that generated ``dataset`` (its generator config)."""
-    try:
-        return int(dataset.generator["world"]["n_max"])
-    except (KeyError, TypeError) as exc:
-        raise ValueError("dataset.generator: expected a field 'world.n_max'") from exc
 
 
 def graph_splits(dataset: Dataset, stride: int = 1) -> dict[str, CrowdGraphs]:
@@ -159,7 +145,8 @@ class CachedJob:
     """One ablation job and where its artefact lives; picklable (for worker processes)."""
 
     job: AblationJob
-    """The training (its ``run`` is the training seed, :func:`run_seed`; no ``model_path``)."""
+    """The training (its ``run`` is the training seed, ``embedding_store.run_seed``; no
+    ``model_path``)."""
     run: int
     """Run index r (0..n_runs-1)."""
     store_root: str
@@ -408,60 +395,6 @@ def embed_records(model: GFAE, records: Sequence[EpisodeRecord], n_max: int) -> 
     return np.split(z, np.cumsum(lengths)[:-1]) if records else []
 
 
-def save_embeddings(layout: Layout, run: int, zs: Sequence[np.ndarray], meta: dict) -> Path:
-    """Write run ``run``'s embeddings: ``z`` (sum T_i, d) float32 and ``offsets`` (n + 1,)
-    int64 (record i is ``z[offsets[i]:offsets[i + 1]]``), then the manifest (``meta`` plus the
-    file's SHA-256, the record lengths and d), each atomically. Returns the ``.npz`` path."""
-    npz, manifest = layout.embeddings(run)
-    lengths = [int(len(z)) for z in zs]
-    d = int(zs[0].shape[1]) if zs else 0
-    z = np.concatenate(zs).astype(np.float32) if zs else np.zeros((0, d), np.float32)
-    offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
-    npz.parent.mkdir(parents=True, exist_ok=True)
-    manifest.unlink(missing_ok=True)  # no valid manifest while the array file is rewritten
-    save_npz(npz, {"z": z, "offsets": offsets})
-    write_json(
-        manifest,
-        meta | {"run": run, "sha256": sha256_file(npz), "lengths": lengths, "embedding_dim": d},
-    )
-    return npz
-
-
-def read_embeddings_manifest(layout: Layout, run: int) -> dict | None:
-    """The manifest of run ``run``'s embeddings, or None when absent or unreadable."""
-    try:
-        return json.loads(layout.embeddings(run)[1].read_text())
-    except (OSError, ValueError):
-        return None
-
-
-def load_embeddings(
-    layout: Layout, run: int, records: Sequence[EpisodeRecord] | None = None
-) -> list[np.ndarray]:
-    """Run ``run``'s embeddings z_t, one (T_i, d) float32 array per dataset record, in the
-    dataset's record order. FileNotFoundError if missing; ValueError naming the file and field
-    for a checksum or shape mismatch, or (given ``records``) a length that is not T_i."""
-    npz, mpath = layout.embeddings(run)
-    manifest = read_embeddings_manifest(layout, run)
-    if manifest is None or not npz.is_file():
-        raise FileNotFoundError(f"{mpath}: no embeddings of run {run} (run embeddings_tsne)")
-    if sha256_file(npz) != manifest.get("sha256"):
-        raise ValueError(f"{npz}: checksum mismatch with {mpath.name} field 'sha256'")
-    with np.load(npz, allow_pickle=False) as data:
-        z, offsets = data["z"], data["offsets"]
-    lengths = list(np.diff(offsets))
-    if lengths != manifest.get("lengths") or z.shape != (offsets[-1], manifest["embedding_dim"]):
-        raise ValueError(f"{npz}: fields 'z'/'offsets' disagree with {mpath.name} 'lengths'")
-    zs = [z[offsets[i] : offsets[i + 1]] for i in range(len(lengths))]
-    if records is not None:
-        steps = [len(r.t) for r in records]
-        if steps != lengths:
-            raise ValueError(
-                f"{mpath}: field 'lengths' does not match the records' steps (other dataset?)"
-            )
-    return zs
-
-
 def embed_dataset(
     layout: Layout,
     dataset: Dataset,
@@ -470,7 +403,7 @@ def embed_dataset(
     force: Force = False,
 ) -> tuple[Path, bool]:
     """Embeddings of every state of every demonstration with run ``run``'s GFAE, saved with
-    :func:`save_embeddings`; reused when the stored manifest names the same GFAE
+    ``embedding_store.save_embeddings``; reused when the stored manifest names the same GFAE
     (:func:`model_digest`) and dataset digest. Returns (the ``.npz`` path, whether it was reused)."""
     model_path = layout.gfae(run)
     if not model_path.is_file():

@@ -21,9 +21,10 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from socialnav_lib import training
 from socialnav_lib.cnmp import CNMP
 from socialnav_lib.dataset import Dataset
+from socialnav_lib.embedding_store import crowd_states
+from socialnav_lib.families.policy import load_model
 from socialnav_lib.records import EpisodeRecord, Thresholds
 from socialnav_lib.rollout import Ending
 
@@ -120,11 +121,11 @@ def check_checkpoints(
     cut at the hold its checkpoint was trained with, on the crowd states it was trained on."""
     rows = {}
     for r in results:
-        model, info = training.load_model(r["artefact"])
+        model, info = load_model(r["artefact"])
         if info["family"] != "cnmp":
             raise ValueError(f"{r['artefact']}: expected a CNMP checkpoint, got {info['family']}")
         records = dataset.with_hold(float(info.get("hold", 0.0)))
-        zs = training.crowd_states(info["crowd"], out_dir, info["run"], dataset, info["n_max"])
+        zs = crowd_states(info["crowd"], out_dir, info["run"], dataset, info["n_max"])
         idx = dataset.split[split]
         rows[int(info["run"])] = mean_path_check(
             model,

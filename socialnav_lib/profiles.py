@@ -92,7 +92,7 @@ class Profile:
         """This profile under root seed ``root``: the seed ranges of the demonstrations, Table
         I's and the validation configurations shifted to root ``root``'s
         (``scenarios.seed_range``; root 0 keeps the base ranges). With the run seeds
-        (``embeddings.run_seed``) and the crowd ranges, which follow Table I's and the
+        (``embedding_store.run_seed``) and the crowd ranges, which follow Table I's and the
         demonstrations' root, every stochastic step of a run draws from its root seed."""
         choices_eval = replace(
             self.choices.eval, seed_base=seed_range(self.choices.eval.seed_base, root)

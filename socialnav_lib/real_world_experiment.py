@@ -93,9 +93,13 @@ from socialnav_lib.artefacts import (
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.clip_windows import NavWareSetSource
 from socialnav_lib.cnmp import CNMPConfig
+from socialnav_lib.embedding_store import run_seed
 from socialnav_lib.eth_ucy_windows import EthUcySource, EthUcyWindowConfig
 from socialnav_lib.evaluation import json_float
 from socialnav_lib.families import family
+from socialnav_lib.families.methods import METHODS as METHOD_SPECS
+from socialnav_lib.families.methods import model_config
+from socialnav_lib.families.policy import INFO_FILE, MODEL_FILE, PlanConfigs, make_policy
 from socialnav_lib.gfae import GFAEConfig, load_gfae, save_gfae, train_gfae
 from socialnav_lib.graphs import CrowdGraphs
 from socialnav_lib.layout import Layout
@@ -114,18 +118,10 @@ from socialnav_lib.reference_policies import StandStill, StraightLine
 from socialnav_lib.rollout import Policy, rollout
 from socialnav_lib.sim.world import WorldConfig
 from socialnav_lib.stats import bootstrap_difference, bootstrap_interval
-from socialnav_lib.training import (
-    INFO_FILE,
-    MODEL_FILE,
-    PlanConfigs,
-    make_policy,
-    model_config,
-)
-from socialnav_lib.training import METHODS as METHOD_SPECS
 from socialnav_lib.windows import Window, ground_truth_record, window_to_config
 
 METHODS = ("BC", "GE+CNMP")
-"""The learnt methods of Table III (paper order); their specs are ``training.METHODS``."""
+"""The learnt methods of Table III (paper order); their specs are in ``families.methods``."""
 STRAIGHT_LINE = "Straight line"
 """Table III's row of ``reference_policies.StraightLine`` at the recorded mean speed."""
 STAND_STILL = "Stand still"
@@ -139,7 +135,7 @@ WINDOWS_STAGE = "real_world_windows"
 GFAE_STAGE = "real_world_gfae"
 """Artefact stage of one run's GFAE on one dataset (``gfae.safetensors`` + ``info.json``)."""
 TRAIN_STAGE = "real_world_policies"
-"""Artefact stage of one trained model (``training.MODEL_FILE`` + ``training.INFO_FILE``)."""
+"""Artefact stage of one trained model (``families.policy.MODEL_FILE`` + ``INFO_FILE``)."""
 EVAL_STAGE = "real_world_eval"
 """Artefact stage of one replay evaluation (``records.npz`` + ``info.json``)."""
 WINDOWS_FILE = "windows.npz"
@@ -277,12 +273,13 @@ class RealWorldConfig:
         return self.step_stride / WINDOW_RATE
 
     def plans(self) -> PlanConfigs:
-        """The wrappers' planning settings (``training.make_policy``)."""
+        """The wrappers' planning settings (``families.policy.make_policy``)."""
         return PlanConfigs(cnmp=self.cnmp_plan, bc=self.bc_plan)
 
     @property
     def models(self) -> dict[str, CNMPConfig | BCConfig]:
-        """The model config of each family this stage trains (``training.model_config``)."""
+        """The model config of each family this stage trains
+        (``families.methods.model_config``)."""
         return {"cnmp": self.cnmp, "bc": self.bc}
 
 
@@ -568,11 +565,11 @@ class RealWorldJob:
     dataset: str
     """A name of :data:`SOURCES`."""
     method: str
-    """A name of :data:`METHODS` (its spec in ``training.METHODS``)."""
+    """A name of :data:`METHODS` (its spec in ``families.methods.METHODS``)."""
     run: int
     """Run index r = the test fold."""
     seed: int
-    """Training seed of run r (``embeddings.run_seed``: 1000 x root seed + r)."""
+    """Training seed of run r (``embedding_store.run_seed``: 1000 x root seed + r)."""
     cfg: RealWorldConfig
     """The stage's sizes."""
     windows_path: str
@@ -684,7 +681,7 @@ def _train_model(
     job: RealWorldJob, split: dict, gfae_entry: Path | None, tmp: Path, progress: bool
 ) -> None:
     """Train the job's model on the train windows (validation windows for selection) and
-    write the checkpoint with the ``info.json`` that ``training.make_policy`` reads (and
+    write the checkpoint with the ``info.json`` that ``families.policy.make_policy`` reads (and
     ``gfae_artefact``, the GFAE's folder relative to the store root, for GE methods)."""
     gfae = None if gfae_entry is None else load_gfae(Path(gfae_entry) / GFAE_FILE)[0]
     cfg, spec, scale = job.cfg, METHOD_SPECS[job.method], job.source.scale
@@ -810,8 +807,6 @@ def make_jobs(
 ) -> list[RealWorldJob]:
     """Every (dataset, method, run) job, GE+CNMP first (the longest), then dataset, run;
     ValueError if ``n_runs`` exceeds a source's folds."""
-    from socialnav_lib.embeddings import run_seed
-
     for s in cfg.sources:
         if not 1 <= n_runs <= s.n_folds:
             raise ValueError(

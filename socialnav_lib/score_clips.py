@@ -35,12 +35,12 @@ from socialnav_lib.clip_windows import (
     robot_limits,
 )
 from socialnav_lib.evaluation import json_float
+from socialnav_lib.families.policy import INFO_FILE, MODEL_FILE, make_policy
 from socialnav_lib.gfae import load_gfae
 from socialnav_lib.metrics import aggregate
 from socialnav_lib.navwareset_scenes import ROBOTS
 from socialnav_lib.real_world import read_navwareset_clip
 from socialnav_lib.stats import bootstrap_interval
-from socialnav_lib.training import INFO_FILE, MODEL_FILE, make_policy
 from socialnav_lib.windows import Window
 
 COLUMNS = ("mdtp", "collisions", "success", "pzic", "izic", "navigation_time", "path_length")

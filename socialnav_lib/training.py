@@ -1,26 +1,28 @@
 """Training every navigation method, and evaluating the trained policies in simulation.
 
 Stage ``train_policies`` (paper Alg. 1 stage 2 and Sec. IV-B "Baselines"): for each run r and
-each method of :data:`METHODS`, one training job (:class:`TrainJob`, :func:`train_job`) on the
-train split with validation-based model selection (``learning.fit``), seeded with
-``embeddings.run_seed(seed, r)`` and, for the GE methods, on the embeddings z_t of run r's GFAE
-(``embeddings.load_embeddings``). Each job is an artefact ``<cache>/policies/<key>/``
-(``model.safetensors`` + ``info.json``) keyed by the method, its model config, the seed and the
-digests of its inputs (the dataset, and the embeddings of run r), so an interrupted stage
-resumes. Checkpoints are safetensors (``artefacts.save_state_dict``): loading reads weights
-only and never unpickles.
+each method of ``families.methods.METHODS``, one training job (:class:`TrainJob`,
+:func:`train_job`) on the train split with validation-based model selection
+(``learning.fit``), seeded with ``embedding_store.run_seed(seed, r)`` and, for the GE methods,
+on the embeddings z_t of run r's GFAE (``embedding_store.load_embeddings``). Each job is an
+artefact ``<cache>/policies/<key>/`` (``model.safetensors`` + ``info.json``,
+``families.policy.MODEL_FILE`` / ``INFO_FILE``) keyed by the method, its model config, the seed
+and the digests of its inputs (the dataset, and the embeddings of run r), so an interrupted
+stage resumes. Checkpoints are safetensors (``artefacts.save_state_dict``): loading reads
+weights only and never unpickles.
 
 Stage ``simulation_eval`` (Table I): each (method, run) is rolled out on the same evaluation
 configurations (:class:`EvalJob`, :func:`eval_job`), its episode records cached as an artefact
 ``<cache>/sim_eval/<key>/records.npz`` keyed by the checkpoint's digest (and the GFAE's), the
-evaluation protocol and the policy settings. :func:`make_policy` builds the policy of a
-checkpoint from its ``info.json`` (the method family and crowd state it records), so the
+evaluation protocol and the policy settings. ``families.policy.make_policy`` builds the policy
+of a checkpoint from its ``info.json`` (the method family and crowd state it records), so the
 evaluation never looks at a method's name.
 
 The training data of every method come from the same demonstrations, in one normalised frame
 (``graphs.SIM_CENTRE`` / ``SIM_SCALE``, the GFAE's graph normalisation):
 p_t and g are the normalised robot position and goal, z_t is the GFAE embedding of run r (GE
-methods) or the raw padded state ``graphs.raw_states`` (BC, Diffusion Policy, CNMP on raw states).
+methods) or the raw padded state ``graphs.raw_states`` (BC, Diffusion Policy, CNMP on raw states;
+``embedding_store.crowd_states``).
 """
 
 from __future__ import annotations
@@ -43,23 +45,22 @@ from socialnav_lib.artefacts import (
     canonical,
     digest,
     key,
-    load_state_dict,
     reusable,
     save_state_dict,
     verify,
 )
 from socialnav_lib.dataset import Dataset, load_dataset
+from socialnav_lib.embedding_store import crowd_states, dataset_n_max, run_seed
 from socialnav_lib.evaluation import EvalConfig, eval_configs, evaluate, planning_latency
 from socialnav_lib.executor import run_jobs
 from socialnav_lib.families import family
-from socialnav_lib.gfae import GFAE
-from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
+from socialnav_lib.families.methods import METHODS, MethodSpec, model_config
+from socialnav_lib.families.policy import INFO_FILE, MODEL_FILE, PlanConfigs, make_policy, read_info
+from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE
 from socialnav_lib.layout import Layout
 from socialnav_lib.learning import Trajectories, parameter_count
 from socialnav_lib.metrics import success
-from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig, CrowdEncoder, DiffusionPlanConfig
 from socialnav_lib.records import RECORDS_FILE, EpisodeRecord, save_records
-from socialnav_lib.rollout import Policy
 from socialnav_lib.sim.state import ScenarioConfig
 from socialnav_lib.sim.world import WorldConfig
 
@@ -67,61 +68,8 @@ TRAIN_STAGE = "policies"
 """Artefact stage of one training job."""
 EVAL_STAGE = "sim_eval"
 """Artefact stage of one (method, run) evaluation."""
-MODEL_FILE = "model.safetensors"
-"""Checkpoint inside a training artefact."""
-INFO_FILE = "info.json"
-"""What a checkpoint is (method, family, sizes, frame) and how its training went."""
 FORMAT = 1
 """Version of the training data and artefact layout; part of every key (bump on a change)."""
-
-
-@dataclass(frozen=True)
-class MethodSpec:
-    """One navigation method: which model family, on which crowd state."""
-
-    name: str
-    """Method name (Table I row; written into every episode record)."""
-    family: str
-    """Model family: a name of ``families.FAMILIES`` ("cnmp", "bc", "diffusion")."""
-    crowd: str
-    """Crowd state z: "gfae" (the run's GFAE embedding) or "raw" (padded raw positions)."""
-    lambda_state: float | None = None
-    """lambda of L_state for this method, for a family whose config has that field (CNMP);
-    None: the profile's config as it is."""
-
-    def __post_init__(self) -> None:
-        try:
-            family(self.family)
-        except ValueError as exc:
-            raise ValueError(f"MethodSpec.family: {exc}") from None
-        if self.crowd not in ("gfae", "raw"):
-            raise ValueError(f"MethodSpec.crowd: expected 'gfae' or 'raw', got {self.crowd!r}")
-
-    @property
-    def overrides(self) -> dict[str, Any]:
-        """The fields of the family's config this method sets (``Family.configure``)."""
-        return {} if self.lambda_state is None else {"lambda_state": self.lambda_state}
-
-    @property
-    def include_p(self) -> bool:
-        """BC family: the state holds p_t beside z (GE+BC: [z, p, g]); the raw state already
-        holds the robot position (BC: [raw state, g])."""
-        return self.crowd == "gfae"
-
-
-METHODS: dict[str, MethodSpec] = {
-    m.name: m
-    for m in (
-        MethodSpec("BC", "bc", "raw"),
-        MethodSpec("Diffusion Policy", "diffusion", "raw"),
-        MethodSpec("GE+BC", "bc", "gfae"),
-        MethodSpec("GE+CNMP", "cnmp", "gfae"),
-        MethodSpec("GE+CNMP (lambda=0)", "cnmp", "gfae", lambda_state=0.0),
-        MethodSpec("CNMP (raw states)", "cnmp", "raw"),
-    )
-}
-"""Table I's four methods (paper order) and our two GE+CNMP ablations: a new variant is one
-entry here, a new family one module of ``socialnav_lib.families``."""
 
 
 # --- training data -----------------------------------------------------------------------------
@@ -130,14 +78,6 @@ entry here, a new family one module of ``socialnav_lib.families``."""
 def normalise(xy: np.ndarray, centre: Sequence[float] = SIM_CENTRE, scale: float = SIM_SCALE):
     """World positions [m] -> the models' frame (p - centre) / scale (the graphs' normalisation)."""
     return (np.asarray(xy, dtype=np.float64) - np.asarray(centre, dtype=np.float64)) / scale
-
-
-def raw_crowd_states(records: Sequence[EpisodeRecord], n_max: int) -> list[np.ndarray]:
-    """Raw padded states (T_i, 2 (n_max + 1)) of every step of every record (robot first, absent
-    pedestrians 0; ``graphs.raw_states``), aligned with the records."""
-    graphs, _ = graphs_from_records(records, n_max, stride=1)
-    states = raw_states(graphs)
-    return np.split(states, np.cumsum([len(r.t) for r in records])[:-1]) if records else []
 
 
 def demo_trajectories(records: Sequence[EpisodeRecord], zs: Sequence[np.ndarray]) -> Trajectories:
@@ -169,13 +109,14 @@ class TrainJob:
     """One (method, run) training; picklable (for worker processes)."""
 
     method: str
-    """A key of :data:`METHODS`."""
+    """A key of ``families.methods.METHODS``."""
     run: int
     """Run index r: the GE methods use run r's GFAE embeddings."""
     seed: int
-    """Training seed (``embeddings.run_seed(root seed, run)``)."""
+    """Training seed (``embedding_store.run_seed(root seed, run)``)."""
     model_cfg: Any
-    """The model's config (the family's, with the method's overrides: :func:`model_config`)."""
+    """The model's config (the family's, with the method's overrides:
+    ``families.methods.model_config``)."""
     out_dir: str
     """Project root (a :class:`~socialnav_lib.layout.Layout`'s): its demonstrations, embeddings
     and artefact store."""
@@ -227,17 +168,6 @@ class TrainJob:
         return reusable(self.entry, self.force)
 
 
-def model_config(spec: MethodSpec, models: Mapping[str, Any]):
-    """The model config of ``spec``: ``models[spec.family]`` (one config per family, e.g.
-    ``Profile.models``) with the method's overrides (``MethodSpec.overrides``); ValueError
-    naming the family when ``models`` has none for it."""
-    if spec.family not in models:
-        raise ValueError(
-            f"models: no config of family {spec.family!r} (method {spec.name}); got {sorted(models)}"
-        )
-    return family(spec.family).configure(models[spec.family], spec.overrides)
-
-
 def training_jobs(
     layout: Layout,
     n_runs: int | Sequence[int],
@@ -249,15 +179,15 @@ def training_jobs(
 ) -> list[TrainJob]:
     """The jobs of every run (``range(n_runs)``, or the runs listed), method and hold time
     (run-major, methods in ``methods`` order, then ``holds[method]``, default ``(0.0,)``), with
-    the model configs ``models`` (one per family: :func:`model_config`). Reads the dataset's
-    manifest (n_max) and digests the dataset and each run's embeddings (GE methods)."""
+    the model configs ``models`` (one per family: ``families.methods.model_config``). Reads the
+    dataset's manifest (n_max) and digests the dataset and each run's embeddings (GE methods)."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods: unknown {unknown}; expected names of {list(METHODS)}")
     holds = holds or {}
     data_dir = layout.demonstrations
     dataset_digest = digest(data_dir)
-    n_max = embeddings.dataset_n_max(load_dataset(data_dir))
+    n_max = dataset_n_max(load_dataset(data_dir))
     jobs = []
     for run in range(n_runs) if isinstance(n_runs, int) else n_runs:
         emb_digest = None
@@ -274,9 +204,11 @@ def training_jobs(
                     emb_digest = digest(path)
                 inputs.append(emb_digest)
             cfg = model_config(spec, models)
-            run_seed = embeddings.run_seed(seed, run)
+            train_seed = run_seed(seed, run)
             jobs += [
-                TrainJob(name, run, run_seed, cfg, str(layout.root), n_max, tuple(inputs), h, force)
+                TrainJob(
+                    name, run, train_seed, cfg, str(layout.root), n_max, tuple(inputs), h, force
+                )
                 for h in holds.get(name, (0.0,))
             ]
     return jobs
@@ -296,14 +228,6 @@ def _train(job: TrainJob, dataset: Dataset, zs: Sequence[np.ndarray], progress: 
     }
     train, val = trajs["train"], trajs["val"]
     return family(spec.family).train(cfg, train, val, spec.include_p, job.seed, progress)
-
-
-def crowd_states(job_crowd: str, layout: Layout, run: int, dataset: Dataset, n_max: int):
-    """The crowd state of every step of every record: run ``run``'s embeddings ("gfae") or raw
-    padded states ("raw"), aligned with ``dataset.records``."""
-    if job_crowd == "gfae":
-        return embeddings.load_embeddings(layout, run, dataset.records)
-    return raw_crowd_states(dataset.records, n_max)
 
 
 def train_job(job: TrainJob, progress: bool = False) -> dict:
@@ -411,82 +335,6 @@ def training_summary(results: Sequence[dict], seconds: float, path: str | Path) 
         "jobs": len(results),
         "jobs_trained": sum(not r["cached"] for r in results),
     } | stage_seconds(path, results, seconds)
-
-
-# --- checkpoints -> policies -------------------------------------------------------------------
-
-
-def _config_from_json(cls: type, data: Mapping[str, Any]):
-    """A config dataclass from its canonical JSON (lists back to tuples where the field is one)."""
-    values = {}
-    for f in dataclasses.fields(cls):
-        if f.name in data:
-            v = data[f.name]
-            default = f.default if f.default is not dataclasses.MISSING else None
-            values[f.name] = tuple(v) if isinstance(default, tuple) and isinstance(v, list) else v
-    return cls(**values)
-
-
-def read_info(entry: str | Path) -> dict:
-    """The ``info.json`` of a training artefact."""
-    path = Path(entry) / INFO_FILE
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no training info (not a policies artefact?)")
-    return json.loads(path.read_text())
-
-
-def load_model(entry: str | Path) -> tuple[torch.nn.Module, dict]:
-    """(model in eval mode on the CPU, info) of a training artefact; the weights are read from
-    safetensors (weights only, nothing unpickled) into a model built from ``info.json``."""
-    info = read_info(entry)
-    state, _ = load_state_dict(Path(entry) / MODEL_FILE)
-    try:
-        fam = family(info["family"])
-    except ValueError as exc:
-        raise ValueError(f"{Path(entry) / INFO_FILE}: field 'family': {exc}") from None
-    model = fam.build(_config_from_json(fam.config, info["model_config"]), info)
-    model.load_state_dict(state)
-    return model.eval(), info
-
-
-@dataclass(frozen=True)
-class PlanConfigs:
-    """How the wrappers plan (``policies``); part of every evaluation key."""
-
-    cnmp: CNMPPlanConfig = CNMPPlanConfig()
-    """GE+CNMP and its ablations."""
-    bc: BCPlanConfig = BCPlanConfig()
-    """BC and GE+BC."""
-    diffusion: DiffusionPlanConfig = DiffusionPlanConfig()
-    """Diffusion Policy."""
-
-    def for_family(self, name: str) -> Any:
-        """The planning config of family ``name``: its field here, or for a family without one
-        the default of its plan config class (``Family.plan``)."""
-        if name in {f.name for f in dataclasses.fields(self)}:
-            return getattr(self, name)
-        return family(name).plan()
-
-
-def make_policy(
-    entry: str | Path,
-    gfae: GFAE | None,
-    plans: PlanConfigs = PlanConfigs(),  # noqa: B008
-    name: str | None = None,
-    nearest: bool = False,
-) -> Policy:
-    """The :class:`~socialnav_lib.rollout.Policy` of a training artefact: the wrapper of its
-    family on its crowd state (``gfae``, required when the checkpoint was trained on GFAE
-    embeddings, else ignored), named ``name`` (default: the trained method's name), seeing
-    the nearest N_max pedestrians of a larger crowd if ``nearest`` (``CrowdEncoder``).
-    Diffusion Policy samples from the run's training seed stream."""
-    model, info = load_model(entry)
-    if info["crowd"] == "gfae" and gfae is None:
-        raise ValueError(f"gfae: {info['method']} needs its run's GFAE, got None")
-    gfae = gfae if info["crowd"] == "gfae" else None
-    encoder = CrowdEncoder(gfae, info["n_max"], info["centre"], info["scale"], nearest)
-    fam = family(info["family"])
-    return fam.policy(name or info["method"], model, encoder, info, plans.for_family(fam.name))
 
 
 # --- evaluation jobs ---------------------------------------------------------------------------

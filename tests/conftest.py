@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from socialnav_lib import embeddings
+from socialnav_lib import embedding_store, embeddings
 from socialnav_lib.dataset import Dataset, save_dataset, split_indices
 from socialnav_lib.gfae import GFAE, GFAEConfig
 from socialnav_lib.layout import Layout
@@ -45,5 +45,5 @@ def project(tmp_path_factory):
     gfae = GFAE(cfg, WORLD.n_max + 1, torch_generator(0, "gfae"))
     embeddings.save_run_gfae(out, 0, gfae, cfg)
     zs = embeddings.embed_records(gfae, records, WORLD.n_max)
-    embeddings.save_embeddings(out, 0, zs, {"test": True})
+    embedding_store.save_embeddings(out, 0, zs, {"test": True})
     return out, dataset

@@ -13,6 +13,7 @@ import torch
 from socialnav_lib import embeddings as emb
 from socialnav_lib.artefacts import ArtefactStore, digest
 from socialnav_lib.dataset import Dataset, split_indices
+from socialnav_lib.embedding_store import load_embeddings
 from socialnav_lib.executor import JobError
 from socialnav_lib.gfae import GFAEConfig, embed, load_gfae, run_ablation_job
 from socialnav_lib.graphs import crowd_graphs, graphs_from_records, raw_states
@@ -199,7 +200,7 @@ def test_embeddings_aligned_and_deterministic(tmp_path, graphs_path, dataset) ->
 
     path, reused = emb.embed_dataset(Layout(tmp_path), dataset, "sha256:d", run=0)
     assert not reused
-    loaded = emb.load_embeddings(Layout(tmp_path), 0, dataset.records)
+    loaded = load_embeddings(Layout(tmp_path), 0, dataset.records)
     assert all(np.array_equal(a, b) for a, b in zip(zs, loaded, strict=True))
     assert emb.embed_dataset(Layout(tmp_path), dataset, "sha256:d", run=0) == (path, True)
     emb.save_run_gfae(Layout(tmp_path), 0, model, model.cfg)  # the same model, saved again
@@ -210,12 +211,12 @@ def test_embeddings_aligned_and_deterministic(tmp_path, graphs_path, dataset) ->
     assert emb.embed_dataset(Layout(tmp_path), dataset, "sha256:d", run=0) == (path, False)
     assert emb.embed_dataset(Layout(tmp_path), dataset, "sha256:e", run=0) == (path, False)
     with pytest.raises(ValueError, match="lengths"):
-        emb.load_embeddings(Layout(tmp_path), 0, dataset.records[1:] + dataset.records[:1])
+        load_embeddings(Layout(tmp_path), 0, dataset.records[1:] + dataset.records[:1])
     path.write_bytes(path.read_bytes()[:-8])  # truncated
     with pytest.raises(ValueError, match="checksum"):
-        emb.load_embeddings(Layout(tmp_path), 0)
+        load_embeddings(Layout(tmp_path), 0)
     with pytest.raises(FileNotFoundError, match="run 3"):
-        emb.load_embeddings(Layout(tmp_path), 3)
+        load_embeddings(Layout(tmp_path), 3)
 
 
 def test_tsne_uses_the_same_states_in_both_spaces(tmp_path, dataset) -> None:
@@ -271,13 +272,3 @@ def test_knn_by_demo_ignores_same_demonstration_neighbours() -> None:
     assert emb.knn_accuracy_by_demo(X_sep, labels, demo) == 1.0
     with pytest.raises(ValueError, match="demonstrations per label"):
         emb.knn_accuracy_by_demo(X[:20], labels[:20], demo[:20])
-
-
-def test_runs_of_different_root_seeds_never_share_a_training_seed():
-    from socialnav_lib.embeddings import RUN_STRIDE, run_seed
-
-    assert [run_seed(0, r) for r in range(5)] == [0, 1, 2, 3, 4]  # the committed runs
-    seeds = {run_seed(s, r) for s in range(4) for r in range(5)}
-    assert len(seeds) == 20 and run_seed(1, 0) == RUN_STRIDE
-    with pytest.raises(ValueError, match="run: expected < 1000"):
-        run_seed(0, RUN_STRIDE)

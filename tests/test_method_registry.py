@@ -4,19 +4,24 @@ closed-loop evaluation without any other module knowing of it."""
 
 from __future__ import annotations
 
+import ast
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 from torch import nn
 
+import socialnav_lib
 from socialnav_lib import training
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.evaluation import EvalConfig
 from socialnav_lib.families import FAMILIES, Family, family
+from socialnav_lib.families.methods import METHODS, MethodSpec, model_config
+from socialnav_lib.families.policy import load_model
 from socialnav_lib.learning import TrainHistory
 from socialnav_lib.metrics import success
 from socialnav_lib.records import records_by_method_run
@@ -70,29 +75,38 @@ TOY = Family("toy", ToyConfig, ToyPlan, 0, _train, lambda cfg, info: ToySpeed(),
 def toy(monkeypatch):
     """The toy family registered and a method "Toy" of it in the table, for one test."""
     monkeypatch.setitem(FAMILIES, "toy", TOY)
-    monkeypatch.setitem(training.METHODS, "Toy", training.MethodSpec("Toy", "toy", "raw"))
+    monkeypatch.setitem(METHODS, "Toy", MethodSpec("Toy", "toy", "raw"))
     return TOY
 
 
 def test_the_built_in_families_are_registered_and_a_method_names_one():
     assert {"cnmp", "bc", "diffusion"} <= set(FAMILIES)
-    assert {m.family for m in training.METHODS.values()} == {"cnmp", "bc", "diffusion"}
-    with pytest.raises(ValueError, match="MethodSpec.family"):
-        training.MethodSpec("X", "mpc", "raw")
+    assert {m.family for m in METHODS.values()} == {"cnmp", "bc", "diffusion"}
     with pytest.raises(ValueError, match="family"):
         family("mpc")
 
 
+def test_every_row_of_the_method_table_is_validated():
+    assert list(METHODS)[:4] == ["BC", "Diffusion Policy", "GE+BC", "GE+CNMP"]  # Table I order
+    assert all(name == spec.name for name, spec in METHODS.items())
+    assert {spec.crowd for spec in METHODS.values()} == {"gfae", "raw"}
+    assert [m for m, spec in METHODS.items() if spec.overrides] == ["GE+CNMP (lambda=0)"]
+    with pytest.raises(ValueError, match=r"MethodSpec\.family: .*'mpc'"):
+        MethodSpec("X", "mpc", "raw")
+    with pytest.raises(ValueError, match=r"MethodSpec\.crowd: .*'pixels'"):
+        MethodSpec("X", "bc", "pixels")
+
+
 def test_a_method_override_reaches_its_config_and_is_checked():
     models = {"cnmp": CNMPConfig(), "bc": BCConfig()}
-    ablation = training.METHODS["GE+CNMP (lambda=0)"]
-    assert training.model_config(ablation, models).lambda_state == 0.0
-    assert training.model_config(training.METHODS["BC"], models) is models["bc"]
-    wrong = training.MethodSpec("BC (lambda=0)", "bc", "raw", lambda_state=0.0)
+    ablation = METHODS["GE+CNMP (lambda=0)"]
+    assert model_config(ablation, models).lambda_state == 0.0
+    assert model_config(METHODS["BC"], models) is models["bc"]
+    wrong = MethodSpec("BC (lambda=0)", "bc", "raw", lambda_state=0.0)
     with pytest.raises(ValueError, match="lambda_state"):
-        training.model_config(wrong, models)
+        model_config(wrong, models)
     with pytest.raises(ValueError, match="diffusion"):
-        training.model_config(training.METHODS["Diffusion Policy"], models)
+        model_config(METHODS["Diffusion Policy"], models)
 
 
 def test_a_toy_family_trains_loads_and_drives_through_the_registry(project, toy):
@@ -100,7 +114,7 @@ def test_a_toy_family_trains_loads_and_drives_through_the_registry(project, toy)
     jobs = training.training_jobs(out, 1, {"toy": ToyConfig(factor=1.0)}, methods=("Toy",))
     (result,) = training.run_training(jobs, workers=0, progress=False)
     assert result["family"] == "toy" and result["toy"] and not result["cached"]
-    model, info = training.load_model(result["artefact"])
+    model, info = load_model(result["artefact"])
     assert isinstance(model, ToySpeed) and float(model.speed.detach()) > 0
     job = training.eval_job_for(result, out, EvalConfig(per_sub_scenario=1), WorldConfig())
     assert job.cost == 0
@@ -113,3 +127,112 @@ def test_a_toy_family_trains_loads_and_drives_through_the_registry(project, toy)
         np.linalg.norm(r.robot_pose[-1, :2] - r.robot_pose[0, :2]) / r.duration for r in records
     ]
     assert np.median(moved) == pytest.approx(min(speed, 0.8), rel=0.25)  # the learnt speed
+
+
+# --- the layers: families is below the jobs layer ---------------------------------------------
+
+PACKAGE = Path(socialnav_lib.__file__).parent
+JOBS_LAYER = (
+    "training",
+    "embeddings",
+    "choices",
+    "evaluation",
+    "real_world_experiment",
+    "crowd_scaling",
+    "open_loop",
+)
+"""The jobs-layer modules (docs/architecture.md)."""
+ABOVE_FAMILIES = (
+    *JOBS_LAYER,
+    "stages",
+    "report",
+    "report_tables",
+    "report_claims",
+    "plots",
+    "stats",
+)
+"""What ``socialnav_lib.families`` must not import: the jobs layer, the stages, the report layer."""
+MOVED = {
+    "training": (
+        "MethodSpec", "METHODS", "model_config", "PlanConfigs", "make_policy", "load_model",
+        "read_info", "_config_from_json", "MODEL_FILE", "INFO_FILE", "crowd_states",
+        "raw_crowd_states",
+    ),
+    "embeddings": (
+        "RUN_STRIDE", "run_seed", "dataset_n_max", "save_embeddings", "load_embeddings",
+        "read_embeddings_manifest",
+    ),
+}  # fmt: skip
+"""Names that moved out of a jobs-layer module (to ``families`` and ``embedding_store``)."""
+
+
+def _imported_modules(tree: ast.AST) -> set[str]:
+    """Every ``socialnav_lib`` module an AST imports (lazy imports inside functions too), as
+    dotted names below the package (``from socialnav_lib import training`` -> ``training``)."""
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            out.add(node.module)
+            out |= {f"{node.module}.{a.name}" for a in node.names}
+    prefix = "socialnav_lib."
+    return {m.removeprefix(prefix) for m in out if m.startswith(prefix)}
+
+
+def test_families_imports_no_jobs_layer_module_nor_a_stage_or_the_report():
+    files = sorted((PACKAGE / "families").glob("*.py"))
+    assert {f.stem for f in files} >= {"__init__", "methods", "policy", "cnmp", "bc", "diffusion"}
+    for f in files:
+        imported = _imported_modules(ast.parse(f.read_text(), str(f)))
+        bad = sorted(m for m in imported if m.split(".")[0] in ABOVE_FAMILIES)
+        assert not bad, f"{f.relative_to(PACKAGE.parent)} imports {bad}"
+
+
+def test_the_ast_check_sees_a_lazy_import():
+    tree = ast.parse("def f():\n    from socialnav_lib import training\n")
+    assert "training" in _imported_modules(tree)
+
+
+def _moved_uses(tree: ast.AST) -> list[str]:
+    """``module.name`` of every name of :data:`MOVED` taken from its old module, by an import
+    or an attribute of the module (under any alias)."""
+    aliases = {}  # local name -> old module
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            old = node.module.removeprefix("socialnav_lib.")
+            if node.module == "socialnav_lib":
+                for a in node.names:
+                    if a.name in MOVED:
+                        aliases[a.asname or a.name] = a.name
+            elif old in MOVED:
+                out += [f"{old}.{a.name}" for a in node.names if a.name in MOVED[old]]
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                old = a.name.removeprefix("socialnav_lib.")
+                if a.asname and old in MOVED:
+                    aliases[a.asname] = old
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name):
+            old = aliases.get(node.value.id)
+            if old is not None and node.attr in MOVED[old]:
+                out.append(f"{old}.{node.attr}")
+    return out
+
+
+def test_no_module_takes_a_moved_name_from_its_old_module():
+    root = PACKAGE.parent
+    files = [
+        *PACKAGE.rglob("*.py"),
+        *(root / "notebooks").glob("*.py"),
+        *(root / "tests").glob("*.py"),
+    ]
+    found = {
+        str(f.relative_to(root)): uses
+        for f in files
+        if (uses := _moved_uses(ast.parse(f.read_text(), str(f))))
+    }
+    assert not found, f"import these from families / embedding_store instead: {found}"
+    example = "from socialnav_lib import training as t\nt.METHODS\n"
+    assert _moved_uses(ast.parse(example)) == ["training.METHODS"]

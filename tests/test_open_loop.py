@@ -9,11 +9,12 @@ import torch
 
 from socialnav_lib.cnmp import CNMPConfig, train_cnmp
 from socialnav_lib.demonstrator import Demonstrator
+from socialnav_lib.embedding_store import raw_crowd_states
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE
 from socialnav_lib.open_loop import FRACTIONS, mean_path_check, summarise
 from socialnav_lib.rollout import Ending, rollout
 from socialnav_lib.sim import Kind, ScenarioConfig, WorldConfig
-from socialnav_lib.training import demo_trajectories, raw_crowd_states
+from socialnav_lib.training import demo_trajectories
 
 WORLD = WorldConfig()
 ENDING = Ending(radius=0.1, at_rest=True, hold=3.0)

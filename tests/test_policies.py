@@ -12,6 +12,7 @@ from socialnav_lib import evaluation, metrics, scenarios
 from socialnav_lib.bc import BC, BCConfig, bc_pairs, train_bc
 from socialnav_lib.cnmp import CNMP, CNMPConfig
 from socialnav_lib.diffusion import DiffusionConfig, DiffusionPolicy
+from socialnav_lib.embedding_store import raw_crowd_states
 from socialnav_lib.embeddings import embed_records
 from socialnav_lib.gfae import GFAE, GFAEConfig
 from socialnav_lib.learning import Affine, init_weights_
@@ -27,7 +28,7 @@ from socialnav_lib.reference_policies import StraightLine
 from socialnav_lib.rollout import ReferencePath, observe, rollout
 from socialnav_lib.seeding import rng, torch_generator
 from socialnav_lib.sim import Simulator, WorldConfig
-from socialnav_lib.training import demo_trajectories, raw_crowd_states
+from socialnav_lib.training import demo_trajectories
 
 WORLD = WorldConfig()
 N_MAX = WORLD.n_max

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from socialnav_lib import crowd_scaling, scenarios
-from socialnav_lib.embeddings import run_seed
+from socialnav_lib.embedding_store import run_seed
 from socialnav_lib.evaluation import eval_configs
 from socialnav_lib.profiles import get_profile
 

@@ -17,8 +17,11 @@ from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.crowd_scaling import CrowdScalingConfig
 from socialnav_lib.diffusion import DiffusionConfig
+from socialnav_lib.embedding_store import crowd_states, raw_crowd_states
 from socialnav_lib.evaluation import EvalConfig
 from socialnav_lib.executor import JobError
+from socialnav_lib.families.methods import METHODS
+from socialnav_lib.families.policy import MODEL_FILE, load_model, make_policy
 from socialnav_lib.gfae import load_gfae
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
 from socialnav_lib.learning import parameter_count
@@ -46,7 +49,7 @@ def trained(project):
 
 def test_training_data_are_aligned_with_the_records(project):
     out, dataset = project
-    raw = training.raw_crowd_states(dataset.records, WORLD.n_max)
+    raw = raw_crowd_states(dataset.records, WORLD.n_max)
     rec = dataset.records[4]
     expected = raw_states(graphs_from_records([rec], WORLD.n_max)[0])
     np.testing.assert_array_equal(raw[4], expected)
@@ -55,14 +58,14 @@ def test_training_data_are_aligned_with_the_records(project):
     np.testing.assert_allclose(trajs.p[4], raw[4][:, :2], atol=1e-6)  # robot first in the state
     np.testing.assert_allclose(trajs.g[4], (rec.robot_goal - SIM_CENTRE) / SIM_SCALE)
     assert training.step_dt(dataset.records) == pytest.approx(WORLD.dt)
-    zs = training.crowd_states("gfae", out, 0, dataset, WORLD.n_max)
+    zs = crowd_states("gfae", out, 0, dataset, WORLD.n_max)
     assert [len(z) for z in zs] == [len(r.t) for r in dataset.records]
 
 
 def test_jobs_cover_every_method_and_their_keys_follow_config_and_inputs(project, trained):
     out, _ = project
     jobs, _ = trained
-    assert [j.method for j in jobs] == list(training.METHODS)
+    assert [j.method for j in jobs] == list(METHODS)
     assert len({j.entry for j in jobs}) == len(jobs)
     ge = next(j for j in jobs if j.method == "GE+CNMP")
     ablation = next(j for j in jobs if j.method == "GE+CNMP (lambda=0)")
@@ -92,11 +95,11 @@ def test_training_jobs_are_cached_and_checkpoints_load_weights_only(trained):
     assert all(r["cached"] for r in again)
     assert [r["artefact"] for r in again] == [r["artefact"] for r in first]
     for r in first:
-        path = f"{r['artefact']}/{training.MODEL_FILE}"
+        path = f"{r['artefact']}/{MODEL_FILE}"
         with safe_open(path, framework="pt") as f:  # safetensors: tensors only, no pickle
             assert all(torch.is_tensor(f.get_tensor(k)) for k in f.keys())
         state, _ = load_state_dict(path)
-        model, info = training.load_model(r["artefact"])
+        model, info = load_model(r["artefact"])
         assert info["method"] == r["method"] and info["parameter_count"] > 0
         assert sum(p.numel() for p in model.parameters()) == info["parameter_count"]
         for k, v in model.state_dict().items():
@@ -107,7 +110,7 @@ def test_training_summary_has_one_value_per_run_and_keeps_the_computing_time(tra
     _, results = trained
     path = tmp_path / "training.json"
     summary = training.training_summary(results, 100.0, path)
-    assert set(summary["methods"]) == set(training.METHODS) and summary["seconds"] == 100.0
+    assert set(summary["methods"]) == set(METHODS) and summary["seconds"] == 100.0
     for m in summary["methods"].values():
         assert all(len(v) == 1 for v in m.values())
     by_method = {r["method"]: r for r in results}
@@ -130,9 +133,9 @@ def test_every_checkpoint_becomes_a_policy_and_evaluations_are_cached(project, t
     _, results = trained
     gfae = load_gfae(out.gfae(0))[0]
     with pytest.raises(ValueError, match="gfae"):
-        training.make_policy(next(r for r in results if r["crowd"] == "gfae")["artefact"], None)
+        make_policy(next(r for r in results if r["crowd"] == "gfae")["artefact"], None)
     for r in results:
-        policy = training.make_policy(r["artefact"], gfae)
+        policy = make_policy(r["artefact"], gfae)
         assert policy.name == r["method"]
         assert parameter_count(policy.model.requires_grad_(True)) == r["parameter_count"]
     cfg = EvalConfig(per_sub_scenario=1, time_limit=1.0)

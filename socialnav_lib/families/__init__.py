@@ -9,9 +9,11 @@ trajectories, how to rebuild it from a checkpoint's ``info.json`` and how to wra
 - ``bc`` (:mod:`socialnav_lib.families.bc`): BC and GE+BC;
 - ``diffusion`` (:mod:`socialnav_lib.families.diffusion`): Diffusion Policy.
 
-The methods (Table I's rows and our ablations) are data: ``training.METHODS`` names a family
-and a crowd state per method. A new family is one module that calls :func:`register`; no other
-module compares family names. Jobs carry a family's name, never the object, and worker
+The methods (Table I's rows and our ablations) are data: ``families.methods.METHODS`` names a
+family and a crowd state per method (:mod:`socialnav_lib.families.methods`), and
+:mod:`socialnav_lib.families.policy` turns a checkpoint back into a model and a policy through
+the family it records. A new family is one module that calls :func:`register`; no other module
+compares family names. Jobs carry a family's name, never the object, and worker
 processes look it up in their own registry: a family must be registered on import of a module
 the workers import too (as the built-in ones are on import of this package).
 """

@@ -12,17 +12,18 @@ import time
 
 from socialnav_lib import choices, training
 from socialnav_lib.artefacts import Force
+from socialnav_lib.families.methods import METHODS
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import Profile
 from socialnav_lib.results import Training
 
 
 def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> Training:
-    """Train every method of ``training.METHODS`` for ``profile.n_runs`` runs; writes and
+    """Train every method of ``families.methods.METHODS`` for ``profile.n_runs`` runs; writes and
     returns ``training.json``."""
     picks = choices.load_picks(layout)
-    holds = {m: (picks[m].hold,) for m in training.METHODS}
-    print(f"{profile.n_runs} runs x {len(training.METHODS)} methods, {profile.workers} workers")
+    holds = {m: (picks[m].hold,) for m in METHODS}
+    print(f"{profile.n_runs} runs x {len(METHODS)} methods, {profile.workers} workers")
     print("hold times (s):", {m: h[0] for m, h in holds.items()})
     start = time.perf_counter()
     jobs = training.training_jobs(
