@@ -1,6 +1,7 @@
-"""The method registry (issue 13): the built-in families, a method's overrides, and a toy
-family added through the registry alone that goes through training, a checkpoint and
-closed-loop evaluation without any other module knowing of it."""
+"""The method registry (issue 13): the built-in families, the method table and a method's
+overrides, a toy family added through the registry alone that goes through training, a
+checkpoint and closed-loop evaluation without any other module knowing of it, and the layer
+rule that ``families`` imports no jobs-layer module."""
 
 from __future__ import annotations
 
