@@ -16,6 +16,10 @@ the family it records. A new family is one module that calls :func:`register`; n
 compares family names. Jobs carry a family's name, never the object, and worker
 processes look it up in their own registry: a family must be registered on import of a module
 the workers import too (as the built-in ones are on import of this package).
+
+The package sits below the jobs layer (docs/architecture.md): it imports models, policies and
+the world, never ``training``, ``embeddings``, ``evaluation`` or another jobs-layer module, a
+stage or the report layer (``tests/test_method_registry.py`` checks it).
 """
 
 from __future__ import annotations
