@@ -57,8 +57,12 @@ from socialnav_lib.bc import BCConfig
 from socialnav_lib.checkpoints import save_checkpoint
 from socialnav_lib.clip_windows import NavWareSetSource
 from socialnav_lib.cnmp import CNMPConfig
+from socialnav_lib.embedding_store import run_seed
 from socialnav_lib.eth_ucy_windows import EthUcySource, EthUcyWindowConfig
 from socialnav_lib.families import family
+from socialnav_lib.families.methods import METHODS as METHOD_SPECS
+from socialnav_lib.families.methods import model_config
+from socialnav_lib.families.policy import MODEL_FILE, PlanConfigs, make_policy, read_info
 from socialnav_lib.gfae import GFAEConfig, load_gfae, save_gfae, train_gfae
 from socialnav_lib.graphs import CrowdGraphs
 from socialnav_lib.layout import Layout
@@ -81,24 +85,16 @@ from socialnav_lib.real_world_windows import (
 )
 from socialnav_lib.records import RECORDS_FILE, load_records, save_records
 from socialnav_lib.sim.world import WorldConfig
-from socialnav_lib.training import (
-    MODEL_FILE,
-    PlanConfigs,
-    make_policy,
-    model_config,
-    read_info,
-)
-from socialnav_lib.training import METHODS as METHOD_SPECS
 from socialnav_lib.windows import Window
 
 METHODS = ("BC", "GE+CNMP")
-"""The learnt methods of Table III (paper order); their specs are ``training.METHODS``."""
+"""The learnt methods of Table III (paper order); their specs are in ``families.methods``."""
 GFAE_STAGE = "real_world_gfae"
 """Artefact stage of one run's GFAE on one dataset (checkpoint ``gfae.safetensors`` +
 ``gfae.json``, and :data:`INFO_FILE` with how its training went)."""
 TRAIN_STAGE = "real_world_policies"
-"""Artefact stage of one trained model (checkpoint ``training.MODEL_FILE``, its info what
-``training.make_policy`` reads)."""
+"""Artefact stage of one trained model (checkpoint ``families.policy.MODEL_FILE``, its info
+what ``families.policy.make_policy`` reads)."""
 EVAL_STAGE = "real_world_eval"
 """Artefact stage of one replay evaluation (``records.npz`` + :data:`INFO_FILE`)."""
 GFAE_FILE = "gfae.safetensors"
@@ -190,12 +186,13 @@ class RealWorldConfig:
         return self.step_stride / WINDOW_RATE
 
     def plans(self) -> PlanConfigs:
-        """The wrappers' planning settings (``training.make_policy``)."""
+        """The wrappers' planning settings (``families.policy.make_policy``)."""
         return PlanConfigs(cnmp=self.cnmp_plan, bc=self.bc_plan)
 
     @property
     def models(self) -> dict[str, CNMPConfig | BCConfig]:
-        """The model config of each family this stage trains (``training.model_config``)."""
+        """The model config of each family this stage trains
+        (``families.methods.model_config``)."""
         return {"cnmp": self.cnmp, "bc": self.bc}
 
 
@@ -275,11 +272,11 @@ class RealWorldJob:
     dataset: str
     """A name of ``real_world_windows.SOURCES``."""
     method: str
-    """A name of :data:`METHODS` (its spec in ``training.METHODS``)."""
+    """A name of :data:`METHODS` (its spec in ``families.methods.METHODS``)."""
     run: int
     """Run index r = the test fold."""
     seed: int
-    """Training seed of run r (``embeddings.run_seed``: 1000 x root seed + r)."""
+    """Training seed of run r (``embedding_store.run_seed``: 1000 x root seed + r)."""
     cfg: RealWorldConfig
     """The stage's sizes."""
     windows_path: str
@@ -388,7 +385,7 @@ def _train_model(
     job: RealWorldJob, split: dict, gfae_entry: Path | None, tmp: Path, progress: bool
 ) -> None:
     """Train the job's model on the train windows (validation windows for selection) and
-    write the checkpoint with the info that ``training.make_policy`` reads (and
+    write the checkpoint with the info that ``families.policy.make_policy`` reads (and
     ``gfae_artefact``, the GFAE's folder relative to the store root, for GE methods)."""
     gfae = None if gfae_entry is None else load_gfae(Path(gfae_entry) / GFAE_FILE)[0]
     cfg, spec, scale = job.cfg, METHOD_SPECS[job.method], job.source.scale
@@ -513,8 +510,6 @@ def make_jobs(
 ) -> list[RealWorldJob]:
     """Every (dataset, method, run) job, GE+CNMP first (the longest), then dataset, run;
     ValueError if ``n_runs`` exceeds a source's folds."""
-    from socialnav_lib.embeddings import run_seed
-
     for s in cfg.sources:
         if not 1 <= n_runs <= s.n_folds:
             raise ValueError(

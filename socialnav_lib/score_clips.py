@@ -33,6 +33,7 @@ from socialnav_lib.clip_windows import (
     robot_limits,
 )
 from socialnav_lib.evaluation import json_float
+from socialnav_lib.families.policy import make_policy, read_info
 from socialnav_lib.gfae import load_gfae
 from socialnav_lib.metrics import aggregate
 from socialnav_lib.navwareset_scenes import ROBOTS
@@ -41,7 +42,6 @@ from socialnav_lib.real_world_experiment import GFAE_FILE, RealWorldConfig
 from socialnav_lib.real_world_replay import evaluate_policy, reference_records, window_values
 from socialnav_lib.real_world_windows import to_window_frame
 from socialnav_lib.stats import bootstrap_interval
-from socialnav_lib.training import make_policy, read_info
 from socialnav_lib.windows import Window
 
 COLUMNS = ("mdtp", "collisions", "success", "pzic", "izic", "navigation_time", "path_length")
