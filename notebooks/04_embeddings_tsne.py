@@ -17,7 +17,7 @@
 # Every control step of every demonstration is embedded with each run's GFAE (the
 # TransformerConv / max model of the ablation, `data/models/gfae_run{r}.safetensors`): the state
 # representation z_t of GE+BC and GE+CNMP. They are saved, with a manifest naming the GFAE and
-# the dataset, to `data/embeddings/run{r}.npz` (`socialnav_lib.embeddings.load_embeddings`).
+# the dataset, to `data/embeddings/run{r}.npz` (`socialnav_lib.embedding_store.load_embeddings`).
 #
 # The paper shows t-SNE maps of the raw state space and of the graph-embedding space, coloured
 # by scenario, and says the states cluster by scenario only in the latter. Here: the same states

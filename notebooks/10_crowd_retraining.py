@@ -36,11 +36,11 @@ from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib import dataset as demo_data
 from socialnav_lib.artefacts import force_once
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report_claims import crowd_retraining_section
+from socialnav_lib.report_tables import quality_table
 from socialnav_lib.results import CrowdRetraining
 from socialnav_lib.stages import crowd_retraining
 from socialnav_lib.stats import load_paper_reference
@@ -62,7 +62,7 @@ print(f"stage: {results.seconds / 60:.1f} min")
 # ## The crowd demonstrations, scored as the Demonstrations row is
 
 # %%
-print(demo_data.quality_table(results.crowd_demonstrations_quality))
+print(quality_table(results.crowd_demonstrations_quality))
 
 # %% [markdown]
 # ## Every metric against N, the GFAE's reconstruction against N, and the verdict

@@ -45,8 +45,6 @@ from socialnav_lib.artefacts import (
     canonical,
     digest,
     reusable,
-    sha256_file,
-    write_json,
 )
 from socialnav_lib.checkpoints import copy_checkpoint
 from socialnav_lib.dataset import Dataset
@@ -295,14 +293,6 @@ def save_run_gfae(layout: Layout, run: int, model: GFAE, cfg: GFAEConfig) -> Pat
     return path
 
 
-def load_run_gfae(path: str | Path) -> GFAE:
-    """The GFAE at ``path`` (a ``Layout.gfae``), in eval mode on the CPU, verified by
-    ``checkpoints.load_checkpoint``: FileNotFoundError naming the missing file (run stage
-    gfae_ablation first), ValueError naming the file and field when it does not verify (a
-    damaged or replaced model is never used)."""
-    return load_gfae(path)[0]
-
-
 def export_main_gfae(layout: Layout, results: Sequence[dict]) -> list[Path]:
     """Copy the (TransformerConv, max) checkpoint of each run r to ``layout.gfae(r)``
     (``checkpoints.copy_checkpoint``: both files, verified): the GFAE of every later stage of
@@ -335,7 +325,7 @@ def model_digest(path: str | Path) -> str:
 
 def load_main_gfae(layout: Layout, run: int) -> GFAE:
     """The GFAE of run ``run`` (:func:`export_main_gfae`), in eval mode on the CPU."""
-    return load_run_gfae(layout.gfae(run))
+    return load_gfae(layout.gfae(run))[0]
 
 
 # --- embeddings z_t ----------------------------------------------------------------------------
@@ -374,7 +364,7 @@ def embed_dataset(
             return npz, True
         except (OSError, ValueError):
             pass  # damaged: recompute
-    zs = embed_records(load_run_gfae(model_path), dataset.records, dataset_n_max(dataset))
+    zs = embed_records(load_gfae(model_path)[0], dataset.records, dataset_n_max(dataset))
     return save_embeddings(layout, run, zs, meta), False
 
 

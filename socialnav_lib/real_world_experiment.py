@@ -567,6 +567,7 @@ class DatasetOutcome:
 def run_experiment(
     cfg: RealWorldConfig,
     layout: Layout,
+    data_dir: str | Path,
     n_runs: int = 5,
     seed: int = 0,
     workers: int = 2,
@@ -574,11 +575,10 @@ def run_experiment(
     force: Force = False,
     progress: bool = True,
 ) -> dict[str, DatasetOutcome]:
-    """The whole experiment except writing results: windows (read from
-    ``layout.real_world_data``), jobs of every dataset together (so the workers stay busy), the
+    """The whole experiment except writing results: windows (read from the fetched data in
+    ``data_dir``), jobs of every dataset together (so the workers stay busy), the
     rows that learn nothing. Writes only into the artefact cache ``layout.cache``;
     FileNotFoundError naming the fetch command first if the data are missing."""
-    data_dir = layout.real_world_data
     require_data(data_dir, cfg.sources)
     if abs(cfg.step_dt - WorldConfig().dt) > 1e-9:
         raise ValueError(

@@ -39,16 +39,16 @@ from socialnav_lib.stages import STAGES
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
 
 FIGURES = (
-    ("figures/scenarios.png", "Fig. 2 (the four scenarios)"),
-    ("figures/snapshots_ge_cnmp.png", "Fig. 3 (GE+CNMP snapshots)"),
-    ("figures/tsne_raw_vs_gfae.png", "Fig. 5 (t-SNE, raw vs GFAE)"),
-    ("figures/real_world_samples_*.png", "Fig. 6 (real-world samples)"),
-    ("figures/demonstrations.png", "(none, ours: the demonstrations)"),
-    ("figures/crowd_scaling.png", "(none, ours: navigation against crowd size)"),
-    ("figures/crowd_scaling_retrained.png", "(none, ours: the same, retrained with N_max = 30)"),
-    ("figures/gfae_mse_by_n.png", "(none, ours: GFAE reconstruction against crowd size)"),
+    ("scenarios.png", "Fig. 2 (the four scenarios)"),
+    ("snapshots_ge_cnmp.png", "Fig. 3 (GE+CNMP snapshots)"),
+    ("tsne_raw_vs_gfae.png", "Fig. 5 (t-SNE, raw vs GFAE)"),
+    ("real_world_samples_*.png", "Fig. 6 (real-world samples)"),
+    ("demonstrations.png", "(none, ours: the demonstrations)"),
+    ("crowd_scaling.png", "(none, ours: navigation against crowd size)"),
+    ("crowd_scaling_retrained.png", "(none, ours: the same, retrained with N_max = 30)"),
+    ("gfae_mse_by_n.png", "(none, ours: GFAE reconstruction against crowd size)"),
 )
-"""Figure file (glob) -> the paper figure it corresponds to."""
+"""Figure file (glob, in ``Layout.figures``) -> the paper figure it corresponds to."""
 DEVIATIONS = (
     (
         "SEAN 2.0 (Unity) warehouse, Social Force pedestrians",
@@ -137,12 +137,13 @@ def _environment(results: dict) -> str:
 def _figures(out_dir: Path) -> str:
     lines = []
     known = set()
+    figures = Layout(out_dir).figures
     for pattern, paper_fig in FIGURES:
-        for path in sorted(out_dir.glob(pattern)):
+        for path in sorted(figures.glob(pattern)):
             rel = path.relative_to(out_dir).as_posix()
             known.add(rel)
             lines.append(f"- {paper_fig}: `{rel}`\n\n  ![{paper_fig}]({rel})\n")
-    for path in sorted(out_dir.glob("figures/*.png")):
+    for path in sorted(figures.glob("*.png")):
         rel = path.relative_to(out_dir).as_posix()
         if rel not in known:
             lines.append(f"- (none, ours): `{rel}`\n\n  ![{rel}]({rel})\n")

@@ -38,7 +38,6 @@ from typing import Any
 import numpy as np
 import torch
 
-from socialnav_lib import embeddings
 from socialnav_lib.artefacts import (
     ArtefactStore,
     Force,
@@ -55,6 +54,7 @@ from socialnav_lib.executor import run_jobs
 from socialnav_lib.families import family
 from socialnav_lib.families.methods import METHODS, MethodSpec, model_config
 from socialnav_lib.families.policy import MODEL_FILE, PlanConfigs, make_policy, read_info
+from socialnav_lib.gfae import load_gfae
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE
 from socialnav_lib.layout import Layout
 from socialnav_lib.learning import Trajectories, parameter_count
@@ -456,7 +456,7 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
     try:
 
         def compute(tmp: Path) -> None:
-            gfae = None if job.gfae_path is None else embeddings.load_run_gfae(job.gfae_path)
+            gfae = None if job.gfae_path is None else load_gfae(job.gfae_path)[0]
             policy = make_policy(job.checkpoint, gfae, job.plans, job.method, job.eval_cfg.nearest)
             configs = eval_configs(job.eval_cfg, job.world)
             start, cpu = time.perf_counter(), time.process_time()
@@ -509,7 +509,7 @@ def planning_latencies(
         out = {}
         for r in train_results:
             path = layout.gfae(r["run"]) if r["crowd"] == "gfae" else None
-            gfae = embeddings.load_run_gfae(path) if path is not None else None
+            gfae = load_gfae(path)[0] if path is not None else None
             plan = plans if isinstance(plans, PlanConfigs) else plans[r["method"]]
             policy = make_policy(r["artefact"], gfae, plan)
             out[r["method"]] = planning_latency(policy, world, config, n_calls=n_calls)

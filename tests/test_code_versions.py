@@ -5,7 +5,13 @@ from __future__ import annotations
 import pytest
 
 from socialnav_lib import code_versions as cv
-from socialnav_lib import crowd_scaling, embeddings, real_world_experiment, real_world_windows, training
+from socialnav_lib import (
+    crowd_scaling,
+    embeddings,
+    real_world_experiment,
+    real_world_windows,
+    training,
+)
 from socialnav_lib.artefacts import ArtefactStore
 
 

@@ -187,7 +187,7 @@ def test_results_file_and_main_gfae(tmp_path, graphs_path, dataset) -> None:
         emb.load_main_gfae(Layout(tmp_path), 1)
     path.with_suffix(".json").unlink()
     with pytest.raises(FileNotFoundError, match="gfae_run1.json"):
-        emb.load_run_gfae(path)
+        load_gfae(path)
 
 
 def test_embeddings_aligned_and_deterministic(tmp_path, graphs_path, dataset) -> None:

@@ -11,13 +11,14 @@ from dataclasses import replace
 
 import pytest
 
-from socialnav_lib import choices, training
+from socialnav_lib import choices
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.crowd_scaling import VIEW_EVERYONE, VIEW_NEAREST, CrowdScalingConfig
 from socialnav_lib.dataset import DemoConfig, load_dataset
 from socialnav_lib.diffusion import DiffusionConfig
 from socialnav_lib.evaluation import EvalConfig, records_path
+from socialnav_lib.families.methods import METHODS
 from socialnav_lib.gfae import GFAEConfig
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
@@ -105,7 +106,7 @@ def test_simulation_eval_writes_both_results_the_episodes_and_the_figures(root, 
     assert _written(root, evaluated.sim_eval) and _written(root, evaluated.open_loop)
     sim = evaluated.sim_eval
     ablation, _ = choices.ablation_of_anchoring(choices.load_picks(root)["GE+CNMP"])
-    assert set(sim.methods) == set(training.METHODS) | {ablation}  # the ablation: eval only
+    assert set(sim.methods) == set(METHODS) | {ablation}  # the ablation: eval only
     assert set(sim.rollout_seconds) == set(sim.methods)
     assert sim.n_runs == 1 and sim.episodes_per_run == TINY.eval.episodes_per_run
     episodes = load_records(records_path(root.episodes, "GE+CNMP", 0))

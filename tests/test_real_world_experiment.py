@@ -209,7 +209,7 @@ def test_missing_data_names_the_fetch_command_and_writes_nothing(tmp_path):
     out.mkdir()
     cfg = rwe.RealWorldConfig(sources=(ToySource(),))
     with pytest.raises(FileNotFoundError) as err:
-        rwe.run_experiment(cfg, Layout(out), n_runs=1, progress=False)
+        rwe.run_experiment(cfg, Layout(out), Layout(out).real_world_data, n_runs=1, progress=False)
     assert "python -m socialnav_lib.real_world fetch --from ../shared/data" in str(err.value)
     assert f"--dest {Layout(out).real_world_data}" in str(err.value)
     assert list(out.iterdir()) == []
@@ -235,7 +235,9 @@ def tiny_cfg(**source) -> rwe.RealWorldConfig:
 
 def test_the_stage_runs_folds_and_writes_format_2_results(tmp_path):
     layout = toy_layout(tmp_path)
-    out = rwe.run_experiment(tiny_cfg(), layout, n_runs=2, workers=1, progress=False)
+    out = rwe.run_experiment(
+        tiny_cfg(), layout, layout.real_world_data, n_runs=2, workers=1, progress=False
+    )
     outcome = out["toy"]
     assert outcome.rows == [
         "BC",
@@ -275,8 +277,9 @@ def test_the_stage_runs_folds_and_writes_format_2_results(tmp_path):
     assert list(records) == ["BC", "GE+CNMP", "Straight line"] and len(windows) == 1
 
 
-def test_the_stage_writes_what_it_returns_and_its_figure(tmp_path, capsys):
+def test_the_stage_writes_what_it_returns_and_its_figure(tmp_path, capsys, monkeypatch):
     layout = toy_layout(tmp_path)
+    monkeypatch.chdir(tmp_path)  # the stage reads the fetched data of the working directory
     profile = replace(get_profile("smoke"), real_world=tiny_cfg(), n_runs=2, workers=1)
     results = real_world_stage.run(profile, layout, seed=1)
     assert list(results.datasets) == ["toy"]

@@ -15,6 +15,7 @@ import time
 from socialnav_lib import dataset as demo_data
 from socialnav_lib import embeddings, plots
 from socialnav_lib.artefacts import Force, digest
+from socialnav_lib.embedding_store import dataset_n_max, load_embeddings
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import Profile
 from socialnav_lib.results import TSNE
@@ -35,10 +36,8 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
         print(f"{'reused' if reused else 'wrote'} {path.resolve()}")
 
     start = time.perf_counter()
-    zs = embeddings.load_embeddings(layout, tsne_cfg.run, dataset.records)
-    states = embeddings.tsne_states(
-        dataset.records, zs, tsne_cfg.n_points, embeddings.dataset_n_max(dataset)
-    )
+    zs = load_embeddings(layout, tsne_cfg.run, dataset.records)
+    states = embeddings.tsne_states(dataset.records, zs, tsne_cfg.n_points, dataset_n_max(dataset))
     tsne = embeddings.tsne_analysis(states, seed, tsne_cfg)
     results = TSNE(**tsne["scores"], seconds=round(time.perf_counter() - start, 1))
     print(f"{len(states.scenario)} of {sum(len(z) for z in zs)} states, {results.seconds} s")

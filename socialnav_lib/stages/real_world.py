@@ -3,9 +3,11 @@
 BC and GE+CNMP learn from 5 s windows of real data and are tested by replay on scenes they
 never saw, beside the Straight line, Stand still and the recorded robots
 (``real_world_experiment.run_experiment``: every fold of every dataset, jobs cached under the
-layout's cache). The windows are read from the fetched data, ``layout.real_world_data``
-(``python -m socialnav_lib.real_world fetch --dest <out_dir>/data/real_world``); without them the
-stage stops before writing anything, naming the fetch command. Writes one results file per
+layout's cache). The windows are read from the project's fetched data,
+``real_world.DEFAULT_DEST`` relative to the working directory (the pipeline runs every notebook
+in the project root; ``python -m socialnav_lib.real_world fetch`` fills it), not from the output
+folder, so that a run into another folder (the smoke runs of ``nox -s reproduce``) reads the same
+data; without them the stage stops before writing anything, naming the fetch command. Writes one results file per
 dataset (``results.RealWorld.file_of(dataset)``) and its Fig. 6 (:func:`figure_path`).
 """
 
@@ -19,6 +21,7 @@ from socialnav_lib import plots
 from socialnav_lib.artefacts import Force
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import Profile
+from socialnav_lib.real_world import DEFAULT_DEST
 from socialnav_lib.real_world_experiment import METHODS, run_experiment
 from socialnav_lib.real_world_results import SAMPLE_RULE, results_json, samples
 from socialnav_lib.results import RealWorld
@@ -47,11 +50,11 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     print(
         f"profile {profile.name}: {profile.n_runs} folds x {len(METHODS)} learnt methods x "
         f"{len(cfg.datasets)} datasets, {profile.workers} workers; data from "
-        f"{layout.real_world_data}"
+        f"{Path(DEFAULT_DEST).resolve()}"
     )
     start = time.perf_counter()
     outcomes = run_experiment(
-        cfg, layout, n_runs=profile.n_runs, seed=seed, workers=profile.workers, force=force
+        cfg, layout, DEFAULT_DEST, n_runs=profile.n_runs, seed=seed, workers=profile.workers, force=force
     )
     seconds = time.perf_counter() - start
     n_computed = sum(bool(j["computed"]) for o in outcomes.values() for j in o.jobs)

@@ -19,6 +19,7 @@ from socialnav_lib import choices, open_loop, plots, training
 from socialnav_lib.artefacts import Force
 from socialnav_lib.dataset import load_dataset
 from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
+from socialnav_lib.families.methods import METHODS
 from socialnav_lib.layout import Layout
 from socialnav_lib.metrics import success
 from socialnav_lib.profiles import Profile
@@ -56,7 +57,7 @@ def run(
     shown_run: int = 0,
     shown_n_peds: int = 7,
 ) -> SimulationEval:
-    """Evaluate every (method, run) of ``training.METHODS`` on ``profile.eval``'s
+    """Evaluate every (method, run) of ``families.methods.METHODS`` on ``profile.eval``'s
     configurations, time one planning call of run 0's checkpoints, check GE+CNMP open loop, and
     draw one episode per scenario of ``shown_method``'s run ``shown_run`` with ``shown_n_peds``
     pedestrians (``training.shown_episodes``); writes ``sim_eval.json``, ``open_loop.json``,
@@ -64,12 +65,12 @@ def run(
     world = profile.world
     configs = eval_configs(profile.eval, world)
     print(
-        f"profile {profile.name}: {profile.n_runs} runs x {len(training.METHODS)} methods x "
+        f"profile {profile.name}: {profile.n_runs} runs x {len(METHODS)} methods x "
         f"{len(configs)} episodes"
     )
     start = time.perf_counter()
     picks = choices.load_picks(layout)
-    holds = {m: (picks[m].hold,) for m in training.METHODS}
+    holds = {m: (picks[m].hold,) for m in METHODS}
     jobs = training.training_jobs(layout, profile.n_runs, profile.models, seed, holds=holds)
     trained = training.load_trained(jobs)
     evals = training.run_evaluations(
