@@ -54,7 +54,13 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     )
     start = time.perf_counter()
     outcomes = run_experiment(
-        cfg, layout, DEFAULT_DEST, n_runs=profile.n_runs, seed=seed, workers=profile.workers, force=force
+        cfg,
+        layout,
+        DEFAULT_DEST,
+        n_runs=profile.n_runs,
+        seed=seed,
+        workers=profile.workers,
+        force=force,
     )
     seconds = time.perf_counter() - start
     n_computed = sum(bool(j["computed"]) for o in outcomes.values() for j in o.jobs)
