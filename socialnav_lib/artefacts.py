@@ -76,6 +76,19 @@ def write_json(path: str | Path, obj: Any, indent: int = 1) -> Path:
     return write_text(path, json.dumps(obj, indent=indent, sort_keys=True))
 
 
+def read_json_object(path: str | Path) -> dict:
+    """The JSON object in the file ``path``; ValueError naming the file when it is not valid
+    JSON (truncated, not UTF-8) or not an object (FileNotFoundError when it is missing)."""
+    path = Path(path)
+    try:
+        obj = json.loads(path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(obj, dict):
+        raise ValueError(f"{path}: expected a JSON object, got {type(obj).__name__}")
+    return obj
+
+
 def canonical(obj: Any, where: str = "config") -> Any:
     """``obj`` as plain JSON data: dataclasses and mappings become dicts (str keys), tuples and
     sets lists, numpy scalars/arrays Python values (large arrays: dtype, shape and SHA-256),

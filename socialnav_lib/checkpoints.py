@@ -17,7 +17,6 @@ never used.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -26,7 +25,13 @@ import torch
 from safetensors import safe_open
 from safetensors.torch import save_file
 
-from socialnav_lib.artefacts import atomic_path, canonical, sha256_file, write_json
+from socialnav_lib.artefacts import (
+    atomic_path,
+    canonical,
+    read_json_object,
+    sha256_file,
+    write_json,
+)
 
 FORMAT = "socialnav_lib.checkpoint/1"
 """The ``format`` field of every sidecar (bump when the layout of a checkpoint changes)."""
@@ -73,12 +78,7 @@ def read_info(path: str | Path) -> dict:
     for p in (path, meta):
         if not p.is_file():
             raise FileNotFoundError(f"{p}: missing (checkpoint {path.name} is incomplete)")
-    try:
-        obj = json.loads(meta.read_text())
-    except ValueError as exc:
-        raise ValueError(f"{meta}: not JSON ({exc})") from None
-    if not isinstance(obj, dict):
-        raise ValueError(f"{meta}: expected a JSON object, got {type(obj).__name__}")
+    obj = read_json_object(meta)
     if obj.get("format") != FORMAT:
         raise ValueError(f"{meta}: field 'format': expected {FORMAT!r}, got {obj.get('format')!r}")
     if not isinstance(obj.get("info"), dict):

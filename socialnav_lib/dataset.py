@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from socialnav_lib import __version__
-from socialnav_lib.artefacts import canonical, write_json
+from socialnav_lib.artefacts import canonical, read_json_object, write_json
 from socialnav_lib.demonstrator import Demonstrator, DemonstratorConfig
 from socialnav_lib.metrics import aggregate, aggregate_by
 from socialnav_lib.records import EpisodeRecord, load_records, save_records
@@ -287,10 +287,7 @@ def load_dataset(directory: str | Path) -> Dataset:
     mpath = directory / MANIFEST_FILE
     if not mpath.is_file():
         raise FileNotFoundError(f"{mpath}: no dataset manifest (collect the demonstrations first)")
-    try:
-        manifest = json.loads(mpath.read_text())
-    except ValueError as exc:
-        raise ValueError(f"{mpath}: not valid JSON (truncated?): {exc}") from exc
+    manifest = read_json_object(mpath)
     for key in ("schema_version", "generator", "files", "counts", "split"):
         if key not in manifest:
             raise ValueError(f"{mpath}: missing field '{key}'")

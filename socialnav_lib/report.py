@@ -21,7 +21,7 @@ import json
 import sys
 from pathlib import Path
 
-from socialnav_lib.artefacts import write_text
+from socialnav_lib.artefacts import read_json_object, write_text
 from socialnav_lib.layout import Layout
 from socialnav_lib.report_claims import claims_section, crowd_scaling_section, evaluate_claims
 from socialnav_lib.report_tables import (
@@ -87,13 +87,7 @@ def load_results(out_dir: str | Path) -> dict[str, dict]:
     folder = Layout(out_dir).results_dir
     results = {}
     for path in sorted(folder.glob("*.json")):
-        try:
-            obj = json.loads(path.read_text())
-        except json.JSONDecodeError as e:
-            raise ValueError(f"{path}: not valid JSON ({e})") from e
-        if not isinstance(obj, dict):
-            raise ValueError(f"{path}: expected a JSON object, got {type(obj).__name__}")
-        results[path.name] = obj
+        results[path.name] = read_json_object(path)
     return results
 
 

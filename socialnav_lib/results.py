@@ -11,14 +11,13 @@ lists); their layout is documented by the stage that writes them.
 
 from __future__ import annotations
 
-import json
 import types
 import typing
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
-from socialnav_lib.artefacts import write_json
+from socialnav_lib.artefacts import read_json_object, write_json
 from socialnav_lib.layout import Layout
 
 _JSON_TYPES = {int: (int,), float: (int, float), str: (str,), bool: (bool,), dict: (dict,)}
@@ -95,11 +94,7 @@ class Results:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"{path}: missing (run stage {cls.STAGE} first)")
-        try:
-            obj = json.loads(path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise ValueError(f"{path}: not valid JSON ({exc})") from None
-        return cls.from_json(obj, str(path))
+        return cls.from_json(read_json_object(path), str(path))
 
     @classmethod
     def read(cls: type[R], layout: Layout, name: str | None = None) -> R:

@@ -75,7 +75,7 @@ def test_a_wrong_format_or_info_is_refused_naming_the_field(tmp_path):
     with pytest.raises(ValueError, match=r"model\.json: field 'info'"):
         load_checkpoint(path)
     sidecar(path).write_text("{")
-    with pytest.raises(ValueError, match=r"model\.json: not JSON"):
+    with pytest.raises(ValueError, match=r"model\.json: not valid JSON"):
         read_info(path)
 
 
