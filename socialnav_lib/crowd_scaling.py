@@ -89,7 +89,7 @@ UNSEEN_NS = scenarios.CROWD_N + scenarios.DENSE_N
 """The crowd sizes no model was trained on."""
 NS = PAPER_NS + UNSEEN_NS
 """Every crowd size reported, in order."""
-METHODS = ("BC", "Diffusion Policy", "GE+BC", "GE+CNMP")
+CROWD_METHODS = ("BC", "Diffusion Policy", "GE+BC", "GE+CNMP")
 """Table I's methods, in the paper's order."""
 DEMONSTRATOR = "Demonstrator"
 """The row of the demonstrator."""
@@ -114,7 +114,7 @@ class CrowdScalingConfig:
     per_sub_scenario: int = 10
     """Configurations per crowd sub-scenario (scenario, N): 10 x 4 scenarios x 5 sizes = 200
     episodes per run beside Table I's 160 (as many per sub-scenario as Table I)."""
-    methods: tuple[str, ...] = METHODS
+    methods: tuple[str, ...] = CROWD_METHODS
     """Methods evaluated (names of ``families.methods.METHODS``)."""
     retrain_runs: int = 3
     """Way (b): runs of every retrained GFAE and policy (3 instead of 5, for the CPU budget)."""

@@ -87,7 +87,7 @@ from socialnav_lib.records import RECORDS_FILE, load_records, save_records
 from socialnav_lib.sim.world import WorldConfig
 from socialnav_lib.windows import Window
 
-METHODS = ("BC", "GE+CNMP")
+LEARNT_METHODS = ("BC", "GE+CNMP")
 """The learnt methods of Table III (paper order); their specs are in ``families.methods``."""
 GFAE_STAGE = "real_world_gfae"
 """Artefact stage of one run's GFAE on one dataset (checkpoint ``gfae.safetensors`` +
@@ -272,7 +272,7 @@ class RealWorldJob:
     dataset: str
     """A name of ``real_world_windows.SOURCES``."""
     method: str
-    """A name of :data:`METHODS` (its spec in ``families.methods.METHODS``)."""
+    """A name of :data:`LEARNT_METHODS` (its spec in ``families.methods.METHODS``)."""
     run: int
     """Run index r = the test fold."""
     seed: int
@@ -515,7 +515,7 @@ def make_jobs(
             raise ValueError(
                 f"n_runs: expected 1..{s.n_folds} (the folds of {s.name}), got {n_runs}"
             )
-    order = sorted(METHODS, key=lambda m: -family(METHOD_SPECS[m].family).cost)
+    order = sorted(LEARNT_METHODS, key=lambda m: -family(METHOD_SPECS[m].family).cost)
     return [
         RealWorldJob(d, m, r, run_seed(seed, r), cfg, str(windows_paths[d]), str(store_root), force)
         for m in order
@@ -560,7 +560,7 @@ class DatasetOutcome:
     @property
     def rows(self) -> list[str]:
         """Table III's rows present, in order."""
-        order = [*METHODS, STRAIGHT_LINE, STAND_STILL, GROUND_TRUTH, self.source.reference]
+        order = [*LEARNT_METHODS, STRAIGHT_LINE, STAND_STILL, GROUND_TRUTH, self.source.reference]
         return [r for r in order if r in self.records]
 
 
@@ -610,7 +610,7 @@ def run_experiment(
 
 
 __all__ = [
-    "METHODS",
+    "LEARNT_METHODS",
     "DatasetOutcome",
     "RealWorldConfig",
     "RealWorldJob",

@@ -18,7 +18,7 @@ import numpy as np
 
 from socialnav_lib import metrics
 from socialnav_lib.evaluation import json_float
-from socialnav_lib.real_world_experiment import METHODS, DatasetOutcome
+from socialnav_lib.real_world_experiment import LEARNT_METHODS, DatasetOutcome
 from socialnav_lib.real_world_replay import (
     GROUND_TRUTH,
     STRAIGHT_LINE,
@@ -129,7 +129,7 @@ def results_json(outcome: DatasetOutcome, seconds: float | None = None) -> dict:
         intervals[row] = {
             k: [json_float(x) for x in bootstrap_interval(pooled[k])] for k in metrics.METRIC_KEYS
         }
-    by = {m: [j for j in outcome.jobs if j["method"] == m] for m in METHODS}
+    by = {m: [j for j in outcome.jobs if j["method"] == m] for m in LEARNT_METHODS}
     counts = {
         k: [len(s.get(k, ())) for s in outcome.splits]
         for k in ("train", "val", "test", REFERENCE_SPLIT)
@@ -153,9 +153,9 @@ def results_json(outcome: DatasetOutcome, seconds: float | None = None) -> dict:
         "n_runs": len(outcome.splits),
         "n_test_windows": int(sum(counts["test"])),
         "time_limit": source.time_limit,
-        "parameter_count": {m: int(by[m][0]["parameter_count"]) for m in METHODS if by[m]},
-        "train_seconds": {m: [j["train_seconds"] for j in by[m]] for m in METHODS},
-        "eval_seconds": {m: [j["eval_seconds"] for j in by[m]] for m in METHODS},
+        "parameter_count": {m: int(by[m][0]["parameter_count"]) for m in LEARNT_METHODS if by[m]},
+        "train_seconds": {m: [j["train_seconds"] for j in by[m]] for m in LEARNT_METHODS},
+        "eval_seconds": {m: [j["eval_seconds"] for j in by[m]] for m in LEARNT_METHODS},
         "seconds": None if seconds is None else round(float(seconds), 1),
         "frame": {
             "origin": "ego start",
@@ -180,7 +180,7 @@ SAMPLE_RULE = (
     "then the others"
 )
 """How Fig. 6's windows are chosen (:func:`samples`)."""
-SAMPLE_ROWS = (*METHODS, STRAIGHT_LINE)
+SAMPLE_ROWS = (*LEARNT_METHODS, STRAIGHT_LINE)
 """Fig. 6's columns."""
 
 

@@ -90,8 +90,6 @@ class WindowSource(Protocol):
 SOURCES: dict[str, type] = {"navwareset": NavWareSetSource, "eth_ucy": EthUcySource}
 """Dataset name -> its window source class (default-constructed in
 ``real_world_experiment.RealWorldConfig``), in Table III's order."""
-DATASETS = tuple(SOURCES)
-"""The real-world datasets, in Table III's order."""
 
 
 def require_data(data_dir: str | Path, sources: Sequence = ()) -> None:
@@ -213,7 +211,6 @@ def cached_windows(
 
 
 __all__ = [
-    "DATASETS",
     "REFERENCE_SPLIT",
     "SOURCES",
     "WINDOWS_FILE",

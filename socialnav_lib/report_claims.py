@@ -17,11 +17,11 @@ from scipy.stats import linregress
 from socialnav_lib.report_tables import (
     CROWD_FILE,
     CROWD_METRICS,
-    DATASETS,
-    LAYERS,
     MAIN_METHODS,
-    POOLINGS,
     RETRAIN_FILE,
+    TABLE_II_LAYERS,
+    TABLE_II_POOLINGS,
+    TABLE_III_DATASETS,
     TABLE_III_METRICS,
     Metric,
     ablation_runs,
@@ -218,20 +218,24 @@ def claim_2(results: Mapping, t: PaperTable) -> Verdict:
 def claim_3(results: Mapping) -> Verdict:
     """Claim 3 by :data:`RULE_3` (``gfae_ablation.json``)."""
     runs = ablation_runs(results)
-    grid = [(layer, p) for layer in LAYERS.values() for p in POOLINGS]
+    grid = [(layer, p) for layer in TABLE_II_LAYERS.values() for p in TABLE_II_POOLINGS]
     if runs is None or any(k not in runs for k in grid):
         return Verdict(
             3, "not tested yet", RULE_3, ("gfae_ablation.json with all 9 cells not run yet",)
         )
     m = {k: float(np.mean(runs[k])) for k in grid}
     ev, lowest = [], True
-    for p in POOLINGS:
-        col = {layer: m[(layer, p)] for layer in LAYERS.values()}
+    for p in TABLE_II_POOLINGS:
+        col = {layer: m[(layer, p)] for layer in TABLE_II_LAYERS.values()}
         best = min(col, key=lambda layer: (col[layer], layer != "TransformerConv"))
         lowest &= best == "TransformerConv"
         ev.append(f"{p} pooling: lowest {best} ({col[best]:.4f})")
-    rows = [np.mean([m[(layer, p)] for p in POOLINGS]) for layer in LAYERS.values()]
-    cols = [np.mean([m[(layer, p)] for layer in LAYERS.values()]) for p in POOLINGS]
+    rows = [
+        np.mean([m[(layer, p)] for p in TABLE_II_POOLINGS]) for layer in TABLE_II_LAYERS.values()
+    ]
+    cols = [
+        np.mean([m[(layer, p)] for layer in TABLE_II_LAYERS.values()]) for p in TABLE_II_POOLINGS
+    ]
     layer_spread, pool_spread = float(np.ptp(rows)), float(np.ptp(cols))
     ev.append(f"spread across layers {layer_spread:.4f} vs across poolings {pool_spread:.4f}")
     best_cell = min(grid, key=lambda k: m[k])
@@ -328,7 +332,7 @@ def claim_5(results: Mapping, paper: Mapping[str, PaperTable]) -> Verdict:
     format-1 file leaves its dataset out, with the reason in the evidence."""
     metrics = table_iii_metrics(paper)
     verdicts, ev = [], []
-    for key, title in DATASETS.items():
+    for key, title in TABLE_III_DATASETS.items():
         name = title.split(" (")[0]  # the printed name without the protocol in brackets
         problem = real_world_problem(results, key)
         if problem is not None:
@@ -693,7 +697,7 @@ def gfae_mse_table(obj: Mapping, file: str = RETRAIN_FILE) -> str:
     }
     graphs = mse.get("graphs", {})
     return format_table(
-        [p for p in POOLINGS if p in poolings],
+        [p for p in TABLE_II_POOLINGS if p in poolings],
         ns,
         cells,
         row_label="Pooling",

@@ -40,11 +40,11 @@ EXTRA_METHODS = (
 )
 """Our extra rows (ablations of GE+CNMP, not in the paper): the other anchoring of its mean
 path than the one picked on validation, no state loss, raw states."""
-LAYERS = {"gcn": "GCNConv", "gatv2": "GATv2Conv", "transformer": "TransformerConv"}
+TABLE_II_LAYERS = {"gcn": "GCNConv", "gatv2": "GATv2Conv", "transformer": "TransformerConv"}
 """Layer key in ``gfae_ablation.json`` -> Table II row."""
-POOLINGS = ("mean", "max", "attention")
+TABLE_II_POOLINGS = ("mean", "max", "attention")
 """Pooling keys, Table II's columns."""
-DATASETS = {
+TABLE_III_DATASETS = {
     "navwareset": "NavWareSet (15 compliant scenes, 5 folds by scene)",
     "eth_ucy": "ETH/UCY (5 scenes, leave one scene out)",
 }
@@ -329,12 +329,12 @@ def ablation_runs(results: Mapping) -> dict[tuple[str, str], np.ndarray] | None:
     out = {}
     for key, values in field(results["gfae_ablation.json"], "runs", "gfae_ablation.json").items():
         layer, _, pooling = key.partition("/")
-        if layer not in LAYERS or pooling not in POOLINGS:
+        if layer not in TABLE_II_LAYERS or pooling not in TABLE_II_POOLINGS:
             raise ValueError(
                 f"gfae_ablation.json: runs.{key}: expected '<layer>/<pooling>' with layer in "
-                f"{', '.join(LAYERS)} and pooling in {', '.join(POOLINGS)}"
+                f"{', '.join(TABLE_II_LAYERS)} and pooling in {', '.join(TABLE_II_POOLINGS)}"
             )
-        out[(LAYERS[layer], pooling)] = floats(values, f"gfae_ablation.json: runs.{key}")
+        out[(TABLE_II_LAYERS[layer], pooling)] = floats(values, f"gfae_ablation.json: runs.{key}")
     return out
 
 
@@ -387,13 +387,13 @@ def table_ii(summary: Mapping, digits: int = 5) -> str:
     runs = ablation_runs({"gfae_ablation.json": summary})  # {(row, pooling): MSEs}
     cells = {k: summarise(v) for k, v in runs.items()}
     return format_table(
-        list(LAYERS.values()),
-        POOLINGS,
+        list(TABLE_II_LAYERS.values()),
+        TABLE_II_POOLINGS,
         cells,
         bold_set(runs, higher_is_better=False),
         digits,
         row_label="Graph Layer",
-        column_names={c: c.capitalize() for c in POOLINGS},
+        column_names={c: c.capitalize() for c in TABLE_II_POOLINGS},
     )
 
 
@@ -781,7 +781,7 @@ def table_iii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
         "\nOnly BC and GE+CNMP are compared. The paper's numbers are on SCAND, ours on other "
         "data (see Deviations).\n",
     ]
-    for key, title in DATASETS.items():
+    for key, title in TABLE_III_DATASETS.items():
         out.append(f"\n### {title}\n\n")
         problem = real_world_problem(results, key)
         if problem is None:

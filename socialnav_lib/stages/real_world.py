@@ -22,7 +22,7 @@ from socialnav_lib.artefacts import Force
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import Profile
 from socialnav_lib.real_world import DEFAULT_DEST
-from socialnav_lib.real_world_experiment import METHODS, run_experiment
+from socialnav_lib.real_world_experiment import LEARNT_METHODS, run_experiment
 from socialnav_lib.real_world_results import SAMPLE_RULE, results_json, samples
 from socialnav_lib.results import RealWorld
 
@@ -48,7 +48,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     results and draws its Fig. 6 by ``real_world_results.SAMPLE_RULE``."""
     cfg = profile.real_world
     print(
-        f"profile {profile.name}: {profile.n_runs} folds x {len(METHODS)} learnt methods x "
+        f"profile {profile.name}: {profile.n_runs} folds x {len(LEARNT_METHODS)} learnt methods x "
         f"{len(cfg.datasets)} datasets, {profile.workers} workers; data from "
         f"{Path(DEFAULT_DEST).resolve()}"
     )
