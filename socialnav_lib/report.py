@@ -35,6 +35,7 @@ from socialnav_lib.report_tables import (
     training_section,
     tsne_section,
 )
+from socialnav_lib.results import check_known_fields
 from socialnav_lib.stages import STAGES
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
 
@@ -88,6 +89,7 @@ def load_results(out_dir: str | Path) -> dict[str, dict]:
     results = {}
     for path in sorted(folder.glob("*.json")):
         results[path.name] = read_json_object(path)
+        check_known_fields(path.name, results[path.name])
     return results
 
 

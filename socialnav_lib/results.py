@@ -365,3 +365,33 @@ TYPED = (
     BenchScaling,
 )
 """Every results file with one fixed name, in pipeline order."""
+
+REPORTED = ("deviations",)
+"""Top-level keys any results file may carry for the report beside its fields (a stage's own
+deviations from the paper, listed in the report's Deviations section)."""
+
+
+def kind_of(name: str) -> type[Results] | None:
+    """The class of the results file called ``name``, or None for a file of no fixed schema
+    (``timings_<profile>.json``: {stage: seconds})."""
+    for cls in TYPED:
+        if cls.FILE == name:
+            return cls
+    if name.startswith("real_world_") and name.endswith(".json"):
+        return RealWorld
+    return None
+
+
+def check_known_fields(name: str, obj: dict) -> None:
+    """ValueError naming the file and the key when the results file ``name`` holds a top-level
+    key that its class does not know (a misspelt key would otherwise be read by nobody). Fields
+    may be missing: the report renders a partial run and names a missing field where it uses
+    it."""
+    cls = kind_of(name)
+    if cls is None:
+        return
+    unknown = sorted(set(obj) - {f.name for f in fields(cls)} - set(REPORTED))
+    if unknown:
+        raise ValueError(
+            f"{name}: unknown field(s) {', '.join(map(repr, unknown))} (results.{cls.__name__})"
+        )

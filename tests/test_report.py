@@ -74,7 +74,7 @@ def ablation(transformer_best: bool = True) -> dict:
 def tsne(clusters: bool = True) -> dict:
     raw = {"silhouette": 0.05, "knn_accuracy": 0.40, "chance": 0.25}
     gfae = {"silhouette": 0.45, "knn_accuracy": 0.95, "chance": 0.25}
-    return {"raw": raw, "gfae": gfae if clusters else raw, "figure": "figures/tsne_raw_vs_gfae.png"}
+    return {"raw": raw, "gfae": gfae if clusters else raw}
 
 
 def rw_row(mdtp, collisions, success, pzic=1.0, izic=0.10, nav=5.0, path=4.0) -> dict:
@@ -164,7 +164,7 @@ def full_results(**flags) -> dict[str, dict]:
             "overall": {**overall, "navigation_time": 30.0, "path_length": 18.2},
             "per_scenario": {"1": overall},
             "n_demos": 160,
-            "collect_seconds": 90.0,
+            "collection_seconds": 90.0,
         },
         "gfae_ablation.json": ablation(flags.get("transformer_best", True)),
         "tsne.json": tsne(flags.get("clusters", True)),
@@ -409,6 +409,21 @@ def test_figures_deviations_and_wall_time(tmp_path):
     assert "figures/real_world_samples_eth_ucy.png" in text and "scenarios.png" not in text
     assert "- `real_world_eth_ucy.json`: ego is a pedestrian" in text
     assert "| **total** | **120.0** | **2.0** |" in text
+
+
+def test_a_results_key_nobody_reads_is_refused_naming_the_file_and_key(tmp_path):
+    results = full_results()
+    assert "collected in 90 s" in build_report_of(tmp_path / "a", results)
+    results["demonstrations_quality.json"]["collect_seconds"] = 90.0  # a misspelt key
+    with pytest.raises(
+        ValueError, match=r"demonstrations_quality.json: unknown field\(s\) 'collect_seconds'"
+    ):
+        build_report_of(tmp_path / "b", results)
+
+
+def build_report_of(out_dir, results: dict[str, dict]) -> str:
+    write(out_dir, results)
+    return build_report(out_dir)
 
 
 def test_check_mode_and_determinism(tmp_path, capsys):
