@@ -2,7 +2,7 @@
 
 A family is what the pipeline needs to know of a model to train it, store it and drive with
 it: its config class, its planning config class, how to train it on the demonstrations'
-trajectories, how to rebuild it from a checkpoint's ``info.json`` and how to wrap it as a
+trajectories, how to rebuild it from a checkpoint's info and how to wrap it as a
 :class:`~socialnav_lib.rollout.Policy`. The built-in families are
 
 - ``cnmp`` (:mod:`socialnav_lib.families.cnmp`): GE+CNMP and its ablations;
@@ -40,10 +40,10 @@ Trainer = Callable[
 """``train(cfg, train, val, include_p, seed, progress) -> (model, history, info)``: the model of
 lowest validation loss on the demonstrations' trajectories ``train`` / ``val``
 (``learning.Trajectories``; ``include_p``: the state holds the robot position beside z), its
-training history and what its ``info.json`` must hold to rebuild it (e.g. input widths)."""
+training history and what its checkpoint's info must hold to rebuild it (e.g. input widths)."""
 Builder = Callable[[Any, Mapping[str, Any]], nn.Module]
-"""``build(cfg, info) -> model``: an untrained model of the checkpoint's shape (``info``: its
-``info.json``), into which the stored weights are loaded."""
+"""``build(cfg, info) -> model``: an untrained model of the checkpoint's shape (``info``:
+its checkpoint's info), into which the stored weights are loaded."""
 Wrapper = Callable[[str, nn.Module, CrowdEncoder, Mapping[str, Any], Any], Policy]
 """``policy(name, model, encoder, info, plan) -> Policy``: the closed-loop policy of a trained
 model on the crowd states of ``encoder``, planning by ``plan`` (an instance of the family's
@@ -55,7 +55,7 @@ class Family:
     """One method family (module docstring)."""
 
     name: str
-    """Key in :data:`FAMILIES`, stored as ``family`` in every checkpoint's ``info.json``."""
+    """Key in :data:`FAMILIES`, stored as ``family`` in every checkpoint's info."""
     config: type
     """The model's config dataclass (its defaults: the ``default`` profile's sizes)."""
     plan: type
