@@ -310,6 +310,12 @@ def load_picks(layout: Layout) -> dict[str, Choice]:
     return {m: Choice.from_json(c, f"{path}: picked.{m}") for m, c in picked.items()}
 
 
+def picked_holds(picks: Mapping[str, Choice], methods: Sequence[str]) -> dict[str, tuple[float]]:
+    """{method: (its picked hold time,)} for ``methods``: the ``holds`` of
+    ``training.training_jobs`` that trains (or finds) each method's picked checkpoints."""
+    return {m: (picks[m].hold,) for m in methods}
+
+
 def ablation_of_anchoring(pick_: Choice) -> tuple[str, PlanConfigs]:
     """The evaluation-only variant of GE+CNMP with the other anchoring than the picked one:
     its Table I row name and its planning settings."""

@@ -25,6 +25,7 @@ from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import PROFILE_NAMES, get_profile
 from socialnav_lib.results import Environment
 from socialnav_lib.stages import STAGES
+from socialnav_lib.stages import stage as stage_named
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
@@ -33,15 +34,12 @@ NOTEBOOKS = ROOT / "notebooks"
 def prerequisites(name: str) -> list[str]:
     """Every stage that must have run before stage ``name`` (what it needs, and what those
     need), in pipeline order; ValueError naming the stage if it is unknown."""
-    by_name = {s.name: s for s in STAGES}
-    if name not in by_name:
-        raise ValueError(f"unknown stage {name!r}; expected one of {', '.join(by_name)}")
-    needed, todo = set(), list(by_name[name].needs)
+    needed, todo = set(), list(stage_named(name).needs)
     while todo:
-        stage = todo.pop()
-        if stage not in needed:
-            needed.add(stage)
-            todo.extend(by_name[stage].needs)
+        earlier = todo.pop()
+        if earlier not in needed:
+            needed.add(earlier)
+            todo.extend(stage_named(earlier).needs)
     return [s.name for s in STAGES if s.name in needed]
 
 

@@ -20,8 +20,15 @@ from typing import Any, ClassVar, TypeVar
 from socialnav_lib.artefacts import read_json_object, write_json
 from socialnav_lib.layout import Layout
 
-_JSON_TYPES = {int: (int,), float: (int, float), str: (str,), bool: (bool,), dict: (dict,)}
-_JSON_TYPES[list] = (list,)
+_JSON_TYPES = {
+    int: (int,),
+    float: (int, float),
+    str: (str,),
+    bool: (bool,),
+    dict: (dict,),
+    list: (list,),
+}
+"""The Python types of a JSON value that a field annotated with each type accepts."""
 
 R = TypeVar("R", bound="Results")
 

@@ -84,7 +84,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     gfae_mse = crowd_scaling.gfae_mse_by_n(models, dataset, stride)
 
     # BC, GE+BC and GE+CNMP retrained, then on Table I's configurations and on the crowds
-    holds = {m: (picks[m].hold,) for m in methods}
+    holds = choices.picked_holds(picks, methods)
     jobs = training.training_jobs(root, runs, profile.models, seed, methods, force, holds)
     trained = training.run_training(jobs, workers=profile.workers)
     plans = {m: choices.plan_configs(picks[m]) for m in methods}

@@ -33,7 +33,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     )
     start = time.perf_counter()
     picks = choices.load_picks(layout)
-    holds = {m: (picks[m].hold,) for m in study.methods}
+    holds = choices.picked_holds(picks, study.methods)
     jobs = training.training_jobs(
         layout, profile.n_runs, profile.models, seed, study.methods, holds=holds
     )

@@ -70,7 +70,7 @@ def run(
     )
     start = time.perf_counter()
     picks = choices.load_picks(layout)
-    holds = {m: (picks[m].hold,) for m in METHODS}
+    holds = choices.picked_holds(picks, METHODS)
     jobs = training.training_jobs(layout, profile.n_runs, profile.models, seed, holds=holds)
     trained = training.load_trained(jobs)
     evals = training.run_evaluations(

@@ -22,7 +22,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     """Train every method of ``families.methods.METHODS`` for ``profile.n_runs`` runs; writes and
     returns ``training.json``."""
     picks = choices.load_picks(layout)
-    holds = {m: (picks[m].hold,) for m in METHODS}
+    holds = choices.picked_holds(picks, METHODS)
     print(f"{profile.n_runs} runs x {len(METHODS)} methods, {profile.workers} workers")
     print("hold times (s):", {m: h[0] for m, h in holds.items()})
     start = time.perf_counter()
