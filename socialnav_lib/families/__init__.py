@@ -48,6 +48,12 @@ Wrapper = Callable[[str, nn.Module, CrowdEncoder, Mapping[str, Any], Any], Polic
 """``policy(name, model, encoder, info, plan) -> Policy``: the closed-loop policy of a trained
 model on the crowd states of ``encoder``, planning by ``plan`` (an instance of the family's
 plan config class)."""
+Forecaster = Callable[[nn.Module, CrowdEncoder, Mapping[str, Any], Any, Any], Any]
+"""``forecast(model, encoder, info, plan, context) -> positions``: the open-loop prediction
+of a trained model on a recorded demonstration (``fit.ForecastContext``: the record, the
+conditioning steps, the offsets ahead), the robot's predicted world positions
+(n_starts, n_offsets, 2) [m], NaN where the family predicts nothing (e.g. a one-step model at
+offset 0). Used by the fit measure (``fit``), never by the closed loop."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +75,8 @@ class Family:
     """How to rebuild it from a checkpoint (:data:`Builder`)."""
     policy: Wrapper
     """How to drive with it (:data:`Wrapper`)."""
+    forecast: Forecaster | None = None
+    """How it predicts open loop (:data:`Forecaster`; None: not measured by ``fit``)."""
 
     def configure(self, cfg: Any, overrides: Mapping[str, Any]) -> Any:
         """``cfg`` (an instance of :attr:`config`) with a method's ``overrides`` of its fields
