@@ -52,11 +52,18 @@ class BCConfig:
     """Passes over the training pairs."""
     weight_decay: float = 0.0
     """Adam L2 weight decay."""
+    lr_decay: bool = False
+    """Cosine decay of the learning rate from lr to 0 over the ``epochs`` (False: constant)."""
+    patience: int = 0
+    """Stop after this many epochs without a new lowest validation loss; 0: train all
+    ``epochs`` (then a cap either way)."""
 
     def __post_init__(self) -> None:
         for name in ("hidden", "n_layers", "batch_size", "epochs"):
             if getattr(self, name) < 1:
                 raise ValueError(f"BCConfig.{name}: expected >= 1, got {getattr(self, name)}")
+        if self.patience < 0:
+            raise ValueError(f"BCConfig.patience: expected >= 0, got {self.patience}")
 
 
 def bc_state(z: np.ndarray, p: np.ndarray, g: np.ndarray, include_p: bool) -> np.ndarray:
@@ -137,7 +144,8 @@ def train_bc(
     progress: bool = True,
 ) -> tuple[BC, TrainHistory]:
     """Fit pi by MSE on standardised actions with Adam; return the weights of lowest validation
-    loss (checked after every epoch; the last weights without validation data).
+    loss (checked after every epoch, stopping early by ``cfg.patience``; the last weights
+    without validation data).
 
     states (N, D), actions (N, 2) from :func:`bc_pairs`. Randomness: streams ``seed / 'bc' / ...``.
     """
@@ -166,7 +174,18 @@ def train_bc(
         return ((model(x[idx]) - y_n[idx]) ** 2).mean()
 
     rounds = epoch_batches(len(x), cfg.batch_size, cfg.epochs, gen)
+    n_steps = cfg.epochs * -(-len(x) // cfg.batch_size)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, n_steps) if cfg.lr_decay else None
     history = fit(
-        opt, loss_fn, rounds, cfg.epochs, val_fn, model, desc="train BC", progress=progress
+        opt,
+        loss_fn,
+        rounds,
+        cfg.epochs,
+        val_fn,
+        model,
+        after_step=None if schedule is None else schedule.step,
+        desc="train BC",
+        progress=progress,
+        patience=cfg.patience,
     )
     return model.eval(), history

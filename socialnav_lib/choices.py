@@ -8,27 +8,45 @@ default, disjoint from the demonstrations' and from Table I's), on the first run
 studied method (:class:`ChoiceStudyConfig`), and the rule :func:`pick` chooses the setting every
 run of Table I then uses. Table I's configurations are never used for choosing.
 
-The candidates (:func:`candidates`), per method family:
+The study has two phases. **Phase 1** (:func:`candidates`) compares the hold time and the
+planning settings, every method trained with the profile's config:
 
 | family | hold after arrival | other settings |
 |:---|:---|:---|
-| CNMP (GE+CNMP) | 0, 5, 10 s | anchoring off / on; 1 or 3 context observations; re-planning 0.2 / 0.5 s |
-| BC (BC, GE+BC) | 0, 5, 10 s | re-planning 0.2 / 0.5 s |
+| CNMP (GE+CNMP) | 0, 5 s | anchoring off / on; 1 or 3 context observations; re-planning 0.2 / 0.5 s |
+| BC (BC, GE+BC) | 0, 5 s | re-planning 0.2 / 0.5 s |
+| kernel (Kernel regression) | 0, 5 s | the bandwidths of ``kernel.BANDWIDTH_CANDIDATES`` |
+
+(10 s, the third hold time of the first study, was never picked and is left out to keep the
+whole replication within an hour; ``ChoiceStudyConfig.hold_times`` puts it back.)
+
+**Phase 2** (:func:`training_candidates`) compares the training choices the paper leaves open,
+one factor at a time in the fixed order of :data:`TRAINING_FACTORS`: at each factor the current
+pick (phase 1's, then the last factor's) is compared with the same setting changed to each of
+the factor's alternative levels, with the current hold and planning, and the rule keeps one.
+Every studied learned family gets five alternatives in all:
+
+| family | factors, in order (alternative levels) |
+|:---|:---|
+| CNMP | time input (relative to the latest observation); position input (relative to it); target times (within 3 s after the latest observation); model selection (validation MSE of the mean over those 3 s); size and length (width 256, about 800K parameters, up to 15,000 steps, stopping after 12 validation rounds without improvement) |
+| BC | width (64; 256); length (15 epochs; 60; up to 150, stopping after 10 epochs without improvement) |
 
 Methods not studied take the choices of a studied one (:data:`INHERITS`): Diffusion Policy
 learns from BC's data (the same observations and actions), so it takes BC's hold time (its own
-planning is fixed by its action horizon; training three Diffusion Policies per run for the
-study does not fit the CPU budget); the GE+CNMP ablations (lambda = 0, raw states) take every
-choice of GE+CNMP, so that they differ from it only in what they ablate.
+planning is fixed by its action horizon, and its training choices are not studied: five
+alternatives of two runs each, about four minutes a training, do not fit the CPU budget); the
+GE+CNMP ablations (lambda = 0, raw states) take every choice of GE+CNMP, its training choices
+included, so that they differ from it only in what they ablate.
 
-The rule (:func:`pick`), written before the comparison ran:
+The rule (:func:`pick`), written before the comparison ran, the same in both phases:
 
 1. keep the candidates whose mean success rate over the validation runs is within
    :data:`SUCCESS_MARGIN` percentage points of the best (a policy must first reach its goal);
 2. of those, the lowest mean PZIC, then the lowest mean IZIC, then the highest mean MDTP (the
    paper's social metrics);
 3. remaining ties go to the paper's own inference (no anchoring, one context observation),
-   then the shorter hold, then the longer re-planning period (:func:`preference`).
+   then the fewest training changes, the shorter hold, the longer re-planning period
+   (:func:`preference`).
 
 The order of the candidates never matters: the rule sorts by a key in which every candidate
 differs.
@@ -48,6 +66,8 @@ import numpy as np
 from socialnav_lib import metrics, scenarios, training
 from socialnav_lib.artefacts import Force, canonical
 from socialnav_lib.evaluation import EvalConfig, json_float
+from socialnav_lib.families import family
+from socialnav_lib.families.methods import METHODS
 from socialnav_lib.families.policy import PlanConfigs
 from socialnav_lib.layout import Layout
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig
@@ -55,7 +75,7 @@ from socialnav_lib.records import RECORDS_FILE, load_records
 from socialnav_lib.results import Choices
 from socialnav_lib.sim import WorldConfig
 
-HOLD_TIMES = (0.0, 5.0, 10.0)
+HOLD_TIMES = (0.0, 5.0)
 """Hold times after the arrival on the goal that the study compares [s] (the demonstrations
 are recorded with the longest, ``DemoConfig.hold_time``)."""
 REPLAN_PERIODS = (0.2, 0.5)
@@ -71,15 +91,35 @@ STUDIED = {"GE+CNMP": "cnmp", "BC": "bc", "GE+BC": "bc"}
 """Methods whose choices are compared on validation episodes, with their family."""
 INHERITS = {
     "Diffusion Policy": ("BC", ("hold",)),
-    "GE+CNMP (lambda=0)": ("GE+CNMP", ("hold", "plan")),
-    "CNMP (raw states)": ("GE+CNMP", ("hold", "plan")),
+    "GE+CNMP (lambda=0)": ("GE+CNMP", ("hold", "plan", "training")),
+    "CNMP (raw states)": ("GE+CNMP", ("hold", "plan", "training")),
 }
-"""Method -> (the studied method whose choices it takes, which of them: hold, plan)."""
+"""Method -> (the studied method whose choices it takes, which of them: hold, plan,
+training)."""
+HOLD_AND_PLANNING = "hold and planning"
+"""What phase 1 of the study compares (the ``compared_in`` of its candidates)."""
+TRAINING_FACTORS: dict[str, tuple[tuple[str, tuple[dict[str, Any], ...]], ...]] = {
+    "cnmp": (
+        ("time input", ({"frame": "relative_time"},)),
+        ("position input", ({"frame": "relative"},)),
+        ("target times", ({"targets": "ahead"},)),
+        ("model selection", ({"select": "mse_ahead"},)),
+        ("size and length", ({"hidden": 256, "iterations": 15_000, "patience": 12},)),
+    ),
+    "bc": (
+        ("width", ({"hidden": 64}, {"hidden": 256})),
+        ("length", ({"epochs": 15}, {"epochs": 60}, {"epochs": 150, "patience": 10})),
+    ),
+}
+"""Phase 2: per family, the training factors in the order they are compared, each a name and
+its alternative levels (overrides of the family's model config; the current pick is the
+other level). Every learned family that is studied gets the same number of alternatives."""
 RULE = (
     f"highest mean success rate (candidates within {SUCCESS_MARGIN:g} percentage point of the "
     "best count as equal), then lowest mean PZIC, then lowest mean IZIC, then highest mean MDTP; "
-    "remaining ties: the paper's inference (no anchoring, one context observation), the shorter "
-    "hold, the longer re-planning period"
+    "remaining ties: the paper's inference (no anchoring, one context observation), the fewest "
+    "training changes, the shorter hold, the longer re-planning period; the training choices "
+    "one factor at a time, in a fixed order, each against the current pick"
 )
 """The rule of :func:`pick` in words (for the report)."""
 
@@ -120,68 +160,131 @@ class Choice:
     """Method name (a key of ``families.methods.METHODS``)."""
     hold: float
     """Seconds of each demonstration kept after the arrival on the goal [s]."""
-    plan: CNMPPlanConfig | BCPlanConfig | None
-    """How the method's policy plans (None: the family's fixed planning, Diffusion Policy)."""
+    plan: Any
+    """How the method's policy plans: an instance of its family's plan config class
+    (``Family.plan``); None: the family's fixed planning (Diffusion Policy)."""
+    training: tuple[tuple[str, Any], ...] = ()
+    """The training choices: (field, value) overrides of the method's model config, sorted by
+    field (``Family.configure``); (): the profile's config as it is."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "training", tuple(sorted(tuple(kv) for kv in self.training)))
 
     @property
     def label(self) -> str:
-        """A short description, e.g. ``hold 5 s, plain mean, 1 obs, re-plan 0.5 s``."""
+        """A short description, e.g. ``hold 5 s, plain mean, 1 obs, re-plan 0.5 s``, then the
+        training overrides (``frame=relative``)."""
         parts = [f"hold {self.hold:g} s"]
         if isinstance(self.plan, CNMPPlanConfig):
             parts += [
                 "anchored" if self.plan.anchor else "plain mean",
                 f"{self.plan.n_context} obs",
             ]
+        elif self.plan is not None and not isinstance(self.plan, BCPlanConfig):
+            parts += [f"{k} {v:g}" for k, v in canonical(self.plan).items() if "bandwidth" in k]
         if self.plan is not None:
             parts.append(f"re-plan {self.plan.replan_period:g} s")
+        parts += [f"{k}={_short(v)}" for k, v in self.training]
         return ", ".join(parts)
+
+    @property
+    def overrides(self) -> dict[str, Any]:
+        """The training overrides as a dict (``training.training_jobs``' ``training``)."""
+        return dict(self.training)
 
     def to_json(self) -> dict[str, Any]:
         """Plain JSON (``from_json`` reads it back)."""
         plan = None if self.plan is None else canonical(self.plan)
-        return {"method": self.method, "hold": self.hold, "plan": plan, "label": self.label}
+        return {
+            "method": self.method,
+            "hold": self.hold,
+            "plan": plan,
+            "training": self.overrides,
+            "label": self.label,
+        }
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any], where: str = "choice") -> Choice:
         """The :class:`Choice` of :meth:`to_json`; ValueError naming ``where`` if malformed."""
         try:
             method, hold, plan = data["method"], float(data["hold"]), data["plan"]
+            training = dict(data.get("training", {}))
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"{where}: expected method, hold and plan ({exc})") from exc
-        family = STUDIED.get(method) or STUDIED.get(INHERITS.get(method, ("",))[0])
+        if method not in METHODS:
+            raise ValueError(f"{where}: method {method!r} unknown; expected one of {list(METHODS)}")
+        fam = family(METHODS[method].family)
         if plan is not None:
-            cls_ = CNMPPlanConfig if family == "cnmp" else BCPlanConfig
-            names = {f.name for f in dataclasses.fields(cls_)}
+            names = {f.name for f in dataclasses.fields(fam.plan)}
             if not set(plan) <= names:
                 raise ValueError(f"{where}: plan fields {sorted(set(plan) - names)} unknown")
-            plan = cls_(**plan)
-        return cls(method, hold, plan)
+            plan = fam.plan(**plan)
+        names = {f.name for f in dataclasses.fields(fam.config)}
+        if not set(training) <= names:
+            raise ValueError(f"{where}: training fields {sorted(set(training) - names)} unknown")
+        return cls(method, hold, plan, tuple(training.items()))
+
+    def with_training(self, overrides: Mapping[str, Any]) -> Choice:
+        """This choice with ``overrides`` set on top of its training overrides."""
+        return dataclasses.replace(self, training=tuple((self.overrides | dict(overrides)).items()))
 
 
-def candidates(method: str, hold_times: Sequence[float] = HOLD_TIMES) -> list[Choice]:
-    """Every candidate setting of a studied method (:data:`STUDIED`), in a fixed order."""
+def _short(v: Any) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def plan_candidates(method: str) -> list[Any]:
+    """The planning settings compared for a studied method (:data:`STUDIED`), in a fixed
+    order: GE+CNMP's anchoring x context observations x re-planning period, BC's re-planning
+    period."""
     if method not in STUDIED:
         raise ValueError(f"method: expected one of {list(STUDIED)}, got {method!r}")
     if STUDIED[method] == "cnmp":
-        plans = [
+        return [
             CNMPPlanConfig(replan_period=r, n_context=n, anchor=a)
             for a in ANCHOR
             for n in N_CONTEXT
             for r in REPLAN_PERIODS
         ]
-    else:
-        plans = [BCPlanConfig(replan_period=r) for r in REPLAN_PERIODS]
-    return [Choice(method, float(h), p) for h in hold_times for p in plans]
+    return [BCPlanConfig(replan_period=r) for r in REPLAN_PERIODS]
+
+
+def candidates(method: str, hold_times: Sequence[float] = HOLD_TIMES) -> list[Choice]:
+    """Every hold-and-planning candidate of a studied method (:data:`STUDIED`; phase 1 of the
+    study), in a fixed order, with the profile's training config."""
+    return [Choice(method, float(h), p) for h in hold_times for p in plan_candidates(method)]
+
+
+def training_candidates(current: Choice, factor: int) -> list[Choice]:
+    """Phase 2, step ``factor``: ``current`` and, for each alternative level of its family's
+    factor number ``factor`` (:data:`TRAINING_FACTORS`), ``current`` with that level's
+    overrides; [] when the family has no such factor."""
+    factors = TRAINING_FACTORS.get(STUDIED[current.method], ())
+    if factor >= len(factors):
+        return []
+    _, levels = factors[factor]
+    return [current] + [current.with_training(level) for level in levels]
 
 
 def preference(choice: Choice) -> tuple:
     """The last tie-break of :func:`pick` (smaller first): the paper's inference (no anchoring,
-    one context observation), the shorter hold, the longer re-planning period."""
+    one context observation), the fewest training changes from the profile's config, the
+    shorter hold, the longer re-planning period; then the plan's and the training's settings
+    in a fixed order (so that every candidate has its own key)."""
     plan = choice.plan
     anchor = int(getattr(plan, "anchor", False))
     n_context = int(getattr(plan, "n_context", 1))
     replan = -float(getattr(plan, "replan_period", 0.0))
-    return (anchor, n_context, choice.hold, replan)
+    settings = repr(sorted(canonical(plan).items())) if plan is not None else ""
+    return (
+        anchor,
+        n_context,
+        len(choice.training),
+        choice.hold,
+        replan,
+        settings,
+        repr(choice.training),
+    )
 
 
 def _mean(values: Sequence[float | None]) -> float:
@@ -220,8 +323,12 @@ def inherited(picks: Mapping[str, Choice]) -> dict[str, Choice]:
     for method, (source, what) in INHERITS.items():
         if source in picks:
             src = picks[source]
-            plan = src.plan if "plan" in what else None
-            out[method] = Choice(method, src.hold if "hold" in what else 0.0, plan)
+            out[method] = Choice(
+                method,
+                src.hold if "hold" in what else 0.0,
+                src.plan if "plan" in what else None,
+                src.training if "training" in what else (),
+            )
     return out
 
 
@@ -233,16 +340,80 @@ STUDY_METRICS = ("success", "pzic", "izic", "mdtp", "collisions", "navigation_ti
 
 def plan_configs(choice: Choice) -> PlanConfigs:
     """The wrappers' settings of ``choice`` (the family's default where it sets none)."""
-    if isinstance(choice.plan, CNMPPlanConfig):
-        return PlanConfigs(cnmp=choice.plan)
-    if isinstance(choice.plan, BCPlanConfig):
-        return PlanConfigs(bc=choice.plan)
-    return PlanConfigs()
+    if choice.plan is None:
+        return PlanConfigs()
+    return PlanConfigs(**{METHODS[choice.method].family: choice.plan})
 
 
 def variant_name(choice: Choice) -> str:
     """The name of one candidate's evaluation (its records' method): ``method [label]``."""
     return f"{choice.method} [{choice.label}]"
+
+
+def _jobs(
+    layout: Layout,
+    study: ChoiceStudyConfig,
+    models: Mapping[str, Any],
+    seed: int,
+    force: Force,
+    cands: Sequence[Choice],
+) -> dict[tuple, training.TrainJob]:
+    """{(method, hold, training, run): its training job} of ``cands`` on the study's runs
+    (candidates that differ only in planning share a checkpoint)."""
+    jobs: dict[tuple, training.TrainJob] = {}
+    for c in cands:
+        if (c.method, c.hold, c.training, study.runs[0]) in jobs:
+            continue
+        for job in training.training_jobs(
+            layout,
+            study.runs,
+            models,
+            seed,
+            (c.method,),
+            force,
+            {c.method: (c.hold,)},
+            {c.method: c.overrides},
+        ):
+            jobs[(c.method, c.hold, c.training, job.run)] = job
+    return jobs
+
+
+def _evaluate(
+    layout: Layout,
+    study: ChoiceStudyConfig,
+    models: Mapping[str, Any],
+    world: WorldConfig,
+    seed: int,
+    workers: int,
+    force: Force,
+    cands: Sequence[Choice],
+) -> tuple[dict[Choice, dict[str, list]], list[dict], set[int]]:
+    """Train (or find) and evaluate ``cands`` on the study's runs -> ({candidate: {metric:
+    value per run}}, every job result, the episode counts seen)."""
+    jobs = _jobs(layout, study, models, seed, force, cands)
+    trained = dict(zip(jobs, training.run_training(list(jobs.values()), workers), strict=True))
+    evals, index = [], []
+    for c in cands:
+        for run in study.runs:
+            r = trained[(c.method, c.hold, c.training, run)]
+            evals.append(
+                training.eval_job_for(
+                    r, layout, study.eval, world, plan_configs(c), force, variant_name(c)
+                )
+            )
+            index.append((c, run))
+    done = training.run_evaluations(evals, workers=workers)
+    table: dict[Choice, dict[str, dict[int, float | None]]] = {}
+    n_episodes = set()
+    for (c, run), e in zip(index, done, strict=True):
+        records = load_records(Path(e["artefact"]) / RECORDS_FILE)
+        n_episodes.add(len(records))
+        values = metrics.aggregate(records)
+        row = table.setdefault(c, {k: {} for k in STUDY_METRICS})
+        for k in STUDY_METRICS:
+            row[k][run] = json_float(values[k])
+    rows = {c: {k: [m[k][r] for r in study.runs] for k in STUDY_METRICS} for c, m in table.items()}
+    return rows, [*trained.values(), *done], n_episodes
 
 
 def run_study(
@@ -254,51 +425,57 @@ def run_study(
     workers: int = 2,
     force: Force = False,
 ) -> tuple[dict, list[dict]]:
-    """Train every studied method (:data:`STUDIED`) with every hold time on ``study.runs``,
-    evaluate every candidate (:func:`candidates`) on the validation episodes, and pick
-    (:func:`pick`, then :func:`inherited`). Returns the ``choices.json`` contents (without the
-    stage's wall time): ``candidates`` (choice and per-run metrics), ``picked`` (every
-    method's choice), ``inherited``, ``rule``, ``runs``, ``episodes_per_run``; and the results
-    of every training and evaluation job (for ``training.stage_seconds``). Jobs are cached
-    artefacts, so an interrupted study resumes, and the picked checkpoints are those Table I's
-    runs reuse."""
-    holds = {m: study.hold_times for m in STUDIED}
-    jobs = training.training_jobs(layout, study.runs, models, seed, tuple(STUDIED), force, holds)
-    trained = training.run_training(jobs, workers=workers)
-    evals, index = [], []
-    for r in trained:
-        for c in candidates(r["method"], [r["hold"]]):
-            job = training.eval_job_for(
-                r, layout, study.eval, world, plan_configs(c), force, variant_name(c)
-            )
-            evals.append(job)
-            index.append((c, int(r["run"])))
-    done = training.run_evaluations(evals, workers=workers)
-    table: dict[Choice, dict[str, dict[int, float | None]]] = {}
-    n_episodes = set()
-    for (c, run), e in zip(index, done, strict=True):
-        records = load_records(Path(e["artefact"]) / RECORDS_FILE)
-        n_episodes.add(len(records))
-        values = metrics.aggregate(records)
-        row = table.setdefault(c, {k: {} for k in STUDY_METRICS})
-        for k in STUDY_METRICS:
-            row[k][run] = json_float(values[k])
-    rows = [
-        (c, {k: [m[k][r] for r in study.runs] for k in STUDY_METRICS}) for c, m in table.items()
-    ]
-    picks = {m: pick([row for row in rows if row[0].method == m]) for m in STUDIED}
+    """The study (module doc) on ``study.runs``: phase 1 trains every studied method
+    (:data:`STUDIED`) with every hold time and evaluates every hold-and-planning candidate
+    (:func:`candidates`) on the validation episodes, and :func:`pick` picks; phase 2 goes
+    through the training factors (:data:`TRAINING_FACTORS`) one at a time in their fixed
+    order, each comparing the current pick with its factor's alternatives
+    (:func:`training_candidates`) and keeping the pick of :func:`pick`; then the methods not
+    studied inherit (:func:`inherited`). Returns the ``choices.json`` contents (without the
+    stage's wall time): ``candidates`` (choice, the phase or factor that compared it, and its
+    per-run metrics), ``picked`` (every method's choice), ``inherited``, ``rule``,
+    ``factors``, ``runs``, ``episodes_per_run``; and the results of every training and
+    evaluation job (for ``training.stage_seconds``). Jobs are cached artefacts, so an
+    interrupted study resumes, and the picked checkpoints are those Table I's runs reuse."""
+    first = [c for m in STUDIED for c in candidates(m, study.hold_times)]
+    rows, jobs, n_episodes = _evaluate(layout, study, models, world, seed, workers, force, first)
+    compared = [(c, HOLD_AND_PLANNING) for c in first]
+    picks = {m: pick([(c, rows[c]) for c in first if c.method == m]) for m in STUDIED}
+    n_factors = max((len(f) for f in TRAINING_FACTORS.values()), default=0)
+    for factor in range(n_factors):
+        step = {m: training_candidates(picks[m], factor) for m in STUDIED}
+        new = [c for cs in step.values() for c in cs if c not in rows]
+        more, more_jobs, more_n = _evaluate(layout, study, models, world, seed, workers, force, new)
+        rows |= more
+        jobs += more_jobs
+        n_episodes |= more_n
+        for m, cs in step.items():
+            if cs:
+                name = TRAINING_FACTORS[STUDIED[m]][factor][0]
+                compared += [(c, name) for c in cs[1:]]
+                picks[m] = pick([(c, rows[c]) for c in cs])
     picks |= inherited(picks)
     summary = {
         "rule": RULE,
         "runs": list(study.runs),
         "episodes_per_run": n_episodes.pop() if len(n_episodes) == 1 else sorted(n_episodes),
         "seed_base": study.eval.seed_base,
-        "candidates": [{"choice": c.to_json(), "metrics": m} for c, m in rows],
+        "factors": {
+            fam: [{"name": n, "levels": [dict(level) for level in levels]} for n, levels in fs]
+            for fam, fs in TRAINING_FACTORS.items()
+        },
+        "candidates": [
+            {"choice": c.to_json(), "compared_in": where, "metrics": rows[c]}
+            for c, where in compared
+        ],
         "picked": {m: c.to_json() for m, c in picks.items()},
         "inherited": {m: src for m, (src, _) in INHERITS.items() if m in picks},
-        "n_jobs": {"trainings": len(trained), "evaluations": len(done)},
+        "n_jobs": {
+            "trainings": sum("model_config" in j for j in jobs),
+            "evaluations": sum("model_config" not in j for j in jobs),
+        },
     }
-    return summary, [*trained, *done]
+    return summary, jobs
 
 
 def load_picks(layout: Layout) -> dict[str, Choice]:
@@ -310,10 +487,27 @@ def load_picks(layout: Layout) -> dict[str, Choice]:
     return {m: Choice.from_json(c, f"{path}: picked.{m}") for m, c in picked.items()}
 
 
-def picked_holds(picks: Mapping[str, Choice], methods: Sequence[str]) -> dict[str, tuple[float]]:
-    """{method: (its picked hold time,)} for ``methods``: the ``holds`` of
-    ``training.training_jobs`` that trains (or finds) each method's picked checkpoints."""
-    return {m: (picks[m].hold,) for m in methods}
+def picked_jobs(
+    layout: Layout,
+    picks: Mapping[str, Choice],
+    n_runs: int | Sequence[int],
+    models: Mapping[str, Any],
+    seed: int = 0,
+    methods: Sequence[str] = tuple(METHODS),
+    force: Force = False,
+) -> list[training.TrainJob]:
+    """The training jobs (``training.training_jobs``) of ``methods`` with each one's picked
+    hold time and training choices: what trains (or finds) the picked checkpoints."""
+    return training.training_jobs(
+        layout,
+        n_runs,
+        models,
+        seed,
+        methods,
+        force,
+        holds={m: (picks[m].hold,) for m in methods},
+        training={m: picks[m].overrides for m in methods},
+    )
 
 
 def ablation_of_anchoring(pick_: Choice) -> tuple[str, PlanConfigs]:

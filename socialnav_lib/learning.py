@@ -219,6 +219,7 @@ def fit(
     after_step: Callable[[], None] | None = None,
     desc: str = "train",
     progress: bool = True,
+    patience: int = 0,
 ) -> TrainHistory:
     """The training loop the models share, with validation-based model selection.
 
@@ -226,7 +227,9 @@ def fit(
     ``loss_fn(key).backward()``, an optimiser step, then ``after_step()`` (a learning-rate
     schedule, an EMA update). After each round ``val_fn()`` scores ``selected`` (the model, or its
     EMA); the weights of lowest validation loss are loaded into ``selected`` at the end (the last
-    weights without ``val_fn``).
+    weights without ``val_fn``). With ``patience`` > 0 and ``val_fn``, training stops early
+    after ``patience`` rounds in a row without a new lowest validation loss (the rounds are
+    then a cap).
     """
     best_loss, best_step, best_state = float("inf"), -1, None
     steps: list[int] = []
@@ -253,6 +256,12 @@ def fit(
         if np.isfinite(v) and v < best_loss:  # nan counts as worse
             best_loss, best_step, best_state = v, step, copy.deepcopy(selected.state_dict())
         bar.set_postfix(train=train_loss[-1], val=v)
+        if (
+            patience > 0
+            and val_fn is not None
+            and len(steps) - 1 - _index(steps, best_step) >= patience
+        ):
+            break
     if best_state is not None:
         selected.load_state_dict(best_state)
     return TrainHistory(
@@ -262,6 +271,11 @@ def fit(
         best_step=best_step if best_state is not None else step,
         best_val_loss=best_loss if best_state is not None else float("nan"),
     )
+
+
+def _index(steps: Sequence[int], step: int) -> int:
+    """The round at which ``step`` was recorded (-1 before any best)."""
+    return steps.index(step) if step in steps else -1
 
 
 def epoch_batches(n: int, batch_size: int, epochs: int, generator: torch.Generator) -> Iterator:

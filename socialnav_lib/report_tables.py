@@ -804,6 +804,15 @@ CHOICE_METRICS = {
 """Columns of the validation table (``choices.json``)."""
 
 
+def _candidate_label(candidate: Mapping) -> str:
+    """A candidate's row: its label, after the training factor that compared it (phase 2;
+    phase 1's is ``choices.HOLD_AND_PLANNING``, not imported here: the report imports no
+    torch)."""
+    where = candidate.get("compared_in", "hold and planning")
+    label = candidate["choice"]["label"]
+    return label if where == "hold and planning" else f"{where}: {label}"
+
+
 def choices_table(study: Mapping) -> str:
     """The validation study (``choices.run_study``): the picked setting of every method, then
     every candidate's validation metrics (mean over the study's runs), the picked in bold."""
@@ -820,16 +829,16 @@ def choices_table(study: Mapping) -> str:
         rows = [c for c in candidates if c["choice"]["method"] == m]
         cells, bold = {}, set()
         for c in rows:
-            label = c["choice"]["label"]
+            label = _candidate_label(c)
             for k in CHOICE_METRICS:
                 x = floats(c["metrics"][k], f"{where}: candidates {m} {label} {k}")
                 cells[(label, k)] = (
                     float(np.nanmean(x)) if np.isfinite(x).any() else math.nan,
                     math.nan,
                 )
-            if label == picked[m]["label"]:
+            if c["choice"]["label"] == picked[m]["label"]:
                 bold |= {(label, k) for k in CHOICE_METRICS}
-        labels = [c["choice"]["label"] for c in rows]
+        labels = [_candidate_label(c) for c in rows]
         digits = {k: 2 for k in CHOICE_METRICS}
         out.append(f"\n{m}:\n\n")
         out.append(

@@ -203,6 +203,8 @@ class Choices(Results):
     candidates: list
     episodes_per_run: int | list
     """Validation episodes per run (a sorted list of the counts if they differ)."""
+    factors: dict
+    """Per family, the training factors of phase 2 in their order, with their levels."""
     inherited: dict
     keys: list
     n_jobs: dict

@@ -174,15 +174,18 @@ def training_jobs(
     methods: Sequence[str] = tuple(METHODS),
     force: Force = False,
     holds: Mapping[str, Sequence[float]] | None = None,
+    training: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> list[TrainJob]:
     """The jobs of every run (``range(n_runs)``, or the runs listed), method and hold time
     (run-major, methods in ``methods`` order, then ``holds[method]``, default ``(0.0,)``), with
-    the model configs ``models`` (one per family: ``families.methods.model_config``). Reads the
-    dataset's manifest (n_max) and digests the dataset and each run's embeddings (GE methods)."""
+    the model configs ``models`` (one per family: ``families.methods.model_config``) and, per
+    method, the training overrides ``training[method]`` on top (a training choice of
+    ``choices``; default none). Reads the dataset's manifest (n_max) and digests the dataset
+    and each run's embeddings (GE methods)."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise ValueError(f"methods: unknown {unknown}; expected names of {list(METHODS)}")
-    holds = holds or {}
+    holds, training = holds or {}, training or {}
     data_dir = layout.demonstrations
     dataset_digest = digest(data_dir)
     n_max = dataset_n_max(load_dataset(data_dir))
@@ -201,7 +204,7 @@ def training_jobs(
                         )
                     emb_digest = digest(path)
                 inputs.append(emb_digest)
-            cfg = model_config(spec, models)
+            cfg = family(spec.family).configure(model_config(spec, models), training.get(name, {}))
             train_seed = run_seed(seed, run)
             jobs += [
                 TrainJob(

@@ -29,10 +29,10 @@ def _cnmp(hold, anchor=False, n_context=1, replan=0.5):
 
 def test_candidates_cover_the_grid_once():
     cnmp = choices.candidates("GE+CNMP")
-    assert len(cnmp) == 3 * 2 * 2 * 2 == len(set(cnmp))
+    assert len(cnmp) == len(choices.HOLD_TIMES) * 2 * 2 * 2 == len(set(cnmp))
     assert {c.hold for c in cnmp} == set(choices.HOLD_TIMES)
     bc = choices.candidates("GE+BC")
-    assert len(bc) == 3 * 2 and all(isinstance(c.plan, BCPlanConfig) for c in bc)
+    assert len(bc) == len(choices.HOLD_TIMES) * 2 and all(isinstance(c.plan, BCPlanConfig) for c in bc)
     with pytest.raises(ValueError, match="Diffusion Policy"):
         choices.candidates("Diffusion Policy")
 
@@ -96,3 +96,49 @@ def test_the_study_compares_only_validation_episodes():
     assert study.eval.seed_base == choices.scenarios.VALIDATION_SEED_BASE
     with pytest.raises(ValueError, match="validation range"):
         choices.ChoiceStudyConfig(eval=choices.EvalConfig())
+
+
+def test_training_candidates_change_one_factor_of_the_current_pick():
+    current = _cnmp(5.0, n_context=3).with_training({"hidden": 64})
+    for family, factors in choices.TRAINING_FACTORS.items():
+        method = next(m for m, f in choices.STUDIED.items() if f == family)
+        cur = choices.Choice(method, current.hold, current.plan if family == "cnmp" else None)
+        for i, (_, levels) in enumerate(factors):
+            cands = choices.training_candidates(cur, i)
+            assert cands[0] == cur and len(cands) == 1 + len(levels) == len(set(cands))
+            for c, level in zip(cands[1:], levels, strict=True):
+                assert c.overrides == cur.overrides | level and c.plan == cur.plan
+        assert choices.training_candidates(cur, len(factors)) == []
+
+
+def test_every_learned_family_gets_the_same_number_of_training_alternatives():
+    counts = {
+        fam: sum(len(levels) for _, levels in factors)
+        for fam, factors in choices.TRAINING_FACTORS.items()
+    }
+    assert len(set(counts.values())) == 1 and min(counts.values()) >= 1, counts
+
+
+def test_the_extended_rule_picks_the_same_training_candidate_whatever_the_order():
+    base = _cnmp(5.0, n_context=3)
+    rows = [
+        _row(base, 100.0, 1.40),
+        _row(base.with_training({"frame": "relative"}), 99.5, 1.10),  # within the margin, best
+        _row(base.with_training({"targets": "ahead"}), 97.0, 0.50),  # social but fails more
+        _row(base.with_training({"frame": "relative", "targets": "ahead"}), 100.0, 1.10, 0.2),
+    ]
+    for order in itertools.permutations(rows):
+        assert choices.pick(list(order)) == rows[1][0]
+    tie = [_row(base, 100.0, 1.0), _row(base.with_training({"hidden": 256}), 100.0, 1.0)]
+    assert choices.pick(tie) == base  # a tie goes to the fewest changes of the training
+
+
+def test_training_choices_round_trip_and_are_inherited():
+    pick = _cnmp(5.0, n_context=3).with_training({"frame": "relative", "hidden": 256})
+    assert choices.Choice.from_json(pick.to_json()) == pick
+    assert "frame=relative" in pick.label and "hidden=256" in pick.label
+    out = choices.inherited({"GE+CNMP": pick, "BC": choices.Choice("BC", 0.0, BCPlanConfig())})
+    assert out["CNMP (raw states)"].training == pick.training
+    assert out["Diffusion Policy"].training == ()
+    with pytest.raises(ValueError, match="training fields"):
+        choices.Choice.from_json(pick.to_json() | {"training": {"widht": 3}}, "picked.GE+CNMP")

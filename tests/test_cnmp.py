@@ -184,3 +184,61 @@ def test_bad_inputs_raise_value_errors_naming_the_field():
             np.zeros((1, 2)),
             np.zeros((1, 3)),
         )
+
+
+def test_ahead_targets_fall_in_the_window_after_the_latest_observation():
+    demos = toy_family()
+    cfg = replace(TINY, targets="ahead", target_window=3.0, n_targets=32)
+    b = sample_tasks(demos.padded(), cfg, 64, torch_generator(0, "t"))
+    last = b["obs_t"].masked_fill(~b["obs_mask"], -1.0).max(1).values[:, None]
+    end = torch.tensor(demos.t[0][-1])
+    assert bool((b["query_t"] >= last - 1e-6).all())
+    assert bool((b["query_t"] <= torch.minimum(last + 3.0, end) + 1e-6).all())
+    uniform = sample_tasks(
+        demos.padded(), replace(cfg, targets="uniform"), 64, torch_generator(0, "t")
+    )
+    assert bool((uniform["query_t"] < last - 3.0).any())  # the paper's targets fall anywhere
+
+
+def test_the_relative_frame_sees_only_offsets_from_the_latest_observation():
+    cfg = replace(TINY, frame="relative")
+    model = init_weights_(CNMP(cfg, 3), torch_generator(0, "test")).eval()
+    t, p, z, g = random_obs(2, 4)
+    mask = torch.tensor([[True, True, True, False], [True, False, False, False]])
+    q = t[:, :1] + torch.linspace(0, 3, 5)
+    shift_t, shift_p = 7.0, torch.tensor([0.3, -0.2])
+    with torch.no_grad():
+        mean, std, _ = model(t, p, z, g, mask, q)
+        moved, std2, _ = model(t + shift_t, p + shift_p, z, g + shift_p, mask, q + shift_t)
+    torch.testing.assert_close(moved, mean + shift_p)  # the mean moves with the frame
+    torch.testing.assert_close(std2, std)
+    t0, p0 = model.origin(t, p, mask)
+    latest = t.masked_fill(~mask, -1e9).argmax(1)
+    torch.testing.assert_close(p0, p[torch.arange(2), latest])
+    absolute = init_weights_(CNMP(TINY, 3), torch_generator(0, "test")).eval()
+    assert torch.equal(absolute.origin(t, p, mask)[1], torch.zeros(2, 2))
+
+
+def test_beta_nll_weights_each_term_by_the_predicted_variance():
+    demos = toy_family()
+    b = sample_tasks(demos.padded(), TINY, 8, torch_generator(2, "b"))
+    plain = init_weights_(CNMP(TINY, 3), torch_generator(0, "test"))
+    beta = CNMP(replace(TINY, beta=0.5), 3)
+    beta.load_state_dict(plain.state_dict())
+    mean, std, _ = plain(
+        *(b[k] for k in ("obs_t", "obs_p", "obs_z", "obs_g", "obs_mask", "query_t"))
+    )
+    nll = -torch.distributions.Normal(mean, std).log_prob(b["p_tar"])
+    expected = (nll * std.detach()).sum(-1).mean()
+    torch.testing.assert_close(cnmp_loss(beta, b)[1], expected, atol=1e-5, rtol=1e-5)
+
+
+def test_patience_stops_training_when_validation_stops_improving():
+    demos = toy_family()
+    cfg = replace(TINY, iterations=400, eval_every=10, patience=2, lr=0.0)  # nothing improves
+    _, hist = train_cnmp(cfg, demos, demos, seed=0, progress=False)
+    assert hist.step[-1] == 30 and hist.best_step == 10
+    _, mse = train_cnmp(replace(TINY, select="mse_ahead"), demos, demos, seed=0, progress=False)
+    assert np.isfinite(mse.best_val_loss) and mse.best_val_loss >= 0
+    with pytest.raises(ValueError, match="frame"):
+        CNMPConfig(frame="polar")

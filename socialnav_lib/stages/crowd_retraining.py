@@ -84,8 +84,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     gfae_mse = crowd_scaling.gfae_mse_by_n(models, dataset, stride)
 
     # BC, GE+BC and GE+CNMP retrained, then on Table I's configurations and on the crowds
-    holds = choices.picked_holds(picks, methods)
-    jobs = training.training_jobs(root, runs, profile.models, seed, methods, force, holds)
+    jobs = choices.picked_jobs(root, picks, runs, profile.models, seed, methods, force)
     trained = training.run_training(jobs, workers=profile.workers)
     plans = {m: choices.plan_configs(picks[m]) for m in methods}
     table_i_jobs = training.eval_jobs(trained, root, profile.eval, profile.world, plans, force)

@@ -33,10 +33,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     )
     start = time.perf_counter()
     picks = choices.load_picks(layout)
-    holds = choices.picked_holds(picks, study.methods)
-    jobs = training.training_jobs(
-        layout, profile.n_runs, profile.models, seed, study.methods, holds=holds
-    )
+    jobs = choices.picked_jobs(layout, picks, profile.n_runs, profile.models, seed, study.methods)
     trained = training.load_trained(jobs)
     plans = {m: choices.plan_configs(picks[m]) for m in study.methods}
     table_i = training.eval_jobs(trained, layout, table_i_cfg, world, plans)

@@ -70,8 +70,7 @@ def run(
     )
     start = time.perf_counter()
     picks = choices.load_picks(layout)
-    holds = choices.picked_holds(picks, METHODS)
-    jobs = training.training_jobs(layout, profile.n_runs, profile.models, seed, holds=holds)
+    jobs = choices.picked_jobs(layout, picks, profile.n_runs, profile.models, seed)
     trained = training.load_trained(jobs)
     evals = training.run_evaluations(
         choices.table_i_eval_jobs(trained, picks, layout, profile.eval, world, force),

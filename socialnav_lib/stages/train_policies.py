@@ -22,13 +22,11 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     """Train every method of ``families.methods.METHODS`` for ``profile.n_runs`` runs; writes and
     returns ``training.json``."""
     picks = choices.load_picks(layout)
-    holds = choices.picked_holds(picks, METHODS)
     print(f"{profile.n_runs} runs x {len(METHODS)} methods, {profile.workers} workers")
-    print("hold times (s):", {m: h[0] for m, h in holds.items()})
+    for m in METHODS:
+        print(f"{m}: {picks[m].label}")
     start = time.perf_counter()
-    jobs = training.training_jobs(
-        layout, profile.n_runs, profile.models, seed, force=force, holds=holds
-    )
+    jobs = choices.picked_jobs(layout, picks, profile.n_runs, profile.models, seed, force=force)
     print(f"{len(jobs)} jobs, {sum(j.cached() for j in jobs)} cached")
     trained = training.run_training(jobs, workers=profile.workers)
     path = layout.results(Training.FILE)
