@@ -81,8 +81,8 @@ def toy(monkeypatch):
 
 
 def test_the_built_in_families_are_registered_and_a_method_names_one():
-    assert {"cnmp", "bc", "diffusion"} <= set(FAMILIES)
-    assert {m.family for m in METHODS.values()} == {"cnmp", "bc", "diffusion"}
+    assert {"cnmp", "bc", "diffusion", "kernel"} <= set(FAMILIES)
+    assert {m.family for m in METHODS.values()} == {"cnmp", "bc", "diffusion", "kernel"}
     with pytest.raises(ValueError, match="family"):
         family("mpc")
 
@@ -183,7 +183,9 @@ def _imported_modules(tree: ast.AST) -> set[str]:
 
 def test_families_imports_no_jobs_layer_module_nor_a_stage_or_the_report():
     files = sorted((PACKAGE / "families").glob("*.py"))
-    assert {f.stem for f in files} >= {"__init__", "methods", "policy", "cnmp", "bc", "diffusion"}
+    assert {f.stem for f in files} >= {
+        "__init__", "methods", "policy", "cnmp", "bc", "diffusion", "kernel"
+    }  # fmt: skip
     for f in files:
         imported = _imported_modules(ast.parse(f.read_text(), str(f)))
         bad = sorted(m for m in imported if m.split(".")[0] in ABOVE_FAMILIES)

@@ -24,6 +24,7 @@ from socialnav_lib.families.methods import METHODS
 from socialnav_lib.families.policy import MODEL_FILE, load_model, make_policy
 from socialnav_lib.gfae import load_gfae
 from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
+from socialnav_lib.kernel import KernelConfig
 from socialnav_lib.learning import parameter_count
 from socialnav_lib.records import records_by_method_run
 from socialnav_lib.report_tables import training_table
@@ -36,7 +37,7 @@ BC_CFG = BCConfig(hidden=16, epochs=2)
 DIFF_CFG = DiffusionConfig(
     down_dims=(8, 16), step_embed_dim=8, epochs=1, lr_warmup_steps=2, n_val_windows=64
 )
-MODELS = {"cnmp": CNMP_CFG, "bc": BC_CFG, "diffusion": DIFF_CFG}
+MODELS = {"cnmp": CNMP_CFG, "bc": BC_CFG, "diffusion": DIFF_CFG, "kernel": KernelConfig()}
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +101,8 @@ def test_training_jobs_are_cached_and_checkpoints_load_weights_only(trained):
             assert all(torch.is_tensor(f.get_tensor(k)) for k in f.keys())
         state, _ = load_checkpoint(path)
         model, info = load_model(r["artefact"])
-        assert info["method"] == r["method"] and info["parameter_count"] > 0
+        assert info["method"] == r["method"]
+        assert info["parameter_count"] > 0 or info["family"] == "kernel"  # it stores, learns not
         assert sum(p.numel() for p in model.parameters()) == info["parameter_count"]
         for k, v in model.state_dict().items():
             torch.testing.assert_close(v, state[k], rtol=0, atol=0)
@@ -116,7 +118,8 @@ def test_training_summary_has_one_value_per_run_and_keeps_the_computing_time(tra
     by_method = {r["method"]: r for r in results}
     for name, m in summary["methods"].items():
         assert m["steps"] == [by_method[name]["history"]["step"][-1]]
-        assert 0 < m["best_step"][0] <= m["steps"][0]
+        if name != "Kernel regression":  # no optimiser step: its one record is at step 0
+            assert 0 < m["best_step"][0] <= m["steps"][0]
     table = training_table(summary)
     cnmp = summary["methods"]["GE+CNMP"]
     last = int(cnmp["best_step"][0] == cnmp["steps"][0])

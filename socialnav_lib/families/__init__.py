@@ -7,7 +7,9 @@ trajectories, how to rebuild it from a checkpoint's info and how to wrap it as a
 
 - ``cnmp`` (:mod:`socialnav_lib.families.cnmp`): GE+CNMP and its ablations;
 - ``bc`` (:mod:`socialnav_lib.families.bc`): BC and GE+BC;
-- ``diffusion`` (:mod:`socialnav_lib.families.diffusion`): Diffusion Policy.
+- ``diffusion`` (:mod:`socialnav_lib.families.diffusion`): Diffusion Policy;
+- ``kernel`` (:mod:`socialnav_lib.families.kernel`): Kernel regression, a non-parametric
+  reference row (not a method of the paper).
 
 The methods (Table I's rows and our ablations) are data: ``families.methods.METHODS`` names a
 family and a crowd state per method (:mod:`socialnav_lib.families.methods`), and
@@ -111,4 +113,4 @@ def family(name: str) -> Family:
     return FAMILIES[name]
 
 
-from socialnav_lib.families import bc, cnmp, diffusion  # noqa: E402, F401  (register them)
+from socialnav_lib.families import bc, cnmp, diffusion, kernel  # noqa: E402, F401  (register them)

@@ -1,10 +1,11 @@
 """The method table: every navigation method is one row, a model family on a crowd state.
 
-Table I's four methods (paper order) and our two GE+CNMP ablations are data, not code: a
-:class:`MethodSpec` names a family of :data:`socialnav_lib.families.FAMILIES` and the crowd
-state z it is trained on; :func:`model_config` gives its model config from one config per
-family (``Profile.models``). A new variant is one row of :data:`METHODS`, a new family one module
-of ``socialnav_lib.families``.
+Table I's four methods (paper order), our two GE+CNMP ablations and the Kernel regression
+reference are data, not code: a :class:`MethodSpec` names a family of
+:data:`socialnav_lib.families.FAMILIES` and the crowd state z it is trained on;
+:func:`model_config` gives its model config from one config per family (``Profile.models``). A
+new variant is one row of :data:`METHODS`, a new family one module of
+``socialnav_lib.families``.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ class MethodSpec:
     name: str
     """Method name (Table I row; written into every episode record)."""
     family: str
-    """Model family: a name of ``families.FAMILIES`` ("cnmp", "bc", "diffusion")."""
+    """Model family: a name of ``families.FAMILIES`` ("cnmp", "bc", "diffusion", "kernel")."""
     crowd: str
     """Crowd state z: "gfae" (the run's GFAE embedding) or "raw" (padded raw positions)."""
     lambda_state: float | None = None
@@ -59,10 +60,12 @@ METHODS: dict[str, MethodSpec] = {
         MethodSpec("GE+CNMP", "cnmp", "gfae"),
         MethodSpec("GE+CNMP (lambda=0)", "cnmp", "gfae", lambda_state=0.0),
         MethodSpec("CNMP (raw states)", "cnmp", "raw"),
+        MethodSpec("Kernel regression", "kernel", "raw"),
     )
 }
-"""Table I's four methods (paper order) and our two GE+CNMP ablations: a new variant is one
-entry here, a new family one module of ``socialnav_lib.families``."""
+"""Table I's four methods (paper order), our two GE+CNMP ablations and the Kernel regression
+reference (not a method of the paper: a reference row, ``socialnav_lib.kernel``): a new variant
+is one entry here, a new family one module of ``socialnav_lib.families``."""
 
 
 def model_config(spec: MethodSpec, models: Mapping[str, Any]):

@@ -22,6 +22,7 @@ from socialnav_lib.checkpoints import load_checkpoint
 from socialnav_lib.checkpoints import read_info as read_checkpoint_info
 from socialnav_lib.families import family
 from socialnav_lib.gfae import GFAE
+from socialnav_lib.kernel import KernelPlanConfig
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig, CrowdEncoder, DiffusionPlanConfig
 from socialnav_lib.rollout import Policy
 
@@ -69,6 +70,8 @@ class PlanConfigs:
     """BC and GE+BC."""
     diffusion: DiffusionPlanConfig = DiffusionPlanConfig()
     """Diffusion Policy."""
+    kernel: KernelPlanConfig = KernelPlanConfig()
+    """Kernel regression (the reference row; its bandwidths)."""
 
     def for_family(self, name: str) -> Any:
         """The planning config of family ``name``: its field here, or for a family without one
