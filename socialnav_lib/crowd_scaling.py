@@ -9,9 +9,10 @@ demonstrations', Table I's and the validation configurations'). A model sees the
 N_max = 7 pedestrians to the robot (``policies.CrowdEncoder(nearest=True)``, how the real-world
 protocol keeps the nearest 10); the metrics count every pedestrian of the crowd.
 
-- **Methods**: every Table I method with its picked settings (``choices``), every run; the
-  evaluation jobs are Table I's (``choices.table_i_eval_jobs``) with the crowd protocol
-  (:meth:`CrowdScalingConfig.protocol`), cached artefacts like Table I's.
+- **Methods**: every Table I method with its picked settings (``choices``), every run (not
+  the Kernel regression reference, :data:`CROWD_METHODS`); the evaluation jobs are Table I's
+  (``choices.table_i_eval_jobs``) with the crowd protocol (:meth:`CrowdScalingConfig.protocol`),
+  cached artefacts like Table I's.
 - **N = 4..7**: Table I's own episodes (the same checkpoints, settings and configurations; where
   every pedestrian fits the nearest view is the plain one, so nothing would change).
 - **Worlds**: one per crowd size, with exactly N pedestrian slots (the simulator computes every
@@ -90,7 +91,8 @@ UNSEEN_NS = scenarios.CROWD_N + scenarios.DENSE_N
 NS = PAPER_NS + UNSEEN_NS
 """Every crowd size reported, in order."""
 CROWD_METHODS = ("BC", "Diffusion Policy", "GE+BC", "GE+CNMP")
-"""Table I's methods, in the paper's order."""
+"""Table I's methods, in the paper's order (not the Kernel regression reference: it compares
+crowds slot by slot with demonstrations of the same N, and none has more than 7 pedestrians)."""
 DEMONSTRATOR = "Demonstrator"
 """The row of the demonstrator."""
 VIEW_NEAREST = "the nearest N_max = 7 pedestrians to the robot (CrowdEncoder(nearest=True))"
@@ -104,7 +106,8 @@ FORMAT = 1
 ``code_versions``)."""
 RETRAIN_METHODS = ("BC", "GE+BC", "GE+CNMP")
 """The methods retrained with N_max = 30 (way b; Diffusion Policy is left out, as the issue
-asks, for the CPU budget)."""
+asks, for the CPU budget; the Kernel regression reference too: way (b) tests whether the
+pooling of the graph embedding scales, and the kernel has none)."""
 
 
 @dataclass(frozen=True)

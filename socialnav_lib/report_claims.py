@@ -633,7 +633,9 @@ def crowd_scaling_section(results: Mapping, paper: Mapping[str, PaperTable]) -> 
             f"episodes. Mean ± sample std over {obj.get('n_runs', '?')} runs; episodes per run "
             f"by N: {_episodes(obj, CROWD_FILE)}. The Demonstrator row is our demonstrator on "
             "the same configurations (one run). †: paired t-test against GE+CNMP at that N has "
-            "p < 0.05. Figure: `figures/crowd_scaling.png`.\n"
+            "p < 0.05. Figure: `figures/crowd_scaling.png`. The Kernel regression reference of "
+            "Table I is not in it: it compares crowds slot by slot with demonstrations of the "
+            "same N, and no demonstration has more than 7 pedestrians.\n"
         )
         out.append(_same_as_table_i(results))
         out += _crowd_body(results, t, CROWD_FILE)
@@ -723,7 +725,9 @@ def crowd_retraining_section(results: Mapping, paper: Mapping[str, PaperTable]) 
         f"{demos.get('test', '?')} train / val / test demonstrations), then driven on Table I's "
         f"configurations and the crowds of way (a), seeing {obj.get('view', '?')}. "
         f"{obj.get('n_runs', '?')} runs (not 5: the CPU budget); the GE methods use run r's "
-        f"max-pooled GFAE. Episodes per run by N: {_episodes(obj, RETRAIN_FILE)}. Figures: "
+        f"max-pooled GFAE. The Kernel regression reference is not retrained: way (b) tests "
+        "whether the pooling of the graph embedding scales, and the kernel has none. Episodes "
+        f"per run by N: {_episodes(obj, RETRAIN_FILE)}. Figures: "
         "`figures/crowd_scaling_retrained.png`, `figures/gfae_mse_by_n.png`.\n\n"
         f"#### GFAE reconstruction MSE against N (test demonstrations, every "
         f"{obj.get('gfae_stride', '?')}th step; graphs per N in brackets)\n\n",

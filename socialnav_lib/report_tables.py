@@ -40,6 +40,19 @@ EXTRA_METHODS = (
 )
 """Our extra rows (ablations of GE+CNMP, not in the paper): the other anchoring of its mean
 path than the one picked on validation, no state loss, raw states."""
+REFERENCE_METHODS = ("Kernel regression",)
+"""Reference rows (not methods of the paper): shown in our Table I beside the Demonstrations
+row, never bolded and never part of the paired tests or the claims."""
+REFERENCE_NOTE = (
+    "The Kernel regression row is a reference, not a method of the paper (docs/protocol.md, "
+    "Kernel regression): the kernel-weighted mean of the training demonstrations' future robot "
+    "positions given the time, the robot position and the crowd, with bandwidths picked on "
+    "validation episodes; shown, not bolded, and not part of the paired tests. It knows what a "
+    "deployable policy would not: it carries the whole training set (its parameter count is 0, "
+    "it stores the demonstrations instead) and compares crowds slot by slot, which needs the "
+    "same N and pedestrians whose slot identities are consistent with the demonstrations'.\n"
+)
+"""What the reference row is (printed under Table I when it is there)."""
 TABLE_II_LAYERS = {"gcn": "GCNConv", "gatv2": "GATv2Conv", "transformer": "TransformerConv"}
 """Layer key in ``gfae_ablation.json`` -> Table II row."""
 TABLE_II_POOLINGS = ("mean", "max", "attention")
@@ -90,7 +103,9 @@ def signed(x: float, digits: int) -> str:
     return "+" + text[1:] if float(text) == 0 else text
 
 
-def ordered(names, first: Sequence[str] = MAIN_METHODS + EXTRA_METHODS) -> list[str]:
+def ordered(
+    names, first: Sequence[str] = MAIN_METHODS + EXTRA_METHODS + REFERENCE_METHODS
+) -> list[str]:
     """``names`` with those in ``first`` first (in that order), then the rest sorted."""
     names = set(names)
     return [m for m in first if m in names] + sorted(names - set(first))
@@ -173,16 +188,18 @@ def _demo_note(q: Mapping | None) -> str:
 
 
 def _table_i_ours(runs, demo: Mapping, paper: PaperTable) -> tuple[str, set]:
-    """Our Table I (four methods and the Demonstrations row) and its bold cells."""
+    """Our Table I (four methods, the reference rows and the Demonstrations row) and its bold
+    cells (of the four methods only)."""
     rows = ordered(set(runs) & set(MAIN_METHODS))
-    cells = _cells(runs, rows, paper.columns)
+    references = ordered(set(runs) & set(REFERENCE_METHODS))
+    cells = _cells(runs, rows + references, paper.columns)
     bold = set()
     for c in paper.columns:
         table = {m: runs[m][c] for m in rows if c in runs[m]}
         bold |= {(m, c) for m in bold_set(table, paper.higher_is_better[c])}
     cells |= {("Demonstrations", c): (num(demo[c]), math.nan) for c in paper.columns if c in demo}
     return format_table(
-        rows + (["Demonstrations"] if demo else []),
+        rows + references + (["Demonstrations"] if demo else []),
         paper.columns,
         cells,
         bold,
@@ -216,7 +233,7 @@ def _per_scenario(sim: Mapping, demo_q: Mapping | None, paper: PaperTable) -> st
     per = {m: dict(v) for m, v in sim.get("per_scenario", {}).items()}
     if demo_q is not None and "per_scenario" in demo_q:
         per["Demonstrations"] = dict(demo_q["per_scenario"])
-    methods = ordered(per, MAIN_METHODS + EXTRA_METHODS + ("Demonstrations",))
+    methods = ordered(per, MAIN_METHODS + EXTRA_METHODS + REFERENCE_METHODS + ("Demonstrations",))
     scenarios = sorted({s for m in methods for s in per[m]}, key=int)
     rows = [(s, m) for s in scenarios for m in methods if s in per[m]]
     cells = {
@@ -256,10 +273,12 @@ def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_par
         ours,
         "\n" + _demo_note(results.get("demonstrations_quality.json")),
     ]
+    if set(runs) & set(REFERENCE_METHODS):
+        out.append("\n" + REFERENCE_NOTE)
     cells = _cells(runs, t.rows, t.columns)
     out += ["\n### Paper vs ours\n\n", side_by_side(t, cells, bold)]
     out += ["\n### Parameters and planning latency\n\n", _params_latency(sim, paper_params)]
-    extra = ordered(set(runs) - set(MAIN_METHODS))
+    extra = ordered(set(runs) - set(MAIN_METHODS) - set(REFERENCE_METHODS))
     if extra:
         rows = (["GE+CNMP"] if "GE+CNMP" in runs else []) + extra
         out.append("\n### Extra rows (not in the paper; not bolded)\n\n")
@@ -340,7 +359,8 @@ def ablation_runs(results: Mapping) -> dict[tuple[str, str], np.ndarray] | None:
 
 def training_table(summary: Mapping) -> str:
     """Markdown table of ``training.training_summary``: the hold time of the demonstrations,
-    parameters, mean seconds and validation loss, the mean best step against the steps trained,
+    parameters, mean seconds and validation loss (— for a model without one, Kernel
+    regression), the mean best step against the steps trained,
     and how many runs kept their last check (a sign that longer training would still lower the
     validation loss)."""
     lines = [
@@ -361,7 +381,7 @@ def training_table(summary: Mapping) -> str:
         hold = ", ".join(f"{h:g}" for h in holds) or "—"
         lines.append(
             f"| {name} | {hold} | {int(m['parameter_count'][0]):,} | {np.mean(m['seconds']):.1f}"
-            f" | {loss:.4f} | {best} | {last} |"
+            f" | {'—' if np.isnan(loss) else f'{loss:.4f}'} | {best} | {last} |"
         )
     return "\n".join(lines) + "\n"
 

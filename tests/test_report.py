@@ -204,6 +204,28 @@ def test_table_i_bold_follows_paired_ttest(tmp_path):
     assert "(lambda=0)" not in table  # extra rows are not in the bolded table
 
 
+def test_the_kernel_reference_row_is_shown_but_never_bolded_nor_compared(tmp_path):
+    results = full_results()
+    sim = results["sim_eval.json"]
+    best = method(0.01, 0.5, 2.0, collisions=0.0, nav=25.0, success=100.0)  # best everywhere
+    sim["methods"]["Kernel regression"] = best
+    sim["per_scenario"]["Kernel regression"] = {"1": {"izic": 0.0, "mdtp": 2.0}}
+    sim["param_counts"]["Kernel regression"] = 0
+    write(tmp_path, results)
+    text = build_report(tmp_path)
+    table = text.split("## Table I")[1].split("### Paper vs ours")[0]
+    row = line_of(table, "| Kernel regression |")
+    assert row.split(" | ")[1] == "0.01 ± 0.02" and "**" not in row  # shown, not bold
+    assert line_of(table, "| GE+CNMP (ours) |").split(" | ")[1].startswith("**0.09 ±")
+    assert table.index("| Kernel regression |") < table.index("| Demonstrations |")
+    assert "The Kernel regression row is a reference" in table
+    extra = text.split("### Extra rows")[1].split("###")[0]
+    assert "Kernel regression" not in extra  # it is in Table I already
+    assert "| 1 / Kernel regression |" in text  # per scenario
+    claims = evaluate_claims(load_results(tmp_path), PAPER)
+    assert claims[0].verdict == "replicated" and "Kernel" not in " ".join(claims[0].evidence)
+
+
 def test_side_by_side_difference_hand_checked(tmp_path):
     write(tmp_path, full_results())
     text = build_report(tmp_path)
