@@ -53,7 +53,7 @@ import torch
 from torch import nn
 
 from socialnav_lib.learning import Trajectories
-from socialnav_lib.policies import CrowdEncoder, hold_path
+from socialnav_lib.policies import CrowdEncoder, hold_path, observe_active
 from socialnav_lib.records import EpisodeRecord
 from socialnav_lib.rollout import Observation, ReferencePath
 from socialnav_lib.sim.state import ScenarioConfig
@@ -350,12 +350,9 @@ class KernelPolicy:
         """The mean path p_hat(t + k query_dt), k = 1..K, of every active environment."""
         cfg = self.cfg
         t_ref, xy = hold_path(obs, cfg.n_queries, cfg.query_dt)
-        idx = np.flatnonzero(obs.active)
+        idx, z, p = observe_active(obs, self.encoder)  # (n,), (n, d), (n, 2)
         if idx.size == 0:
             return ReferencePath(t_ref, xy)
-        robot = obs.robot_pose[idx, :2]
-        z = self.encoder(robot, obs.ped_pos[idx], obs.ped_mask[idx])  # (n, d)
-        p = self.encoder.normalise(robot)  # (n, 2)
         mean = self.predictor.predict(np.full(idx.size, obs.t), p, z, cfg, self.encoder.scale)
         xy[idx] = self.encoder.denormalise(mean)
         return ReferencePath(t_ref, xy)

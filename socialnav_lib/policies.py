@@ -71,6 +71,7 @@ __all__ = [
     "DiffusionPlanConfig",
     "DiffusionPolicyWrapper",
     "hold_path",
+    "observe_active",
 ]
 
 
@@ -135,6 +136,19 @@ def hold_path(obs: Observation, n_points: int, dt: float) -> tuple[np.ndarray, n
     t = obs.t + dt * np.arange(1, n_points + 1)
     xy = np.repeat(obs.robot_pose[:, None, :2], n_points, axis=1)
     return np.broadcast_to(t, (len(obs.active), n_points)).copy(), xy
+
+
+def observe_active(
+    obs: Observation, encoder: CrowdEncoder
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The environments still running: their indices (n,), crowd states z (n, d) and robot
+    positions p (n, 2) in the models' frame, as every wrapper conditions on them (n may be 0)."""
+    idx = np.flatnonzero(obs.active)
+    if idx.size == 0:
+        return idx, np.zeros((0, encoder.dim), dtype=np.float32), np.zeros((0, 2))
+    robot = obs.robot_pose[idx, :2]
+    z = encoder(robot, obs.ped_pos[idx], obs.ped_mask[idx])  # (n, d)
+    return idx, z, encoder.normalise(robot)
 
 
 def _as_numpy(x: torch.Tensor | np.ndarray) -> np.ndarray:
@@ -207,12 +221,9 @@ class CNMPPolicy:
         cfg = self.cfg
         K = cfg.n_queries
         t_ref, xy = hold_path(obs, K, cfg.query_dt)
-        idx = np.flatnonzero(obs.active)
+        idx, z, p = observe_active(obs, self.encoder)  # (n,), (n, d), (n, 2)
         if idx.size == 0:
             return ReferencePath(t_ref, xy)
-        robot = obs.robot_pose[idx, :2]
-        z = self.encoder(robot, obs.ped_pos[idx], obs.ped_mask[idx])  # (n, d)
-        p = self.encoder.normalise(robot)  # (n, 2)
         g = self.encoder.normalise(obs.goal[idx])  # (n, 2)
         self._remember(idx, obs.t, p, z)
         mask = np.arange(cfg.n_context)[None, :] >= cfg.n_context - self._count[idx, None]
