@@ -20,7 +20,9 @@ prediction tau seconds ahead is
 where p_i(s) is demonstration i's recorded robot position at time s (linear in time between
 steps, held at its last position after its end: the demonstrations end standing on the goal).
 The weights are computed with the largest log-weight subtracted (log-sum-exp), so that tiny
-bandwidths select the nearest point instead of dividing 0 by 0. The goal is stored but not
+bandwidths select the nearest point instead of dividing 0 by 0, and the points weighing less
+than e^-40 of the largest (:data:`NEGLIGIBLE`) are left out of the sum, which keeps one
+planning call cheap. The goal is stored but not
 weighed: every simulated demonstration drives to the same goal (``scenarios.ROBOT_GOAL``).
 
 What it knows that a deployable policy would not: it carries the whole training set, and it
@@ -61,6 +63,7 @@ from socialnav_lib.sim.world import WorldConfig
 
 __all__ = [
     "BANDWIDTH_CANDIDATES",
+    "NEGLIGIBLE",
     "KernelConfig",
     "KernelPlanConfig",
     "KernelPolicy",
@@ -243,6 +246,22 @@ class _Points(NamedTuple):
         return _Points(*(np.ascontiguousarray(a[rows]) for a in self))
 
 
+NEGLIGIBLE = 40.0
+"""Points whose log-weight is this far below the largest are left out of the weighted mean
+(each weighs less than e^-40 = 4e-18 of the largest; :meth:`KernelPredictor.predict` finds them
+from the time and robot terms alone, as the crowd term can only lower a weight)."""
+
+
+def _crowd(pts: _Points, rows, s_b: np.ndarray, q_b: np.ndarray) -> np.ndarray:
+    """mean_j |q_ik,j - q_j|^2 of the points ``rows`` over the slots present in both them and
+    the query (coordinate mask ``s_b`` (2 N_max,), positions ``q_b`` (2 N_max,), 0 where
+    absent); 0 where no slot is shared. Expanded into products: a point's coordinates are 0
+    outside its slots and the query's outside its own."""
+    q, q2, slots = pts.q[rows], pts.q2[rows], pts.slots[rows]  # (m, 2 N_max) each
+    sq = q2 @ s_b - 2.0 * (q @ q_b) + slots @ (q_b * q_b)  # (m,) sum over the shared slots
+    return 2.0 * np.maximum(sq, 0.0) / np.maximum(slots @ s_b, 2.0)  # (m,) mean over them
+
+
 class KernelPredictor:
     """The candidate points of a :class:`KernelRegression` (every ``cfg.stride``-th step of
     every demonstration) with their futures at ``offsets`` (Q,) [s] >= 0, grouped by their
@@ -308,15 +327,15 @@ class KernelPredictor:
         out = np.empty((len(z), self.offsets.size * 2))
         for b in range(len(z)):
             pts, s_b, q_b = self.candidates(slots[b]), coords[b], z[b, 2:]  # q_b 0 if absent
-            # sum over the slots present in both of |q_ik,j - q_j|^2, expanded into products
-            # (a point's coordinates are 0 outside its slots, the query's outside its own)
-            sq = pts.q2 @ s_b - 2.0 * (pts.q @ q_b) + pts.slots @ (q_b * q_b)  # (n,)
-            crowd = 2.0 * np.maximum(sq, 0.0) / np.maximum(pts.slots @ s_b, 2.0)  # (n,) mean
             dp = pts.p - p[b]  # (n, 2)
             dt = pts.t - t[b]  # (n,)
-            log_w = -dt * dt * inv_t - (dp[:, 0] ** 2 + dp[:, 1] ** 2) * inv_p - crowd * inv_c
-            w = np.exp(log_w - log_w.max())  # (n,), the largest 1
-            out[b] = w @ pts.future / w.sum()
+            near = -dt * dt * inv_t - (dp[:, 0] ** 2 + dp[:, 1] ** 2) * inv_p  # (n,)
+            j = np.argmax(near)
+            floor = near[j] - _crowd(pts, j, s_b, q_b) * inv_c - NEGLIGIBLE  # <= max log w - 40
+            rows = np.flatnonzero(near >= floor)  # (m,): the crowd term only lowers log w
+            log_w = near[rows] - _crowd(pts, rows, s_b, q_b) * inv_c  # (m,)
+            w = np.exp(log_w - log_w.max())  # (m,), the largest 1
+            out[b] = w @ pts.future[rows] / w.sum()
         return out.reshape(len(z), self.offsets.size, 2)
 
 

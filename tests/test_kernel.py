@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from socialnav_lib import training
+from socialnav_lib import kernel, training
 from socialnav_lib.evaluation import evaluate
 from socialnav_lib.families import FAMILIES
 from socialnav_lib.families.methods import METHODS
@@ -96,6 +96,15 @@ def test_demonstrations_of_another_n_get_no_weight_and_none_alike_falls_back_to_
     got = predictor.predict(t[10:11], p[10:11], z[10:11], HUGE, SCALE)[0]
     futures = [own_future(d[0], d[1], k) for d in (a, b) for k in range(0, 40, 2)]
     np.testing.assert_allclose(got, np.mean(futures, axis=0), rtol=1e-6)
+
+
+def test_leaving_out_the_negligible_points_changes_nothing(monkeypatch):
+    demos = [toy_demo(4, 0.3 + 0.01 * i, speed=0.02 + 0.002 * i) for i in range(5)]
+    trajs = toy_trajectories(*demos)
+    plan = KernelPlanConfig(time_bandwidth=0.3, robot_bandwidth=0.1, crowd_bandwidth=0.1)
+    cut = [predict(trajs, 2, k, plan) for k in (0, 10, 30)]
+    monkeypatch.setattr(kernel, "NEGLIGIBLE", math.inf)  # every point in the sum
+    np.testing.assert_allclose(cut, [predict(trajs, 2, k, plan) for k in (0, 10, 30)], rtol=1e-12)
 
 
 def test_only_raw_crowd_states_are_accepted():
