@@ -22,8 +22,8 @@ steps, held at its last position after its end: the demonstrations end standing 
 The weights are computed with the largest log-weight subtracted (log-sum-exp), so that tiny
 bandwidths select the nearest point instead of dividing 0 by 0, and the points weighing less
 than e^-40 of the largest (:data:`NEGLIGIBLE`) are left out of the sum, which keeps one
-planning call cheap. The goal is stored but not
-weighed: every simulated demonstration drives to the same goal (``scenarios.ROBOT_GOAL``).
+planning call cheap. The goal is stored but not weighed: every simulated demonstration drives
+to the same goal (``scenarios.ROBOT_GOAL``).
 
 What it knows that a deployable policy would not: it carries the whole training set, and it
 compares crowds slot by slot, which needs the same N and pedestrians whose slot identities are
@@ -145,10 +145,12 @@ BANDWIDTH_CANDIDATES: tuple[KernelPlanConfig, ...] = tuple(
     for h_c in (0.5, 1.0)
 )
 """The 8 bandwidth settings compared on validation episodes (re-planning every 0.2 s, GE+CNMP's
-query times): h_t 1 or 3 s (a robot that is late or early against the demonstrations is still
-compared with them at 3 s), h_p 0.3 or 0.6 m (about the demonstrations' lateral spread between
-lanes, and twice it), h_c 0.5 or 1 m (the scenarios' noise sigma = 0.2 m and a pedestrian's
-walk of about 1 s, and twice it)."""
+query times), each width and twice it: h_t 1 or 3 s (at 3 s a robot that is late or early
+against the demonstrations is still compared with them); h_p 0.3 or 0.6 m (0.3 m: the robot's
+way in about 0.4 s, two candidate steps; both well under the 1 m between the demonstrator's
+lanes, so that a pass on the left is not averaged with one on the right); h_c 0.5 or 1 m
+(0.5 m: 2.5 times the scenarios' noise sigma = 0.2 m on the pedestrians' starts and goals,
+about half a second's walk)."""
 
 
 def slot_presence(z: np.ndarray, length: np.ndarray | None = None) -> np.ndarray:
