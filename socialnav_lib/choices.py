@@ -28,7 +28,7 @@ Every studied learned family gets five alternatives in all:
 
 | family | factors, in order (alternative levels) |
 |:---|:---|
-| CNMP | time input (relative to the latest observation); position input (relative to it); target times (within 3 s after the latest observation); model selection (validation MSE of the mean over those 3 s); size and length (width 256, about 800K parameters, up to 15,000 steps, stopping after 12 validation rounds without improvement) |
+| CNMP | loss (the beta-NLL of Seitzer et al. 2022, beta = 0.5, instead of the Gaussian NLL); target times (within 3 s after the latest observation instead of over the whole demonstration); observations per training sample (1 to 3 instead of 1 to 10); model selection (validation MSE of the mean over the 3 s after the latest observation instead of the validation NLL); size and length (width 256, about 800K parameters, the paper's, stopping after 8 validation rounds without improvement within the profile's cap of steps) |
 | BC | width (64; 256); length (15 epochs; 60; up to 150, stopping after 10 epochs without improvement) |
 
 Methods not studied take the choices of a studied one (:data:`INHERITS`): Diffusion Policy
@@ -69,6 +69,7 @@ from socialnav_lib.evaluation import EvalConfig, json_float
 from socialnav_lib.families import family
 from socialnav_lib.families.methods import METHODS
 from socialnav_lib.families.policy import PlanConfigs
+from socialnav_lib.kernel import BANDWIDTH_CANDIDATES, KernelPlanConfig
 from socialnav_lib.layout import Layout
 from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig
 from socialnav_lib.records import RECORDS_FILE, load_records
@@ -87,7 +88,7 @@ ANCHOR = (False, True)
 SUCCESS_MARGIN = 1.0
 """Candidates within this many percentage points of the best mean success rate count as
 reaching their goals equally well (:func:`pick`)."""
-STUDIED = {"GE+CNMP": "cnmp", "BC": "bc", "GE+BC": "bc"}
+STUDIED = {"GE+CNMP": "cnmp", "BC": "bc", "GE+BC": "bc", "Kernel regression": "kernel"}
 """Methods whose choices are compared on validation episodes, with their family."""
 INHERITS = {
     "Diffusion Policy": ("BC", ("hold",)),
@@ -100,11 +101,11 @@ HOLD_AND_PLANNING = "hold and planning"
 """What phase 1 of the study compares (the ``compared_in`` of its candidates)."""
 TRAINING_FACTORS: dict[str, tuple[tuple[str, tuple[dict[str, Any], ...]], ...]] = {
     "cnmp": (
-        ("time input", ({"frame": "relative_time"},)),
-        ("position input", ({"frame": "relative"},)),
+        ("loss", ({"beta": 0.5},)),
         ("target times", ({"targets": "ahead"},)),
+        ("observations per training sample", ({"n_max_obs": 3},)),
         ("model selection", ({"select": "mse_ahead"},)),
-        ("size and length", ({"hidden": 256, "iterations": 15_000, "patience": 12},)),
+        ("size and length", ({"hidden": 256, "patience": 8},)),
     ),
     "bc": (
         ("width", ({"hidden": 64}, {"hidden": 256})),
@@ -180,8 +181,8 @@ class Choice:
                 "anchored" if self.plan.anchor else "plain mean",
                 f"{self.plan.n_context} obs",
             ]
-        elif self.plan is not None and not isinstance(self.plan, BCPlanConfig):
-            parts += [f"{k} {v:g}" for k, v in canonical(self.plan).items() if "bandwidth" in k]
+        elif isinstance(self.plan, KernelPlanConfig):
+            parts.append(self.plan.label)
         if self.plan is not None:
             parts.append(f"re-plan {self.plan.replan_period:g} s")
         parts += [f"{k}={_short(v)}" for k, v in self.training]
@@ -236,9 +237,11 @@ def _short(v: Any) -> str:
 def plan_candidates(method: str) -> list[Any]:
     """The planning settings compared for a studied method (:data:`STUDIED`), in a fixed
     order: GE+CNMP's anchoring x context observations x re-planning period, BC's re-planning
-    period."""
+    period, the kernel's bandwidths."""
     if method not in STUDIED:
         raise ValueError(f"method: expected one of {list(STUDIED)}, got {method!r}")
+    if STUDIED[method] == "kernel":
+        return list(BANDWIDTH_CANDIDATES)
     if STUDIED[method] == "cnmp":
         return [
             CNMPPlanConfig(replan_period=r, n_context=n, anchor=a)

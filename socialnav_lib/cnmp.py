@@ -74,11 +74,13 @@ class CNMPConfig:
     beta: float = 0.0
     """beta of the beta-NLL (Seitzer et al., ICLR 2022): each target's Gaussian NLL weighted
     by its stop-gradient predicted variance to the power beta; 0 = the plain NLL."""
-    frame: str = "absolute"
-    """The frame of the inputs: "absolute": times t / T_h and positions as given (the paper's
-    CNMP); "relative_time": times relative to the latest observation, (t - t_last) /
-    target_window, positions as given; "relative": times and positions relative to the latest
-    observation (p - p_last, g - p_last; the mean is predicted as p_last + offset)."""
+    frame: str = "relative"
+    """The frame of the inputs: "relative": times and positions relative to the latest
+    observation ((t - t_last) / target_window, p - p_last, g - p_last; the mean is predicted
+    as p_last + offset), so that passing through the observation is what the network does by
+    default (docs/protocol.md, "Fitting the CNMP"); "absolute": times t / T_h and positions
+    as given (the paper's CNMP, and this project's first, which on unseen demonstrations
+    missed the position it was conditioned on by about 0.5 m)."""
     targets: str = "uniform"
     """"uniform": target times uniform over the demonstration (the paper); "ahead": uniform in
     [t_last, t_last + target_window] after the latest observation (what the controller uses)."""
@@ -104,7 +106,7 @@ class CNMPConfig:
                 "CNMPConfig: expected lambda_state >= 0, time_horizon > 0, std_floor >= 0"
             )
         for name, allowed in (
-            ("frame", ("absolute", "relative_time", "relative")),
+            ("frame", ("absolute", "relative")),
             ("targets", ("uniform", "ahead")),
             ("select", ("nll", "mse_ahead")),
         ):
@@ -137,7 +139,7 @@ class CNMP(nn.Module):
             last = obs_t.masked_fill(~obs_mask, -math.inf).argmax(1)  # (B,)
             rows = torch.arange(B)
             t0 = obs_t[rows, last]
-            p0 = obs_p[rows, last] if self.cfg.frame == "relative" else p0
+            p0 = obs_p[rows, last]
         return t0, p0
 
     def time_input(self, t: torch.Tensor) -> torch.Tensor:

@@ -22,6 +22,7 @@ from socialnav_lib.dataset import DemoConfig
 from socialnav_lib.diffusion import DiffusionConfig
 from socialnav_lib.evaluation import EvalConfig
 from socialnav_lib.gfae import GFAEConfig
+from socialnav_lib.kernel import KernelConfig
 from socialnav_lib.real_world_experiment import RealWorldConfig, smoke_real_world
 from socialnav_lib.scenarios import VALIDATION_SEED_BASE, seed_range
 from socialnav_lib.sim.world import WorldConfig
@@ -75,6 +76,9 @@ class Profile:
     its demonstrations; at 5 epochs the validation loss was still falling) at a larger learning
     rate (1e-3, warm-up 50 steps; Chi et al.: 1e-4 over hundreds of epochs). The 30 trainings
     of stage ``train_policies`` take about 20 min on 2 idle cores."""
+    kernel: KernelConfig = field(default_factory=KernelConfig)
+    """The Kernel regression reference: which demonstration steps it keeps (nothing is learnt;
+    its bandwidths are picked on validation episodes)."""
     eval: EvalConfig = field(default_factory=EvalConfig)
     """Simulation protocol of Table I: 10 fresh configurations per sub-scenario, 60 s limit."""
     choices: ChoiceStudyConfig = field(default_factory=ChoiceStudyConfig)
@@ -108,7 +112,12 @@ class Profile:
     def models(self) -> dict[str, Any]:
         """The model config of every method family, by family name (``families.FAMILIES``):
         what ``training.training_jobs`` trains each method with."""
-        return {"cnmp": self.cnmp, "bc": self.bc, "diffusion": self.diffusion}
+        return {
+            "cnmp": self.cnmp,
+            "bc": self.bc,
+            "diffusion": self.diffusion,
+            "kernel": self.kernel,
+        }
 
 
 def _profiles() -> dict[str, Profile]:

@@ -78,6 +78,14 @@ DEVIATIONS = (
         "smaller one, both reported with their parameter counts",
         "a 67M U-Net does not train to convergence on 2 CPU cores",
     ),
+    (
+        "CNMP observations (t_k, p_k, z_k, g) in absolute time and position",
+        "times and positions relative to the latest observation (the mean predicted as its "
+        "position plus an offset), Adam at 1e-3 with a cosine decay; the loss, target times, "
+        "observations per sample, model selection and size picked on validation episodes",
+        "in the absolute frame our CNMP missed the very position it was conditioned on by about "
+        "0.5 m on unseen demonstrations (docs/protocol.md, Fitting the CNMP)",
+    ),
 )
 """The deviations table of docs/protocol.md, Deviations from the paper: (paper, here, why)."""
 

@@ -32,7 +32,9 @@ def test_candidates_cover_the_grid_once():
     assert len(cnmp) == len(choices.HOLD_TIMES) * 2 * 2 * 2 == len(set(cnmp))
     assert {c.hold for c in cnmp} == set(choices.HOLD_TIMES)
     bc = choices.candidates("GE+BC")
-    assert len(bc) == len(choices.HOLD_TIMES) * 2 and all(isinstance(c.plan, BCPlanConfig) for c in bc)
+    assert len(bc) == len(choices.HOLD_TIMES) * 2 and all(
+        isinstance(c.plan, BCPlanConfig) for c in bc
+    )
     with pytest.raises(ValueError, match="Diffusion Policy"):
         choices.candidates("Diffusion Policy")
 

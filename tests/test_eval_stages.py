@@ -93,7 +93,16 @@ def test_a_stage_without_choices_names_stage_choose_settings(project, tmp_path):
 
 def test_choose_settings_returns_what_it_wrote_and_picks_every_method(root, chosen):
     assert _written(root, chosen) and Choices.read(root) == chosen
-    assert chosen.n_jobs == {"trainings": 3, "evaluations": 8 + 2 + 2}  # one hold time
+    alternatives = sum(  # phase 2: one training and one evaluation per alternative level
+        len(levels)
+        for fam in choices.STUDIED.values()
+        for _, levels in choices.TRAINING_FACTORS.get(fam, ())
+    )
+    phase_1 = sum(len(choices.plan_candidates(m)) for m in choices.STUDIED)  # one hold time
+    assert chosen.n_jobs == {
+        "trainings": len(choices.STUDIED) + alternatives,
+        "evaluations": phase_1 + alternatives,
+    }
     picks = choices.load_picks(root)
     assert set(picks) == set(choices.STUDIED) | set(choices.INHERITS)
     assert all(picks[m].to_json() == chosen.picked[m] for m in picks)
