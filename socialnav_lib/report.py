@@ -27,6 +27,7 @@ from socialnav_lib.report_claims import claims_section, crowd_scaling_section, e
 from socialnav_lib.report_tables import (
     choices_section,
     field,
+    fit_section,
     not_run,
     open_loop_section,
     table_i_section,
@@ -195,6 +196,7 @@ def build_report(out_dir: str | Path, reference: str | Path = PAPER_REFERENCE) -
         choices_section(results),
         table_i_section(results, paper, params),
         open_loop_section(results),
+        fit_section(results),
         crowd_scaling_section(results, paper),
         table_ii_section(results, paper),
         tsne_section(results),

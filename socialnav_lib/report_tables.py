@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from socialnav_lib.fit import BLIND_MEAN_PATH, CONSTANT_VELOCITY, STAND_STILL
 from socialnav_lib.metrics import NEAR_MISS
 from socialnav_lib.records import Thresholds
 from socialnav_lib.stats import (
@@ -909,6 +910,134 @@ def open_loop_section(results: Mapping) -> str:
         "the goal cannot reach it in closed loop either.\n\n"
     )
     return head + intro + open_loop_table(c)
+
+
+# --- how well each method fits its demonstrations (open loop) -------------------------------
+
+FIT_FILE = "fit.json"
+"""The results file of the fit measure (stage ``simulation_eval``)."""
+FIT_REFERENCES = (BLIND_MEAN_PATH, CONSTANT_VELOCITY, STAND_STILL)
+"""The fit's reference rows that need no model, in the order shown (then any trained
+reference, e.g. Kernel regression)."""
+
+
+def _fit_cell(cell, where: str) -> tuple[float, float] | None:
+    """(mean, std) of a ``fit.json`` cell (std nan for one run); None where undefined."""
+    if cell is None:
+        return None
+    std = field(cell, "std", where)
+    return num(field(cell, "mean", where)), math.nan if std is None else float(std)
+
+
+def _fit_rows(methods: Mapping) -> tuple[list[str], dict[str, str]]:
+    """(the methods in the order shown: learned ones, then the references; their names, the
+    references marked)."""
+    refs = [m for m, v in methods.items() if field(v, "reference", f"{FIT_FILE}: methods.{m}")]
+    rows = ordered(set(methods) - set(refs)) + ordered(refs, FIT_REFERENCES)
+    return rows, {m: f"*{m}* (reference)" if m in refs else m for m in rows}
+
+
+def _ahead(offset: str) -> str:
+    """A column name of the fit tables: the conditioning time or tau seconds ahead."""
+    return "At the observed time" if float(offset) == 0 else f"{offset} s ahead"
+
+
+def fit_tables(obj: Mapping) -> str:
+    """``fit.json``'s two tables: per method the error at each offset (mean ± std over runs;
+    the range over runs at the largest offset), and per method and scenario the mean errors
+    at every offset."""
+    methods = field(obj, "methods", FIT_FILE)
+    offsets = [f"{float(o):g}" for o in field(obj, "offsets", FIT_FILE)]
+    rows, names = _fit_rows(methods)
+    last = offsets[-1]
+    cells = {}
+    for m in rows:
+        overall = field(methods[m], "overall", f"{FIT_FILE}: methods.{m}")
+        for o in offsets:
+            where = f"{FIT_FILE}: methods.{m}.overall.{o}"
+            cell = _fit_cell(overall.get(o), where)
+            cells[(m, o)] = "—" if cell is None else cell
+        c = overall.get(last)
+        if c is not None:
+            lo, hi = num(c["min"]), num(c["max"])
+            cells[(m, "range")] = f"{lo:.2f} – {hi:.2f}"
+    columns = {o: f"{_ahead(o)} (m)" for o in offsets}
+    columns["range"] = f"{last} s ahead, range over runs (m)"
+    overall = format_table(
+        rows, [*offsets, "range"], cells, row_label="Method", row_names=names, column_names=columns
+    )
+    per = {m: field(methods[m], "per_scenario", f"{FIT_FILE}: methods.{m}") for m in rows}
+    scenarios = sorted({s for m in rows for s in per[m]}, key=int)
+    text = {}
+    for m in rows:
+        for s in scenarios:
+            values = [
+                _fit_cell(per[m].get(s, {}).get(o), f"{FIT_FILE}: {m}.{s}.{o}") for o in offsets
+            ]
+            text[(m, s)] = " / ".join("—" if v is None else f"{v[0]:.2f}" for v in values)
+    by_scenario = format_table(
+        rows,
+        scenarios,
+        text,
+        row_label="Method",
+        row_names=names,
+        column_names={s: f"Scenario {s}" for s in scenarios},
+    )
+    head = " / ".join(_ahead(o).lower() for o in offsets)
+    return overall + f"\nPer scenario, mean error over runs (m): {head}.\n\n" + by_scenario
+
+
+def _fit_verdict(obj: Mapping) -> str:
+    """The sentence naming the learned methods that fit worse than the blind mean path at the
+    largest offset (empty without that reference)."""
+    methods = obj["methods"]
+    last = f"{float(obj['offsets'][-1]):g}"
+    blind = (methods.get(BLIND_MEAN_PATH) or {}).get("overall", {}).get(last)
+    if blind is None:
+        return ""
+    rows, _ = _fit_rows(methods)
+    learned = [m for m in rows if not methods[m]["reference"]]
+    worse = [
+        m
+        for m in learned
+        if (methods[m]["overall"].get(last) or {}).get("mean", -math.inf) > num(blind["mean"])
+    ]
+    if not learned:
+        return ""
+    who = ", ".join(worse) if worse else "no learned method"
+    return (
+        f"At {last} s ahead the blind mean path is {num(blind['mean']):.2f} m off; "
+        f"{who} {'fits' if len(worse) == 1 else 'fit'} worse than it.\n\n"
+    )
+
+
+def fit_section(results: Mapping) -> str:
+    """How well each method fits its demonstrations, open loop (``fit.json``)."""
+    head = "## How well each method fits its demonstrations (open loop; not in the paper)\n\n"
+    if FIT_FILE not in results:
+        return head + not_run(FIT_FILE, "simulation_eval")
+    obj = results[FIT_FILE]
+    offsets = [float(o) for o in field(obj, "offsets", FIT_FILE)]
+    ahead = " and ".join(f"{o:g} s" for o in offsets if o > 0)
+    intro = (
+        f"Every trained method of each of {obj.get('n_runs', '?')} runs is conditioned, open loop, "
+        f"every {num(obj.get('every')):g} s of each of the {obj.get('n_demos', '?')} held-out "
+        f"(test split) demonstrations ({obj.get('n_starts', '?')} moments, each at least "
+        f"{max(offsets):g} s before the demonstration arrives on its goal) on what it would see "
+        "at that moment: a CNMP the observations its policy holds then, BC and Diffusion Policy "
+        "the recorded state they roll forward from, against the recorded crowd. Each cell is the "
+        "Euclidean error (m, world frame) of the robot position it predicts against the "
+        f"demonstration's recorded one at that moment and {ahead} ahead: the mean over "
+        "demonstrations and moments per run, then mean ± sample std over runs (— where a method "
+        "does not predict the current position: BC and Diffusion Policy predict displacements). "
+        "The references need no model: the *blind mean path* is the mean training path of the "
+        "same sub-scenario followed by time (it ignores the crowd, but it uses the scenario "
+        "label, which no method gets), *constant velocity* extrapolates the recorded velocity, "
+        "*stand still* stays put. A learned model that fits worse than the blind mean path has "
+        "not learnt what its data can teach. docs/protocol.md, Fit to the demonstrations, "
+        f"defines the measure; it took {num(obj.get('seconds')):.0f} s.\n\n"
+    )
+    return head + intro + _fit_verdict(obj) + fit_tables(obj)
 
 
 # --- navigation quality against crowd size (issue 14) -----------------------------------------

@@ -261,6 +261,37 @@ class OpenLoop(Results):
 
 
 @dataclass(frozen=True)
+class Fit(Results):
+    """How well each method fits its demonstrations, open loop (``fit.fit_checkpoints``;
+    docs/protocol.md, Fit to the demonstrations)."""
+
+    FILE = "fit.json"
+    STAGE = "simulation_eval"
+    every: float
+    """Seconds between conditioning steps [s] (t_k = 1, 2, ... s)."""
+    methods: dict
+    """{method: {"reference" (bool), "family" (null for a reference without a model), "runs"
+    and "holds" (per run; null for those), "seconds" (of its forecasts, all runs), "overall":
+    {"<tau>": cell}, "per_scenario": {"<s>": {"<tau>": cell}}}}; a cell is {"runs" (one mean
+    error per run [m]), "mean", "std" (sample; null for one run), "min", "max"}, or null where
+    the method predicts nothing (a one-step model at tau = 0)."""
+    n_demos: int
+    """Demonstrations scored (the test split's with at least one conditioning step)."""
+    n_runs: int
+    """Runs of the learned methods."""
+    n_starts: int
+    """Conditioning steps over all demonstrations (the same for every method and run)."""
+    offsets: list
+    """The times ahead tau scored [s] (their keys in the cells: ``"0"``, ``"1"``, ``"3"``)."""
+    scenarios: dict
+    """{"<s>": {"demos", "starts"}}: what each scenario's cells average over."""
+    seconds: float
+    """Wall time of the measure [s]."""
+    split: str
+    """The demonstrations' split scored ("test")."""
+
+
+@dataclass(frozen=True)
 class RealWorld(Results):
     """Paper Table III on one real-world dataset (file ``real_world_<dataset>.json``)."""
 
@@ -366,6 +397,7 @@ TYPED = (
     Training,
     SimEval,
     OpenLoop,
+    Fit,
     CrowdScaling,
     CrowdRetraining,
     Environment,

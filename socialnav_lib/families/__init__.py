@@ -50,7 +50,7 @@ model on the crowd states of ``encoder``, planning by ``plan`` (an instance of t
 plan config class)."""
 Forecaster = Callable[[nn.Module, CrowdEncoder, Mapping[str, Any], Any, Any], Any]
 """``forecast(model, encoder, info, plan, context) -> positions``: the open-loop prediction
-of a trained model on a recorded demonstration (``fit.ForecastContext``: the record, the
+of a trained model on a recorded demonstration (``forecast.ForecastContext``: the record, the
 conditioning steps, the offsets ahead), the robot's predicted world positions
 (n_starts, n_offsets, 2) [m], NaN where the family predicts nothing (e.g. a one-step model at
 offset 0). Used by the fit measure (``fit``), never by the closed loop."""

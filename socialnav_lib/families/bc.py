@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from socialnav_lib.bc import BC, BCConfig, bc_pairs, train_bc
 from socialnav_lib.families import Family, register
+from socialnav_lib.forecast import bc_forecast
 from socialnav_lib.policies import BCPlanConfig, BCPolicy
 
 
@@ -18,6 +19,10 @@ def _policy(name, model, encoder, info, plan):
     return BCPolicy(name, model, encoder, info["include_p"], info["step_dt"], plan)
 
 
+def _forecast(model, encoder, info, plan, context):
+    return bc_forecast(model, encoder, info["include_p"], info["step_dt"], context)
+
+
 FAMILY = register(
     Family(
         name="bc",
@@ -27,7 +32,9 @@ FAMILY = register(
         train=_train,
         build=lambda cfg, info: BC(cfg, info["state_dim"]),
         policy=_policy,
+        forecast=_forecast,
     )
 )
 """The BC family: a state -> next-step displacement MLP; its policy rolls it out open loop
-over a horizon against constant-velocity pedestrians (``BCPlanConfig``)."""
+over a horizon against constant-velocity pedestrians (``BCPlanConfig``); its forecast rolls it
+against the recorded crowd (``forecast.bc_forecast``)."""

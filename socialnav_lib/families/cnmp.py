@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from socialnav_lib.cnmp import CNMP, CNMPConfig, train_cnmp
 from socialnav_lib.families import Family, register
+from socialnav_lib.forecast import cnmp_forecast
 from socialnav_lib.policies import CNMPPlanConfig, CNMPPolicy
 
 
@@ -21,7 +22,11 @@ FAMILY = register(
         train=_train,
         build=lambda cfg, info: CNMP(cfg, info["z_dim"]),
         policy=lambda name, model, encoder, info, plan: CNMPPolicy(name, model, encoder, plan),
+        forecast=lambda model, encoder, info, plan, context: cnmp_forecast(
+            model, encoder, plan, context
+        ),
     )
 )
 """The CNMP family: conditions on (t, p, z, g) observations, predicts (p, z) at target times;
-its policy hands the mean path to the controller (``CNMPPlanConfig``)."""
+its policy hands the mean path to the controller (``CNMPPlanConfig``); its forecast is the plain
+mean conditioned as the policy would be (``forecast.cnmp_forecast``)."""

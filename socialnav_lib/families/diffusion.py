@@ -7,6 +7,7 @@ from dataclasses import replace
 from socialnav_lib.bc import bc_episodes
 from socialnav_lib.diffusion import DiffusionConfig, DiffusionPolicy, train_diffusion
 from socialnav_lib.families import Family, register
+from socialnav_lib.forecast import diffusion_forecast
 from socialnav_lib.policies import DiffusionPlanConfig, DiffusionPolicyWrapper
 
 
@@ -24,6 +25,10 @@ def _policy(name, model, encoder, info, plan):
     return DiffusionPolicyWrapper(name, model, encoder, info["step_dt"], info["seed"], plan)
 
 
+def _forecast(model, encoder, info, plan, context):
+    return diffusion_forecast(model, encoder, info["step_dt"], info["seed"], context)
+
+
 FAMILY = register(
     Family(
         name="diffusion",
@@ -33,7 +38,9 @@ FAMILY = register(
         train=_train,
         build=_build,
         policy=_policy,
+        forecast=_forecast,
     )
 )
 """The Diffusion Policy family: Chi et al.'s U-Net over BC's observations and actions; its
-policy samples the run's seed stream (``DiffusionPlanConfig``)."""
+policy samples the run's seed stream (``DiffusionPlanConfig``); its forecast executes its own
+samples against the recorded crowd (``forecast.diffusion_forecast``)."""

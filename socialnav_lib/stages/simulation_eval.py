@@ -1,4 +1,4 @@
-"""Stage simulation_eval (notebook 07): paper Table I and Fig. 3, and the open-loop check.
+"""Stage simulation_eval (notebook 07): paper Table I and Fig. 3, the open-loop check and the fit.
 
 Every trained method (stage train_policies, with the hold time picked for it in stage
 choose_settings) drives the robot in closed loop on the same evaluation configurations, for
@@ -7,7 +7,9 @@ more with the other anchoring, as an ablation row). Each (method, run) rollout i
 under the cache keyed by the checkpoint's digest and the protocol, so an interrupted stage
 resumes; the episodes are also written to ``Layout.episodes``. The open-loop check
 (``open_loop.check_checkpoints``) conditions every run's GE+CNMP on the held-out
-demonstrations; the figures show one episode per scenario of ``shown_method``.
+demonstrations; the fit measure (``fit.fit_checkpoints``) scores every trained method whose
+family forecasts, open loop, against the held-out demonstrations, with the planning settings
+picked for it; the figures show one episode per scenario of ``shown_method``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from socialnav_lib import choices, open_loop, plots, training
+from socialnav_lib import choices, fit, open_loop, plots, training
 from socialnav_lib.artefacts import Force
 from socialnav_lib.dataset import load_dataset
 from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
@@ -24,7 +26,7 @@ from socialnav_lib.layout import Layout
 from socialnav_lib.metrics import success
 from socialnav_lib.profiles import Profile
 from socialnav_lib.records import records_by_method_run, save_records
-from socialnav_lib.results import OpenLoop, SimEval
+from socialnav_lib.results import Fit, OpenLoop, SimEval
 from socialnav_lib.scenarios import SCENARIOS
 
 SNAPSHOTS_FIGURE = "snapshots_ge_cnmp.png"
@@ -40,12 +42,14 @@ def gif_figure(scenario: int) -> str:
 
 @dataclass(frozen=True)
 class SimulationEval:
-    """The two results files of the stage."""
+    """The three results files of the stage."""
 
     sim_eval: SimEval
     """Table I: every method's metrics, parameters, latency and failures."""
     open_loop: OpenLoop
     """The open-loop check of GE+CNMP's mean path."""
+    fit: Fit
+    """How well each method fits the held-out demonstrations, open loop."""
 
 
 def run(
@@ -58,10 +62,11 @@ def run(
     shown_n_peds: int = 7,
 ) -> SimulationEval:
     """Evaluate every (method, run) of ``families.methods.METHODS`` on ``profile.eval``'s
-    configurations, time one planning call of run 0's checkpoints, check GE+CNMP open loop, and
-    draw one episode per scenario of ``shown_method``'s run ``shown_run`` with ``shown_n_peds``
-    pedestrians (``training.shown_episodes``); writes ``sim_eval.json``, ``open_loop.json``,
-    the episodes and the figures, and returns both results."""
+    configurations, time one planning call of run 0's checkpoints, check GE+CNMP open loop,
+    measure every method's fit to the held-out demonstrations, and draw one episode per
+    scenario of ``shown_method``'s run ``shown_run`` with ``shown_n_peds`` pedestrians
+    (``training.shown_episodes``); writes ``sim_eval.json``, ``open_loop.json``, ``fit.json``,
+    the episodes and the figures, and returns the three results."""
     world = profile.world
     configs = eval_configs(profile.eval, world)
     print(
@@ -103,6 +108,8 @@ def run(
     checked = [r for r in trained if r["method"] == OPEN_LOOP_METHOD]
     check = OpenLoop(**open_loop.check_checkpoints(checked, layout, dataset))
     print(f"wrote {check.write(layout).resolve()}")
+    fitted = Fit(**fit.fit_checkpoints(trained, layout, dataset, plans))
+    print(f"wrote {fitted.write(layout).resolve()} (fit measured in {fitted.seconds:.0f} s)")
 
     shown = training.shown_episodes(records[shown_method][shown_run], shown_n_peds)
     for s, rec in shown.items():
@@ -112,4 +119,4 @@ def run(
     for s in SCENARIOS:
         gif = plots.save_episode_gif(world, shown[s], layout.figure(gif_figure(s)))
         print(f"wrote {gif.resolve()} ({gif.stat().st_size / 1e6:.2f} MB)")
-    return SimulationEval(sim_eval, check)
+    return SimulationEval(sim_eval, check, fitted)
