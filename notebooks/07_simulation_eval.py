@@ -31,7 +31,8 @@
 # t-test against it has p > 0.05, as in the paper; the Demonstrations row is our demonstrator.
 # Writes every episode to `data/episodes/simulation/<method>_run<r>.npz`,
 # `data/results/sim_eval.json`, `data/results/open_loop.json` (the open-loop check of GE+CNMP's
-# mean path on the held-out demonstrations), `figures/snapshots_ge_cnmp.png` and
+# mean path on the held-out demonstrations), `data/results/fit.json` (how well each method fits
+# the held-out demonstrations, open loop), `figures/snapshots_ge_cnmp.png` and
 # `figures/ge_cnmp_scenario{1..4}.gif`.
 
 # %%
@@ -44,7 +45,7 @@ from socialnav_lib.artefacts import force_once
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
 from socialnav_lib.report import load_results
-from socialnav_lib.report_tables import open_loop_table, table_i_section
+from socialnav_lib.report_tables import fit_section, open_loop_table, table_i_section
 from socialnav_lib.stages import simulation_eval
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
 
@@ -90,6 +91,21 @@ print(table_i_section(load_results(Path(out_dir)), load_paper_reference(), paper
 
 # %%
 print(open_loop_table(results.open_loop.to_json()))
+
+# %% [markdown]
+# ## How well each method fits its demonstrations (open loop)
+#
+# Conditioned every 1 s of each held-out demonstration (while 3 s remain before it arrives on
+# its goal) on what it would see there, the error (m) of the robot position each method
+# predicts against the recorded one at that moment, 1 s and 3 s ahead (mean +- std over runs;
+# docs/protocol.md, Fit to the demonstrations). The references need no model: the blind mean
+# path (the sub-scenario's mean training path by time: it ignores the crowd but uses the
+# scenario label, which no method gets), constant velocity and standing still. A learned model
+# that fits worse than the blind mean path has not learnt what its data can teach. The section
+# as the report shows it:
+
+# %%
+print(fit_section(load_results(Path(out_dir))))
 
 # %% [markdown]
 # ## Qualitative episodes (paper Fig. 3): one per scenario, time from left to right

@@ -49,6 +49,8 @@ CONSTANT_VELOCITY = "Constant velocity"
 """The reference row of the recorded velocity extrapolated (:func:`constant_velocity`)."""
 STAND_STILL = "Stand still"
 """The reference row of the robot standing where it is (:func:`stand_still`)."""
+REFERENCES = (BLIND_MEAN_PATH, CONSTANT_VELOCITY, STAND_STILL)
+"""The reference rows that need no model, in the order the report shows them."""
 REFERENCE_METHODS = ("Kernel regression",)
 """Trained methods that are references, not contenders (marked so in ``fit.json``)."""
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from socialnav_lib.fit import BLIND_MEAN_PATH, CONSTANT_VELOCITY, STAND_STILL
+from socialnav_lib.fit import BLIND_MEAN_PATH, REFERENCES
 from socialnav_lib.metrics import NEAR_MISS
 from socialnav_lib.records import Thresholds
 from socialnav_lib.stats import (
@@ -916,9 +916,6 @@ def open_loop_section(results: Mapping) -> str:
 
 FIT_FILE = "fit.json"
 """The results file of the fit measure (stage ``simulation_eval``)."""
-FIT_REFERENCES = (BLIND_MEAN_PATH, CONSTANT_VELOCITY, STAND_STILL)
-"""The fit's reference rows that need no model, in the order shown (then any trained
-reference, e.g. Kernel regression)."""
 
 
 def _fit_cell(cell, where: str) -> tuple[float, float] | None:
@@ -933,7 +930,7 @@ def _fit_rows(methods: Mapping) -> tuple[list[str], dict[str, str]]:
     """(the methods in the order shown: learned ones, then the references; their names, the
     references marked)."""
     refs = [m for m, v in methods.items() if field(v, "reference", f"{FIT_FILE}: methods.{m}")]
-    rows = ordered(set(methods) - set(refs)) + ordered(refs, FIT_REFERENCES)
+    rows = ordered(set(methods) - set(refs)) + ordered(refs, REFERENCES)
     return rows, {m: f"*{m}* (reference)" if m in refs else m for m in rows}
 
 

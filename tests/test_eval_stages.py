@@ -19,6 +19,7 @@ from socialnav_lib.dataset import DemoConfig, load_dataset
 from socialnav_lib.diffusion import DiffusionConfig
 from socialnav_lib.evaluation import EvalConfig, records_path
 from socialnav_lib.families.methods import METHODS
+from socialnav_lib.fit import REFERENCES
 from socialnav_lib.gfae import GFAEConfig
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
@@ -102,8 +103,10 @@ def test_choose_settings_returns_what_it_wrote_and_picks_every_method(root, chos
     assert again.keys == chosen.keys and again.seconds == chosen.seconds
 
 
-def test_simulation_eval_writes_both_results_the_episodes_and_the_figures(root, evaluated):
+def test_simulation_eval_writes_its_results_the_episodes_and_the_figures(root, evaluated):
     assert _written(root, evaluated.sim_eval) and _written(root, evaluated.open_loop)
+    assert _written(root, evaluated.fit)
+    assert set(evaluated.fit.methods) == set(METHODS) | set(REFERENCES)
     sim = evaluated.sim_eval
     ablation, _ = choices.ablation_of_anchoring(choices.load_picks(root)["GE+CNMP"])
     assert set(sim.methods) == set(METHODS) | {ablation}  # the ablation: eval only

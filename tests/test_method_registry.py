@@ -141,6 +141,7 @@ JOBS_LAYER = (
     "real_world_experiment",
     "crowd_scaling",
     "open_loop",
+    "fit",
 )
 """The jobs-layer modules (docs/architecture.md)."""
 ABOVE_FAMILIES = (
