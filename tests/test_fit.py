@@ -11,6 +11,8 @@ import pytest
 import torch
 
 from socialnav_lib import fit
+from socialnav_lib.bc import BC, BCConfig
+from socialnav_lib.cnmp import CNMP, CNMPConfig
 from socialnav_lib.diffusion import DiffusionConfig, DiffusionPolicy
 from socialnav_lib.families import family
 from socialnav_lib.forecast import (
@@ -21,29 +23,41 @@ from socialnav_lib.forecast import (
     diffusion_forecast,
 )
 from socialnav_lib.layout import Layout
-from socialnav_lib.policies import CNMPPlanConfig, CrowdEncoder
+from socialnav_lib.learning import init_weights_
+from socialnav_lib.policies import (
+    BCPlanConfig,
+    BCPolicy,
+    CNMPPlanConfig,
+    CNMPPolicy,
+    CrowdEncoder,
+)
 from socialnav_lib.records import EpisodeRecord
 from socialnav_lib.report_tables import fit_section
 from socialnav_lib.results import Fit
+from socialnav_lib.rollout import Observation
+from socialnav_lib.seeding import torch_generator
 
 DT = 0.1  # [s]
 SPEED = 0.5  # [m/s]
 N_PEDS = 2
 
 
-def line(steps: int = 100, scenario: int = 1, y: float = 0.0) -> EpisodeRecord:
+def line(
+    steps: int = 100, scenario: int = 1, y: float = 0.0, ped_speed: float = 0.3
+) -> EpisodeRecord:
     """The robot driving along +x at SPEED from (0, y), two pedestrians walking along +y."""
     t = DT * np.arange(steps)
     pose = np.stack([SPEED * t, np.full(steps, y), np.zeros(steps)], axis=1)
     ped = np.stack(
-        [np.stack([np.full(steps, 2.0 + k), 0.3 * t - k], axis=1) for k in range(N_PEDS)], axis=1
+        [np.stack([np.full(steps, 2.0 + k), ped_speed * t - k], axis=1) for k in range(N_PEDS)],
+        axis=1,
     )  # (T, N, 2)
     return EpisodeRecord(
         t=t,
         robot_pose=pose,
         robot_vel=np.tile([SPEED, 0.0], (steps, 1)),
         ped_pos=ped,
-        ped_vel=np.tile([0.0, 0.3], (steps, N_PEDS, 1)),
+        ped_vel=np.tile([0.0, ped_speed], (steps, N_PEDS, 1)),
         ped_present=np.ones((steps, N_PEDS), bool),
         ped_kind=np.zeros(N_PEDS, int),
         robot_goal=np.array([SPEED * t[-1], y]),
@@ -184,6 +198,47 @@ def test_the_cnmp_forecast_conditions_on_the_policys_last_three_observations():
     plan_1 = CNMPPlanConfig(n_context=1)
     cnmp_forecast(model, ENCODER, plan_1, c)
     assert np.allclose(model.inputs["t"], rec.t[c.starts][:, None])
+
+
+def observation(rec: EpisodeRecord, k: int) -> Observation:
+    """What a policy sees at step k of ``rec`` (one environment)."""
+    return Observation(
+        t=float(rec.t[k]),
+        robot_pose=rec.robot_pose[k][None],
+        robot_vel=rec.robot_vel[k][None],
+        ped_pos=rec.ped_pos[k][None],
+        ped_vel=rec.ped_vel[k][None],
+        ped_mask=rec.ped_present[k][None],
+        goal=rec.robot_goal[None],
+        active=np.ones(1, bool),
+        state=None,
+    )
+
+
+AHEAD = DT * np.arange(1, 31)  # [s] the policies' path points, 0.1 .. 3 s
+
+
+def test_the_cnmp_forecast_is_what_its_policy_plans():
+    rec = line()
+    model = CNMP(CNMPConfig(hidden=8, n_layers=2), ENCODER.dim)
+    init_weights_(model, torch_generator(0, "test"))
+    plan = CNMPPlanConfig(n_context=3, replan_period=0.2)
+    policy = CNMPPolicy("GE+CNMP", model, ENCODER, plan)
+    policy.reset([None], None)
+    for k in (16, 18, 20):  # the plans before step 20, 0.2 s apart
+        path = policy.plan(observation(rec, k))
+    c = ForecastContext(rec, np.array([20]), AHEAD)
+    assert np.allclose(cnmp_forecast(model, ENCODER, plan, c), path.xy, atol=1e-5)
+
+
+def test_the_bc_forecast_is_what_its_policy_plans_among_standing_pedestrians():
+    rec = line(ped_speed=0.0)  # the recorded crowd is the one the policy holds
+    model = BC(BCConfig(hidden=8, n_layers=2), ENCODER.dim + 2)
+    init_weights_(model, torch_generator(0, "test"))
+    policy = BCPolicy("BC", model, ENCODER, False, DT, BCPlanConfig(steps=30, crowd_motion="hold"))
+    path = policy.plan(observation(rec, 20))
+    c = ForecastContext(rec, np.array([20]), AHEAD)
+    assert np.allclose(bc_forecast(model, ENCODER, False, DT, c), path.xy, atol=1e-5)
 
 
 def test_the_diffusion_forecast_is_deterministic_and_predicts_no_current_position():
