@@ -1034,7 +1034,8 @@ def fit_section(results: Mapping) -> str:
         "not learnt what its data can teach. docs/protocol.md, Fit to the demonstrations, "
         f"defines the measure; it took {num(obj.get('seconds')):.0f} s.\n\n"
     )
-    return head + intro + _fit_verdict(obj) + fit_tables(obj)
+    tables = fit_tables(obj)  # first: it names a missing field of the file
+    return head + intro + _fit_verdict(obj) + tables
 
 
 # --- navigation quality against crowd size (issue 14) -----------------------------------------

@@ -147,6 +147,28 @@ def real_world(dataset: str = "navwareset", cnmp_wins: bool = True, social: bool
     return out
 
 
+def fit_cell(mean: float) -> dict:
+    """One ``fit.json`` cell: five runs around ``mean``."""
+    x = runs(mean)
+    return {"runs": x, "mean": mean, "std": 0.015, "min": min(x), "max": max(x)}
+
+
+def fit() -> dict:
+    """A hand-made ``fit.json``: GE+CNMP, BC (no prediction at tau = 0) and one reference."""
+
+    def row(e0, e1, e3, reference=False):
+        overall = {"0": None if e0 is None else fit_cell(e0), "1": fit_cell(e1), "3": fit_cell(e3)}
+        return {"reference": reference, "family": None if reference else "cnmp", "runs": None,
+                "holds": None, "seconds": 1.0, "overall": overall,
+                "per_scenario": {"1": overall}}  # fmt: skip
+
+    methods = {"GE+CNMP": row(0.4, 0.6, 1.2), "BC": row(None, 0.3, 0.8),
+               "Blind mean path": row(0.5, 0.6, 0.9, reference=True)}  # fmt: skip
+    return {"every": 1.0, "methods": methods, "n_demos": 32, "n_runs": 5, "n_starts": 825,
+            "offsets": [0.0, 1.0, 3.0], "scenarios": {"1": {"demos": 8, "starts": 200}},
+            "seconds": 95.0, "split": "test"}  # fmt: skip
+
+
 def full_results(**flags) -> dict[str, dict]:
     overall = {"izic": 0.02, "pzic": 0.9, "mdtp": 1.3, "collisions": 0.0, "success": 100.0}
     return {
@@ -169,6 +191,7 @@ def full_results(**flags) -> dict[str, dict]:
         "gfae_ablation.json": ablation(flags.get("transformer_best", True)),
         "tsne.json": tsne(flags.get("clusters", True)),
         "sim_eval.json": sim_eval(flags.get("cnmp_wins", True)),
+        "fit.json": fit(),
         "real_world_navwareset.json": real_world("navwareset", flags.get("real_wins", True)),
         "real_world_eth_ucy.json": {**real_world("eth_ucy", flags.get("real_wins", True)),
                                     "deviations": ["ego is a pedestrian"]},
@@ -527,3 +550,12 @@ def test_open_loop_section_lists_every_scenario_and_fraction(tmp_path):
     section = build_report(tmp_path).split("## Open-loop check")[1].split("\n## ")[0]
     assert "| 4 / 80 % | 0.31 | 0.52 | 0.20 | 87.5 |" in section
     assert section.count("| 1 / ") == 3 and "32 held-out" in section
+
+
+def test_fit_section_marks_the_references_and_names_who_fits_worse_than_the_blind_path(tmp_path):
+    write(tmp_path, full_results())
+    section = build_report(tmp_path).split("## How well each method fits")[1].split("\n## ")[0]
+    assert "| GE+CNMP | 0.40 ± 0.01 | 0.60 ± 0.01 | 1.20 ± 0.01 | 1.18 – 1.22 |" in section
+    assert "| BC | — | 0.30 ± 0.01 |" in section
+    assert "| *Blind mean path* (reference) | 0.50 ± 0.01 |" in section
+    assert "GE+CNMP fits worse than it" in section and "825 moments" in section
