@@ -42,13 +42,13 @@ FILE = PACKAGE_DIR / "code_versions.json"
 CODE_VERSIONS: dict[str, tuple[int, tuple[str, ...]]] = {
     "gfae_graphs": (1, ("socialnav_lib.embeddings",)),
     "gfae_ablation": (1, ("socialnav_lib.embeddings", "socialnav_lib.gfae")),
-    "policies": (1, ("socialnav_lib.training",)),
-    "sim_eval": (1, ("socialnav_lib.training",)),
+    "policies": (2, ("socialnav_lib.training",)),
+    "sim_eval": (2, ("socialnav_lib.training",)),
     "crowd_demonstrator": (1, ("socialnav_lib.crowd_scaling",)),
     "real_world_windows": (1, ("socialnav_lib.real_world_windows",)),
     "real_world_gfae": (1, ("socialnav_lib.real_world_experiment",)),
-    "real_world_policies": (1, ("socialnav_lib.real_world_experiment",)),
-    "real_world_eval": (1, ("socialnav_lib.real_world_experiment",)),
+    "real_world_policies": (2, ("socialnav_lib.real_world_experiment",)),
+    "real_world_eval": (2, ("socialnav_lib.real_world_experiment",)),
 }
 """{artefact stage: (code version, the modules that compute its artefacts)}. The stage names
 are those of ``training.TRAIN_STAGE`` / ``EVAL_STAGE``, ``embeddings.GRAPHS_STAGE`` /

@@ -129,8 +129,8 @@ def test_reproduces_toy_trajectories_from_their_first_point():
     demos = toy_family()
     cfg = CNMPConfig(
         hidden=64, n_max_obs=3, n_targets=16, batch_size=16, lr=2e-3, iterations=1200,
-        eval_every=100, n_val_tasks=64,
-    )  # fmt: skip
+        eval_every=100, n_val_tasks=64, frame="absolute", lr_decay=False,
+    )  # fmt: skip  (the paper's frame: whole 30 s paths from their first point)
     # seeds 0-3 give mean errors 0.04, 0.016, 0.017, 0.027 (normalised units)
     model, hist = train_cnmp(cfg, demos, demos, seed=1, progress=False)
     assert hist.best_step in hist.step and np.isfinite(hist.best_val_loss)
@@ -215,7 +215,7 @@ def test_the_relative_frame_sees_only_offsets_from_the_latest_observation():
     t0, p0 = model.origin(t, p, mask)
     latest = t.masked_fill(~mask, -1e9).argmax(1)
     torch.testing.assert_close(p0, p[torch.arange(2), latest])
-    absolute = init_weights_(CNMP(TINY, 3), torch_generator(0, "test")).eval()
+    absolute = CNMP(replace(TINY, frame="absolute"), 3).eval()
     assert torch.equal(absolute.origin(t, p, mask)[1], torch.zeros(2, 2))
 
 
@@ -242,3 +242,21 @@ def test_patience_stops_training_when_validation_stops_improving():
     assert np.isfinite(mse.best_val_loss) and mse.best_val_loss >= 0
     with pytest.raises(ValueError, match="frame"):
         CNMPConfig(frame="polar")
+
+
+def test_a_cnmp_passes_through_the_point_it_is_conditioned_on():
+    """Issue 20: trained on a handful of demonstrations (positions in the hall's frame, scale
+    11 m), conditioned on one point of one of them, the mean at that time lies within 0.1 m of
+    it on average (the first CNMP, absolute inputs at a constant 3e-4, missed by 0.3 m here and
+    by 0.5 m on unseen demonstrations at full size; docs/protocol.md, Fitting the CNMP)."""
+    demos = toy_family(4)
+    cfg = CNMPConfig(hidden=64, n_targets=10, iterations=3000, eval_every=500)  # default frame, lr
+    model, _ = train_cnmp(cfg, demos, None, seed=0, progress=False)
+    errors = []
+    for t, p, z, g in zip(demos.t, demos.p, demos.z, demos.g, strict=True):
+        k = np.arange(2, len(t) - 1, 3)
+        mean, _ = model.predict(
+            t[k, None], p[k, None], z[k, None], np.tile(g, (len(k), 1)), t[k, None]
+        )
+        errors.append(np.linalg.norm(mean.numpy()[:, 0] - p[k], axis=-1) * 11.0)
+    assert np.concatenate(errors).mean() < 0.1
