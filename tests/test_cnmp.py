@@ -128,8 +128,16 @@ def test_loss_is_gaussian_nll_plus_lambda_mse():
 def test_reproduces_toy_trajectories_from_their_first_point():
     demos = toy_family()
     cfg = CNMPConfig(
-        hidden=64, n_max_obs=3, n_targets=16, batch_size=16, lr=2e-3, iterations=1200,
-        eval_every=100, n_val_tasks=64, frame="absolute", lr_decay=False,
+        hidden=64,
+        n_max_obs=3,
+        n_targets=16,
+        batch_size=16,
+        lr=2e-3,
+        iterations=1200,
+        eval_every=100,
+        n_val_tasks=64,
+        frame="absolute",
+        lr_decay=False,
     )  # fmt: skip  (the paper's frame: whole 30 s paths from their first point)
     # seeds 0-3 give mean errors 0.04, 0.016, 0.017, 0.027 (normalised units)
     model, hist = train_cnmp(cfg, demos, demos, seed=1, progress=False)
