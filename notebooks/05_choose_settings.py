@@ -16,14 +16,21 @@
 #
 # The paper does not say how long a demonstration goes on after the robot has stopped on its
 # goal, whether GE+CNMP's mean trajectory is handed to the controller as it is (the paper's
-# wording) or anchored at the robot, how many observations condition it, or how often each
-# method re-plans. Each candidate is trained (runs 0 and 1 at the default profile) and driven in
-# closed loop on **validation configurations**: 10 per sub-scenario from a seed range disjoint
-# from the demonstrations' and from Table I's. The rule that picks one candidate per method was
-# written in `socialnav_lib/choices.py` before this comparison ran: the highest success rate
-# (within one percentage point counts as equal), then the lowest PZIC, IZIC, the highest MDTP;
-# remaining ties go to the paper's own inference, the shorter hold, the longer re-planning
-# period. Diffusion Policy takes BC's hold time; the GE+CNMP ablations take GE+CNMP's choices.
+# wording) or anchored at the robot, how many observations condition it, how often each method
+# re-plans, nor most of how its networks are trained. Each candidate is trained (runs 0 and 1 at
+# the default profile) and driven in closed loop on **validation configurations**: 10 per
+# sub-scenario from a seed range disjoint from the demonstrations' and from Table I's.
+#
+# Phase 1 compares the hold time and the planning settings (and the Kernel regression
+# reference's bandwidths); phase 2 the training choices, one factor at a time in a fixed order
+# (`choices.TRAINING_FACTORS`: for the CNMP the loss, the target times, the observations per
+# training sample, the model selection, the width; for BC and GE+BC as many alternatives of
+# width and length), each against the current pick. The rule that picks was written in
+# `socialnav_lib/choices.py` before this comparison ran: the highest success rate (within one
+# percentage point counts as equal), then the lowest PZIC, IZIC, the highest MDTP; remaining
+# ties go to the paper's own inference, the fewest training changes, the shorter hold, the
+# longer re-planning period. Diffusion Policy takes BC's hold time; the GE+CNMP ablations take
+# every choice of GE+CNMP.
 #
 # Training and evaluation jobs are cached artefacts (the picked checkpoints are the ones Table
 # I's runs 0 and 1 reuse). `socialnav_lib/stages/choose_settings.py` runs the stage. Writes

@@ -23,7 +23,14 @@ from pathlib import Path
 
 from socialnav_lib.artefacts import read_json_object, write_text
 from socialnav_lib.layout import Layout
-from socialnav_lib.report_claims import claims_section, crowd_scaling_section, evaluate_claims
+from socialnav_lib.report_claims import (
+    VERDICTS_BEFORE,
+    claims_section,
+    crowd_scaling_section,
+    evaluate_claims,
+    load_verdicts_before,
+    verdicts_json,
+)
 from socialnav_lib.report_tables import (
     choices_section,
     field,
@@ -191,9 +198,14 @@ def _wall_time(results: dict) -> str:
     return head + ("\n".join(out) if out else not_run("timings_<profile>.json"))
 
 
-def build_report(out_dir: str | Path, reference: str | Path = PAPER_REFERENCE) -> str:
+def build_report(
+    out_dir: str | Path,
+    reference: str | Path = PAPER_REFERENCE,
+    before: str | Path = VERDICTS_BEFORE,
+) -> str:
     """The markdown of ``paper_results.md`` from ``out_dir/data/results/*.json``, the figures
-    under ``out_dir/figures`` and the paper's numbers in ``reference``; deterministic."""
+    under ``out_dir/figures``, the paper's numbers in ``reference`` and the earlier verdicts in
+    ``before`` (if that file exists); deterministic."""
     out_dir = Path(out_dir)
     results = load_results(out_dir)
     paper = load_paper_reference(reference)
@@ -210,7 +222,7 @@ def build_report(out_dir: str | Path, reference: str | Path = PAPER_REFERENCE) -
         tsne_section(results),
         table_iii_section(results, paper),
         training_section(results),
-        claims_section(evaluate_claims(results, paper)),
+        claims_section(evaluate_claims(results, paper), load_verdicts_before(before)),
         _figures(out_dir),
         _deviations(results),
         _wall_time(results),
@@ -255,7 +267,20 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--out-dir", default=".", type=Path, help="holds data/results, figures/")
     parser.add_argument("--check", action="store_true", help="compare, write nothing")
+    parser.add_argument(
+        "--save-verdicts",
+        metavar="LABEL",
+        help=f"record the claims' verdicts of these results as the earlier ones ({VERDICTS_BEFORE.name}; "
+        "LABEL names the results, e.g. a commit), then write nothing else",
+    )
     args = parser.parse_args(argv)
+    if args.save_verdicts:
+        results = load_results(args.out_dir)
+        verdicts = evaluate_claims(results, load_paper_reference(PAPER_REFERENCE))
+        data = verdicts_json(verdicts, args.save_verdicts)
+        path = write_text(VERDICTS_BEFORE, json.dumps(data, indent=1, sort_keys=True) + "\n")
+        print(f"[report] wrote {path}")
+        return 0
     text = build_report(args.out_dir)
     if args.check:
         same, summary = check_report(args.out_dir, text)

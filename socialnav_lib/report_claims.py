@@ -7,9 +7,11 @@ significance tests are paired t-tests over runs (``stats.paired_ttest``), alpha 
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.stats import linregress
@@ -373,8 +375,61 @@ def evaluate_claims(results: Mapping, paper: Mapping[str, PaperTable]) -> list[V
     ]
 
 
-def claims_section(verdicts: list[Verdict]) -> str:
-    """The "Claims" section: a summary table, then each claim's rule and evidence."""
+VERDICTS_BEFORE = Path(__file__).with_name("claims_before.json")
+"""The verdicts of the results before the current models (``python -m socialnav_lib.report
+--save-verdicts``): {"results": what they came from, "verdicts": [{claim, verdict,
+evidence}]}; the Claims section says per claim whether its verdict changed since."""
+
+
+def verdicts_json(verdicts: Sequence[Verdict], results: str) -> dict:
+    """``verdicts`` as the JSON of :data:`VERDICTS_BEFORE`, ``results`` naming what they came
+    from (e.g. a commit)."""
+    return {
+        "results": results,
+        "verdicts": [
+            {"claim": v.claim, "verdict": v.verdict, "evidence": list(v.evidence)} for v in verdicts
+        ],
+    }
+
+
+def load_verdicts_before(path: str | Path = VERDICTS_BEFORE) -> dict | None:
+    """The recorded earlier verdicts (:func:`verdicts_json`), None without the file;
+    ValueError naming the file and the field when malformed."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    data = json.loads(path.read_text(encoding="utf-8"))
+    try:
+        by_claim = {int(v["claim"]): v for v in data["verdicts"]}
+        for v in by_claim.values():
+            str(v["verdict"]), list(v["evidence"])
+        return {"results": str(data["results"]), "verdicts": by_claim}
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(
+            f"{path}: expected results and verdicts [{{claim, verdict, evidence}}] ({exc!r})"
+        ) from None
+
+
+def _changed(v: Verdict, before: Mapping | None) -> str | None:
+    """One line: whether ``v`` changed since the recorded verdicts, and the evidence it
+    followed then and now (the first differing line)."""
+    if before is None or v.claim not in before["verdicts"]:
+        return None
+    old = before["verdicts"][v.claim]
+    head = f"Since the results of {before['results']}:"
+    if old["verdict"] == v.verdict:
+        return f"{head} unchanged ({v.verdict})."
+    then = next((e for e in old["evidence"] if e not in v.evidence), None)
+    now = next((e for e in v.evidence if e not in old["evidence"]), None)
+    why = f" Then: {then} Now: {now}" if then and now else ""
+    return (
+        f"{head} **changed** from {old['verdict']} to {v.verdict}, with the models retrained.{why}"
+    )
+
+
+def claims_section(verdicts: list[Verdict], before: Mapping | None = None) -> str:
+    """The "Claims" section: a summary table, then each claim's rule and evidence, and with
+    ``before`` (:func:`load_verdicts_before`) whether each verdict changed since."""
     out = [
         "## Claims\n\n",
         "A claim that does not replicate is a result: each verdict follows the stated rule.\n\n",
@@ -383,6 +438,8 @@ def claims_section(verdicts: list[Verdict]) -> str:
     out += [f"| {v.claim} | {v.text} | **{v.verdict}** |\n" for v in verdicts]
     for v in verdicts:
         out.append(f"\n### Claim {v.claim}: {v.verdict}\n\n{v.text}\n\nRule: {v.rule}\n\n")
+        changed = _changed(v, before)
+        out += [f"{changed}\n\n"] if changed else []
         out += [f"- {line}\n" for line in v.evidence]
     return "".join(out)
 

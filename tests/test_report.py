@@ -581,3 +581,26 @@ def test_fit_section_marks_the_references_and_names_who_fits_worse_than_the_blin
     assert "| BC | — | 0.30 ± 0.01 |" in section
     assert "| *Blind mean path* (reference) | 0.50 ± 0.01 |" in section
     assert "GE+CNMP fits worse than it" in section and "825 moments" in section
+
+
+def test_the_claims_say_whether_each_verdict_changed_since_the_recorded_ones(tmp_path):
+    from socialnav_lib.report_claims import (
+        Verdict,
+        claims_section,
+        load_verdicts_before,
+        verdicts_json,
+    )
+
+    then = [Verdict(1, "not replicated", "r", ("a 1",)), Verdict(2, "replicated", "r", ("b",))]
+    now = [Verdict(1, "replicated", "r", ("a 2",)), Verdict(2, "replicated", "r", ("b",))]
+    path = tmp_path / "before.json"
+    path.write_text(json.dumps(verdicts_json(then, "abc123")))
+    text = claims_section(now, load_verdicts_before(path))
+    assert "Since the results of abc123: **changed** from not replicated to replicated" in text
+    assert "Then: a 1 Now: a 2" in text
+    assert "Since the results of abc123: unchanged (replicated)." in text
+    assert "Since the results" not in claims_section(now, None)
+    assert load_verdicts_before(tmp_path / "missing.json") is None
+    path.write_text(json.dumps({"results": "x", "verdicts": [{"claim": 1}]}))
+    with pytest.raises(ValueError, match="before.json"):
+        load_verdicts_before(path)
