@@ -28,6 +28,7 @@ from socialnav_lib.learning import (
     TrainHistory,
     Trajectories,
     as_float32,
+    cosine_decay,
     epoch_batches,
     fit,
     init_weights_,
@@ -175,7 +176,6 @@ def train_bc(
 
     rounds = epoch_batches(len(x), cfg.batch_size, cfg.epochs, gen)
     n_steps = cfg.epochs * -(-len(x) // cfg.batch_size)
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, n_steps) if cfg.lr_decay else None
     history = fit(
         opt,
         loss_fn,
@@ -183,7 +183,7 @@ def train_bc(
         cfg.epochs,
         val_fn,
         model,
-        after_step=None if schedule is None else schedule.step,
+        after_step=cosine_decay(opt, n_steps, cfg.lr_decay),
         desc="train BC",
         progress=progress,
         patience=cfg.patience,

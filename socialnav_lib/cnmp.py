@@ -29,6 +29,7 @@ from socialnav_lib.learning import (
     TrainHistory,
     Trajectories,
     as_float32,
+    cosine_decay,
     fit,
     init_weights_,
     mlp,
@@ -302,11 +303,6 @@ def train_cnmp(
     model = CNMP(cfg, train.z_dim, z_norm)
     init_weights_(model, torch_generator(seed, "cnmp", "init"))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, foreach=True)
-    schedule = (
-        torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.iterations)
-        if cfg.lr_decay
-        else None
-    )
     gen = torch_generator(seed, "cnmp", "tasks")
     data = train.padded()
     val_fn = None
@@ -333,7 +329,7 @@ def train_cnmp(
         len(sizes),
         val_fn,
         model,
-        after_step=None if schedule is None else schedule.step,
+        after_step=cosine_decay(opt, cfg.iterations, cfg.lr_decay),
         desc="train CNMP",
         progress=progress,
         patience=cfg.patience,

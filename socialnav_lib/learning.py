@@ -273,6 +273,12 @@ def fit(
     )
 
 
+def cosine_decay(opt: torch.optim.Optimizer, n_steps: int, on: bool) -> Callable[[], None] | None:
+    """The ``after_step`` of :func:`fit` that decays ``opt``'s learning rate from its initial
+    value to 0 along a cosine over ``n_steps`` optimiser steps; None when not ``on``."""
+    return torch.optim.lr_scheduler.CosineAnnealingLR(opt, n_steps).step if on else None
+
+
 def _index(steps: Sequence[int], step: int) -> int:
     """The round at which ``step`` was recorded (-1 before any best)."""
     return steps.index(step) if step in steps else -1
