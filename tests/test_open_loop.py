@@ -47,8 +47,15 @@ def _train(records, iterations=2000):
     zs = raw_crowd_states(records, WORLD.n_max)
     trajs = demo_trajectories(records, zs)
     cfg = CNMPConfig(
-        hidden=64, n_max_obs=3, n_targets=16, batch_size=16, lr=2e-3, iterations=iterations,
-        eval_every=iterations, frame="absolute", lr_decay=False,
+        hidden=64,
+        n_max_obs=3,
+        n_targets=16,
+        batch_size=16,
+        lr=2e-3,
+        iterations=iterations,
+        eval_every=iterations,
+        frame="absolute",
+        lr_decay=False,
     )  # fmt: skip  (the check of whole mean paths, in the paper's frame)
     model, _ = train_cnmp(cfg, trajs, None, seed=0, progress=False)
     return model, zs
