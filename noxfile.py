@@ -83,7 +83,8 @@ def reproduce(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON, default=False)
 def replicate(session: nox.Session) -> None:
-    """Run the full replication (default profile) and write data/, figures/, paper_results.md."""
+    """Run the full replication (default profile) and write data/, figures/, paper_results.md
+    (another profile needs its own folder: ``-- --profile smoke --out-dir DIR``)."""
     install(session)
     fetch_real_world(session)
     session.run("python", "-m", "socialnav_lib.pipeline", "--out-dir", ".", *session.posargs)

@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from socialnav_lib.artefacts import write_json
+from socialnav_lib.folder_profile import check_folder
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import PROFILE_NAMES, get_profile
 from socialnav_lib.results import Environment
@@ -98,11 +99,15 @@ def environment(profile: str, seed: int) -> dict:
 
 def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: int) -> dict:
     """Run the selected stages; returns {stage: wall seconds}. ``force``: recompute every
-    artefact the stages use, each at most once in this call."""
+    artefact the stages use, each at most once in this call. Before anything is written,
+    ValueError names an unknown profile or stage, a negative seed, or an output folder that
+    holds results of another profile or seed (``folder_profile.check_folder``)."""
     from socialnav_lib.notebook_runner import NotebookError, run_notebook
     from socialnav_lib.report import build_report, write_report
 
     get_profile(profile)  # fails early on an unknown profile
+    if seed < 0:
+        raise ValueError(f"--seed: expected an integer >= 0, got {seed}")
     known = stage_names()
     selected = known if not only else only
     for name in selected:
@@ -112,6 +117,7 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
             )
     out_dir = out_dir.resolve()
     layout = Layout(out_dir)
+    check_folder(layout, profile, seed)
     timings_path = layout.timings(profile)
     timings = json.loads(timings_path.read_text()) if timings_path.is_file() else {}
     write_json(layout.results(Environment.FILE), environment(profile, seed), 2)
@@ -185,18 +191,39 @@ def compare_results(dir_a: Path, dir_b: Path) -> list[str]:
     return diffs
 
 
+def _root_seed(text: str) -> int:
+    """``--seed``: an integer >= 0 (argparse names the option when it is not)."""
+    try:
+        seed = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if seed < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {seed}")
+    return seed
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Command-line entry point."""
-    parser = argparse.ArgumentParser(prog="python -m socialnav_lib.pipeline", description=__doc__)
+    """Command-line entry point; the exit status is in the epilog (one line on stderr for a
+    status of 2, no traceback)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m socialnav_lib.pipeline",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Exit status: 0 done; 1 a stage failed, or the results differ from --compare's; "
+        "2 a bad argument or an output folder that holds results of another profile or seed "
+        "(both found before anything is run or written), or invalid results for the report.",
+    )
     parser.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILE_NAMES)}")
     parser.add_argument("--out-dir", default=".", type=Path, help="where data/ and figures/ go")
-    parser.add_argument("--only", nargs="+", metavar="STAGE", help="run only these stages")
+    parser.add_argument(
+        "--only", nargs="+", metavar="STAGE", choices=stage_names(), help="run only these stages"
+    )
     parser.add_argument(
         "--force",
         action="store_true",
         help="recompute even if cached (each artefact once per call)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="root seed of the whole run")
+    parser.add_argument("--seed", type=_root_seed, default=0, help="root seed of the whole run")
     parser.add_argument(
         "--compare", type=Path, metavar="DIR", help="then check the results equal those in DIR"
     )
@@ -205,7 +232,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(
             f"unknown profile {args.profile!r}; expected one of {', '.join(PROFILE_NAMES)}"
         )
-    run(args.profile, args.out_dir, args.only, args.force, args.seed)
+    try:
+        run(args.profile, args.out_dir, args.only, args.force, args.seed)
+    except ValueError as exc:  # an argument, the folder's profile or the results
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:  # a stage failed; its error is printed above
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     if args.compare is not None:
         diffs = compare_results(args.out_dir, args.compare)
         for line in diffs:

@@ -7,7 +7,10 @@ present under ``DIR/figures/`` and the paper's hand-typed numbers (``paper_refer
 it is deterministic: the same results give the same bytes (no clock, sorted keys). A missing
 results file makes its section say "not run yet" and its claims "not tested yet". With
 ``--check`` nothing is written; the exit status is 1 (with a unified diff summary) when the
-committed ``paper_results.md`` differs from what the results give.
+committed ``paper_results.md`` differs from what the results give, and 2 (with one line naming
+the file and the field) when a results file is invalid or the folder mixes the results of two
+profiles or root seeds (``folder_profile``), the same status as any run without ``--check``
+on such results.
 
 Tables I-III and the t-SNE numbers are in :mod:`socialnav_lib.report_tables`, the claim verdicts
 and their decision rules in :mod:`socialnav_lib.report_claims`.
@@ -22,6 +25,7 @@ import sys
 from pathlib import Path
 
 from socialnav_lib.artefacts import read_json_object, write_text
+from socialnav_lib.folder_profile import mismatches
 from socialnav_lib.layout import Layout
 from socialnav_lib.report_claims import (
     VERDICTS_BEFORE,
@@ -43,7 +47,7 @@ from socialnav_lib.report_tables import (
     training_section,
     tsne_section,
 )
-from socialnav_lib.results import check_known_fields
+from socialnav_lib.results import Environment, check_known_fields, check_values
 from socialnav_lib.stages import STAGES
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
 
@@ -100,13 +104,34 @@ DEVIATIONS = (
 
 def load_results(out_dir: str | Path) -> dict[str, dict]:
     """Every ``out_dir/data/results/*.json`` as {file name: parsed object}, sorted by name;
-    ValueError naming the file when one is not a JSON object."""
+    ValueError naming the file (and the field) when one is not a JSON object, holds a key its
+    class does not know or a value the report cannot render (``results.check_values``)."""
     folder = Layout(out_dir).results_dir
     results = {}
     for path in sorted(folder.glob("*.json")):
         results[path.name] = read_json_object(path)
         check_known_fields(path.name, results[path.name])
+        check_values(path.name, results[path.name])
     return results
+
+
+def check_one_profile(out_dir: str | Path, results: dict) -> None:
+    """ValueError naming the files when ``results`` (of ``out_dir``) come from another profile or
+    root seed than the one ``environment.json`` names (``default``, 0 when it is absent):
+    the report never prints one profile's name over another's tables."""
+    env = results.get(Environment.FILE)
+    if env is not None:
+        env = Environment.from_json(env)
+    profile, seed = (env.profile, env.seed) if env else ("default", 0)
+    problems = mismatches(results, profile, seed)
+    if problems:
+        named = "environment.json" if env else "no environment.json, so assumed"
+        raise ValueError(
+            f"{Layout(out_dir).results_dir} mixes the results of two profiles or seeds "
+            f"({named}: profile {profile}, seed {seed}): {'; '.join(problems)}. Rerun those "
+            f"stages with --profile {profile} --seed {seed} into this folder, or run each "
+            "profile into its own folder (python -m socialnav_lib.pipeline --out-dir DIR)"
+        )
 
 
 def _profile(results: dict) -> str | None:
@@ -142,7 +167,7 @@ def _environment(results: dict) -> str:
     for key in ("python", "platform", "cpu", "cores", "profile", "seed"):
         lines.append(f"| {key} | {env.get(key, '—')} |")
     for name, version in sorted(env.get("libraries", {}).items()):
-        lines.append(f"| {name} | {version} |")
+        lines.append(f"| {name} | {'not installed' if version is None else version} |")
     return head + "\n".join(lines) + "\n"
 
 
@@ -205,9 +230,11 @@ def build_report(
 ) -> str:
     """The markdown of ``paper_results.md`` from ``out_dir/data/results/*.json``, the figures
     under ``out_dir/figures``, the paper's numbers in ``reference`` and the earlier verdicts in
-    ``before`` (if that file exists); deterministic."""
+    ``before`` (if that file exists); deterministic. ValueError names the file and the field of
+    invalid results, or the files of a folder that mixes profiles (:func:`check_one_profile`)."""
     out_dir = Path(out_dir)
     results = load_results(out_dir)
+    check_one_profile(out_dir, results)
     paper = load_paper_reference(reference)
     params = json.loads(Path(reference).read_text()).get("param_counts", {}).get("approximate", {})
     sections = [
@@ -258,12 +285,23 @@ def check_report(out_dir: str | Path, text: str, max_lines: int = 40) -> tuple[b
     return False, "\n".join([head, *shown])
 
 
+EXIT_DIFFERS = 1
+"""``--check``: the committed report differs from what the results give."""
+EXIT_INVALID = 2
+"""A results file is invalid (the message names the file and the field) or the folder mixes
+profiles or seeds; nothing is written."""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point: write the report, or with ``--check`` compare it."""
     parser = argparse.ArgumentParser(
         prog="python -m socialnav_lib.report",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=f"Exit status: 0 written, or up to date (--check); {EXIT_DIFFERS} the report "
+        f"differs from what the results give (--check); {EXIT_INVALID} invalid results (a "
+        "results file with a wrong value, named with its field) or results of two profiles or "
+        "seeds in one folder; nothing is written then.",
     )
     parser.add_argument("--out-dir", default=".", type=Path, help="holds data/results, figures/")
     parser.add_argument("--check", action="store_true", help="compare, write nothing")
@@ -274,18 +312,25 @@ def main(argv: list[str] | None = None) -> int:
         "LABEL names the results, e.g. a commit), then write nothing else",
     )
     args = parser.parse_args(argv)
+    try:
+        if args.save_verdicts:
+            results = load_results(args.out_dir)
+            check_one_profile(args.out_dir, results)
+            verdicts = evaluate_claims(results, load_paper_reference(PAPER_REFERENCE))
+        else:
+            text = build_report(args.out_dir)
+    except ValueError as exc:
+        print(f"error: invalid results: {exc}", file=sys.stderr)
+        return EXIT_INVALID
     if args.save_verdicts:
-        results = load_results(args.out_dir)
-        verdicts = evaluate_claims(results, load_paper_reference(PAPER_REFERENCE))
         data = verdicts_json(verdicts, args.save_verdicts)
         path = write_text(VERDICTS_BEFORE, json.dumps(data, indent=1, sort_keys=True) + "\n")
         print(f"[report] wrote {path}")
         return 0
-    text = build_report(args.out_dir)
     if args.check:
         same, summary = check_report(args.out_dir, text)
         print(summary)
-        return 0 if same else 1
+        return 0 if same else EXIT_DIFFERS
     print(f"[report] wrote {write_report(args.out_dir, text)}")
     return 0
 

@@ -436,3 +436,58 @@ def check_known_fields(name: str, obj: dict) -> None:
         raise ValueError(
             f"{name}: unknown field(s) {', '.join(map(repr, unknown))} (results.{cls.__name__})"
         )
+
+
+PER_RUN_FIELDS = ("methods", "candidates", "runs")
+"""Top-level fields whose numeric lists (below the field's own level) hold one value per run:
+as many as the file's ``n_runs``, or as each other where the file records no ``n_runs``."""
+PERCENT_KEYS = ("success",)
+"""Keys whose numbers are percentages (0..100)."""
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def check_values(name: str, obj: dict) -> None:
+    """ValueError naming the file ``name`` and the field (a dotted path) of a value the report
+    cannot render: a list that mixes numbers with anything but null, an ``n_runs`` that is not
+    an integer >= 1, a success rate outside 0..100 %, or per-run lists (:data:`PER_RUN_FIELDS`)
+    of another length than ``n_runs`` (or than each other)."""
+    lengths: dict[str, int] = {}
+
+    def walk(value: Any, path: str, key: str) -> None:
+        where = f"{name}: field {path!r}"
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(v, f"{path}.{k}" if path else str(k), str(k))
+            return
+        if key == "n_runs" and not (type(value) is int and value >= 1):
+            raise ValueError(f"{where}: expected an integer >= 1 (runs), got {value!r}")
+        numbers = [value] if _is_number(value) else []
+        if isinstance(value, list):
+            numbers = [v for v in value if _is_number(v)]
+            others = [(i, v) for i, v in enumerate(value) if v is not None and not _is_number(v)]
+            if numbers and others:
+                i, v = others[0]
+                raise ValueError(f"{where}: expected numbers (or null), got {v!r} at index {i}")
+            if numbers and "." in path and path.split(".")[0].split("[")[0] in PER_RUN_FIELDS:
+                lengths[path] = len(value)
+            for i, v in others:
+                walk(v, f"{path}[{i}]", key)
+        if key in PERCENT_KEYS and any(v < 0 or v > 100 for v in numbers):
+            raise ValueError(f"{where}: expected percentages in 0..100, got {value!r}")
+
+    walk(obj, "", "")
+    n_runs = obj.get("n_runs")
+    for path, n in lengths.items():
+        if isinstance(n_runs, int) and n != n_runs:
+            raise ValueError(
+                f"{name}: field {path!r}: {n} values, expected one per run (n_runs = {n_runs})"
+            )
+        first, m = next(iter(lengths.items()))
+        if n != m:
+            raise ValueError(
+                f"{name}: field {path!r}: {n} values, but field {first!r} has {m} (one value "
+                "per run each)"
+            )

@@ -148,3 +148,66 @@ def test_a_stage_missing_its_inputs_names_the_stages_to_run_first(tmp_path, monk
     with pytest.raises(RuntimeError, match="run them first") as err:
         pipeline.run("smoke", tmp_path, ["train_policies"], False, 0)
     assert "choose_settings" in str(err.value) and "demonstrations" in str(err.value)
+
+
+DEFAULT_ENV = {"cores": 2, "cpu": "x", "libraries": {}, "platform": "Linux", "python": "3.11"}
+
+
+def _folder_of(root, profile: str, seed: int, n_runs: int):
+    """An output folder holding one stage's results under ``profile`` (``n_runs`` runs)."""
+    _write(root, "environment.json", {**DEFAULT_ENV, "profile": profile, "seed": seed})
+    _write(root, "sim_eval.json", {"n_runs": n_runs, "methods": {}})
+    return root
+
+
+def test_a_folder_of_another_profile_or_seed_is_refused_before_anything_is_written(tmp_path):
+    from socialnav_lib.folder_profile import check_folder
+    from socialnav_lib.layout import Layout
+
+    root = _folder_of(tmp_path / "project", "default", 0, 5)
+    env = (root / "data" / "results" / "environment.json").read_text()
+    with pytest.raises(ValueError) as err:
+        pipeline.run("smoke", root, ["scenarios"], False, 0)
+    message = str(err.value)
+    assert "environment.json: profile default, seed 0" in message
+    assert "sim_eval.json: n_runs = 5 (profile smoke, seed 0 writes 2)" in message
+    assert "--out-dir" in message
+    assert (root / "data" / "results" / "environment.json").read_text() == env  # untouched
+    assert not (root / "paper_results.md").exists()
+    with pytest.raises(ValueError, match="environment.json: profile default, seed 0"):
+        check_folder(Layout(root), "default", 3)  # another root seed
+    check_folder(Layout(root), "default", 0)  # the folder's own profile and seed
+    fresh = tmp_path / "fresh"
+    _write(fresh, "environment.json", {**DEFAULT_ENV, "profile": "default", "seed": 0})
+    check_folder(Layout(fresh), "smoke", 0)  # no stage results yet: any profile
+
+
+def test_a_stage_file_of_another_profile_is_named_even_without_environment_json(tmp_path):
+    from socialnav_lib.folder_profile import check_folder
+    from socialnav_lib.layout import Layout
+
+    root = tmp_path / "p"
+    _write(root, "crowd_retraining.json", {"n_runs": 2})
+    with pytest.raises(ValueError, match=r"crowd_retraining.json: n_runs = 2 \(profile default"):
+        check_folder(Layout(root), "default", 0)
+    check_folder(Layout(root), "smoke", 0)
+
+
+def test_bad_command_lines_fail_naming_the_option_before_any_work(tmp_path, capsys):
+    root = _folder_of(tmp_path / "project", "default", 0, 5)
+    for argv, named in (
+        (["--seed", "-1"], "argument --seed: expected an integer >= 0, got -1"),
+        (["--only", "trainn"], "argument --only: invalid choice: 'trainn'"),
+    ):
+        with pytest.raises(SystemExit) as exit_:
+            pipeline.main([*argv, "--out-dir", str(tmp_path / "empty")])
+        assert exit_.value.code == 2
+        assert named in capsys.readouterr().err
+    assert not (tmp_path / "empty").exists()
+    assert pipeline.main(["--profile", "smoke", "--out-dir", str(root)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1 and "Traceback" not in err
+    assert "holds results of another profile or seed" in err
+    with pytest.raises(ValueError, match="--seed: expected an integer >= 0, got -1"):
+        pipeline.run("smoke", tmp_path / "empty", None, False, -1)
+    assert not (tmp_path / "empty").exists()

@@ -22,6 +22,12 @@ def runs(mean: float, scale: float = 1.0) -> list[float]:
     return [round(mean + scale * e, 6) for e in NOISE]
 
 
+def rates(success: float) -> list[float]:
+    """Five per-run success rates around ``success`` [%]; 0 and 100 % are the same in every run
+    (a rate stays in 0..100)."""
+    return runs(success, 0 if success in (0, 100) else 50)
+
+
 def method(izic, pzic, mdtp, collisions=0.05, nav=32.0, success=95.0) -> dict:
     return {
         "izic": runs(izic),
@@ -29,7 +35,7 @@ def method(izic, pzic, mdtp, collisions=0.05, nav=32.0, success=95.0) -> dict:
         "mdtp": runs(mdtp),
         "collisions": runs(collisions, 0.5),
         "navigation_time": runs(nav, 10),
-        "success": runs(success, 50),
+        "success": rates(success),
         "path_length": runs(18.5),
     }
 
@@ -80,7 +86,7 @@ def tsne(clusters: bool = True) -> dict:
 def rw_row(mdtp, collisions, success, pzic=1.0, izic=0.10, nav=5.0, path=4.0) -> dict:
     """One row of a format-2 real-world file: {metric: five per-run values}."""
     return {
-        "mdtp": runs(mdtp), "collisions": runs(collisions, 1), "success": runs(success, 50),
+        "mdtp": runs(mdtp), "collisions": runs(collisions, 1), "success": rates(success),
         "pzic": runs(pzic), "izic": runs(izic), "navigation_time": runs(nav, 10),
         "path_length": runs(path), "personal_zone_time": runs(0.5),
     }  # fmt: skip
@@ -106,8 +112,13 @@ def real_world(dataset: str = "navwareset", cnmp_wins: bool = True, social: bool
     navware = dataset == "navwareset"
     if not navware:
         del methods["Ground Truth, non-compliant"]
+
+    def interval(metric: str, v: list) -> list[float] | None:
+        lo, hi = sum(v) / 5 - 0.05, sum(v) / 5 + 0.05
+        return [max(lo, 0.0), min(hi, 100.0)] if metric == "success" else [lo, hi]
+
     intervals = {
-        r: {c: None if None in v else [sum(v) / 5 - 0.05, sum(v) / 5 + 0.05] for c, v in m.items()}
+        r: {c: None if None in v else interval(c, v) for c, v in m.items()}
         for r, m in methods.items()
     }
     folds = [
@@ -604,3 +615,71 @@ def test_the_claims_say_whether_each_verdict_changed_since_the_recorded_ones(tmp
     path.write_text(json.dumps({"results": "x", "verdicts": [{"claim": 1}]}))
     with pytest.raises(ValueError, match="before.json"):
         load_verdicts_before(path)
+
+
+@pytest.mark.parametrize(
+    ("file", "edit", "named"),
+    [
+        (
+            "sim_eval.json",
+            lambda r: r["methods"]["BC"]["izic"].__setitem__(1, "0.3"),
+            "sim_eval.json: field 'methods.BC.izic': expected numbers (or null), got '0.3'",
+        ),
+        (
+            "sim_eval.json",
+            lambda r: r["methods"]["GE+CNMP"]["mdtp"].pop(),
+            "sim_eval.json: field 'methods.GE+CNMP.mdtp': 4 values, expected one per run",
+        ),
+        (
+            "sim_eval.json",
+            lambda r: r.__setitem__("n_runs", -3),
+            "sim_eval.json: field 'n_runs': expected an integer >= 1",
+        ),
+        (
+            "real_world_navwareset.json",
+            lambda r: r["methods"]["BC"]["success"].__setitem__(0, 250.0),
+            "real_world_navwareset.json: field 'methods.BC.success': expected percentages in 0..100",
+        ),
+    ],
+)
+def test_check_names_the_file_and_field_of_invalid_results_and_exits_2(
+    tmp_path, capsys, file, edit, named
+):
+    results = full_results()
+    write(tmp_path, results)
+    assert report.main(["--out-dir", str(tmp_path)]) == 0
+    edit(results[file])
+    write(tmp_path, results)
+    capsys.readouterr()
+    assert report.main(["--out-dir", str(tmp_path), "--check"]) == report.EXIT_INVALID == 2
+    err = capsys.readouterr().err
+    assert named in err and err.count("\n") == 1, err
+    assert report.EXIT_DIFFERS == 1
+
+
+def test_results_of_two_profiles_in_one_folder_are_refused_naming_the_files(tmp_path, capsys):
+    results = full_results()
+    results["sim_eval.json"]["n_runs"] = 2  # written by the smoke profile
+    for name in ("sim_eval.json", "real_world_navwareset.json"):
+        for m in results[name]["methods"].values():
+            for k in m:
+                m[k] = m[k][:2]
+    results["real_world_navwareset.json"]["n_runs"] = 2
+    write(tmp_path, results)
+    with pytest.raises(ValueError) as err:
+        build_report(tmp_path)
+    message = str(err.value)
+    assert "environment.json: profile default, seed 0" in message
+    assert "sim_eval.json: n_runs = 2 (profile default, seed 0 writes 5)" in message
+    assert "real_world_navwareset.json: n_runs = 2" in message
+    assert "real_world_eth_ucy.json" not in message  # this one is the default profile's
+    assert report.main(["--out-dir", str(tmp_path), "--check"]) == 2
+    assert "mixes the results of two profiles or seeds" in capsys.readouterr().err
+    assert not (tmp_path / "paper_results.md").exists()
+
+
+def test_a_library_missing_from_the_environment_says_not_installed(tmp_path):
+    results = full_results()
+    results["environment.json"]["libraries"]["torch_geometric"] = None
+    text = build_report_of(tmp_path, results)
+    assert "| torch_geometric | not installed |" in text and "| None |" not in text
