@@ -7,8 +7,9 @@ Notebooks (``notebooks/NN_verb_noun.py``) keep their parameters in one cell tagg
     seed = 0  # root seed
     force = False  # recompute artefacts even when cached
 
-:func:`run_notebook` checks the given parameters against that cell (unknown name or wrong type:
-``ValueError``), executes the notebook with papermill in a kernel of *this* interpreter, and keeps
+:func:`run_notebook` checks the given parameters against that cell and their ranges (unknown name,
+wrong type or a value outside :data:`PARAMETER_RANGES`: ``ValueError``) before a kernel starts,
+executes the notebook with papermill in a kernel of *this* interpreter, and keeps
 the executed copy. The kernel is started as ``sys.executable -m ipykernel_launcher`` with this
 package's root on ``PYTHONPATH``, so no Jupyter kernelspec needs to be installed (only
 ``ipykernel`` importable in the interpreter) and the kernel imports the same ``socialnav_lib``.
@@ -25,6 +26,7 @@ import os
 import sys
 import tempfile
 import tokenize
+from collections.abc import Callable
 from pathlib import Path, PurePath
 from typing import Any
 
@@ -143,10 +145,40 @@ def notebook_parameters(path_py: str | Path) -> dict[str, tuple[Any, type, str]]
     return out
 
 
+PARAMETER_RANGES: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "seed": (lambda v: v >= 0, "an integer >= 0"),
+    "force_since": (lambda v: v >= 0, "a Unix time >= 0 (0: none)"),
+    "n_peds": (lambda v: 4 <= v <= 7, "4..7 pedestrians"),
+    "duration": (lambda v: v > 0, "seconds > 0"),
+    "robot_speed": (lambda v: v >= 0, "a speed >= 0 m/s"),
+    "shown_run": (lambda v: v >= 0, "a run >= 0"),
+    "shown_n_peds": (lambda v: v >= 1, "at least 1 pedestrian"),
+}
+"""The allowed values of the notebooks' parameters, by name (a name means the same in every
+notebook): (test, what is expected). ``profile`` must name a profile (``profiles``)."""
+
+
+def check_range(name: str, value: Any) -> None:
+    """ValueError naming the parameter when ``value`` is outside its range
+    (:data:`PARAMETER_RANGES`, ``profile`` among ``profiles.PROFILE_NAMES``)."""
+    if name == "profile":
+        from socialnav_lib.profiles import PROFILE_NAMES  # imports torch: only when needed
+
+        if value not in PROFILE_NAMES:
+            raise ValueError(
+                f"parameter 'profile': expected one of {', '.join(PROFILE_NAMES)}, got {value!r}"
+            )
+    elif name in PARAMETER_RANGES:
+        test, expected = PARAMETER_RANGES[name]
+        if not test(value):
+            raise ValueError(f"parameter {name!r}: expected {expected}, got {value!r}")
+
+
 def validate_parameters(path_py: str | Path, parameters: dict[str, Any]) -> dict[str, Any]:
-    """Check ``parameters`` against the notebook's parameters cell; return them converted for
-    injection (int -> float for a float parameter, numpy scalar -> Python scalar, path -> str
-    for a str parameter). ValueError names the notebook and the parameter."""
+    """Check ``parameters`` against the notebook's parameters cell and their ranges
+    (:func:`check_range`); return them converted for injection (int -> float for a float
+    parameter, numpy scalar -> Python scalar, path -> str for a str parameter). ValueError names
+    the notebook and the parameter."""
     known = notebook_parameters(path_py)
     out = {}
     for name, value in parameters.items():
@@ -167,6 +199,10 @@ def validate_parameters(path_py: str | Path, parameters: dict[str, Any]) -> dict
                 f"notebook {path_py}: parameter {name!r} expects {expected.__name__}, "
                 f"got {type(value).__name__} ({value!r})"
             )
+        try:
+            check_range(name, value)
+        except ValueError as exc:
+            raise ValueError(f"notebook {path_py}: {exc}") from None
         out[name] = value
     return out
 

@@ -127,3 +127,36 @@ def test_cli_lists_parameters_and_reports_bad_ones(notebook, tmp_path, capsys):
     assert "scale: float = 1.5  # a float factor [m]" in capsys.readouterr().out
     assert main([str(notebook), str(tmp_path / "o.ipynb"), "-p", "m", "1"]) == 1
     assert "unknown parameter 'm'" in capsys.readouterr().err
+
+
+SCENARIOS_NOTEBOOK = Path(socialnav_lib.__file__).parent.parent / "notebooks" / "01_scenarios.py"
+
+
+@pytest.mark.parametrize(
+    ("parameter", "value", "expected"),
+    [
+        ("duration", -5.0, "seconds > 0"),
+        ("duration", 0.0, "seconds > 0"),
+        ("robot_speed", -1.0, "a speed >= 0 m/s"),
+        ("n_peds", 9, "4..7 pedestrians"),
+        ("seed", -1, "an integer >= 0"),
+        ("profile", "laptop", "one of smoke, default, paper"),
+    ],
+)
+def test_a_parameter_out_of_range_is_refused_before_a_kernel_starts(
+    tmp_path, monkeypatch, capsys, parameter, value, expected
+):
+    import papermill
+
+    def no_kernel(*args, **kwargs):
+        raise AssertionError("a kernel was started")
+
+    monkeypatch.setattr(papermill, "execute_notebook", no_kernel)
+    with pytest.raises(ValueError, match=f"parameter '{parameter}': expected {expected}, got"):
+        run_notebook(SCENARIOS_NOTEBOOK, tmp_path / "o.ipynb", {parameter: value})
+    argv = [str(SCENARIOS_NOTEBOOK), str(tmp_path / "o.ipynb"), "-p", parameter, repr(value)]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"parameter '{parameter}'" in err
+    assert not list(tmp_path.iterdir())  # nothing written
+    assert validate_parameters(SCENARIOS_NOTEBOOK, {"duration": 5, "robot_speed": 0.0})
