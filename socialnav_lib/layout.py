@@ -50,6 +50,14 @@ class Layout:
         """The root of the artefact store (``artefacts.ArtefactStore``)."""
         return self.data / "cache"
 
+    @classmethod
+    def of_cache(cls, cache: str | Path) -> Layout | None:
+        """The layout whose artefact store is ``cache`` (how an artefact ``<cache>/<stage>/<key>``
+        finds its project's results), or None when no layout keeps its store there."""
+        cache = Path(cache)
+        layout = cls(cache.parent.parent)
+        return layout if layout.cache == cache else None
+
     @property
     def models(self) -> Path:
         return self.data / "models"

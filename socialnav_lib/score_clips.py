@@ -4,11 +4,17 @@
 
     python -m socialnav_lib.score_clips --checkpoint data/cache/real_world_policies/<key> \\
         --clips my_clips/ --robot HSR [--out scores.json] [--all-windows]
+    python -m socialnav_lib.score_clips --list [PROJECT]
 
-``--checkpoint`` is a training artefact of the real-world stage (``model.safetensors`` and
+``--checkpoint`` is a training artefact of the real-world stage: its folder
+``real_world_policies/<key>`` (or the ``model.safetensors`` in it) holding the checkpoint and
 its sidecar ``model.json``; a GE+CNMP checkpoint finds its run's GFAE in the same cache, or take
-``--gfae``). ``--clips`` holds clips in either NavWareSet CSV format
-(``real_world.read_navwareset_clip``). The windows are cut by the rules of Table III
+``--gfae``. ``--list`` prints every such artefact of a project folder (default ``.``) with its
+method, dataset, fold and the scenes it learnt from. The checkpoint is read and checked (a
+simulation checkpoint or a GFAE is refused, saying what it is) before any window is cut, and a
+warning says when it learnt from another dataset than NavWareSet or from the clips' own scene.
+``--clips`` holds clips in either NavWareSet CSV format (``real_world.read_navwareset_clip``;
+README, Data and licences). The windows are cut by the rules of Table III
 (``clip_windows``: 5 s at 20 Hz, the robot travels at least 1.5 m, interaction windows only
 unless ``--all-windows``), the simulated robot gets the speed and acceleration limits of
 ``--robot`` estimated from these clips (``clip_windows.robot_limits``; or ``--v-max`` /
@@ -20,12 +26,13 @@ bootstrap 95 % interval. Prints the table; ``--out`` also writes it as JSON (ato
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from socialnav_lib.artefacts import write_json
+from socialnav_lib.artefacts import read_json_object, write_json
 from socialnav_lib.clip_windows import (
     ClipWindowConfig,
     clip_windows,
@@ -33,19 +40,113 @@ from socialnav_lib.clip_windows import (
     robot_limits,
 )
 from socialnav_lib.evaluation import json_float
-from socialnav_lib.families.policy import make_policy, read_info
+from socialnav_lib.families.policy import MODEL_FILE, make_policy, read_info
 from socialnav_lib.gfae import load_gfae
+from socialnav_lib.layout import Layout
 from socialnav_lib.metrics import aggregate
-from socialnav_lib.navwareset_scenes import ROBOTS
+from socialnav_lib.navwareset_scenes import ROBOTS, scene_label
 from socialnav_lib.real_world import read_navwareset_clip
-from socialnav_lib.real_world_experiment import GFAE_FILE, RealWorldConfig
+from socialnav_lib.real_world_experiment import GFAE_FILE, GFAE_STAGE, TRAIN_STAGE, RealWorldConfig
 from socialnav_lib.real_world_replay import evaluate_policy, reference_records, window_values
 from socialnav_lib.real_world_windows import to_window_frame
+from socialnav_lib.results import RealWorld
 from socialnav_lib.stats import bootstrap_interval
 from socialnav_lib.windows import Window
 
 COLUMNS = ("mdtp", "collisions", "success", "pzic", "izic", "navigation_time", "path_length")
 """The metrics printed (Table III's columns)."""
+
+
+CLIPS_DATASET = "navwareset"
+"""The dataset whose clip format ``--clips`` reads."""
+PASS = f"pass a {TRAIN_STAGE}/<key> folder of a project's cache (list them: --list PROJECT)"
+"""What every refusal of ``--checkpoint`` says to do."""
+
+
+def read_checkpoint(path: str | Path) -> tuple[Path, dict]:
+    """(the artefact folder, its checkpoint's info) of the real-world policy ``path``: the
+    folder or its ``model.safetensors``. FileNotFoundError or ValueError, saying what ``path``
+    is and what to pass, for a missing path, a GFAE artefact, a folder without a checkpoint, a
+    damaged checkpoint (``checkpoints.read_info``) or a simulation checkpoint."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"--checkpoint {path}: does not exist; {PASS}")
+    folder = path.parent if path.is_file() else path
+    if path.is_file() and path.name != MODEL_FILE and path.name != GFAE_FILE:
+        raise ValueError(f"--checkpoint {path}: a file, not a policy artefact; {PASS}")
+    if (folder / GFAE_FILE).is_file():
+        raise ValueError(
+            f"--checkpoint {path}: a GFAE ({GFAE_STAGE} artefact), not a policy; give it as "
+            f"--gfae if the policy's own is not found, and {PASS}"
+        )
+    if not (folder / MODEL_FILE).is_file():
+        raise FileNotFoundError(f"--checkpoint {path}: no {MODEL_FILE} in it; {PASS}")
+    info = read_info(folder)
+    if "dataset" not in info:
+        raise ValueError(
+            f"--checkpoint {path}: a simulation checkpoint ({info.get('method')} trained on the "
+            "simulated warehouse's demonstrations); score_clips scores the real-world stage's "
+            f"policies: {PASS}"
+        )
+    return folder, info
+
+
+def learnt_scenes(folder: Path, info: dict) -> list[str] | None:
+    """The scenes the checkpoint at ``folder`` learnt from (its fold's train and validation
+    scenes, from ``real_world_<dataset>.json`` of the project whose cache holds it), or None when
+    that file is not there."""
+    layout = Layout.of_cache(folder.parent.parent)
+    path = None if layout is None else layout.results(RealWorld.file_of(info["dataset"]))
+    if path is None or not path.is_file():
+        return None
+    folds = [f for f in read_json_object(path).get("folds", []) if f.get("run") == info["fold"]]
+    return [s for f in folds for s in (*f["train_scenes"], *f["val_scenes"])] if folds else None
+
+
+def clip_scene(folder: str | Path) -> str:
+    """The scene name of a clips folder: ``scene_NN`` for NavWareSet's ``NN_poses`` folders, the
+    folder's name otherwise."""
+    name = Path(folder).name
+    match = re.fullmatch(r"(\d+)_poses", name)
+    if match:
+        try:
+            return scene_label(int(match[1])).name
+        except ValueError:  # not a NavWareSet scene number
+            pass
+    return name
+
+
+def warnings(info: dict, scenes: list[str] | None, clips: str | Path) -> list[str]:
+    """What a user should know before reading the scores of a checkpoint with ``info`` (which
+    learnt from ``scenes``, None: unknown) on the clips folder ``clips``."""
+    out = []
+    if info["dataset"] != CLIPS_DATASET:
+        out.append(
+            f"the checkpoint learnt from {info['dataset']!r} windows, the clips are "
+            f"{CLIPS_DATASET} robot clips: the scores are across datasets"
+        )
+    scene = clip_scene(clips)
+    if scenes is not None and scene in scenes:
+        out.append(
+            f"the clips' scene {scene} is one the checkpoint learnt from (fold {info['fold']}): "
+            "the scores are not on unseen scenes"
+        )
+    return out
+
+
+def list_checkpoints(project: str | Path) -> list[str]:
+    """One line per real-world policy artefact of ``project``'s cache: key, method, dataset,
+    fold and the scenes it learnt from (sorted by dataset, fold, method)."""
+    root = Layout(project).cache / TRAIN_STAGE
+    rows = []
+    for model in sorted(root.glob(f"*/{MODEL_FILE}")):
+        folder, info = read_checkpoint(model.parent)
+        scenes = learnt_scenes(folder, info)
+        learnt = "unknown (no results file)" if scenes is None else ", ".join(scenes)
+        key = (info["dataset"], info["fold"], info["method"])
+        rows.append((key, f"{folder.name}  {info['method']}  {info['dataset']}  fold "
+                          f"{info['fold']}  learnt from: {learnt}"))  # fmt: skip
+    return [line for _, line in sorted(rows)]
 
 
 def clip_folder_windows(
@@ -86,7 +187,10 @@ def clip_folder_windows(
     return chosen
 
 
-def _gfae_of(checkpoint: Path, info: dict, gfae: str | Path | None):
+def gfae_path(checkpoint: Path, info: dict, gfae: str | Path | None) -> Path | None:
+    """The GFAE file a checkpoint with ``info`` needs (``gfae``, a GFAE artefact or its file,
+    or by default the one its info names in the same cache), None for a method without one;
+    FileNotFoundError naming it when it is not there."""
     if info["crowd"] != "gfae":
         return None
     path = Path(gfae) if gfae else checkpoint.parent.parent / info.get("gfae_artefact", "?")
@@ -94,9 +198,9 @@ def _gfae_of(checkpoint: Path, info: dict, gfae: str | Path | None):
     if not path.is_file():
         raise FileNotFoundError(
             f"{path}: the GFAE of {info['method']} (checkpoint {checkpoint}) not found; "
-            "pass --gfae <its real_world_gfae artefact>"
+            f"pass --gfae <its {GFAE_STAGE} artefact>"
         )
-    return load_gfae(path)[0]
+    return path
 
 
 def score(
@@ -108,9 +212,10 @@ def score(
 ) -> dict:
     """{row: {metric: {"mean", "interval"}}} for the checkpoint's method, Straight line, Stand
     still and Ground Truth on ``windows``, plus ``n_windows``."""
-    checkpoint = Path(checkpoint)
-    info = read_info(checkpoint)  # FileNotFoundError / ValueError name the checkpoint's file
-    policy = make_policy(checkpoint, _gfae_of(checkpoint, info, gfae), RealWorldConfig().plans())
+    checkpoint, info = read_checkpoint(checkpoint)
+    path = gfae_path(checkpoint, info, gfae)
+    encoder = None if path is None else load_gfae(path)[0]
+    policy = make_policy(checkpoint, encoder, RealWorldConfig().plans())
     rows = {info["method"]: evaluate_policy(lambda ws: policy, windows, time_limit, n_crowd)}
     rows |= reference_records({"test": list(windows)}, time_limit, n_crowd=n_crowd)
     out: dict = {"n_windows": len(windows)}
@@ -143,20 +248,38 @@ def markdown(scores: dict) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line (module doc)."""
     p = argparse.ArgumentParser(prog="python -m socialnav_lib.score_clips", description=__doc__)
-    p.add_argument("--checkpoint", required=True, help="a real_world_policies artefact folder")
-    p.add_argument("--clips", required=True, help="a folder of NavWareSet-format *.csv clips")
-    p.add_argument("--robot", required=True, choices=ROBOTS, help="the robot that drove them")
+    p.add_argument("--checkpoint", help=f"a {TRAIN_STAGE} artefact folder (see --list)")
+    p.add_argument("--clips", help="a folder of NavWareSet-format *.csv clips")
+    p.add_argument("--robot", choices=ROBOTS, help="the robot that drove them")
     p.add_argument("--gfae", help="the GFAE artefact of a GE+CNMP checkpoint (default: found)")
     p.add_argument("--v-max", type=float, help="speed limit [m/s] (default: from the clips)")
     p.add_argument("--a-max", type=float, help="acceleration limit [m/s^2] (default: clips)")
     p.add_argument("--all-windows", action="store_true", help="not only interaction windows")
     p.add_argument("--out", help="also write the scores to this JSON file")
+    p.add_argument(
+        "--list",
+        nargs="?",
+        const=".",
+        metavar="PROJECT",
+        help="list the real-world checkpoints of PROJECT's cache (default .) and exit",
+    )
     a = p.parse_args(argv)
+    if a.list is not None:
+        lines = list_checkpoints(a.list)
+        print("\n".join(lines) if lines else f"no {TRAIN_STAGE} artefact under {a.list}")
+        return 0
+    missing = [f"--{n}" for n in ("checkpoint", "clips", "robot") if getattr(a, n) is None]
+    if missing:
+        p.error(f"the following arguments are required: {', '.join(missing)} (or --list)")
     try:
+        folder, info = read_checkpoint(a.checkpoint)  # both checked before windows are cut
+        gfae_path(folder, info, a.gfae)
         windows = clip_folder_windows(
             a.clips, a.robot, v_max=a.v_max, a_max=a.a_max, all_windows=a.all_windows
         )
-        scores = score(a.checkpoint, windows, gfae=a.gfae)
+        for line in warnings(info, learnt_scenes(folder, info), a.clips):
+            print(f"warning: {line}", file=sys.stderr)
+        scores = score(folder, windows, gfae=a.gfae)
     except (FileNotFoundError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
