@@ -103,14 +103,40 @@ def bench_ours(n_agents: int, n_envs: int, n_steps: int, repeats: int = 1) -> tu
     return n_envs * n_steps / wall, n_envs * n_steps / cpu
 
 
+def import_pysocialforce():
+    """The ``pysocialforce`` module, imported without its logging set-up: on import it sets the
+    root logger to DEBUG with a console handler (matplotlib, which it imports, then prints DEBUG
+    lines) and a ``file.log`` handler in the working directory. The import runs in a temporary
+    directory with matplotlib's and numba's loggers at WARNING; afterwards the root logger has
+    its level and handlers back."""
+    root = logging.getLogger()
+    level, handlers = root.level, list(root.handlers)
+    quiet = [logging.getLogger(name) for name in ("matplotlib", "numba")]
+    levels = [q.level for q in quiet]
+    cwd = os.getcwd()
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            for q in quiet:
+                q.setLevel(logging.WARNING)
+            os.chdir(tmp)  # its file.log goes here
+            import pysocialforce
+        finally:
+            os.chdir(cwd)
+            for h in [h for h in root.handlers if h not in handlers]:
+                root.removeHandler(h)
+                h.close()
+            root.setLevel(level)
+            for q, lv in zip(quiet, levels, strict=True):
+                q.setLevel(lv)
+    return pysocialforce
+
+
 def bench_pysocialforce(
     n_agents: int, n_scenes: int, n_steps: int, repeats: int = 1
 ) -> tuple[float, float]:
     """Env-steps per second (wall, CPU) of PySocialForce on the first ``n_scenes`` scenes, one
     at a time, with the same sub-steps, radii, relaxation time, speed cap and walls."""
-    import pysocialforce
-
-    logging.getLogger().setLevel(logging.WARNING)  # it configures verbose logging on import
+    pysocialforce = import_pysocialforce()
     world = world_for(n_agents)
     toml = (
         "[scene]\nenable_group = false\n"

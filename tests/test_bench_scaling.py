@@ -38,3 +38,29 @@ def test_quick_benchmark_writes_every_cost_with_its_exponent(tmp_path):
     assert max(results["costs"]["gfae"]["max_abs_diff"]) <= 1e-5
     assert all(g["met"] is None for g in results["goals"].values())  # 256 is not timed
     assert "growth exponent" in done.stdout
+
+
+IMPORT_PSF = """
+import logging, sys
+sys.path.insert(0, sys.argv[1])
+import bench_sim
+root = logging.getLogger()
+before = (root.level, list(root.handlers))
+bench_sim.import_pysocialforce()
+print("restored" if (root.level, list(root.handlers)) == before else "changed")
+"""
+
+
+def test_pysocialforce_is_imported_without_debug_lines_nor_a_log_file(tmp_path):
+    if importlib.util.find_spec("pysocialforce") is None:
+        pytest.skip("pysocialforce not installed (the `bench` extra)")
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+    }
+    cmd = [sys.executable, "-c", IMPORT_PSF, str(ROOT / "benchmarks")]
+    done = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.strip() == "restored"
+    assert "DEBUG" not in done.stdout + done.stderr, done.stderr[:2000]
+    assert not (tmp_path / "file.log").exists()
