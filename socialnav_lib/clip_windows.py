@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from socialnav_lib.metrics import zone_entries
 from socialnav_lib.navwareset_scenes import (

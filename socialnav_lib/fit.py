@@ -27,7 +27,7 @@ from functools import partial
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from socialnav_lib.dataset import Dataset
 from socialnav_lib.families import family

@@ -46,6 +46,8 @@ _PACKAGE_PARENT = str(Path(__file__).resolve().parent.parent)
 _ADDED_TAGS = {"injected-parameters", "papermill-error-cell-tag"}
 #: Number of source lines of a failing cell quoted in a NotebookError.
 _SOURCE_LINES = 5
+#: Least seconds between two redraws of a progress bar in the kernel (``TQDM_MININTERVAL``).
+BAR_SECONDS = 3
 
 
 class NotebookError(RuntimeError):
@@ -87,7 +89,12 @@ class _ThisInterpreterKernelManager(KernelManager):
             display_name=f"Python ({sys.executable})",
             language="python",
             metadata={"supported_encryption": ["curve"]},  # as ipykernel's own kernelspec
-            env={"PYTHONPATH": os.pathsep.join(p for p in (_PACKAGE_PARENT, python_path) if p)},
+            env={
+                "PYTHONPATH": os.pathsep.join(p for p in (_PACKAGE_PARENT, python_path) if p),
+                # text bars redrawn at most every few seconds: a few lines a minute in the
+                # executed copy and on the terminal (tqdm reads TQDM_* as its defaults)
+                "TQDM_MININTERVAL": os.environ.get("TQDM_MININTERVAL", str(BAR_SECONDS)),
+            },
         )
 
 
@@ -234,11 +241,14 @@ def run_notebook(
     *,
     cwd: str | Path | None = None,
     progress: bool = True,
+    stream: bool = False,
 ) -> Path:
     """Execute the py:percent notebook ``path_py`` with ``parameters``; keep it at ``out_ipynb``.
 
     Parameters are validated first (:func:`validate_parameters`). The kernel runs in ``cwd``
-    (default: the caller's working directory). The executed copy is written to a temporary
+    (default: the caller's working directory). ``progress``: papermill's bar over the cells;
+    ``stream``: the cells' printed output and progress bars are also written to this process's
+    stdout and stderr as they come (what the pipeline shows on its terminal). The executed copy is written to a temporary
     file and renamed to ``out_ipynb`` only on success, so ``out_ipynb`` is never half written.
     On a failing cell, the executed copy is kept at ``<out stem>.failed.ipynb`` (an earlier
     ``out_ipynb`` is left as it was) and :class:`NotebookError` is raised. Returns ``out_ipynb``.
@@ -263,6 +273,8 @@ def run_notebook(
                 cwd=None if cwd is None else str(cwd),
                 progress_bar=progress,
                 kernel_manager_class=_ThisInterpreterKernelManager,
+                stdout_file=sys.stdout if stream else None,
+                stderr_file=sys.stderr if stream else None,
             )
         except Exception as exc:
             if not dst.is_file():  # failed before anything was executed (e.g. kernel start)

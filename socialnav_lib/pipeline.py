@@ -4,7 +4,8 @@
 
 Each stage is a notebook under ``notebooks/`` run with the same four parameters (``profile``,
 ``seed``, ``out_dir``, ``force``, and ``force_since``); its executed copy is kept under
-``data/executed/``. Stages reuse their artefacts when their inputs are unchanged, so an interrupted
+``data/executed/``. What a stage prints, and its text progress bars (jobs done of all, elapsed,
+time left), are streamed to this terminal as they come. Stages reuse their artefacts when their inputs are unchanged, so an interrupted
 run resumes. With ``--force`` every stage gets ``force_since`` = the call's start time, so an
 artefact is recomputed at most once per call (one a later stage also needs, such as the runs 0 and
 1 that choose_settings trains for train_policies, is kept; :func:`artefacts.reusable`). The wall
@@ -141,6 +142,8 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
                     "force_since": force_since,
                 },
                 cwd=ROOT,
+                progress=False,  # the stage's own output and bars are streamed instead
+                stream=True,
             )
         except NotebookError as exc:  # keep what the other stages give; fail at the end
             hint = missing_input_hint(stage.name, exc.exception, selected)

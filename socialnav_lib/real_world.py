@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from socialnav_lib.artefacts import write_bytes
 from socialnav_lib.layout import Layout

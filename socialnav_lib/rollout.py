@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from socialnav_lib.records import EpisodeRecord, Thresholds, at_goal
 from socialnav_lib.sim.controller import CarrotController, ReferencePath

@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from socialnav_lib.real_world import Tracks
 from socialnav_lib.records import EpisodeRecord, Thresholds

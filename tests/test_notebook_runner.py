@@ -160,3 +160,29 @@ def test_a_parameter_out_of_range_is_refused_before_a_kernel_starts(
     assert err.count("\n") == 1 and f"parameter '{parameter}'" in err
     assert not list(tmp_path.iterdir())  # nothing written
     assert validate_parameters(SCENARIOS_NOTEBOOK, {"duration": 5, "robot_speed": 0.0})
+
+
+JOBS_NOTEBOOK = """# %%
+from socialnav_lib.executor import SerialExecutor, map_jobs
+
+# %% tags=["parameters"]
+n = 3  # jobs
+
+# %%
+print("RESULTS", map_jobs(SerialExecutor(), abs, [-k for k in range(n)], "toy jobs"))
+"""
+
+
+def test_streamed_run_shows_the_cells_output_and_text_bars_on_the_terminal(tmp_path, capsys):
+    path = tmp_path / "02_jobs.py"
+    path.write_text(JOBS_NOTEBOOK)
+    out = tmp_path / "jobs.ipynb"
+    run_notebook(path, out, {"n": 3}, progress=False, stream=True)
+    shown = capsys.readouterr()
+    assert "RESULTS [0, 1, 2]" in shown.out
+    assert "toy jobs: 100%" in shown.err and "3/3" in shown.err  # the library's bar
+    kept = _outputs(out)
+    assert "IProgress" not in shown.err + kept and "Warning" not in shown.err + kept
+    assert "RESULTS [0, 1, 2]" in kept  # the executed copy keeps the output too
+    run_notebook(path, tmp_path / "quiet.ipynb", {"n": 3}, progress=False)
+    assert capsys.readouterr().err == ""  # not streamed unless asked
