@@ -175,6 +175,22 @@ def test_gfae_mse_figure_is_a_readable_image(tmp_path):
         assert im.size[0] > 400 and im.size[1] > 250
 
 
+def test_gfae_mse_figure_says_it_was_trained_on_every_n_and_what_the_bands_span(
+    tmp_path, monkeypatch
+):
+    from tests.test_crowd_scaling import drawn, legend_texts
+
+    fig = drawn(
+        monkeypatch, plot_gfae_mse_by_n, _retrained(1e-4, 5e-4)[RETRAIN_FILE], tmp_path / "m.png"
+    )
+    texts = legend_texts(fig)
+    assert texts[:3] == ["max", "mean", "attention"]
+    assert texts[3:] == [
+        "band: lowest to highest run",
+        "Table I's sizes (N = 4..7); trained on N = 4..30",
+    ]
+
+
 def test_retraining_config_is_checked():
     with pytest.raises(ValueError, match="retrain_runs"):
         crowd_scaling.CrowdScalingConfig(retrain_runs=0)

@@ -191,3 +191,38 @@ def test_crowd_figure_is_a_readable_image(tmp_path, summary):
     path = plot_crowd_scaling(summary[0], tmp_path / "crowd_scaling.png")
     with Image.open(path) as im:
         assert im.size[0] > 800 and im.size[1] > 400
+
+
+def drawn(monkeypatch, plot, *args, **kwargs):
+    """The matplotlib Figure that ``plot(*args, **kwargs)`` saves."""
+    from socialnav_lib import plots
+
+    figures, save = [], plots.save_figure
+    monkeypatch.setattr(
+        plots, "save_figure", lambda fig, path: figures.append(fig) or save(fig, path)
+    )
+    plot(*args, **kwargs)
+    (fig,) = figures
+    return fig
+
+
+def legend_texts(fig) -> list[str]:
+    return [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+
+
+def test_crowd_figures_say_what_is_shaded_and_what_the_bands_span(tmp_path, monkeypatch, summary):
+    results = summary[0] | {"view": crowd_scaling.VIEW_NEAREST}
+    fig = drawn(monkeypatch, plot_crowd_scaling, results, tmp_path / "a.png")
+    texts = legend_texts(fig)
+    assert "band: lowest to highest run" in texts and "training range (N = 4..7)" in texts
+    assert "GE+CNMP" in texts and "Demonstrator" in texts
+    success = next(ax for ax in fig.axes if ax.get_ylabel() == "Success rate (%)")
+    assert success.get_ylim() == (-2, 102)
+    title = fig._suptitle.get_text()
+    assert "nearest N_max = 7 pedestrians" in title and "CrowdEncoder" not in title
+    retrained = drawn(
+        monkeypatch, plot_crowd_scaling, results, tmp_path / "b.png", trained=crowd_scaling.NS
+    )
+    assert f"Table I's sizes (N = 4..7); trained on N = 4..{max(crowd_scaling.NS)}" in legend_texts(
+        retrained
+    )

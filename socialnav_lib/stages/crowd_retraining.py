@@ -116,6 +116,8 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     )
     results.write(layout)
     print(f"wrote {path.resolve()} (stage: {results.seconds / 60:.1f} min)")
-    for name, plot in ((FIGURE, plots.plot_crowd_scaling), (MSE_FIGURE, plots.plot_gfae_mse_by_n)):
-        print(f"wrote {plot(results.to_json(), layout.figure(name)).resolve()}")
+    data = results.to_json()
+    written = plots.plot_crowd_scaling(data, layout.figure(FIGURE), trained=data["ns"])
+    print(f"wrote {written.resolve()}")  # way (b) trained on every crowd size shown
+    print(f"wrote {plots.plot_gfae_mse_by_n(data, layout.figure(MSE_FIGURE)).resolve()}")
     return results
