@@ -371,6 +371,11 @@ def embed_dataset(
 # --- t-SNE (Fig. 5) ----------------------------------------------------------------------------
 
 
+TSNE_FORMAT = 2
+"""Format of ``tsne.json``: 2 adds the clustering tests (``clustering.clustering_tests``,
+field ``tests``); files of format 1 have no ``format`` field."""
+
+
 @dataclass(frozen=True)
 class TSNEConfig:
     """The t-SNE figure and the clustering numbers (our choices; the paper gives none)."""
@@ -403,6 +408,8 @@ class TSNEStates:
     """(P, d) float32 GFAE embeddings of the same states."""
     scenario: np.ndarray
     """(P,) int scenario (1..4) of each state's demonstration: the colour."""
+    n_peds: np.ndarray
+    """(P,) int crowd size N of each state's demonstration."""
 
     @property
     def demo(self) -> np.ndarray:
@@ -422,7 +429,8 @@ def tsne_states(
     pick = np.unique(np.linspace(0, total - 1, min(n_points, total)).round().astype(np.int64))
     z_all = np.concatenate(zs)  # (sum T_i, d), the same order as the graphs
     scenario = np.array([int(r.scenario) for r in records])[index[pick, 0]]
-    return TSNEStates(index[pick], raw_states(graphs.subset(pick)), z_all[pick], scenario)
+    n_peds = np.array([int(r.n_peds) for r in records])[index[pick, 0]]
+    return TSNEStates(index[pick], raw_states(graphs.subset(pick)), z_all[pick], scenario, n_peds)
 
 
 def tsne_2d(X: np.ndarray, seed: int, perplexity: float = 30.0) -> np.ndarray:

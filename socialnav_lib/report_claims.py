@@ -25,6 +25,9 @@ from socialnav_lib.report_tables import (
     TABLE_II_POOLINGS,
     TABLE_III_DATASETS,
     TABLE_III_METRICS,
+    TSNE_ORDERS,
+    TSNE_TEST_NAMES,
+    TSNE_VIEW_NAMES,
     Metric,
     ablation_runs,
     crowd_metric_table,
@@ -38,12 +41,15 @@ from socialnav_lib.report_tables import (
     real_world_runs,
     sim_runs,
     table_iii_metrics,
+    tsne_test_cells,
+    tsne_tests_problem,
 )
 from socialnav_lib.stats import (
     PaperTable,
     bold_set,
     format_cell,
     format_table,
+    interval_sign,
     paired_ttest,
     significantly_better,
     summarise,
@@ -92,16 +98,27 @@ RULE_2 = (
     "better by mean on at least 4 of 6. Not replicated: otherwise."
 )
 RULE_3 = (
-    "On the 9 cells of Table II (all needed): (a) the TransformerConv row has the lowest mean "
-    "loss in every pooling column (ties count); (b) the spread across layers (max - min of the "
-    "three row means) exceeds the spread across poolings (max - min of the three column means). "
-    "Replicated: (a) and (b). Partly replicated: one of them. Not replicated: neither."
+    "On the 9 cells of Table II (all needed; runs paired by their index, as Table II's bolding "
+    "pairs them), with paired t-tests over runs (`stats.paired_ttest`, p < 0.05; otherwise the "
+    "difference counts as none): (a) in every pooling column the TransformerConv loss is "
+    "significantly lower than both other layers'; (b) the layer matters more than the pooling: "
+    "the spread across layers (per run, max - min of the three layers' means over the poolings) "
+    "is significantly larger than the spread across poolings (per run, max - min of the three "
+    "poolings' means over the layers). Replicated: (a) and (b). Partly replicated: one of them. "
+    "Not replicated: neither."
 )
 RULE_4 = (
-    "From the clustering scores of the scenario labels: (a) silhouette of the GFAE space > "
-    "silhouette of the raw space; (b) k-NN accuracy of the GFAE space > that of the raw space; "
-    "(c) k-NN accuracy of the GFAE space > chance (majority class). Replicated: (a), (b) and (c). "
-    "Partly replicated: (a) or (b). Not replicated: neither (a) nor (b)."
+    "From the clustering tests of `tsne.json` (`clustering.clustering_tests`): for each of the "
+    "8 tests (cross-N k-NN accuracy and silhouette of the scenario labels; in the full space "
+    "and on the 2-D t-SNE map; pedestrian slots as recorded and shuffled per demonstration), "
+    "the difference GFAE - raw with its bootstrap 95 % interval (demonstrations resampled, and "
+    "the GFAE's runs) is *higher*, *lower* or *no difference* (the interval holds 0; "
+    "`stats.interval_sign`). (a) The GFAE space clusters by scenario: in both slot orders the "
+    "lower end of the interval of its full-space cross-N k-NN accuracy is above chance "
+    "(majority class). (b) The raw space clusters less: the GFAE is higher on at least 5 of "
+    "the 8 tests and lower on none. Replicated: (a) and (b). Partly replicated: (a) and the "
+    "GFAE higher on at least one test. Not replicated: otherwise. A `tsne.json` without the "
+    "tests (format 1) leaves the claim not tested yet."
 )
 RULE_5 = (
     "Per dataset, over the runs (folds by scene; paired t-tests, p < 0.05): (a) GE+CNMP beats "
@@ -217,59 +234,97 @@ def claim_2(results: Mapping, t: PaperTable) -> Verdict:
     return Verdict(2, verdict, RULE_2, tuple(ev))
 
 
+def _lower_word(a: np.ndarray, b: np.ndarray) -> str:
+    """How per-run losses ``a`` compare with ``b`` (lower is better), with the p-value."""
+    return f"{_versus(a, b, higher_is_better=False)} (p = {_p(paired_ttest(a, b)[1])})"
+
+
 def claim_3(results: Mapping) -> Verdict:
     """Claim 3 by :data:`RULE_3` (``gfae_ablation.json``)."""
     runs = ablation_runs(results)
-    grid = [(layer, p) for layer in TABLE_II_LAYERS.values() for p in TABLE_II_POOLINGS]
+    layers = list(TABLE_II_LAYERS.values())
+    grid = [(layer, p) for layer in layers for p in TABLE_II_POOLINGS]
     if runs is None or any(k not in runs for k in grid):
         return Verdict(
             3, "not tested yet", RULE_3, ("gfae_ablation.json with all 9 cells not run yet",)
         )
-    m = {k: float(np.mean(runs[k])) for k in grid}
+    n_runs = {len(runs[k]) for k in grid}
+    if len(n_runs) != 1:
+        raise ValueError(f"gfae_ablation.json: runs: the 9 cells hold {sorted(n_runs)} runs")
     ev, lowest = [], True
     for p in TABLE_II_POOLINGS:
-        col = {layer: m[(layer, p)] for layer in TABLE_II_LAYERS.values()}
-        best = min(col, key=lambda layer: (col[layer], layer != "TransformerConv"))
-        lowest &= best == "TransformerConv"
-        ev.append(f"{p} pooling: lowest {best} ({col[best]:.4f})")
-    rows = [
-        np.mean([m[(layer, p)] for p in TABLE_II_POOLINGS]) for layer in TABLE_II_LAYERS.values()
-    ]
-    cols = [
-        np.mean([m[(layer, p)] for layer in TABLE_II_LAYERS.values()]) for p in TABLE_II_POOLINGS
-    ]
-    layer_spread, pool_spread = float(np.ptp(rows)), float(np.ptp(cols))
-    ev.append(f"spread across layers {layer_spread:.4f} vs across poolings {pool_spread:.4f}")
+        words = {
+            other: _versus(runs[("TransformerConv", p)], runs[(other, p)], False)
+            for other in layers
+            if other != "TransformerConv"
+        }
+        lowest &= all(w == "significantly better" for w in words.values())
+        ev.append(
+            f"{p} pooling: TransformerConv {np.mean(runs[('TransformerConv', p)]):.5f} vs "
+            + ", ".join(
+                f"{o} {np.mean(runs[(o, p)]):.5f}: "
+                f"{_lower_word(runs[('TransformerConv', p)], runs[(o, p)])}"
+                for o in words
+            )
+        )
+    cube = np.stack([[runs[(layer, p)] for p in TABLE_II_POOLINGS] for layer in layers])
+    layer_spread = np.ptp(cube.mean(axis=1), axis=0)  # (runs,) over the layers' means
+    pool_spread = np.ptp(cube.mean(axis=0), axis=0)  # (runs,) over the poolings' means
+    matters = significantly_better(layer_spread, pool_spread, higher_is_better=True)
+    ev.append(
+        f"spread across layers {layer_spread.mean():.5f} vs across poolings "
+        f"{pool_spread.mean():.5f} (mean over runs; paired t-test p = "
+        f"{_p(paired_ttest(layer_spread, pool_spread)[1])}): "
+        f"{'significantly larger' if matters else 'not significantly larger'}"
+    )
+    m = {k: float(np.mean(runs[k])) for k in grid}
     best_cell = min(grid, key=lambda k: m[k])
     ev.append(
         f"lowest cell overall: {best_cell[0]} / {best_cell[1]} (paper: TransformerConv / max)"
     )
-    n = int(lowest) + int(layer_spread > pool_spread)
-    return Verdict(3, VERDICTS[2 - n], RULE_3, tuple(ev))
+    return Verdict(3, VERDICTS[2 - int(lowest) - int(matters)], RULE_3, tuple(ev))
 
 
 def claim_4(results: Mapping) -> Verdict:
-    """Claim 4 by :data:`RULE_4` (``tsne.json``)."""
-    if "tsne.json" not in results:
-        return Verdict(4, "not tested yet", RULE_4, ("tsne.json not run yet",))
-    r = results["tsne.json"]
-    raw, gfae = field(r, "raw", "tsne.json"), field(r, "gfae", "tsne.json")
-    sil = float(gfae["silhouette"]) > float(raw["silhouette"])
-    knn = float(gfae["knn_accuracy"]) > float(raw["knn_accuracy"])
-    above = float(gfae["knn_accuracy"]) > float(gfae["chance"])
-    ev = (
-        f"silhouette: GFAE {float(gfae['silhouette']):.3f} vs raw {float(raw['silhouette']):.3f}",
-        f"k-NN accuracy: GFAE {float(gfae['knn_accuracy']):.3f} vs raw "
-        f"{float(raw['knn_accuracy']):.3f}, chance {float(gfae['chance']):.3f}",
+    """Claim 4 by :data:`RULE_4` (``tsne.json``'s ``tests``)."""
+    problem = tsne_tests_problem(results)
+    if problem is not None:
+        return Verdict(4, "not tested yet", RULE_4, (problem.strip(),))
+    tests = field(results["tsne.json"], "tests", "tsne.json")
+    chance = float(field(tests, "chance", "tsne.json: tests"))
+    cells = tsne_test_cells(tests)
+    ev, signs = [], []
+    for (test, view, order), cell in cells.items():
+        sign = interval_sign(cell["difference"]["interval"])
+        signs.append(sign)
+        ev.append(
+            f"{TSNE_TEST_NAMES[test]}, {TSNE_VIEW_NAMES[view]}, slots {order}: GFAE − raw "
+            f"{_value(cell['difference'])}: {sign} (GFAE {_value(cell['gfae'])}, raw "
+            f"{_value(cell['raw'])})"
+        )
+    clusters = all(
+        float(cells[("cross_n_knn", "full", order)]["gfae"]["interval"][0]) > chance
+        for order in TSNE_ORDERS
     )
-    verdict = (
-        "replicated"
-        if sil and knn and above
-        else "partly replicated"
-        if sil or knn
-        else "not replicated"
+    n_higher, n_lower = signs.count("higher"), signs.count("lower")
+    ev.append(
+        f"(a) GFAE full-space cross-N k-NN above chance {chance:.3f} in both slot orders: "
+        f"{'yes' if clusters else 'no'}; (b) GFAE higher on {n_higher} of {len(signs)} tests, "
+        f"lower on {n_lower}"
     )
-    return Verdict(4, verdict, RULE_4, ev)
+    if clusters and n_higher >= 5 and n_lower == 0:
+        verdict = "replicated"
+    elif clusters and n_higher >= 1:
+        verdict = "partly replicated"
+    else:
+        verdict = "not replicated"
+    return Verdict(4, verdict, RULE_4, tuple(ev))
+
+
+def _value(score: Mapping) -> str:
+    """``0.912 [0.890, 0.931]`` of a score of the clustering tests."""
+    lo, hi = score["interval"]
+    return f"{float(score['value']):.3f} [{float(lo):.3f}, {float(hi):.3f}]"
 
 
 def _versus(a: np.ndarray, b: np.ndarray, higher_is_better: bool) -> str:

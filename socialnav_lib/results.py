@@ -192,6 +192,11 @@ class TSNE(Results):
     """Root seed of the t-SNE and the k-NN folds."""
     spaces: dict
     """{space: what it is, in words}."""
+    format: int | None = None
+    """``embeddings.TSNE_FORMAT`` of the file; absent in files older than the clustering tests
+    (format 1)."""
+    tests: dict | None = None
+    """The clustering tests that can fail (``clustering.clustering_tests``; format 2 on)."""
 
 
 @dataclass(frozen=True)

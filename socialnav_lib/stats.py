@@ -93,6 +93,71 @@ def bootstrap_difference(
     return float(x.mean() - y.mean()), (float(lo), float(hi))
 
 
+def group_bootstrap(
+    values: Sequence[np.ndarray],
+    groups: Sequence[Hashable],
+    n: int = BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
+) -> list[np.ndarray]:
+    """Bootstrap of mean per-point scores that resamples whole groups (e.g. demonstrations),
+    never single points: the states of one demonstration are near copies of each other, so
+    resampling states would treat them as independent and give too narrow an interval.
+
+    ``values``: arrays of shape (R, P) (or (P,), R = 1): a score per point p and per run r of
+    one space (R = 1 for a space without runs). ``groups`` (P,): the group of each point. Each
+    of the ``n`` resamples (generator ``seed``) draws as many groups as there are, with
+    replacement, the same draw for every array (so the difference of two arrays is paired by
+    point), and for each array draws R runs with replacement; its value is the mean over the
+    drawn runs of the mean over the drawn groups' points (a group drawn twice counts twice).
+    Returns one (n,) array of resampled values per element of ``values``. ValueError names the
+    argument whose shape or values are wrong (every value must be finite)."""
+    ids, inverse = np.unique(np.asarray(groups), return_inverse=True)
+    if inverse.ndim != 1 or inverse.size == 0:
+        raise ValueError(f"groups: expected a non-empty 1-D sequence, got shape {inverse.shape}")
+    rng = np.random.default_rng(seed)
+    G = ids.size
+    draws = rng.integers(0, G, (n, G))
+    weight = np.zeros((n, G))  # (n, G) times each group is drawn
+    np.add.at(weight, (np.repeat(np.arange(n), G), draws.ravel()), 1.0)
+    points = weight @ np.bincount(inverse, minlength=G)  # (n,) points drawn
+    out = []
+    for i, v in enumerate(values):
+        v = np.atleast_2d(np.asarray(v, dtype=float))
+        if v.ndim != 2 or v.shape[1] != inverse.size:
+            raise ValueError(f"values[{i}]: expected shape (R, {inverse.size}), got {v.shape}")
+        if not np.isfinite(v).all():
+            raise ValueError(f"values[{i}]: expected finite scores")
+        sums = np.stack([np.bincount(inverse, weights=row, minlength=G) for row in v])  # (R, G)
+        per_run = (weight @ sums.T) / points[:, None]  # (n, R)
+        runs = rng.integers(0, v.shape[0], per_run.shape)
+        out.append(np.take_along_axis(per_run, runs, axis=1).mean(axis=1))
+    return out
+
+
+def percentile_interval(draws: np.ndarray, level: float = 0.95) -> tuple[float, float]:
+    """The (1 - level) / 2 and (1 + level) / 2 quantiles of bootstrap ``draws``."""
+    if not 0 < level < 1:
+        raise ValueError(f"level: expected in (0, 1), got {level}")
+    lo, hi = np.quantile(np.asarray(draws, dtype=float), [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
+INTERVAL_SIGNS = ("higher", "lower", "no difference")
+"""What :func:`interval_sign` says of a difference."""
+
+
+def interval_sign(interval: Sequence[float | None]) -> str:
+    """Whether a difference with the interval ``(lo, hi)`` is ``higher`` (lo > 0), ``lower``
+    (hi < 0) or ``no difference`` (the interval holds 0, or is missing / nan): a difference
+    inside its interval counts as none."""
+    lo, hi = (math.nan if x is None else float(x) for x in interval)
+    if lo > 0:
+        return "higher"
+    if hi < 0:
+        return "lower"
+    return "no difference"
+
+
 def _pair(a: Sequence[float], b: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
     """Two equal-length 1-D float arrays (values per run, paired by run index)."""
     x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)

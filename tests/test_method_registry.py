@@ -136,6 +136,7 @@ PACKAGE = Path(socialnav_lib.__file__).parent
 JOBS_LAYER = (
     "training",
     "embeddings",
+    "clustering",
     "choices",
     "evaluation",
     "real_world_experiment",

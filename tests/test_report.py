@@ -71,10 +71,29 @@ def ablation(transformer_best: bool = True) -> dict:
     return {"runs": cells, "seconds": 12.0}
 
 
-def tsne(clusters: bool = True) -> dict:
+def score(value: float, half_width: float = 0.02) -> dict:
+    """A score of the clustering tests with its interval."""
+    return {"value": value, "interval": [value - half_width, value + half_width]}
+
+
+def tsne(clusters: bool = True, n_higher: int = 8, half_width: float = 0.02) -> dict:
+    """A format-2 ``tsne.json``: the GFAE scores 0.1 above raw's 0.5 on the first ``n_higher``
+    of the 8 clustering tests (difference interval +-``half_width``), the same on the others;
+    without ``clusters`` the same on all."""
     raw = {"silhouette": 0.05, "knn_accuracy": 0.40, "chance": 0.25}
     gfae = {"silhouette": 0.45, "knn_accuracy": 0.95, "chance": 0.25}
-    return {"raw": raw, "gfae": gfae if clusters else raw}
+    scores, i = {}, 0
+    for test in ("cross_n_knn", "silhouette"):
+        for view in ("full", "tsne2d"):
+            for order in ("recorded", "shuffled"):
+                d = 0.1 if clusters and i < n_higher else 0.0
+                cell = {"raw": score(0.5), "gfae": score(0.5 + d) | {"runs": [0.5 + d] * 5}}
+                cell["difference"] = score(d, half_width)
+                scores.setdefault(test, {}).setdefault(view, {})[order] = cell
+                i += 1
+    tests = {"scores": scores, "chance": 0.25, "k": 5, "n_states": 3000, "n_demos": 160}
+    tests |= {"runs": {"full": 5, "tsne2d": 1}, "level": 0.95, "resamples": 2000}
+    return {"raw": raw, "gfae": gfae if clusters else raw, "format": 2, "tests": tests}
 
 
 def rw_row(mdtp, collisions, success, pzic=1.0, izic=0.10, nav=5.0, path=4.0) -> dict:
@@ -423,11 +442,51 @@ def test_verdicts_follow_the_rules(tmp_path, flags, expected):
 
 def test_partial_verdicts(tmp_path):
     results = full_results()
-    results["tsne.json"]["gfae"]["knn_accuracy"] = 0.30  # silhouette better, kNN worse
+    results["tsne.json"] = tsne(n_higher=2)  # the GFAE higher on 2 of the 8 tests only
     results["real_world_eth_ucy.json"] = real_world("eth_ucy", cnmp_wins=False)  # one fails
     write(tmp_path, results)
     got = [v.verdict for v in evaluate_claims(load_results(tmp_path), PAPER)]
     assert got[3] == "partly replicated" and got[4] == "partly replicated"
+
+
+def test_claim_4_counts_a_difference_inside_its_interval_as_none(tmp_path):
+    """The GFAE scores 0.1 above raw on every test, but each interval holds 0: no difference,
+    so claim 4 is not replicated; with intervals that exclude 0 it is."""
+    results = full_results()
+    results["tsne.json"] = tsne(half_width=0.11)
+    write(tmp_path, results)
+    claim = evaluate_claims(load_results(tmp_path), PAPER)[3]
+    assert claim.verdict == "not replicated"
+    assert "GFAE higher on 0 of 8 tests, lower on 0" in claim.evidence[-1]
+    assert "+0.100 [-0.010, +0.210]" in build_report(tmp_path)
+    results["tsne.json"] = tsne(half_width=0.09)
+    write(tmp_path, results)
+    assert evaluate_claims(load_results(tmp_path), PAPER)[3].verdict == "replicated"
+
+
+def test_a_tsne_file_older_than_the_clustering_tests_is_not_tested(tmp_path):
+    results = full_results()
+    results["tsne.json"] = {k: v for k, v in tsne().items() if k not in ("format", "tests")}
+    write(tmp_path, results)
+    assert evaluate_claims(load_results(tmp_path), PAPER)[3].verdict == "not tested yet"
+    assert "`data/results/tsne.json` is format 1" in build_report(tmp_path)
+
+
+def test_claim_3_needs_transformerconv_significantly_lower(tmp_path):
+    """TransformerConv lowest by mean in every column, but GATv2Conv's runs straddle its own
+    (no significant difference): (a) fails, claim 3 is only partly replicated."""
+    results = full_results()
+    for p in ("mean", "max", "attention"):
+        low = results["gfae_ablation.json"]["runs"][f"transformer/{p}"]
+        results["gfae_ablation.json"]["runs"][f"gatv2/{p}"] = [
+            x + e for x, e in zip(low, (0.004, -0.003, 0.003, -0.002, 0.0005), strict=True)
+        ]
+    write(tmp_path, results)
+    claim = evaluate_claims(load_results(tmp_path), PAPER)[2]
+    assert claim.verdict == "partly replicated"
+    assert (
+        "GATv2Conv 0.0" in claim.evidence[0] and "not significantly different" in claim.evidence[0]
+    )
 
 
 def test_missing_results_say_not_run_yet(tmp_path):

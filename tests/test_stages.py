@@ -6,7 +6,7 @@ from __future__ import annotations
 import ast
 import inspect
 import json
-from dataclasses import replace
+from dataclasses import MISSING, fields, replace
 from pathlib import Path
 
 import pytest
@@ -17,7 +17,7 @@ from socialnav_lib.dataset import DemoConfig, load_dataset
 from socialnav_lib.gfae import GFAEConfig
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_tables import quality_table, table_ii, tsne_table
+from socialnav_lib.report_tables import quality_table, table_ii, tsne_table, tsne_tests_table
 from socialnav_lib.results import TSNE, DemonstrationsQuality, GFAEAblation
 from socialnav_lib.stages import STAGES, demonstrations, embeddings_tsne, gfae_ablation, scenarios
 
@@ -34,14 +34,14 @@ TOY = replace(
         split=(1, 1, 1),
         time_limit=4.0,
         hold_time=1.0,
-        sub_scenarios=tuple((s, 7) for s in scen.SCENARIOS),
+        sub_scenarios=(*((s, 7) for s in scen.SCENARIOS), (1, 4)),  # two N: the cross-N test
     ),
     gfae=GFAEConfig(hidden=8, decoder_hidden=8, batch_size=64, max_epochs=2, patience=2),
     gfae_stride=4,
     tsne_points=60,
 )
-"""12 demonstrations of 4 s (one sub-scenario per scenario, 7 pedestrians), one run, no worker
-processes, a tiny GFAE."""
+"""15 demonstrations of 4 s (one sub-scenario per scenario with 7 pedestrians, and scenario 1
+with 4), one run, no worker processes, a tiny GFAE."""
 
 
 def _same(a, b) -> bool:
@@ -122,7 +122,7 @@ def toy_run(tmp_path_factory):
 def test_demonstrations_writes_what_it_returns(toy_run) -> None:
     layout, demos, _, _ = toy_run
     assert _same(DemonstrationsQuality.read(layout), demos)
-    assert demos.n_demos == 12 == len(load_dataset(layout.demonstrations).records)
+    assert demos.n_demos == 15 == len(load_dataset(layout.demonstrations).records)
     assert set(demos.per_scenario) == {str(s) for s in scen.SCENARIOS}
     assert demos.collection_seconds is not None and demos.stop["hold_time"] == 1.0
     assert layout.figure(demonstrations.FIGURE).is_file()
@@ -152,13 +152,17 @@ def test_embeddings_tsne_writes_what_it_returns(toy_run) -> None:
     assert all(layout.embeddings(0)[i].is_file() for i in (0, 1))
     assert layout.figure(embeddings_tsne.FIGURE).is_file()
     assert "GFAE z, 2-D t-SNE" in tsne_table(tsne.to_json())
+    assert tsne.format == 2 and tsne.tests["n_demos"] == 15 and tsne.tests["runs"]["full"] == 1
+    cell = tsne.tests["scores"]["cross_n_knn"]["tsne2d"]["shuffled"]
+    assert cell["gfae"]["interval"][0] <= cell["gfae"]["value"] <= cell["gfae"]["interval"][1]
+    assert "Cross-N k-NN accuracy | 2-D t-SNE map | shuffled" in tsne_tests_table(tsne.tests)
 
 
 @pytest.mark.parametrize("cls", [DemonstrationsQuality, GFAEAblation, TSNE])
 def test_a_results_file_missing_a_field_names_the_file_and_the_field(toy_run, cls) -> None:
     layout = toy_run[0]
     obj = json.loads(layout.results(cls.FILE).read_text())
-    name = sorted(obj)[-1]
+    name = sorted(f.name for f in fields(cls) if f.default is MISSING)[-1]
     del obj[name]
     broken = Layout(layout.root / "broken")
     broken.results(cls.FILE).parent.mkdir(parents=True, exist_ok=True)

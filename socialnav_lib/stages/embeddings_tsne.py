@@ -5,15 +5,17 @@ GFAE (``layout.gfae(r)``, stage gfae_ablation) into ``layout.embeddings(r)``: th
 representation z_t of GE+BC and GE+CNMP, reused when its manifest names the same GFAE and
 dataset. Then the t-SNE of the raw padded states and of z (run ``TSNEConfig.run``) for the
 profile's ``tsne_points`` states, and how well the scenario labels cluster in each space
-(``embeddings.tsne_analysis``). Writes ``tsne.json`` and the figure ``tsne_raw_vs_gfae.png``.
+(``embeddings.tsne_analysis``), then the clustering tests that can fail (cross-N k-NN and
+silhouette, slots as recorded and shuffled, every run's GFAE; ``clustering``). Writes
+``tsne.json`` and the figure ``tsne_raw_vs_gfae.png``.
 """
 
 from __future__ import annotations
 
 import time
 
+from socialnav_lib import clustering, embeddings, plots
 from socialnav_lib import dataset as demo_data
-from socialnav_lib import embeddings, plots
 from socialnav_lib.artefacts import Force, digest
 from socialnav_lib.embedding_store import dataset_n_max, load_embeddings
 from socialnav_lib.layout import Layout
@@ -37,9 +39,23 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
 
     start = time.perf_counter()
     zs = load_embeddings(layout, tsne_cfg.run, dataset.records)
-    states = embeddings.tsne_states(dataset.records, zs, tsne_cfg.n_points, dataset_n_max(dataset))
+    n_max = dataset_n_max(dataset)
+    states = embeddings.tsne_states(dataset.records, zs, tsne_cfg.n_points, n_max)
     tsne = embeddings.tsne_analysis(states, seed, tsne_cfg)
-    results = TSNE(**tsne["scores"], seconds=round(time.perf_counter() - start, 1))
+    models = [embeddings.load_main_gfae(layout, r) for r in range(profile.n_runs)]
+    maps = {"raw": tsne["raw_2d"], "gfae": tsne["gfae_2d"]}
+    spaces = clustering.clustering_spaces(
+        dataset.records, states, models, maps, n_max, seed, tsne_cfg.run, tsne_cfg.perplexity
+    )
+    tests = clustering.clustering_tests(
+        spaces, states.scenario, states.n_peds, states.demo, tsne_cfg.k, seed=seed
+    )
+    results = TSNE(
+        **tsne["scores"],
+        seconds=round(time.perf_counter() - start, 1),
+        format=embeddings.TSNE_FORMAT,
+        tests=tests,
+    )
     print(f"{len(states.scenario)} of {sum(len(z) for z in zs)} states, {results.seconds} s")
     path = results.write(layout)
     print(f"wrote {path.resolve()}")
