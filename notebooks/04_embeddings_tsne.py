@@ -38,7 +38,7 @@ from IPython.display import Image, display
 from socialnav_lib.artefacts import force_once
 from socialnav_lib.layout import Layout
 from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_tables import tsne_table
+from socialnav_lib.report_tables import tsne_table, tsne_tests_table
 from socialnav_lib.stages import embeddings_tsne
 
 # %% tags=["parameters"]
@@ -55,6 +55,14 @@ results = embeddings_tsne.run(
 
 # %%
 print(tsne_table(results.to_json()))
+
+# %% [markdown]
+# The clustering tests that can fail (claim 4): cross-N k-NN accuracy and silhouette, with the
+# slots as recorded and shuffled per demonstration, each with its bootstrap interval over
+# demonstrations (docs/protocol.md, Statistics).
+
+# %%
+print(tsne_tests_table(results.tests))
 
 # %%
 display(Image(filename=str(Layout(Path(out_dir)).figure(embeddings_tsne.FIGURE))))

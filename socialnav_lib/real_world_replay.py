@@ -124,12 +124,14 @@ def reference_records(
 
 def window_values(records: Sequence[EpisodeRecord]) -> dict[str, np.ndarray]:
     """Per metric of ``metrics.METRIC_KEYS``, one value per episode as a run's mean counts it
-    (``metrics.aggregate``): success in % (0 or 100), navigation time nan unless successful,
-    MDTP nan without a pedestrian."""
+    (``metrics.aggregate``): success and timeout in % (0 or 100), navigation time nan unless
+    successful, MDTP nan without a pedestrian (and the metrics of ``metrics.DEFINED_ONLY`` nan
+    where an episode leaves them undefined; a bootstrap interval leaves nan out)."""
     rows = [metrics.episode_metrics(r) for r in records]
     out = {k: np.array([row[k] for row in rows], dtype=float) for k in metrics.METRIC_KEYS}
     ok = out["success"] > 0
-    out["success"] = 100.0 * ok
+    for k in metrics.PERCENT:
+        out[k] = 100.0 * out[k]
     out["navigation_time"] = np.where(ok, out["navigation_time"], np.nan)
     return out
 

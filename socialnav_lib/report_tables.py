@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from socialnav_lib.fit import BLIND_MEAN_PATH, REFERENCES
-from socialnav_lib.metrics import NEAR_MISS
+from socialnav_lib.metrics import GUIDELINES, MOTION, NEAR_MISS
 from socialnav_lib.records import Thresholds
 from socialnav_lib.stats import (
     PaperTable,
@@ -67,8 +67,38 @@ TABLE_III_DATASETS = {
 EXTRA_METRIC_NAMES = {
     "path_length": "Path length (m)",
     "personal_zone_time": "Personal zone time (s)",
+    "spl": "SPL",
+    "timeout": "Timeouts (%)",
+    "time_not_moving": "Time not moving (s)",
+    "min_ttc": "Min. TTC (s)",
+    "robot_on_person": "Robot-on-person PZ intrusions",
+    "person_on_robot": "Person-on-robot PZ intrusions",
+    "speed_mean": "Speed, mean (m/s)",
+    "speed_peak": "Speed, peak (m/s)",
+    "acceleration_mean": "Accel., mean (m/s²)",
+    "acceleration_peak": "Accel., peak (m/s²)",
+    "jerk_mean": "Jerk, mean (m/s³)",
+    "jerk_peak": "Jerk, peak (m/s³)",
+    "path_irregularity": "Path irregularity (rad/m)",
 }
-"""Header of our metrics beyond the paper's."""
+"""Header of our metrics beyond the paper's, and of the guidelines' (``metrics.GUIDELINES``)."""
+GUIDELINE_GROUPS = {
+    "efficiency and safety": tuple(k for k in GUIDELINES if k not in MOTION),
+    "motion": MOTION,
+}
+"""The guidelines' metrics (``metrics.GUIDELINES``) in two tables."""
+GUIDELINE_DIGITS = {"spl": 3, "timeout": 1}
+"""Decimals of a guideline metric (default 2)."""
+GUIDELINES_NOTE = (
+    "The metrics the field's guidelines ask for (Francis et al., \"Principles and Guidelines "
+    'for Evaluating Social Robot Navigation Algorithms", ACM THRI 2025; docs/protocol.md, '
+    "Metrics), from the same episode records: SPL (success weighted by path length, the "
+    "shortest path to the success circle), timeouts, time not moving (< 0.05 m/s), speed, "
+    "acceleration and jerk (finite differences of the positions), the minimum constant-velocity "
+    "time to collision (capped at 10 s), path irregularity (turning per metre) and the "
+    "personal-zone intrusions split by who closed the distance (they sum to PZIC). Not bolded.\n"
+)
+"""What the guidelines' tables are (printed above them)."""
 
 
 def not_run(file: str, stage: str | None = None) -> str:
@@ -294,7 +324,8 @@ def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_par
                 column_names=t.column_names,
             )
         )
-    more = sorted({k for m in runs.values() for k in m} - set(t.columns))
+    guidelines = {k for g in GUIDELINE_GROUPS.values() for k in g}
+    more = sorted({k for m in runs.values() for k in m} - set(t.columns) - guidelines)
     if more:
         rows = ordered(runs)
         names = {k: EXTRA_METRIC_NAMES.get(k, k) for k in more}
@@ -305,12 +336,59 @@ def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_par
         out.append(
             format_table(rows, more, cells, digits=2, row_label="Method", column_names=names)
         )
+    out += ["\n### The guidelines' metrics (not in the paper)\n\n"]
+    out.append(guideline_tables(runs, ordered(runs), demo, "simulation_eval"))
     if sim.get("per_scenario"):
         out.append("\n### Per scenario (mean over runs)\n\n")
         out.append(_per_scenario(sim, results.get("demonstrations_quality.json"), t))
     if sim.get("failures"):
         out.append("\n### How the episodes failed (not in the paper)\n\n")
         out.append(_failures(sim["failures"]))
+    return "".join(out)
+
+
+def guideline_tables(
+    runs: Mapping[str, Mapping[str, np.ndarray]],
+    rows: Sequence[str],
+    single: Mapping | None = None,
+    stage: str = "simulation_eval",
+    intervals: Mapping | None = None,
+) -> str:
+    """The guidelines' metrics (:data:`GUIDELINE_GROUPS`) of ``rows``: mean ± sample std over
+    runs, then the bootstrap interval ``intervals[row][metric]`` where given; ``single``: one
+    more row of single values (the Demonstrations). A results file older than the metrics
+    gives a line asking to rerun ``stage``."""
+    single = dict(single or {})
+    keys = {k for g in GUIDELINE_GROUPS.values() for k in g}
+    if not any(k in runs[r] for r in rows for k in keys) and not keys & set(single):
+        return (
+            "*Not in these results*: the results files are older than the guidelines' "
+            f"metrics; rerun the stage `{stage}` (it scores the episodes it has cached, "
+            "without simulating them again).\n"
+        )
+    out = [GUIDELINES_NOTE]
+    names = list(rows) + (["Demonstrations"] if single else [])
+    for group, cols in GUIDELINE_GROUPS.items():
+        texts = {}
+        for (r, c), cell in _cells(runs, rows, cols).items():
+            digits = GUIDELINE_DIGITS.get(c, 2)
+            bounds = (intervals or {}).get(r, {}).get(c)
+            texts[(r, c)] = format_cell(*cell, digits) + _interval(bounds, digits)
+        for c in cols:
+            if c in single:
+                texts[("Demonstrations", c)] = format_cell(
+                    num(single[c]), math.nan, GUIDELINE_DIGITS.get(c, 2)
+                )
+        out.append(f"\n{group.capitalize()}:\n\n")
+        out.append(
+            format_table(
+                names,
+                cols,
+                texts,
+                row_label="Method",
+                column_names={c: EXTRA_METRIC_NAMES[c] for c in cols},
+            )
+        )
     return "".join(out)
 
 
@@ -868,6 +946,8 @@ def table_iii_dataset(obj: Mapping, dataset: str, paper: Mapping[str, PaperTable
         text,
         "\nPaper (SCAND) vs ours:\n\n",
         side_by_side(t, cells, bold),
+        "\nThe guidelines' metrics (mean ± std over runs [bootstrap 95 % interval]):\n\n",
+        guideline_tables(runs, rows, None, "real_world", field(obj, "intervals", name)),
     ]
     if "ground_truth_check" in obj:
         out.append(

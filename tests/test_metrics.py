@@ -230,3 +230,118 @@ def test_robot_exactly_on_the_success_radius_has_arrived_in_metrics_and_rollout(
 def test_bad_thresholds_raise_naming_the_field(change, field):
     with pytest.raises(ValueError, match=rf"Thresholds\.{field}"):
         Thresholds(**change)
+
+
+# --- the guidelines' metrics (Francis et al. 2025; docs/protocol.md, Metrics) ---------------
+
+
+def driven(speeds, heading=0.0, ped_xy=None, ped_vel=None, goal=(100.0, 0.0), thresholds=None):
+    """A robot driving along ``heading`` from the origin with the speed ``speeds[i]`` [m/s]
+    during interval i (T = len(speeds) + 1 steps), its v recorded along its heading; one
+    pedestrian far away unless ``ped_xy`` (T, N, 2) is given, with velocities ``ped_vel``."""
+    s = np.concatenate([[0.0], np.cumsum(np.asarray(speeds, dtype=float) * DT)])
+    direction = np.array([math.cos(heading), math.sin(heading)])
+    robot = s[:, None] * direction
+    ped = np.full((len(s), 1, 2), 50.0) if ped_xy is None else np.asarray(ped_xy, dtype=float)
+    rec = make_record(robot, ped, goal=goal, thresholds=thresholds)
+    pose = rec.robot_pose.copy()
+    pose[:, 2] = heading
+    vel = np.zeros((len(s), 2))
+    vel[:-1, 0] = speeds
+    vel[-1, 0] = speeds[-1]
+    ped_v = np.zeros_like(ped) if ped_vel is None else np.asarray(ped_vel, dtype=float)
+    return EpisodeRecord(**{**rec.__dict__, "robot_pose": pose, "robot_vel": vel, "ped_vel": ped_v})
+
+
+def test_spl_weighs_success_by_the_shortest_path_to_the_success_circle():
+    # 10 m straight to a goal 10.7 m away: the shortest path to the 0.75 m circle is 9.95 m,
+    # the robot arrives at x = 10 (the first step within 0.75 m)
+    rec = driven([1.0] * 100, goal=(10.7, 0.0))
+    assert metrics.success(rec) and metrics.spl(rec) == pytest.approx(9.95 / 10.0)
+    # a detour up 3 m, along 10 m and down 3 m onto the circle: l = 10 m, p = 16 m
+    robot = np.array([[0.0, 0.0], [0.0, 3.0], [10.0, 3.0], [10.0, 0.0]])
+    detour = make_record(robot, np.full((4, 1, 2), 50.0), goal=(10.75, 0.0))
+    assert metrics.path_length(detour) == pytest.approx(16.0)
+    assert metrics.spl(detour) == pytest.approx(10.0 / 16.0)
+    assert metrics.spl(driven([1.0] * 10, goal=(20.0, 0.0))) == 0.0  # no arrival, SPL 0
+
+
+def test_a_timeout_is_a_failed_episode_that_reaches_the_time_limit():
+    th = Thresholds(time_limit=1.0)
+    assert metrics.timeout(driven([0.1] * 10, thresholds=th))  # t = 0 .. 1.0 s, no arrival
+    assert not metrics.timeout(driven([0.1] * 5, thresholds=th))  # a recording stopped early
+    assert not metrics.timeout(driven([1.0] * 10, goal=(1.5, 0.0), thresholds=th))  # arrived
+    rows = [driven([0.1] * 10, thresholds=th), driven([1.0] * 10, goal=(1.5, 0.0), thresholds=th)]
+    assert metrics.aggregate(rows)["timeout"] == 50.0  # a percentage, as success
+
+
+def test_time_not_moving_counts_the_slow_intervals():
+    # 0.5 s at 0.02 m/s (below 0.05 m/s), then 1 s at 0.5 m/s, then 0.3 s standing
+    rec = driven([0.02] * 5 + [0.5] * 10 + [0.0] * 3)
+    assert metrics.time_not_moving(rec) == pytest.approx(0.8)
+
+
+def test_speed_acceleration_and_jerk_of_a_known_motion():
+    # speed 0.5 m/s for 1 s, then 1.0 m/s: one jump of 0.5 m/s between two intervals
+    rec = driven([0.5] * 10 + [1.0] * 10)
+    k = metrics.kinematics(rec)
+    assert k["speed_mean"] == pytest.approx(0.75) and k["speed_peak"] == pytest.approx(1.0)
+    assert k["acceleration_peak"] == pytest.approx(0.5 / DT)  # 5 m/s^2 over one step
+    assert k["acceleration_mean"] == pytest.approx(5.0 / 19)  # one non-zero of 19
+    assert k["jerk_peak"] == pytest.approx(5.0 / DT)  # +50 then -50 m/s^3
+    assert k["jerk_mean"] == pytest.approx(100.0 / 18)
+    steady = metrics.kinematics(driven([0.7] * 20, heading=1.0))
+    assert steady["speed_mean"] == pytest.approx(0.7) and steady["jerk_peak"] == pytest.approx(0)
+    assert math.isnan(metrics.kinematics(driven([0.7]))["jerk_mean"])  # 2 steps: no jerk
+
+
+def test_min_ttc_of_a_head_on_approach_at_constant_velocity():
+    # robot at 1 m/s towards a pedestrian 10 m ahead walking at 1 m/s towards it: the gap
+    # of 10 - 0.45 m (the two radii) closes at 2 m/s -> TTC 4.775 s at the first step
+    T = 11
+    ped = np.stack([10.0 - DT * np.arange(T), np.zeros(T)], axis=1)[:, None]
+    rec = driven([1.0] * (T - 1), ped_xy=ped, ped_vel=np.tile([-1.0, 0.0], (T, 1, 1)))
+    first = (10.0 - 0.45) / 2.0
+    assert metrics.min_ttc(rec) == pytest.approx(first - (T - 1) * DT)  # the last step's
+    # the same pedestrian 2 m to the side is on no collision course: the horizon
+    side = driven([1.0] * (T - 1), ped_xy=ped + [0.0, 2.0], ped_vel=rec.ped_vel)
+    assert metrics.min_ttc(side) == metrics.TTC_HORIZON
+    # bodies touching: 0
+    touching = driven([0.0] * 3, ped_xy=np.tile([0.4, 0.0], (4, 1, 1)))
+    assert metrics.min_ttc(touching) == 0.0
+
+
+def test_path_irregularity_is_the_turning_per_metre():
+    robot = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [2.0, 1.0]])
+    rec = make_record(robot, np.full((4, 1, 2), 50.0))
+    pose = rec.robot_pose.copy()
+    pose[:, 2] = [0.0, math.pi / 2, 0.0, 0.0]  # left 90 degrees, right 90 degrees
+    rec = EpisodeRecord(**{**rec.__dict__, "robot_pose": pose})
+    assert metrics.path_irregularity(rec) == pytest.approx(math.pi / 3.0)
+    # heading wraps: from 179 to -179 degrees is a turn of 2 degrees
+    pose[:, 2] = np.radians([179.0, -179.0, -179.0, -179.0])
+    assert metrics.path_irregularity(
+        EpisodeRecord(**{**rec.__dict__, "robot_pose": pose})
+    ) == pytest.approx(math.radians(2.0) / 3.0)
+    assert math.isnan(metrics.path_irregularity(driven([0.0] * 3)))  # no path
+
+
+def test_intrusions_go_to_whoever_closed_the_distance():
+    # pedestrian at x = 3 standing, robot drives in from x = 0: robot on person (entry when
+    # d = |x_r - 3| - 0.2 < 1.2, at x_r > 1.6). Then the robot stands and the person walks
+    # out and back in: person on robot.
+    xs = [0.0, 1.0, 1.7, 1.7, 1.7, 1.7]
+    px = [3.0, 3.0, 3.0, 5.0, 2.5, 2.5]
+    robot = np.stack([xs, np.zeros(6)], axis=1)
+    ped = np.stack([px, np.zeros(6)], axis=1)[:, None]
+    rec = make_record(robot, ped)
+    assert metrics.intrusions_by_who(rec) == (1, 1)
+    assert sum(metrics.intrusions_by_who(rec)) == metrics.pzic(rec)
+    # a pedestrian that appears inside is the person's
+    present = np.array([True, True, True, True, False, True])[:, None]
+    ped_in = np.stack([px[:4] + [2.5, 2.5], np.zeros(6)], axis=1)[:, None]
+    appears = make_record(robot, ped_in, present=present)
+    assert metrics.intrusions_by_who(appears) == (1, 1)
+    m = metrics.episode_metrics(rec)
+    assert (m["robot_on_person"], m["person_on_robot"]) == (1.0, 1.0)
+    assert set(metrics.GUIDELINES) <= set(m)

@@ -663,3 +663,27 @@ def test_the_claims_say_whether_each_verdict_changed_since_the_recorded_ones(tmp
     path.write_text(json.dumps({"results": "x", "verdicts": [{"claim": 1}]}))
     with pytest.raises(ValueError, match="before.json"):
         load_verdicts_before(path)
+
+
+def test_the_guidelines_metrics_are_in_table_i_and_table_iii(tmp_path):
+    """Results without the guidelines' metrics say so; with them, Table I and Table III show
+    them (Table III with the bootstrap interval) and the Demonstrations row its own values."""
+    results = full_results()
+    write(tmp_path, results)
+    assert build_report(tmp_path).count("*Not in these results*") == 3  # Table I, 2 datasets
+    for m in results["sim_eval.json"]["methods"].values():
+        m |= {"spl": runs(0.9, 0.1), "min_ttc": runs(4.0), "jerk_peak": runs(7.0)}
+    results["demonstrations_quality.json"]["overall"]["spl"] = 0.95
+    rw = results["real_world_navwareset.json"]
+    for row in rw["methods"]:
+        rw["methods"][row]["timeout"] = runs(20.0, 10)
+        rw["intervals"][row]["timeout"] = [12.5, 27.5]
+    write(tmp_path, results)
+    text = build_report(tmp_path)
+    table_i = text.split("### The guidelines' metrics")[1].split("### Per scenario")[0]
+    assert line_of(table_i, "| GE+CNMP |").startswith("| GE+CNMP | 0.900 ± 0.002 |")
+    assert line_of(table_i, "| Demonstrations |").startswith("| Demonstrations | 0.950 |")
+    assert "| Jerk, peak (m/s³) |" in table_i and "7.00 ± 0.02" in table_i
+    navware = text.split("### NavWareSet")[1].split("### ETH/UCY")[0]
+    assert "20.0 ± 0.2 [12.5, 27.5]" in navware
+    assert text.count("*Not in these results*") == 1  # ETH/UCY only
