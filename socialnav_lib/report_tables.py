@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from socialnav_lib.fit import BLIND_MEAN_PATH, REFERENCES
-from socialnav_lib.metrics import NEAR_MISS
+from socialnav_lib.metrics import GUIDELINES, MOTION, NEAR_MISS
 from socialnav_lib.records import Thresholds
 from socialnav_lib.stats import (
     PaperTable,
@@ -25,6 +25,7 @@ from socialnav_lib.stats import (
     bold_set,
     format_cell,
     format_table,
+    interval_sign,
     paired_ttest,
     summarise,
 )
@@ -66,8 +67,38 @@ TABLE_III_DATASETS = {
 EXTRA_METRIC_NAMES = {
     "path_length": "Path length (m)",
     "personal_zone_time": "Personal zone time (s)",
+    "spl": "SPL",
+    "timeout": "Timeouts (%)",
+    "time_not_moving": "Time not moving (s)",
+    "min_ttc": "Min. TTC (s)",
+    "robot_on_person": "Robot-on-person PZ intrusions",
+    "person_on_robot": "Person-on-robot PZ intrusions",
+    "speed_mean": "Speed, mean (m/s)",
+    "speed_peak": "Speed, peak (m/s)",
+    "acceleration_mean": "Accel., mean (m/s²)",
+    "acceleration_peak": "Accel., peak (m/s²)",
+    "jerk_mean": "Jerk, mean (m/s³)",
+    "jerk_peak": "Jerk, peak (m/s³)",
+    "path_irregularity": "Path irregularity (rad/m)",
 }
-"""Header of our metrics beyond the paper's."""
+"""Header of our metrics beyond the paper's, and of the guidelines' (``metrics.GUIDELINES``)."""
+GUIDELINE_GROUPS = {
+    "efficiency and safety": tuple(k for k in GUIDELINES if k not in MOTION),
+    "motion": MOTION,
+}
+"""The guidelines' metrics (``metrics.GUIDELINES``) in two tables."""
+GUIDELINE_DIGITS = {"spl": 3, "timeout": 1}
+"""Decimals of a guideline metric (default 2)."""
+GUIDELINES_NOTE = (
+    "The metrics the field's guidelines ask for (Francis et al., \"Principles and Guidelines "
+    'for Evaluating Social Robot Navigation Algorithms", ACM THRI 2025; docs/protocol.md, '
+    "Metrics), from the same episode records: SPL (success weighted by path length, the "
+    "shortest path to the success circle), timeouts, time not moving (< 0.05 m/s), speed, "
+    "acceleration and jerk (finite differences of the positions), the minimum constant-velocity "
+    "time to collision (capped at 10 s), path irregularity (turning per metre) and the "
+    "personal-zone intrusions split by who closed the distance (they sum to PZIC). Not bolded.\n"
+)
+"""What the guidelines' tables are (printed above them)."""
 
 
 def not_run(file: str, stage: str | None = None) -> str:
@@ -293,7 +324,8 @@ def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_par
                 column_names=t.column_names,
             )
         )
-    more = sorted({k for m in runs.values() for k in m} - set(t.columns))
+    guidelines = {k for g in GUIDELINE_GROUPS.values() for k in g}
+    more = sorted({k for m in runs.values() for k in m} - set(t.columns) - guidelines)
     if more:
         rows = ordered(runs)
         names = {k: EXTRA_METRIC_NAMES.get(k, k) for k in more}
@@ -304,12 +336,59 @@ def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_par
         out.append(
             format_table(rows, more, cells, digits=2, row_label="Method", column_names=names)
         )
+    out += ["\n### The guidelines' metrics (not in the paper)\n\n"]
+    out.append(guideline_tables(runs, ordered(runs), demo, "simulation_eval"))
     if sim.get("per_scenario"):
         out.append("\n### Per scenario (mean over runs)\n\n")
         out.append(_per_scenario(sim, results.get("demonstrations_quality.json"), t))
     if sim.get("failures"):
         out.append("\n### How the episodes failed (not in the paper)\n\n")
         out.append(_failures(sim["failures"]))
+    return "".join(out)
+
+
+def guideline_tables(
+    runs: Mapping[str, Mapping[str, np.ndarray]],
+    rows: Sequence[str],
+    single: Mapping | None = None,
+    stage: str = "simulation_eval",
+    intervals: Mapping | None = None,
+) -> str:
+    """The guidelines' metrics (:data:`GUIDELINE_GROUPS`) of ``rows``: mean ± sample std over
+    runs, then the bootstrap interval ``intervals[row][metric]`` where given; ``single``: one
+    more row of single values (the Demonstrations). A results file older than the metrics
+    gives a line asking to rerun ``stage``."""
+    single = dict(single or {})
+    keys = {k for g in GUIDELINE_GROUPS.values() for k in g}
+    if not any(k in runs[r] for r in rows for k in keys) and not keys & set(single):
+        return (
+            "*Not in these results*: the results files are older than the guidelines' "
+            f"metrics; rerun the stage `{stage}` (it scores the episodes it has cached, "
+            "without simulating them again).\n"
+        )
+    out = [GUIDELINES_NOTE]
+    names = list(rows) + (["Demonstrations"] if single else [])
+    for group, cols in GUIDELINE_GROUPS.items():
+        texts = {}
+        for (r, c), cell in _cells(runs, rows, cols).items():
+            digits = GUIDELINE_DIGITS.get(c, 2)
+            bounds = (intervals or {}).get(r, {}).get(c)
+            texts[(r, c)] = format_cell(*cell, digits) + _interval(bounds, digits)
+        for c in cols:
+            if c in single:
+                texts[("Demonstrations", c)] = format_cell(
+                    num(single[c]), math.nan, GUIDELINE_DIGITS.get(c, 2)
+                )
+        out.append(f"\n{group.capitalize()}:\n\n")
+        out.append(
+            format_table(
+                names,
+                cols,
+                texts,
+                row_label="Method",
+                column_names={c: EXTRA_METRIC_NAMES[c] for c in cols},
+            )
+        )
     return "".join(out)
 
 
@@ -443,7 +522,8 @@ def table_ii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
 
 
 def tsne_section(results: Mapping) -> str:
-    """Fig. 5 made numbers: silhouette and k-NN scenario accuracy in the raw and GFAE spaces."""
+    """Fig. 5 made numbers: silhouette and k-NN scenario accuracy in the raw and GFAE spaces,
+    then the clustering tests that can fail (:func:`tsne_tests_table`) that claim 4 follows."""
     head = "## t-SNE (Fig. 5)\n\n"
     if "tsne.json" not in results:
         return head + not_run("tsne.json", "embeddings_tsne")
@@ -460,7 +540,102 @@ def tsne_section(results: Mapping) -> str:
         vals = [float(field(s, k, f"tsne.json: {key}")) for k in ("silhouette", "knn_accuracy")]
         chance = float(field(s, "chance", f"tsne.json: {key}"))
         lines.append(f"| {name} | {vals[0]:.3f} | {vals[1]:.3f} | {chance:.3f} |")
-    return head + "\n".join(lines) + "\n"
+    out = [head + "\n".join(lines) + "\n", "\n### Clustering tests that can fail (claim 4)\n\n"]
+    problem = tsne_tests_problem(results)
+    if problem is not None:
+        return "".join(out) + problem
+    tests = r["tests"]
+    out.append(
+        "Both scores above saturate: the sub-scenario layouts are nearly fixed and the "
+        "pedestrian slots keep their roles across crowd sizes. Here a state's k nearest "
+        f"neighbours (k = {tests.get('k', '?')}) come only from demonstrations of another "
+        "crowd size N (cross-N k-NN accuracy), and the pedestrian slots are also shuffled once "
+        "per demonstration (what a tracker's ids would give; the GFAE is fed that order). "
+        f"{tests.get('n_states', '?')} states of {tests.get('n_demos', '?')} demonstrations; "
+        "a score is the mean over the states (the GFAE's also over its runs: "
+        f"{tests.get('runs', {}).get('full', '?')} in the full space, "
+        f"{tests.get('runs', {}).get('tsne2d', '?')} on the 2-D map, whose t-SNE takes tens "
+        "of seconds); [bootstrap 95 % interval] resampling whole demonstrations (and the "
+        "GFAE's runs), the same demonstrations for both spaces. Chance (majority class): "
+        f"{num(tests.get('chance')):.3f}. Difference: `stats.interval_sign` of GFAE − raw "
+        "(no difference where the interval holds 0).\n\n"
+    )
+    out.append(tsne_tests_table(tests))
+    return "".join(out)
+
+
+TSNE_TEST_NAMES = {"cross_n_knn": "Cross-N k-NN accuracy", "silhouette": "Silhouette"}
+"""The clustering tests of ``tsne.json`` (``clustering.TESTS``) as printed."""
+TSNE_VIEW_NAMES = {"full": "full space", "tsne2d": "2-D t-SNE map"}
+"""The views of the tests (``clustering.VIEWS``) as printed."""
+TSNE_ORDERS = ("recorded", "shuffled")
+"""The slot orders of the tests (``clustering.ORDERS``)."""
+TSNE_FORMAT = 2
+"""The format of ``tsne.json`` with the clustering tests (``embeddings.TSNE_FORMAT``)."""
+
+
+def tsne_tests_problem(results: Mapping) -> str | None:
+    """Why ``tsne.json`` has no clustering tests, as a markdown line (missing, or format 1,
+    older than the tests); None when it has them. ValueError for an unknown format."""
+    if "tsne.json" not in results:
+        return not_run("tsne.json", "embeddings_tsne")
+    obj = results["tsne.json"]
+    fmt = obj.get("format", 1)
+    if fmt == TSNE_FORMAT:
+        field(obj, "tests", "tsne.json")
+        return None
+    if fmt == 1:
+        return (
+            "*Not run yet*: `data/results/tsne.json` is format 1, older than the clustering "
+            f"tests (format {TSNE_FORMAT}); rerun the stage `embeddings_tsne`.\n"
+        )
+    raise ValueError(f"tsne.json: format: expected 1 or {TSNE_FORMAT}, got {fmt!r}")
+
+
+def tsne_test_cells(tests: Mapping) -> dict[tuple[str, str, str], dict]:
+    """{(test, view, order): cell} of ``tsne.json``'s ``tests.scores``, every test, view and
+    order present, each cell with ``raw``, ``gfae`` and ``difference``, each with a ``value``
+    and a two-number ``interval``; ValueError naming the missing field."""
+    scores = field(tests, "scores", "tsne.json: tests")
+    out = {}
+    for test in TSNE_TEST_NAMES:
+        for view in TSNE_VIEW_NAMES:
+            for order in TSNE_ORDERS:
+                where = f"tsne.json: tests.scores.{test}.{view}"
+                cell = field(field(field(scores, test, where), view, where), order, where)
+                for part in ("raw", "gfae", "difference"):
+                    score = field(cell, part, f"{where}.{order}")
+                    field(score, "value", f"{where}.{order}.{part}")
+                    if len(field(score, "interval", f"{where}.{order}.{part}")) != 2:
+                        raise ValueError(f"{where}.{order}.{part}.interval: expected [lo, hi]")
+                out[(test, view, order)] = cell
+    return out
+
+
+def _with_interval(score: Mapping) -> str:
+    return f"{num(score['value']):.3f}{_interval(score['interval'], 3)}"
+
+
+def tsne_tests_table(tests: Mapping) -> str:
+    """Markdown table of the clustering tests (``clustering.clustering_tests``): per test,
+    view and slot order, the raw and the GFAE score and GFAE − raw, each with its bootstrap
+    interval, the GFAE's per-run scores, and ``stats.interval_sign`` of the difference."""
+    lines = [
+        "| Test | View | Slots | Raw | GFAE | GFAE per run | GFAE − raw | Difference |",
+        "|:---|:---|:---|---:|---:|:---|---:|:---|",
+    ]
+    for (test, view, order), cell in tsne_test_cells(tests).items():
+        runs = ", ".join(f"{num(x):.3f}" for x in cell["gfae"].get("runs", []))
+        diff = cell["difference"]
+        lo, hi = (signed(num(x), 3) for x in diff["interval"])
+        sign = interval_sign(diff["interval"])
+        lines.append(
+            f"| {TSNE_TEST_NAMES[test]} | {TSNE_VIEW_NAMES[view]} | {order} | "
+            f"{_with_interval(cell['raw'])} | {_with_interval(cell['gfae'])} | {runs} | "
+            f"{signed(num(diff['value']), 3)} [{lo}, {hi}] | "
+            f"{sign if sign == 'no difference' else 'GFAE ' + sign} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 TSNE_SPACES = {
@@ -771,6 +946,8 @@ def table_iii_dataset(obj: Mapping, dataset: str, paper: Mapping[str, PaperTable
         text,
         "\nPaper (SCAND) vs ours:\n\n",
         side_by_side(t, cells, bold),
+        "\nThe guidelines' metrics (mean ± std over runs [bootstrap 95 % interval]):\n\n",
+        guideline_tables(runs, rows, None, "real_world", field(obj, "intervals", name)),
     ]
     if "ground_truth_check" in obj:
         out.append(
