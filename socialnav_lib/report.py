@@ -199,7 +199,13 @@ def _deviations(results: dict) -> str:
 
 
 def _wall_time(results: dict) -> str:
-    head = "## Wall time\n\n"
+    head = (
+        "## Wall time\n\n"
+        "Each stage's time in the latest call of the pipeline. A call that finds a stage's "
+        "artefacts in the cache (a resumed or repeated run) takes less than a run from an empty "
+        "cache, so the total is the time from an empty cache only when every stage computed "
+        "everything it reports.\n\n"
+    )
     profile = _profile(results)
     names = (
         [f"timings_{profile}.json"]
