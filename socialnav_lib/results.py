@@ -458,7 +458,9 @@ def check_values(name: str, obj: dict) -> None:
     """ValueError naming the file ``name`` and the field (a dotted path) of a value the report
     cannot render: a list that mixes numbers with anything but null, an ``n_runs`` that is not
     an integer >= 1, a success rate outside 0..100 %, or per-run lists (:data:`PER_RUN_FIELDS`)
-    of another length than ``n_runs`` (or than each other)."""
+    of another length than ``n_runs`` (or than each other). A list of one value is a value that
+    does not depend on the run (a reference that needs no model, such as fit.json's blind mean
+    path) and is not held to ``n_runs``."""
     lengths: dict[str, int] = {}
 
     def walk(value: Any, path: str, key: str) -> None:
@@ -485,12 +487,13 @@ def check_values(name: str, obj: dict) -> None:
 
     walk(obj, "", "")
     n_runs = obj.get("n_runs")
-    for path, n in lengths.items():
+    varying = {path: n for path, n in lengths.items() if n != 1}  # 1: the same for every run
+    for path, n in varying.items():
         if isinstance(n_runs, int) and n != n_runs:
             raise ValueError(
                 f"{name}: field {path!r}: {n} values, expected one per run (n_runs = {n_runs})"
             )
-        first, m = next(iter(lengths.items()))
+        first, m = next(iter(varying.items()))
         if n != m:
             raise ValueError(
                 f"{name}: field {path!r}: {n} values, but field {first!r} has {m} (one value "

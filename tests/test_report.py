@@ -177,8 +177,11 @@ def real_world(dataset: str = "navwareset", cnmp_wins: bool = True, social: bool
     return out
 
 
-def fit_cell(mean: float) -> dict:
-    """One ``fit.json`` cell: five runs around ``mean``."""
+def fit_cell(mean: float, reference: bool = False) -> dict:
+    """One ``fit.json`` cell: five runs around ``mean``, or the one value of a reference that
+    needs no model (as the stage writes it)."""
+    if reference:
+        return {"runs": [mean], "mean": mean, "std": None, "min": mean, "max": mean}
     x = runs(mean)
     return {"runs": x, "mean": mean, "std": 0.015, "min": min(x), "max": max(x)}
 
@@ -187,7 +190,8 @@ def fit() -> dict:
     """A hand-made ``fit.json``: GE+CNMP, BC (no prediction at tau = 0) and one reference."""
 
     def row(e0, e1, e3, reference=False):
-        overall = {"0": None if e0 is None else fit_cell(e0), "1": fit_cell(e1), "3": fit_cell(e3)}
+        cells = [None if e is None else fit_cell(e, reference) for e in (e0, e1, e3)]
+        overall = dict(zip(("0", "1", "3"), cells, strict=True))
         return {"reference": reference, "family": None if reference else "cnmp", "runs": None,
                 "holds": None, "seconds": 1.0, "overall": overall,
                 "per_scenario": {"1": overall}}  # fmt: skip
@@ -649,7 +653,7 @@ def test_fit_section_marks_the_references_and_names_who_fits_worse_than_the_blin
     section = build_report(tmp_path).split("## How well each method fits")[1].split("\n## ")[0]
     assert "| GE+CNMP | 0.40 ± 0.01 | 0.60 ± 0.01 | 1.20 ± 0.01 | 1.18 – 1.22 |" in section
     assert "| BC | — | 0.30 ± 0.01 |" in section
-    assert "| *Blind mean path* (reference) | 0.50 ± 0.01 |" in section
+    assert "| *Blind mean path* (reference) | 0.50 | 0.60 | 0.90 | 0.90 – 0.90 |" in section
     assert "GE+CNMP fits worse than it" in section and "825 moments" in section
 
 
