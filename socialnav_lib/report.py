@@ -52,16 +52,37 @@ from socialnav_lib.stages import STAGES
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
 
 FIGURES = (
-    ("scenarios.png", "Fig. 2 (the four scenarios)"),
-    ("snapshots_ge_cnmp.png", "Fig. 3 (GE+CNMP snapshots)"),
-    ("tsne_raw_vs_gfae.png", "Fig. 5 (t-SNE, raw vs GFAE)"),
-    ("real_world_samples_*.png", "Fig. 6 (real-world samples)"),
-    ("demonstrations.png", "(none, ours: the demonstrations)"),
-    ("crowd_scaling.png", "(none, ours: navigation against crowd size)"),
-    ("crowd_scaling_retrained.png", "(none, ours: the same, retrained with N_max = 30)"),
-    ("gfae_mse_by_n.png", "(none, ours: GFAE reconstruction against crowd size)"),
+    ("scenarios.png", "Fig. 2: the four scenarios"),
+    ("snapshots_ge_cnmp.png", "Fig. 3: snapshots of one GE+CNMP episode per scenario"),
+    ("tsne_raw_vs_gfae.png", "Fig. 5: t-SNE of the raw crowd states and of the GFAE embeddings"),
+    (
+        "real_world_samples_navwareset.png",
+        "Fig. 6 (NavWareSet): test windows, Ground Truth and each method's replay",
+    ),
+    (
+        "real_world_samples_eth_ucy.png",
+        "Fig. 6 (ETH/UCY): test windows, Ground Truth and each method's replay",
+    ),
+    ("demonstrations.png", "Ours: the demonstrations' robot paths per scenario and crowd size"),
+    ("crowd_scaling.png", "Ours: Table I's models (trained on N ≤ 7) against crowd size"),
+    (
+        "crowd_scaling_retrained.png",
+        "Ours: the models retrained with N_max = 30 slots, against crowd size",
+    ),
+    ("gfae_mse_by_n.png", "Ours: GFAE reconstruction error against crowd size"),
+    (
+        "cost_scaling.png",
+        "Ours: cost of the simulator, the GFAE embedding and planning against size "
+        "(benchmarks/bench_scaling.py)",
+    ),
 )
-"""Figure file (glob, in ``Layout.figures``) -> the paper figure it corresponds to."""
+"""Figure file (in ``Layout.figures``) -> its caption: the paper figure it corresponds to and
+what it shows; every caption differs from the others."""
+ANIMATIONS = (
+    ("demonstrations_scenario", "a demonstration of scenario {s}"),
+    ("ge_cnmp_scenario", "a GE+CNMP episode of scenario {s} (the episode of Fig. 3)"),
+)
+"""Animated figures (``<prefix><scenario>.gif``) -> what each shows; linked under Figures."""
 DEVIATIONS = (
     (
         "SEAN 2.0 (Unity) warehouse, Social Force pedestrians",
@@ -172,18 +193,23 @@ def _environment(results: dict) -> str:
 
 
 def _figures(out_dir: Path) -> str:
-    lines = []
-    known = set()
     figures = Layout(out_dir).figures
-    for pattern, paper_fig in FIGURES:
-        for path in sorted(figures.glob(pattern)):
-            rel = path.relative_to(out_dir).as_posix()
-            known.add(rel)
-            lines.append(f"- {paper_fig}: `{rel}`\n\n  ![{paper_fig}]({rel})\n")
-    for path in sorted(figures.glob("*.png")):
-        rel = path.relative_to(out_dir).as_posix()
-        if rel not in known:
-            lines.append(f"- (none, ours): `{rel}`\n\n  ![{rel}]({rel})\n")
+    captions = dict(FIGURES)
+    shown = [(name, c) for name, c in FIGURES if (figures / name).is_file()]
+    shown += [  # a figure with no caption yet: its file name says what it shows
+        (path.name, f"Ours: {path.stem.replace('_', ' ')}")
+        for path in sorted(figures.glob("*.png"))
+        if path.name not in captions
+    ]
+    lines = [f"- {c}: `figures/{name}`\n\n  ![{c}](figures/{name})\n" for name, c in shown]
+    gifs = [
+        f"  - {what.format(s=path.stem.removeprefix(prefix))}: "
+        f"[figures/{path.name}](figures/{path.name})"
+        for prefix, what in ANIMATIONS
+        for path in sorted(figures.glob(f"{prefix}*.gif"))
+    ]
+    if gifs:
+        lines.append("- Animations (GIF):\n\n" + "\n".join(gifs) + "\n")
     body = "\n".join(lines) if lines else "*Not run yet*: no figures under `figures/`.\n"
     return "## Figures\n\n" + body
 

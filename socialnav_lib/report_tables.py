@@ -942,11 +942,12 @@ def table_iii_dataset(obj: Mapping, dataset: str, paper: Mapping[str, PaperTable
         _scenes_table(obj, name),
         "\n</details>\n",
         f"\nTable III: {n} test windows over {n_runs} runs; mean ± std over runs "
-        "[bootstrap 95 % interval].\n\n",
+        "[bootstrap 95 % interval of the mean over the pooled test windows].\n\n",
         text,
         "\nPaper (SCAND) vs ours:\n\n",
         side_by_side(t, cells, bold),
-        "\nThe guidelines' metrics (mean ± std over runs [bootstrap 95 % interval]):\n\n",
+        "\nThe guidelines' metrics (mean ± std over runs [bootstrap 95 % interval of the "
+        "mean over the pooled test windows]):\n\n",
         guideline_tables(runs, rows, None, "real_world", field(obj, "intervals", name)),
     ]
     if "ground_truth_check" in obj:
@@ -971,7 +972,15 @@ def table_iii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
         "ones. A run's value is the mean over its test windows, replayed with the recorded "
         "people (who do not react to the simulated robot); a cell is mean ± sample std over "
         "runs, then, in brackets, the bootstrap 95 % interval of the mean over the test windows "
-        "of all runs pooled (each scored by its own run's model). Bold: the better of BC and "
+        "of all runs pooled (each scored by its own run's model). The two are computed on "
+        "different things: the mean is the mean of the runs' means, every run weighing the same "
+        "however many test windows it has, while the interval resamples the pooled windows, "
+        "every window weighing the same (so a run with more windows weighs more). Where the "
+        "runs' test windows differ in number (and, for the metrics averaged over the windows "
+        "that define them, such as the navigation time over successful windows, in how many "
+        "define them), the pooled mean differs from the mean over runs, and the mean over runs "
+        "can lie outside its interval; the interval is that of the pooled mean. Bold: the "
+        "better of BC and "
         "GE+CNMP, only where it is significantly better (paired t-test over runs, p < 0.05; "
         "`stats.bold_if_significant`), as in the paper's caption; the path length has no "
         "direction and is never bold. The rows:\n\n",

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import json
+import re
 
+import numpy as np
 import pytest
 
 from socialnav_lib import report
 from socialnav_lib.report import build_report, load_results
 from socialnav_lib.report_claims import evaluate_claims
-from socialnav_lib.stats import load_paper_reference
+from socialnav_lib.stats import bootstrap_interval, load_paper_reference
 
 # fixture runs often differ by a constant (up to rounding): scipy warns, the test is still right
 pytestmark = pytest.mark.filterwarnings("ignore:Precision loss:RuntimeWarning")
@@ -326,6 +328,22 @@ def test_table_iii_section_has_protocol_folds_every_row_and_intervals(tmp_path):
     assert "| 0 | scene 1, scene 2 | 400 | 50 | 12 |\n" in eth  # no reference windows
 
 
+def test_table_iii_says_its_interval_is_of_the_pooled_windows_not_of_the_mean_over_runs(tmp_path):
+    write(tmp_path, full_results())
+    text = build_report(tmp_path)
+    head = text.split("## Table III")[1].split("\n### ")[0]
+    assert "the mean is the mean of the runs' means" in head
+    assert "the interval resamples the pooled windows" in head
+    assert "can lie outside its interval" in head
+    part = table_iii_part(text, NAVWARE)
+    assert "[bootstrap 95 % interval of the mean over the pooled test windows]" in part
+    # what the words say, on constructed windows: run 0 has 9 windows of 0, run 1 one of 1
+    runs = [np.zeros(9), np.ones(1)]
+    mean_over_runs = np.mean([r.mean() for r in runs])  # 0.5
+    lo, hi = bootstrap_interval(np.concatenate(runs))  # around the pooled mean 0.1
+    assert not lo <= mean_over_runs <= hi and lo <= 0.1 <= hi
+
+
 def test_table_iii_bold_only_if_significant(tmp_path):
     results = full_results()
     ge = results["real_world_navwareset.json"]["methods"]["GE+CNMP"]
@@ -520,10 +538,29 @@ def test_figures_deviations_and_wall_time(tmp_path):
     for name in ("tsne_raw_vs_gfae.png", "real_world_samples_eth_ucy.png"):
         (tmp_path / "figures" / name).write_bytes(b"png")
     text = build_report(tmp_path)
-    assert "![Fig. 5 (t-SNE, raw vs GFAE)](figures/tsne_raw_vs_gfae.png)" in text
+    assert "![Fig. 5: t-SNE of the raw crowd states and of the GFAE embeddings]" in text
     assert "figures/real_world_samples_eth_ucy.png" in text and "scenarios.png" not in text
     assert "- `real_world_eth_ucy.json`: ego is a pedestrian" in text
     assert "| **total** | **120.0** | **2.0** |" in text
+
+
+def test_every_figure_has_its_own_caption_and_the_gifs_are_linked(tmp_path):
+    write(tmp_path, full_results())
+    figures = tmp_path / "figures"
+    figures.mkdir()
+    names = [name for name, _ in report.FIGURES] + ["new_figure.png"]
+    gifs = [f"{p}{s}.gif" for p, _ in report.ANIMATIONS for s in (1, 2, 3, 4)]
+    for name in names + gifs:
+        (figures / name).write_bytes(b"x")
+    section = build_report(tmp_path).split("## Figures\n")[1].split("\n## ")[0]
+    captions = re.findall(r"^- (.*): `figures/", section, flags=re.M)
+    assert len(captions) == len(names) == len(set(captions))  # one each, no two alike
+    assert not any("(none, ours" in c for c in captions)
+    assert "Ours: new figure" in captions
+    assert "cost" in dict(report.FIGURES)["cost_scaling.png"]
+    for gif in gifs:
+        assert f"[figures/{gif}](figures/{gif})" in section
+    assert "a GE+CNMP episode of scenario 3" in section
 
 
 def test_a_results_key_nobody_reads_is_refused_naming_the_file_and_key(tmp_path):
