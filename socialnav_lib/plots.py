@@ -163,13 +163,16 @@ def plot_scenarios(
 
 # --- Demonstrations (notebooks/02_demonstrations.py) ---------------------------------------
 
-N_COLOURS = {4: "tab:blue", 5: "tab:orange", 6: "tab:green", 7: "tab:red"}
-"""Colour of the robot paths of demonstrations with N pedestrians."""
+ROBOT_COLOUR = "black"
+"""Colour of the robot's paths in :func:`plot_demonstrations` (no pedestrian kind's colour)."""
+N_STYLES = {4: ":", 5: "-.", 6: "--", 7: "-"}
+"""Line style of the robot paths of demonstrations with N pedestrians."""
 
 
 def plot_demonstrations(world: WorldConfig, records, path: str | Path) -> Path:
-    """All demonstrations, one panel per scenario (two per row): the robot's paths (coloured
-    by the number of pedestrians N) over every demonstration's pedestrian paths (thin, by kind;
+    """All demonstrations, one panel per scenario (two per row): the robot's paths (in
+    :data:`ROBOT_COLOUR`, the line style by the number of pedestrians N, :data:`N_STYLES`) over
+    every demonstration's pedestrian paths (thin, coloured by kind;
     standing and conversational people as dots at their places). Saved atomically; returns
     ``path``. ``records`` are :class:`~socialnav_lib.records.EpisodeRecord` objects."""
     if world.hall is None:
@@ -191,13 +194,19 @@ def plot_demonstrations(world: WorldConfig, records, path: str | Path) -> Path:
                     ax.plot(xy[:, 0], xy[:, 1], c=colour, lw=0.5, alpha=0.25)
         for rec in by_scenario[s]:
             xy = rec.robot_pose[:, :2]
-            ax.plot(xy[:, 0], xy[:, 1], c=N_COLOURS.get(rec.n_peds, "k"), lw=1.1, alpha=0.8)
+            style = N_STYLES.get(rec.n_peds, "-")
+            ax.plot(xy[:, 0], xy[:, 1], c=ROBOT_COLOUR, ls=style, lw=1.0, alpha=0.7, zorder=3)
         goal = by_scenario[s][0].robot_goal
         ax.add_patch(Circle(goal, 0.75, fill=False, ls="--", ec="k", lw=0.8))
         ax.plot(*goal, marker="*", ms=14, c="gold", mec="k", zorder=5)
         ax.set_title(f"Scenario {s}: {len(by_scenario[s])} demonstrations", fontsize=10)
-    handles = [Line2D([], [], c=c, lw=2, label=f"robot, N = {n}") for n, c in N_COLOURS.items()]
-    handles += [Line2D([], [], c=c, lw=1, label=label) for c, label in KIND_STYLE.values()]
+    handles = [
+        Line2D([], [], c=ROBOT_COLOUR, ls=ls, lw=1.5, label=f"robot, N = {n}")
+        for n, ls in N_STYLES.items()
+    ]
+    handles += [
+        Line2D([], [], c=c, lw=1, label=f"pedestrian: {label}") for c, label in KIND_STYLE.values()
+    ]
     handles.append(Line2D([], [], marker="*", ls="", c="gold", mec="k", ms=12, label="goal"))
     fig.legend(handles=handles, loc="outside lower center", ncol=9, frameon=False)
     return save_figure(fig, path)
@@ -468,7 +477,7 @@ def plot_real_world_samples(
     """Paper Fig. 6: one row per sample window, one column per method (the keys of
     ``records``, in order; ``records[m][i]`` is method m's replay episode on ``windows[i]``, a
     ``windows.Window``). Each panel shows the window's recorded pedestrians as circles (radius
-    r_ped) every ``ped_every`` s, the recorded ego trajectory (the demonstration) in orange and
+    r_ped) every ``ped_every`` s, the recorded ego trajectory (the Ground Truth) in orange and
     the method's trajectory in blue; circles and lines go from dark to light with time (one time
     scale for the whole figure). The goal g is a star with its 0.75 m success circle, the start
     a black dot; the panel title gives the episode's outcome, MDTP and collisions. The view is
@@ -537,8 +546,10 @@ def plot_real_world_samples(
             )
             if j == 0:
                 ax.set_ylabel(f"Sample {i + 1}\ny [m] (window frame)", fontsize=8)
+            if i == n - 1:
+                ax.set_xlabel("x [m] (window frame)", fontsize=8)
     handles = [
-        Line2D([], [], c=colormaps["Oranges"](0.8), lw=2.2, label="demonstration (recorded ego)"),
+        Line2D([], [], c=colormaps["Oranges"](0.8), lw=2.2, label="Ground Truth (recorded ego)"),
         Line2D([], [], c=colormaps["Blues"](0.8), lw=2.2, label="method (replay episode)"),
         Line2D([], [], marker="o", ls="", mfc="0.5", mec="0.2", label="pedestrians"),
         Line2D([], [], marker="*", ls="", ms=11, c="gold", mec="k", label="goal g (0.75 m)"),

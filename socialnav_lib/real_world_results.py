@@ -175,27 +175,48 @@ def results_json(outcome: DatasetOutcome, seconds: float | None = None) -> dict:
 # --- Fig. 6 --------------------------------------------------------------------------------------
 
 SAMPLE_RULE = (
-    "run 0's test windows where the Straight line enters the intimate zone (IZIC > 0), first "
-    "by time (scene, clip, start); if too few, then those where it enters the personal zone, "
-    "then the others"
+    "run 0's test windows where the methods' paths differ most (the largest mean over time of "
+    "the widest distance between two methods' robots at a step), one window per clip (scene) "
+    "before a second, ties by time (scene, clip, start)"
 )
 """How Fig. 6's windows are chosen (:func:`samples`)."""
 SAMPLE_ROWS = (*LEARNT_METHODS, STRAIGHT_LINE)
 """Fig. 6's columns."""
 
 
+def path_spread(records: Sequence[EpisodeRecord]) -> float:
+    """How far apart the robot paths of ``records`` (one window, one record per method) are: the
+    mean over time steps of the largest distance between two robots at the same step [m], a path
+    held at its last position once its episode has ended; 0 for one record."""
+    longest = max(len(r.robot_pose) for r in records)
+    xy = np.stack(  # (methods, T, 2), each path padded with its last position
+        [np.pad(r.robot_pose[:, :2], ((0, longest - len(r.robot_pose)), (0, 0)), "edge")
+         for r in records]
+    )  # fmt: skip
+    gaps = np.linalg.norm(xy[:, None] - xy[None, :], axis=-1)  # (methods, methods, T)
+    return float(gaps.max(axis=(0, 1)).mean())
+
+
 def samples(outcome: DatasetOutcome, n: int, run: int = 0) -> tuple[list, dict]:
     """Fig. 6's content by :data:`SAMPLE_RULE`: ``n`` test windows of run ``run`` and {row:
     their records} for the rows of :data:`SAMPLE_ROWS`."""
     test = outcome.splits[run]["test"]
-    straight = outcome.records[STRAIGHT_LINE][run]
+    spread = [
+        path_spread([outcome.records[m][run][i] for m in SAMPLE_ROWS]) for i in range(len(test))
+    ]
+
+    def clip(i: int) -> tuple:
+        return test[i].info["scene"], test[i].info.get("clip", "")
 
     def rank(i: int) -> tuple:
-        w, rec = test[i], straight[i]
-        tier = 0 if metrics.izic(rec) > 0 else 1 if metrics.pzic(rec) > 0 else 2
-        return tier, w.info["scene"], w.info.get("clip", ""), w.t_start
+        return -spread[i], *clip(i), test[i].t_start
 
-    idx = sorted(range(len(test)), key=rank)[:n]
+    ranked = sorted(range(len(test)), key=rank)
+    best = {}  # clip -> its window of the widest spread, in the order of the ranking
+    for i in ranked:
+        best.setdefault(clip(i), i)
+    firsts = set(best.values())
+    idx = [*best.values(), *(i for i in ranked if i not in firsts)][:n]
     return [test[i] for i in idx], {
         m: [outcome.records[m][run][i] for i in idx] for m in SAMPLE_ROWS
     }
@@ -207,6 +228,7 @@ __all__ = [
     "SAMPLE_ROWS",
     "SAMPLE_RULE",
     "ground_truth_check",
+    "path_spread",
     "results_json",
     "samples",
 ]

@@ -9,12 +9,13 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from socialnav_lib import clip_windows as C
-from socialnav_lib import metrics
+from socialnav_lib import metrics, plots
 from socialnav_lib import real_world as rw
 from socialnav_lib import real_world_experiment as rwe
 from socialnav_lib import real_world_replay as rwr
@@ -281,7 +282,17 @@ def test_the_stage_writes_what_it_returns_and_its_figure(tmp_path, capsys, monke
     layout = toy_layout(tmp_path)
     monkeypatch.chdir(tmp_path)  # the stage reads the fetched data of the working directory
     profile = replace(get_profile("smoke"), real_world=tiny_cfg(), n_runs=2, workers=1)
+    figures, save = [], plots.save_figure
+    monkeypatch.setattr(
+        plots, "save_figure", lambda fig, path: figures.append(fig) or save(fig, path)
+    )
     results = real_world_stage.run(profile, layout, seed=1)
+    (fig,) = figures  # Fig. 6: its words are the tables', its fold count the data's
+    assert fig.get_suptitle().endswith("(2 folds by scene)") and "5 folds" not in fig.get_suptitle()
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "Ground Truth (recorded ego)" in labels and not any("demonstration" in x for x in labels)
+    bottom = fig.axes[-1]
+    assert bottom.get_xlabel() == "x [m] (window frame)"
     assert list(results.datasets) == ["toy"]
     r = results.datasets["toy"]
     path = layout.results(RealWorld.file_of("toy"))
@@ -296,17 +307,29 @@ def test_the_stage_writes_what_it_returns_and_its_figure(tmp_path, capsys, monke
     assert replace(again.datasets["toy"], seconds=r.seconds) == r
 
 
-def test_samples_follow_the_rule_intimate_entries_first_then_by_time():
+def test_samples_follow_the_rule_widest_spread_of_the_paths_first_then_by_time():
     test = [window(t0=t, seed=i) for i, t in enumerate((2.0, 1.0, 0.0))]
     straight = rwr.ground_truth_records(test, LIMIT)
-    near = replace(
-        straight[2], ped_pos=np.repeat(straight[2].robot_pose[:, None, :2] + 0.3, 2, axis=1)
-    )
+    pose = straight[1].robot_pose.copy()
+    pose[:, 1] += 2.0
+    apart = replace(straight[1], robot_pose=pose)  # BC 2 m beside the others on window 1
     records = {m: [straight] for m in rwres.SAMPLE_ROWS}
-    records["Straight line"] = [[straight[0], straight[1], near]]
+    records["BC"] = [[straight[0], apart, straight[2]]]
     outcome = rwe.DatasetOutcome("toy", ToySource(), {}, [{"test": test}], records, [])
-    windows, _ = rwres.samples(outcome, 2)
-    assert [w.info["scene"] for w in windows] == ["toy_2", "toy_0"]  # IZIC > 0 first, then scene
+    windows, shown = rwres.samples(outcome, 2)
+    assert [w.info["scene"] for w in windows] == ["toy_1", "toy_0"]  # widest first, then scene
+    assert shown["BC"][0] is apart
+
+
+def test_path_spread_is_the_mean_widest_gap_with_ended_paths_held():
+    rec = rwr.ground_truth_records([window(t0=0.0, seed=0)], LIMIT)[0]
+    pose = rec.robot_pose.copy()
+    pose[:, 0] += 3.0
+    assert rwres.path_spread([rec]) == 0.0
+    assert rwres.path_spread([rec, replace(rec, robot_pose=pose)]) == pytest.approx(3.0)
+    short = SimpleNamespace(robot_pose=rec.robot_pose[:1])  # an episode of one step: held
+    gaps = np.linalg.norm(rec.robot_pose[:, :2] - rec.robot_pose[0, :2], axis=1)
+    assert rwres.path_spread([rec, short]) == pytest.approx(gaps.mean())
 
 
 def test_jobs_are_cached_and_resumable(tmp_path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections import Counter
 
+import matplotlib.colors
 import numpy as np
 import pytest
 
@@ -387,3 +388,38 @@ def test_a_fifth_scenario_gets_its_own_panel_in_the_scenario_grids(monkeypatch, 
     assert len(_panel_titles(figures[-1])) == 5
     with pytest.raises(ValueError, match="n_panels"):
         plots.plot_demonstrations(WORLD, [], tmp_path / "none.png")
+
+
+def test_the_demonstrations_draw_the_robot_in_one_colour_no_pedestrian_kind_has(
+    monkeypatch, tmp_path
+):
+    figures = _drawn_figure(monkeypatch)
+    records = [
+        EpisodeRecord(
+            t=np.array([0.0, 0.1]),
+            robot_pose=np.array([[2.0, 5.0, 0.0], [3.0, 5.0, 0.0]]),
+            robot_vel=np.zeros((2, 2)),
+            ped_pos=np.zeros((2, n, 2)) + 9.0,
+            ped_vel=np.zeros((2, n, 2)),
+            ped_present=np.ones((2, n), dtype=bool),
+            ped_kind=np.zeros(n, dtype=int),
+            robot_goal=np.array([20.0, 5.0]),
+            scenario=1,
+            n_peds=n,
+            seed=0,
+            method="demonstrator",
+        )
+        for n in (4, 5, 6, 7)
+    ]
+    plots.plot_demonstrations(WORLD, records, tmp_path / "d.png")
+    (fig,) = figures
+    to_rgb = matplotlib.colors.to_rgb
+    kind_colours = {to_rgb(c) for c, _ in plots.KIND_STYLE.values()}
+    robot = [line for line in fig.axes[0].lines if len(line.get_xdata()) == 2]
+    assert len(robot) == 4 and {to_rgb(line.get_color()) for line in robot} == {
+        to_rgb(plots.ROBOT_COLOUR)
+    }
+    assert to_rgb(plots.ROBOT_COLOUR) not in kind_colours
+    assert len({line.get_linestyle() for line in robot}) == 4  # N told apart by the line style
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "robot, N = 4" in labels and "pedestrian: walking" in labels

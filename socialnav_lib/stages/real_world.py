@@ -76,7 +76,8 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
             windows,
             records,
             figure_path(layout, d),
-            title=f"{outcome.source.title}: sample test windows",
+            title=f"{outcome.source.title.partition(' (')[0]}: run 0's test windows where the "
+            f"methods' paths differ most ({len(outcome.splits)} folds by scene)",
         )
         print(f"wrote {figure}")
     return RealWorldResults(out)
