@@ -4,7 +4,8 @@
 ``workers`` 0 or 1 (for debugging), a local process pool (``spawn`` context, so torch and its
 thread pools are safe in workers) by default, or a Dask distributed executor when a scheduler
 address is given (``pip install 'socialnav_lib[dask]'``). :func:`map_jobs` runs a list of jobs on
-any of them with a progress bar and returns the results in job order.
+any of them with a progress bar and one line per finished job (:func:`job_line`), and returns the
+results in job order.
 
 Jobs and the job function must be picklable: a module-level function and plain data. Dask
 workers must be able to import the function's module (e.g. ``socialnav_lib`` installed there).
@@ -15,8 +16,10 @@ from __future__ import annotations
 import multiprocessing
 import os
 import sys
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from typing import Any
 
 from tqdm import tqdm
@@ -103,34 +106,67 @@ def make_executor(
     )
 
 
+JOB_FIELDS = (("dataset", "{}"), ("method", "{}"), ("run", "run {}"), ("hold", "hold {:g} s"))
+"""The job attributes a finished job's line names, where the job has them, and their format."""
+
+
+def job_line(desc: str, index: int, job: Any, seconds: float, left: int) -> str:
+    """The line printed when a job has finished: ``desc``, the job's method, run and hold (the
+    attributes of :data:`JOB_FIELDS` it has; else its index), its seconds, the jobs left."""
+    named = [fmt.format(getattr(job, k)) for k, fmt in JOB_FIELDS if hasattr(job, k)]
+    what = ", ".join(named) or f"job {index}"
+    return f"{desc}: {what} done in {seconds:.1f} s; {left} job(s) left"
+
+
+@dataclass(frozen=True)
+class _Timed:
+    """``fn`` returning ``(fn(job), seconds it took)``, timed where it runs (a worker's queue
+    time is not counted); picklable when ``fn`` is."""
+
+    fn: Callable[[Any], Any]
+
+    def __call__(self, job: Any) -> tuple[Any, float]:
+        start = time.perf_counter()
+        return self.fn(job), time.perf_counter() - start
+
+
 def map_jobs(
     executor: Executor, fn: Callable[[Any], Any], jobs: Sequence[Any], desc: str, progress=True
 ) -> list:
     """``[fn(job) for job in jobs]`` computed on ``executor``, in job order.
 
-    All jobs are submitted at once; a tqdm bar (``desc``) advances as they complete. The first
-    job to fail cancels the jobs not yet started and raises :class:`JobError` naming it.
+    All jobs are submitted at once; a tqdm bar (``desc``) advances as they complete, and with
+    ``progress`` each finished job prints its :func:`job_line`. The first job to fail cancels the
+    jobs not yet started and raises :class:`JobError` naming it.
     """
     jobs = list(jobs)
     results: list = [None] * len(jobs)
+    timed = _Timed(fn)
     with tqdm(total=len(jobs), desc=desc, disable=not progress) as bar:
+
+        def finished(i: int, outcome: tuple[Any, float]) -> None:
+            results[i], seconds = outcome
+            bar.update()
+            if progress:
+                bar.write(job_line(desc, i, jobs[i], seconds, bar.total - bar.n))
+
         if isinstance(executor, SerialExecutor):  # run lazily, so the bar moves
             for i, job in enumerate(jobs):
                 try:
-                    results[i] = fn(job)
+                    outcome = timed(job)
                 except Exception as exc:
                     raise JobError(desc, i, job, exc) from exc
-                bar.update()
+                finished(i, outcome)
             return results
-        futures = {executor.submit(fn, job): i for i, job in enumerate(jobs)}
+        futures = {executor.submit(timed, job): i for i, job in enumerate(jobs)}
         try:
             for future in as_completed(futures):
                 i = futures[future]
                 try:
-                    results[i] = future.result()
+                    outcome = future.result()
                 except Exception as exc:
                     raise JobError(desc, i, jobs[i], exc) from exc
-                bar.update()
+                finished(i, outcome)
         except BaseException:
             for future in futures:
                 future.cancel()
@@ -163,6 +199,10 @@ def run_jobs(
         else:
             pending.append(i)
     pending.sort(key=lambda i: -getattr(jobs[i], "cost", 0))
+    if progress and jobs:
+        print(
+            f"{desc}: {len(jobs) - len(pending)} of {len(jobs)} job(s) cached, {len(pending)} to run"
+        )
     if pending:
         with make_executor(workers, address) as executor:
             done = map_jobs(executor, fn, [jobs[i] for i in pending], desc, progress)

@@ -4,10 +4,18 @@ from __future__ import annotations
 
 import math
 import os
+import re
 
 import pytest
 
-from socialnav_lib.executor import JobError, SerialExecutor, make_executor, map_jobs, run_jobs
+from socialnav_lib.executor import (
+    JobError,
+    SerialExecutor,
+    job_line,
+    make_executor,
+    map_jobs,
+    run_jobs,
+)
 
 
 def job_fn(job: dict) -> tuple[int, float]:
@@ -100,3 +108,26 @@ def test_run_jobs_reads_cached_jobs_first_and_runs_the_costliest_first():
     assert log == ["b", "d", "a", "c"]  # cached in-process, then by cost (none: 0)
     with pytest.raises(JobError, match="jobs: job 0"):
         run_jobs([_Job("x", False)], lambda job: 1 / 0, workers=0, progress=False)
+
+
+def test_every_finished_job_prints_its_method_run_hold_seconds_and_the_jobs_left(capsys):
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class Job:
+        method: str
+        run: int
+        hold: float
+
+    jobs = [Job("BC", 0, 0.0), Job("GE+CNMP", 1, 1.5)]
+    assert map_jobs(SerialExecutor(), lambda j: j.run, jobs, "train policies") == [0, 1]
+    out = capsys.readouterr()
+    lines = [x for x in (out.out + out.err).splitlines() if "done in" in x]
+    assert re.fullmatch(
+        r"train policies: BC, run 0, hold 0 s done in \d+\.\d s; 1 job\(s\) left", lines[0]
+    )
+    assert lines[1].startswith("train policies: GE+CNMP, run 1, hold 1.5 s done in ")
+    assert lines[1].endswith("; 0 job(s) left")
+    assert job_line("x", 3, {"i": 3}, 2.04, 5) == "x: job 3 done in 2.0 s; 5 job(s) left"
+    map_jobs(SerialExecutor(), lambda j: j.run, jobs, "quiet", progress=False)
+    assert "done in" not in "".join(capsys.readouterr())  # progress=False: no lines
