@@ -18,6 +18,7 @@ import numpy as np
 
 from socialnav_lib import metrics
 from socialnav_lib.evaluation import json_float
+from socialnav_lib.metric_validity import compare
 from socialnav_lib.real_world_experiment import LEARNT_METHODS, DatasetOutcome
 from socialnav_lib.real_world_replay import (
     GROUND_TRUTH,
@@ -64,6 +65,36 @@ def ground_truth_check(outcome: DatasetOutcome) -> dict | None:
             "better": bool(lo > _EPS if higher else hi < -_EPS),
         }
     return out
+
+
+def _by_robot(outcome: DatasetOutcome, row: str, split: str) -> dict[str, dict[str, np.ndarray]]:
+    """{robot, and "pooled": per metric the values of ``row``'s windows of all runs}, the
+    windows of ``split`` of each run in order (one record per window)."""
+    robots = [w.info["robot"] for s in outcome.splits for w in s[split]]
+    values = _pooled(outcome.records[row])
+    out = {"pooled": values}
+    for robot in sorted(set(robots)):
+        keep = np.array([r == robot for r in robots])
+        out[robot] = {k: v[keep] for k, v in values.items()}
+    return out
+
+
+def metric_validity(outcome: DatasetOutcome) -> dict | None:
+    """Which metrics tell the compliant recorded robot (Ground Truth) from the non-compliant
+    one (other windows: independent samples) and from the Straight line (the same test
+    windows: paired), for each robot and pooled: {"compliant_vs_non_compliant" and
+    "compliant_vs_straight_line": {robot or "pooled": ``metric_validity.compare``}}. None
+    without a reference row."""
+    ref = outcome.source.reference
+    if ref is None:
+        return None
+    gt = _by_robot(outcome, GROUND_TRUTH, "test")
+    nc = _by_robot(outcome, ref, REFERENCE_SPLIT)
+    sl = _by_robot(outcome, STRAIGHT_LINE, "test")
+    return {
+        "compliant_vs_non_compliant": {g: compare(gt[g], nc[g]) for g in gt if g in nc},
+        "compliant_vs_straight_line": {g: compare(gt[g], sl[g], paired=True) for g in gt},
+    }
 
 
 def _scenes(parts: Mapping[str, Sequence[Window]]) -> dict[str, dict]:
@@ -169,6 +200,7 @@ def results_json(outcome: DatasetOutcome, seconds: float | None = None) -> dict:
     check = ground_truth_check(outcome)
     if check is not None:
         out["ground_truth_check"] = check
+        out["metric_validity"] = metric_validity(outcome)
     return out
 
 

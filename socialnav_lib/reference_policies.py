@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from socialnav_lib.demonstrator import DemonstratorConfig, draw_style
 from socialnav_lib.rollout import Observation, ReferencePath
 from socialnav_lib.sim.state import ScenarioConfig
 from socialnav_lib.sim.world import WorldConfig
@@ -79,3 +80,10 @@ class StandStill:
     def plan(self, obs: Observation) -> ReferencePath:
         """One point: the robot's position now."""
         return ReferencePath(t=np.full((len(obs.goal), 1), obs.t), xy=obs.robot_pose[:, None, :2])
+
+
+def demonstrator_speeds(configs: Sequence[ScenarioConfig], cfg: DemonstratorConfig) -> np.ndarray:
+    """(B,) the preferred speed [m/s] the demonstrator would draw for each configuration
+    (``demonstrator.draw_style`` from the configuration's seed): Table I's Straight line drives
+    each episode at the demonstrator's speed."""
+    return np.array([draw_style(int(c.seed), cfg).preferred_speed for c in configs])

@@ -47,6 +47,7 @@ from socialnav_lib.report_tables import (
     training_section,
     tsne_section,
 )
+from socialnav_lib.report_validity import metric_validity_section
 from socialnav_lib.results import Environment, check_known_fields, check_values
 from socialnav_lib.stages import STAGES
 from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
@@ -254,6 +255,7 @@ def build_report(
         table_ii_section(results, paper),
         tsne_section(results),
         table_iii_section(results, paper),
+        metric_validity_section(results),
         training_section(results),
         claims_section(evaluate_claims(results, paper), load_verdicts_before(before)),
         _figures(out_dir),

@@ -42,7 +42,7 @@ EXTRA_METHODS = (
 )
 """Our extra rows (ablations of GE+CNMP, not in the paper): the other anchoring of its mean
 path than the one picked on validation, no state loss, raw states."""
-REFERENCE_METHODS = ("Kernel regression",)
+REFERENCE_METHODS = ("Kernel regression", "Straight line")
 """Reference rows (not methods of the paper): shown in our Table I beside the Demonstrations
 row, never bolded and never part of the paired tests or the claims."""
 REFERENCE_NOTE = (
@@ -54,7 +54,17 @@ REFERENCE_NOTE = (
     "it stores the demonstrations instead) and compares crowds slot by slot, which needs the "
     "same N and pedestrians whose slot identities are consistent with the demonstrations'.\n"
 )
-"""What the reference row is (printed under Table I when it is there)."""
+"""What the Kernel regression row is (printed under Table I when it is there)."""
+STRAIGHT_LINE_NOTE = (
+    "The Straight line row is a reference that ignores people (docs/protocol.md, Which metrics "
+    "tell good from bad): it drives to the goal on the straight line at the speed the "
+    "demonstrator would drive that configuration, as Table III's Straight line does at the "
+    "recorded robot's. It is deterministic: one evaluation stands for every run (std 0); shown, "
+    "not bolded, and not part of the paired tests or the claims.\n"
+)
+"""What the Straight line row is (printed under Table I when it is there)."""
+REFERENCE_NOTES = {"Kernel regression": REFERENCE_NOTE, "Straight line": STRAIGHT_LINE_NOTE}
+"""Reference row -> its note under Table I."""
 TABLE_II_LAYERS = {"gcn": "GCNConv", "gatv2": "GATv2Conv", "transformer": "TransformerConv"}
 """Layer key in ``gfae_ablation.json`` -> Table II row."""
 TABLE_II_POOLINGS = ("mean", "max", "attention")
@@ -305,8 +315,7 @@ def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_par
         ours,
         "\n" + _demo_note(results.get("demonstrations_quality.json")),
     ]
-    if set(runs) & set(REFERENCE_METHODS):
-        out.append("\n" + REFERENCE_NOTE)
+    out += ["\n" + note for m, note in REFERENCE_NOTES.items() if m in runs]
     cells = _cells(runs, t.rows, t.columns)
     out += ["\n### Paper vs ours\n\n", side_by_side(t, cells, bold)]
     out += ["\n### Parameters and planning latency\n\n", _params_latency(sim, paper_params)]

@@ -252,6 +252,9 @@ class SimEval(Results):
     rollout_seconds: dict
     seconds: float
     seconds_this_call: float
+    metric_validity: dict | None = None
+    """Which metrics tell the Demonstrations from the Straight line
+    (``metric_validity.compare``); None in files older than it."""
 
 
 @dataclass(frozen=True)
@@ -325,6 +328,10 @@ class RealWorld(Results):
     time_limit: float
     train_seconds: dict
     ground_truth_check: dict | None = None
+    metric_validity: dict | None = None
+    """Which metrics tell the compliant robot from the non-compliant one and from the
+    Straight line, per robot and pooled (``real_world_results.metric_validity``); None in
+    files older than it or for a source without a reference row."""
 
     @staticmethod
     def file_of(dataset: str) -> str:

@@ -48,6 +48,7 @@ from socialnav_lib.artefacts import (
 )
 from socialnav_lib.checkpoints import save_checkpoint
 from socialnav_lib.dataset import Dataset, load_dataset
+from socialnav_lib.demonstrator import DemonstratorConfig
 from socialnav_lib.embedding_store import crowd_states, dataset_n_max, run_seed
 from socialnav_lib.evaluation import EvalConfig, eval_configs, evaluate, planning_latency
 from socialnav_lib.executor import run_jobs
@@ -60,6 +61,7 @@ from socialnav_lib.layout import Layout
 from socialnav_lib.learning import Trajectories, parameter_count
 from socialnav_lib.metrics import success
 from socialnav_lib.records import RECORDS_FILE, EpisodeRecord, save_records
+from socialnav_lib.reference_policies import StraightLine, demonstrator_speeds
 from socialnav_lib.sim.state import ScenarioConfig
 from socialnav_lib.sim.world import WorldConfig
 
@@ -531,3 +533,53 @@ def shown_episodes(records: Sequence[EpisodeRecord], n_peds: int) -> dict[int, E
         candidates = [r for r in in_s if r.n_peds == n]
         out[s] = next((r for r in candidates if success(r)), candidates[0])
     return out
+
+
+STRAIGHT_LINE = "Straight line"
+"""Table I's reference row that ignores people (``reference_policies.StraightLine``)."""
+
+
+def straight_line_eval(
+    layout: Layout,
+    eval_cfg: EvalConfig,
+    world: WorldConfig,
+    demonstrator: DemonstratorConfig = DemonstratorConfig(),  # noqa: B008
+    force: Force = False,
+    progress: bool = True,
+) -> dict:
+    """Roll out Table I's Straight line (``reference_policies.StraightLine`` at the speed the
+    demonstrator ``demonstrator`` would drive each configuration,
+    ``reference_policies.demonstrator_speeds``) on ``eval_configs(eval_cfg, world)`` into its
+    artefact, or reuse it -> the :func:`eval_job` result of run 0 (the policy is
+    deterministic: one evaluation serves every run)."""
+    configs = eval_configs(eval_cfg, world)
+    computed = []
+
+    def compute(tmp: Path) -> None:
+        policy = StraightLine(demonstrator_speeds(configs, demonstrator), name=STRAIGHT_LINE)
+        start, cpu = time.perf_counter(), time.process_time()
+        records = evaluate(
+            policy, world, configs, time_limit=eval_cfg.time_limit, progress=progress
+        )
+        seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
+        save_records(tmp / RECORDS_FILE, records)
+        times = {"seconds": round(seconds, 2), "cpu_seconds": round(cpu, 2)}
+        (tmp / TIMES_FILE).write_text(json.dumps(times))
+        computed.append(True)
+
+    config = {
+        "method": STRAIGHT_LINE,
+        "eval": eval_cfg.key_config,
+        "world": world,
+        "demonstrator": demonstrator,
+    }
+    entry = ArtefactStore(layout.cache).load_or_compute(EVAL_STAGE, config, [], compute, force)
+    info = json.loads((entry / TIMES_FILE).read_text())
+    return {
+        "method": STRAIGHT_LINE,
+        "run": 0,
+        "artefact": str(entry),
+        "seconds": info["seconds"],
+        "cpu_seconds": info.get("cpu_seconds"),
+        "cached": not computed,
+    }

@@ -15,6 +15,7 @@ picked for it; the figures show one episode per scenario of ``shown_method``.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from socialnav_lib import choices, fit, open_loop, plots, training
@@ -23,9 +24,11 @@ from socialnav_lib.dataset import load_dataset
 from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
 from socialnav_lib.families.methods import METHODS
 from socialnav_lib.layout import Layout
+from socialnav_lib.metric_validity import compare
 from socialnav_lib.metrics import success
 from socialnav_lib.profiles import Profile
-from socialnav_lib.records import records_by_method_run, save_records
+from socialnav_lib.real_world_replay import window_values
+from socialnav_lib.records import EpisodeRecord, records_by_method_run, save_records
 from socialnav_lib.results import Fit, OpenLoop, SimEval
 from socialnav_lib.scenarios import SCENARIOS
 
@@ -38,6 +41,20 @@ OPEN_LOOP_METHOD = "GE+CNMP"
 def gif_figure(scenario: int) -> str:
     """The figure name of the shown episode of ``scenario`` as an animation."""
     return f"ge_cnmp_scenario{int(scenario)}.gif"
+
+
+def demonstrations_vs_straight_line(
+    demonstrations: Sequence[EpisodeRecord], straight: Sequence[EpisodeRecord]
+) -> dict:
+    """``sim_eval.json``'s ``metric_validity``: every metric's Demonstrations - Straight line
+    difference over their episodes (independent samples, ``metric_validity.compare``)."""
+    return {
+        "demonstrations_vs_straight_line": compare(
+            window_values(demonstrations), window_values(straight)
+        ),
+        "n_demonstrations": len(demonstrations),
+        "n_straight_line": len(straight),
+    }
 
 
 @dataclass(frozen=True)
@@ -81,7 +98,11 @@ def run(
         choices.table_i_eval_jobs(trained, picks, layout, profile.eval, world, force),
         workers=profile.workers,
     )
+    straight = training.straight_line_eval(layout, profile.eval, world, force=force)
     records = records_by_method_run(evals)
+    # deterministic: its one evaluation stands for every run (std 0 over runs)
+    records[training.STRAIGHT_LINE] = records_by_method_run([straight])[training.STRAIGHT_LINE]
+    records[training.STRAIGHT_LINE] *= profile.n_runs
     for name, runs in records.items():
         for r, recs in enumerate(runs):
             save_records(records_path(layout.episodes, name, r), recs)
@@ -94,16 +115,20 @@ def run(
     latency_ms = training.planning_latencies(
         run0, layout, world, latency_config, profile.eval.latency_calls, plans
     )
+    dataset = load_dataset(layout.demonstrations)
     path = layout.results(SimEval.FILE)
+    evals.append(straight)
     sim_eval = SimEval(
         **summarise_runs(records, param_counts, latency_ms),
         **training.stage_seconds(path, evals, time.perf_counter() - start),
         rollout_seconds={m: [e["seconds"] for e in evals if e["method"] == m] for m in records},
+        metric_validity=demonstrations_vs_straight_line(
+            dataset.records, records[training.STRAIGHT_LINE][0]
+        ),
     )
     sim_eval.write(layout)
     print(f"wrote {path.resolve()} (stage: {sim_eval.seconds / 60:.1f} min)")
 
-    dataset = load_dataset(layout.demonstrations)
     checked = [r for r in trained if r["method"] == OPEN_LOOP_METHOD]
     check = OpenLoop(**open_loop.check_checkpoints(checked, layout, dataset))
     print(f"wrote {check.write(layout).resolve()}")
