@@ -432,7 +432,7 @@ def evaluate_claims(results: Mapping, paper: Mapping[str, PaperTable]) -> list[V
 
 VERDICTS_BEFORE = Path(__file__).with_name("claims_before.json")
 """The verdicts of the results before the current models (``python -m socialnav_lib.report
---save-verdicts``): {"results": what they came from, "verdicts": [{claim, verdict,
+--save-verdicts``): {"results": what they came from, "verdicts": [{claim, verdict, rule,
 evidence}]}; the Claims section says per claim whether its verdict changed since."""
 
 
@@ -442,7 +442,8 @@ def verdicts_json(verdicts: Sequence[Verdict], results: str) -> dict:
     return {
         "results": results,
         "verdicts": [
-            {"claim": v.claim, "verdict": v.verdict, "evidence": list(v.evidence)} for v in verdicts
+            {"claim": v.claim, "verdict": v.verdict, "rule": v.rule, "evidence": list(v.evidence)}
+            for v in verdicts
         ],
     }
 
@@ -477,8 +478,18 @@ def _changed(v: Verdict, before: Mapping | None) -> str | None:
     then = next((e for e in old["evidence"] if e not in v.evidence), None)
     now = next((e for e in v.evidence if e not in old["evidence"]), None)
     why = f" Then: {then} Now: {now}" if then and now else ""
+    return f"{head} **changed** from {old['verdict']} to {v.verdict}, {_cause(v, old)}.{why}"
+
+
+def _cause(v: Verdict, old: Mapping) -> str:
+    """Why a verdict changed: its rule (when the recorded verdict names its rule), its numbers,
+    or both."""
+    rule = old.get("rule") is not None and old["rule"] != v.rule
+    numbers = old["evidence"] != list(v.evidence)
+    if rule and not numbers:
+        return "by a new rule over the same numbers"
     return (
-        f"{head} **changed** from {old['verdict']} to {v.verdict}, with the models retrained.{why}"
+        "under a new rule, with the results regenerated" if rule else "with the results regenerated"
     )
 
 

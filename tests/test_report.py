@@ -707,8 +707,21 @@ def test_the_claims_say_whether_each_verdict_changed_since_the_recorded_ones(tmp
     path = tmp_path / "before.json"
     path.write_text(json.dumps(verdicts_json(then, "abc123")))
     text = claims_section(now, load_verdicts_before(path))
-    assert "Since the results of abc123: **changed** from not replicated to replicated" in text
+    assert (
+        "Since the results of abc123: **changed** from not replicated to replicated, with the "
+        "results regenerated." in text
+    )
     assert "Then: a 1 Now: a 2" in text
+    ruled = [Verdict(1, "not replicated", "old rule", ("a 1",)), then[1]]
+    path.write_text(json.dumps(verdicts_json(ruled, "abc123")))
+    same_numbers = [Verdict(1, "replicated", "r", ("a 1",)), now[1]]
+    assert "replicated, by a new rule over the same numbers." in claims_section(
+        same_numbers, load_verdicts_before(path)
+    )
+    assert "replicated, under a new rule, with the results regenerated." in claims_section(
+        now, load_verdicts_before(path)
+    )
+    path.write_text(json.dumps(verdicts_json(then, "abc123")))
     assert "Since the results of abc123: unchanged (replicated)." in text
     assert "Since the results" not in claims_section(now, None)
     assert load_verdicts_before(tmp_path / "missing.json") is None
