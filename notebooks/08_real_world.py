@@ -33,9 +33,10 @@
 # interval over the test windows. Choices are documented in
 # `socialnav_lib/real_world_experiment.py`, `real_world_windows.py` and `real_world_replay.py`.
 #
-# Needs `out_dir/data/real_world/`, filled by `python -m socialnav_lib.real_world fetch` (its
-# `--dest` names the folder; see `socialnav_lib/real_world.py`); without it the stage stops before
-# writing anything. Every job is cached under `out_dir/data/cache/`.
+# Reads the project's `data/real_world/` (relative to the working directory, the project root
+# when the pipeline runs it; not `out_dir`), filled by `python -m socialnav_lib.real_world fetch`
+# (see `socialnav_lib/real_world.py`); without it the stage stops before writing anything. Every
+# job is cached under `out_dir/data/cache/`.
 # `socialnav_lib/stages/real_world.py` runs the stage. Writes
 # `data/results/real_world_{navwareset,eth_ucy}.json` and
 # `figures/real_world_samples_{navwareset,eth_ucy}.png`.

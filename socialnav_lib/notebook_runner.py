@@ -234,6 +234,17 @@ def _set_paths(executed: Path, path_py: Path, out_ipynb: Path) -> None:
     nbformat.write(nb, executed)
 
 
+def check_pairing(path_py: Path) -> None:
+    """ValueError when the ``.ipynb`` paired with ``path_py`` (beside it, same stem) is newer than
+    it: the runner executes the ``.py``, so an edit saved only to the ``.ipynb`` would be ignored."""
+    paired = path_py.with_suffix(".ipynb")
+    if paired.is_file() and paired.stat().st_mtime > path_py.stat().st_mtime:
+        raise ValueError(
+            f"{paired} is newer than {path_py}, which is what runs: save the pair with jupytext "
+            f"(jupytext --sync {paired}) or delete {paired}"
+        )
+
+
 def run_notebook(
     path_py: str | Path,
     out_ipynb: str | Path,
@@ -256,6 +267,7 @@ def run_notebook(
     path_py, out_ipynb = Path(path_py), Path(out_ipynb)
     if not path_py.is_file():
         raise FileNotFoundError(f"notebook {path_py} does not exist")
+    check_pairing(path_py)
     params = validate_parameters(path_py, parameters or {})
     nb = jupytext.read(path_py)
     out_ipynb.parent.mkdir(parents=True, exist_ok=True)

@@ -101,9 +101,10 @@ def environment(profile: str, seed: int) -> dict:
 def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: int) -> dict:
     """Run the selected stages; returns {stage: wall seconds}. ``force``: recompute every
     artefact the stages use, each at most once in this call. Before anything is written,
-    ValueError names an unknown profile or stage, a negative seed, or an output folder that
-    holds results of another profile or seed (``folder_profile.check_folder``)."""
-    from socialnav_lib.notebook_runner import NotebookError, run_notebook
+    ValueError names an unknown profile or stage, a negative seed, a selected notebook whose
+    paired ``.ipynb`` is newer than its ``.py`` (``notebook_runner.check_pairing``), or an output
+    folder that holds results of another profile or seed (``folder_profile.check_folder``)."""
+    from socialnav_lib.notebook_runner import NotebookError, check_pairing, run_notebook
     from socialnav_lib.report import build_report, write_report
 
     get_profile(profile)  # fails early on an unknown profile
@@ -116,6 +117,9 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
             raise ValueError(
                 f"unknown stage {name!r} for --only; expected one of {', '.join(known)}"
             )
+    for stage in STAGES:  # a notebook whose paired .ipynb holds newer edits than its .py
+        if stage.name in selected:
+            check_pairing(NOTEBOOKS / stage.notebook)
     out_dir = out_dir.resolve()
     layout = Layout(out_dir)
     check_folder(layout, profile, seed)

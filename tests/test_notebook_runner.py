@@ -13,6 +13,7 @@ import socialnav_lib
 from socialnav_lib.notebook_runner import (
     NotebookError,
     _literal,
+    check_pairing,
     main,
     notebook_parameters,
     run_notebook,
@@ -160,6 +161,26 @@ def test_a_parameter_out_of_range_is_refused_before_a_kernel_starts(
     assert err.count("\n") == 1 and f"parameter '{parameter}'" in err
     assert not list(tmp_path.iterdir())  # nothing written
     assert validate_parameters(SCENARIOS_NOTEBOOK, {"duration": 5, "robot_speed": 0.0})
+
+
+def test_a_paired_ipynb_newer_than_its_py_is_refused_naming_it(notebook, tmp_path, monkeypatch):
+    import os
+
+    import papermill
+
+    def no_kernel(*args, **kwargs):
+        raise AssertionError("a kernel was started")
+
+    monkeypatch.setattr(papermill, "execute_notebook", no_kernel)
+    paired = notebook.with_suffix(".ipynb")
+    nbformat.write(nbformat.v4.new_notebook(), paired)
+    stamp = notebook.stat().st_mtime
+    os.utime(paired, (stamp + 10, stamp + 10))  # edited in Jupyter after the .py
+    with pytest.raises(ValueError, match=f"{paired} is newer than {notebook}"):
+        run_notebook(notebook, tmp_path / "out" / "o.ipynb")
+    assert not (tmp_path / "out").exists()  # nothing written
+    os.utime(paired, (stamp - 10, stamp - 10))  # in sync: the .py was saved last
+    check_pairing(notebook)
 
 
 JOBS_NOTEBOOK = """# %%
