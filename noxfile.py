@@ -84,10 +84,11 @@ def reproduce(session: nox.Session) -> None:
 @nox.session(python=PYTHON, default=False)
 def replicate(session: nox.Session) -> None:
     """Run the full replication (default profile) and write data/, figures/, paper_results.md
-    (another profile needs its own folder: ``-- --profile smoke --out-dir DIR``)."""
+    into the project; another profile (``-- --profile smoke``) writes to ``runs/PROFILE`` unless
+    ``--out-dir DIR`` says otherwise."""
     install(session)
     fetch_real_world(session)
-    session.run("python", "-m", "socialnav_lib.pipeline", "--out-dir", ".", *session.posargs)
+    session.run("python", "-m", "socialnav_lib.pipeline", *session.posargs)
 
 
 @nox.session(python=PYTHON, default=False)

@@ -198,6 +198,12 @@ def compare_results(dir_a: Path, dir_b: Path) -> list[str]:
     return diffs
 
 
+def default_out_dir(profile: str) -> Path:
+    """Where a call without ``--out-dir`` writes: the working directory (the project root) for
+    the default profile, whose results are the committed ones; ``runs/PROFILE`` for another."""
+    return Path(".") if profile == "default" else Path("runs") / profile
+
+
 def _root_seed(text: str) -> int:
     """``--seed``: an integer >= 0 (argparse names the option when it is not)."""
     try:
@@ -221,7 +227,12 @@ def main(argv: list[str] | None = None) -> int:
         "(both found before anything is run or written), or invalid results for the report.",
     )
     parser.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILE_NAMES)}")
-    parser.add_argument("--out-dir", default=".", type=Path, help="where data/ and figures/ go")
+    parser.add_argument(
+        "--out-dir",
+        type=Path,
+        help="where data/ and figures/ go (default: the project root for the default profile, "
+        "runs/PROFILE for another, so a trial never mixes with the committed results)",
+    )
     parser.add_argument(
         "--only", nargs="+", metavar="STAGE", choices=stage_names(), help="run only these stages"
     )
@@ -240,7 +251,8 @@ def main(argv: list[str] | None = None) -> int:
             f"unknown profile {args.profile!r}; expected one of {', '.join(PROFILE_NAMES)}"
         )
     try:
-        run(args.profile, args.out_dir, args.only, args.force, args.seed)
+        out_dir = default_out_dir(args.profile) if args.out_dir is None else args.out_dir
+        run(args.profile, out_dir, args.only, args.force, args.seed)
     except ValueError as exc:  # an argument, the folder's profile or the results
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -211,3 +212,12 @@ def test_bad_command_lines_fail_naming_the_option_before_any_work(tmp_path, caps
     with pytest.raises(ValueError, match="--seed: expected an integer >= 0, got -1"):
         pipeline.run("smoke", tmp_path / "empty", None, False, -1)
     assert not (tmp_path / "empty").exists()
+
+
+def test_another_profile_without_out_dir_writes_to_its_own_folder(monkeypatch):
+    calls = []
+    monkeypatch.setattr(pipeline, "run", lambda profile, out_dir, *rest: calls.append(out_dir))
+    assert pipeline.main(["--profile", "smoke"]) == 0
+    assert pipeline.main([]) == 0
+    assert pipeline.main(["--profile", "smoke", "--out-dir", "elsewhere"]) == 0
+    assert calls == [Path("runs") / "smoke", Path("."), Path("elsewhere")]
