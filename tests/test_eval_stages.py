@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import pytest
 
-from socialnav_lib import choices
+from socialnav_lib import choices, training
 from socialnav_lib.bc import BCConfig
 from socialnav_lib.cnmp import CNMPConfig
 from socialnav_lib.crowd_scaling import VIEW_EVERYONE, VIEW_NEAREST, CrowdScalingConfig
@@ -118,7 +118,9 @@ def test_simulation_eval_writes_its_results_the_episodes_and_the_figures(root, e
     assert set(evaluated.fit.methods) == set(METHODS) | set(REFERENCES)
     sim = evaluated.sim_eval
     ablation, _ = choices.ablation_of_anchoring(choices.load_picks(root)["GE+CNMP"])
-    assert set(sim.methods) == set(METHODS) | {ablation}  # the ablation: eval only
+    # the ablation: eval only; the Straight line: a reference that learns nothing
+    assert set(sim.methods) == set(METHODS) | {ablation, training.STRAIGHT_LINE}
+    assert sim.metric_validity["n_straight_line"] == sim.episodes_per_run
     assert set(sim.rollout_seconds) == set(sim.methods)
     assert sim.n_runs == 1 and sim.episodes_per_run == TINY.eval.episodes_per_run
     episodes = load_records(records_path(root.episodes, "GE+CNMP", 0))
