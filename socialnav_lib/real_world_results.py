@@ -1,8 +1,8 @@
 """What the real-world experiment reports (paper Table III and Fig. 6), from its outcomes.
 
 Results (:func:`results_json`, the file ``results.RealWorld.file_of(dataset)``): per row and
-metric the mean over each run's windows, a bootstrap 95 % interval over the windows of all runs
-(``stats.bootstrap_interval``), the folds, the scenes' window counts, the robots' limits, the
+metric the mean over each run's windows, the bootstrap 95 % interval of their mean over runs
+(each run's windows resampled within the run, ``stats.bootstrap_mean_over_runs``), the folds, the scenes' window counts, the robots' limits, the
 rules, and for NavWareSet the check the paper cannot make: does the compliant Ground Truth score
 better than the non-compliant one (MDTP, PZIC)? Fig. 6's windows are chosen by a rule
 (:func:`samples`). The tables themselves are formatted by the report
@@ -28,11 +28,14 @@ from socialnav_lib.real_world_replay import (
 )
 from socialnav_lib.real_world_windows import REFERENCE_SPLIT, WindowSource
 from socialnav_lib.records import EpisodeRecord
-from socialnav_lib.stats import bootstrap_difference, bootstrap_interval
+from socialnav_lib.stats import bootstrap_difference, bootstrap_mean_over_runs
 from socialnav_lib.windows import Window
 
 RESULTS_FORMAT = 2
 """``format`` of ``real_world_<dataset>.json`` (2: folds by scene, reference rows, intervals)."""
+INTERVAL_OF = "mean over runs"
+"""``interval_of`` of ``real_world_<dataset>.json``: what its ``intervals`` are the bootstrap
+intervals of (files without it have intervals of the pooled windows' mean)."""
 
 
 def _pooled(per_run: Sequence[Sequence[EpisodeRecord]]) -> dict[str, np.ndarray]:
@@ -144,8 +147,9 @@ def results_json(outcome: DatasetOutcome, seconds: float | None = None) -> dict:
     """The ``real_world_<dataset>.json`` contents (format 2; read by the report's Table III):
 
     ``rows``; ``methods`` {row: {metric: [mean over run r's windows, per run]}} (success in %,
-    nan -> null); ``intervals`` {row: {metric: [lo, hi]}} (bootstrap 95 % of the mean over the
-    windows of all runs); ``n_windows`` {row: [per run]}; ``folds`` (scenes and window counts per
+    nan -> null); ``intervals`` {row: {metric: [lo, hi]}} (bootstrap 95 % of the mean over runs,
+    each run's windows resampled within the run: ``stats.bootstrap_mean_over_runs``) and
+    ``interval_of`` (:data:`INTERVAL_OF`); ``n_windows`` {row: [per run]}; ``folds`` (scenes and window counts per
     run); ``scenes`` (kept and interaction windows per scene); ``robots`` (limits); ``rules``;
     ``ground_truth_check`` (sources with a reference row); ``n_runs``, ``n_test_windows`` (all
     runs), ``time_limit``, ``parameter_count``, ``train_seconds`` / ``eval_seconds`` {method:
@@ -156,9 +160,10 @@ def results_json(outcome: DatasetOutcome, seconds: float | None = None) -> dict:
     for row in outcome.rows:
         per_run = [metrics.aggregate(recs) for recs in outcome.records[row]]
         methods[row] = {k: [json_float(v[k]) for v in per_run] for k in metrics.METRIC_KEYS}
-        pooled = _pooled(outcome.records[row])
+        by_run = [window_values(recs) for recs in outcome.records[row]]
         intervals[row] = {
-            k: [json_float(x) for x in bootstrap_interval(pooled[k])] for k in metrics.METRIC_KEYS
+            k: [json_float(x) for x in bootstrap_mean_over_runs([v[k] for v in by_run])]
+            for k in metrics.METRIC_KEYS
         }
     by = {m: [j for j in outcome.jobs if j["method"] == m] for m in LEARNT_METHODS}
     counts = {
@@ -176,6 +181,7 @@ def results_json(outcome: DatasetOutcome, seconds: float | None = None) -> dict:
         "rows": outcome.rows,
         "methods": methods,
         "intervals": intervals,
+        "interval_of": INTERVAL_OF,
         "n_windows": {row: [len(recs) for recs in outcome.records[row]] for row in outcome.rows},
         "folds": folds,
         "scenes": _scenes(outcome.parts),
@@ -256,6 +262,7 @@ def samples(outcome: DatasetOutcome, n: int, run: int = 0) -> tuple[list, dict]:
 
 __all__ = [
     "GROUND_TRUTH_CHECK",
+    "INTERVAL_OF",
     "RESULTS_FORMAT",
     "SAMPLE_ROWS",
     "SAMPLE_RULE",

@@ -698,6 +698,10 @@ def quality_table(q: Mapping) -> str:
 RESULTS_FORMAT = 2
 """Format of ``real_world_<dataset>.json`` that Table III reads: runs are folds by scene
 (issue 12). Format 1 (runs with random seeds on one scene) has no ``format`` field."""
+INTERVAL_OF = "mean over runs"
+"""``interval_of`` of a ``real_world_<dataset>.json`` whose ``intervals`` are those of the mean
+over runs (``real_world_results.INTERVAL_OF``); older files' intervals are of the pooled windows'
+mean, another statistic than the cell's, and are not shown."""
 TABLE_III_METRICS = (
     "mdtp",
     "collisions",
@@ -933,15 +937,27 @@ def ground_truth_check(obj: Mapping, metrics: Mapping[str, Metric], name: str) -
 
 def table_iii_dataset(obj: Mapping, dataset: str, paper: Mapping[str, PaperTable]) -> str:
     """One dataset's part of the Table III section from its format-2 results ``obj``: protocol,
-    folds, Table III with intervals, the paper's SCAND numbers beside, the ground-truth check."""
+    folds, Table III with intervals, the paper's SCAND numbers beside, the ground-truth check.
+    Intervals of another statistic than the mean over runs (a file without
+    ``interval_of`` = :data:`INTERVAL_OF`) are left out, with a line asking to rerun the stage."""
     name, t = f"real_world_{dataset}.json", paper["table_III"]
     rows = [str(r) for r in field(obj, "rows", name)]
     runs = real_world_runs({name: obj}, dataset)
     for r in rows:
         field(runs, r, f"{name}: methods")
     metrics = table_iii_metrics(paper)
-    text, cells, bold = table_iii_markdown(runs, t, rows, metrics, field(obj, "intervals", name))
+    intervals = field(obj, "intervals", name) if obj.get("interval_of") == INTERVAL_OF else None
+    text, cells, bold = table_iii_markdown(runs, t, rows, metrics, intervals)
     n_runs, n = obj.get("n_runs", "?"), obj.get("n_test_windows", "?")
+    brackets = (
+        "[bootstrap 95 % interval of the mean over runs, each run's test windows resampled "
+        "within the run]"
+        if intervals is not None
+        else "(*old intervals left out*: this file's intervals are of the pooled test windows' "
+        "mean, not of the mean over runs; rerun the stage `real_world`, "
+        "`python -m socialnav_lib.pipeline --only real_world`; it reuses its cached models and "
+        "replays)"
+    )
     out = [
         _protocol(obj, name),
         "\nFolds (windows per split):\n\n",
@@ -950,14 +966,12 @@ def table_iii_dataset(obj: Mapping, dataset: str, paper: Mapping[str, PaperTable
         "</summary>\n\n",
         _scenes_table(obj, name),
         "\n</details>\n",
-        f"\nTable III: {n} test windows over {n_runs} runs; mean ± std over runs "
-        "[bootstrap 95 % interval of the mean over the pooled test windows].\n\n",
+        f"\nTable III: {n} test windows over {n_runs} runs; mean ± std over runs {brackets}.\n\n",
         text,
         "\nPaper (SCAND) vs ours:\n\n",
         side_by_side(t, cells, bold),
-        "\nThe guidelines' metrics (mean ± std over runs [bootstrap 95 % interval of the "
-        "mean over the pooled test windows]):\n\n",
-        guideline_tables(runs, rows, None, "real_world", field(obj, "intervals", name)),
+        f"\nThe guidelines' metrics (mean ± std over runs {brackets}):\n\n",
+        guideline_tables(runs, rows, None, "real_world", intervals),
     ]
     if "ground_truth_check" in obj:
         out.append(
@@ -980,17 +994,14 @@ def table_iii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
         "Runs are folds by scene: run r trains and validates on some scenes and tests on unseen "
         "ones. A run's value is the mean over its test windows, replayed with the recorded "
         "people (who do not react to the simulated robot); a cell is mean ± sample std over "
-        "runs, then, in brackets, the bootstrap 95 % interval of the mean over the test windows "
-        "of all runs pooled (each scored by its own run's model). The two are computed on "
-        "different things: the mean is the mean of the runs' means, every run weighing the same "
-        "however many test windows it has, while the interval resamples the pooled windows, "
-        "every window weighing the same (so a run with more windows weighs more). Where the "
-        "runs' test windows differ in number (and, for the metrics averaged over the windows "
-        "that define them, such as the navigation time over successful windows, in how many "
-        "define them), the pooled mean differs from the mean over runs, and the mean over runs "
-        "can lie outside its interval; the interval is that of the pooled mean. Bold: the "
-        "better of BC and "
-        "GE+CNMP, only where it is significantly better (paired t-test over runs, p < 0.05; "
+        "runs, then, in brackets, the bootstrap 95 % interval of that same mean over runs: each "
+        "of the 2000 resamples resamples every run's test windows with replacement, within the "
+        "run (each scored by its own run's model), takes each run's mean (over the windows that "
+        "define the metric, as the run's value is: the navigation time over successful windows) "
+        "and then the mean over runs, every run weighing the same however many test windows it "
+        "has; a resample in which a run has no window defining the metric is left out. The "
+        "interval shows the spread from the test windows drawn, not from the runs' training; the "
+        "± std shows the spread over runs. Bold: the better of BC and GE+CNMP, only where it is significantly better (paired t-test over runs, p < 0.05; "
         "`stats.bold_if_significant`), as in the paper's caption; the path length has no "
         "direction and is never bold. The rows:\n\n",
         rows,

@@ -328,6 +328,10 @@ class RealWorld(Results):
     time_limit: float
     train_seconds: dict
     ground_truth_check: dict | None = None
+    interval_of: str | None = None
+    """What ``intervals`` are the bootstrap intervals of: ``"mean over runs"`` (each run's
+    windows resampled within the run); None in older files, whose intervals are of the pooled
+    windows' mean (the report leaves them out)."""
     metric_validity: dict | None = None
     """Which metrics tell the compliant robot from the non-compliant one and from the
     Straight line, per robot and pooled (``real_world_results.metric_validity``); None in

@@ -51,7 +51,8 @@ def summarise(values_per_run: Sequence[float]) -> tuple[float, float]:
 
 
 BOOTSTRAP_RESAMPLES = 2000
-"""Resamples of :func:`bootstrap_interval` and :func:`bootstrap_difference`."""
+"""Resamples of :func:`bootstrap_interval`, :func:`bootstrap_mean_over_runs` and
+:func:`bootstrap_difference`."""
 
 
 def bootstrap_interval(
@@ -69,6 +70,43 @@ def bootstrap_interval(
         return math.nan, math.nan
     idx = np.random.default_rng(seed).integers(0, x.size, size=(n, x.size))
     lo, hi = np.quantile(x[idx].mean(axis=1), [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
+def bootstrap_mean_over_runs(
+    values_per_run: Sequence[Sequence[float]],
+    level: float = 0.95,
+    n: int = BOOTSTRAP_RESAMPLES,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """Percentile bootstrap interval at ``level`` of the mean over runs of each run's mean
+    (e.g. one value per test window of each run; Table III's cells): each of the ``n``
+    resamples (generator ``seed``, the runs drawn in order) resamples every run's values with
+    replacement, within that run, takes each run's mean and then the mean over runs, so every
+    run weighs the same however many values it has. nan values are left out of a run's mean, as
+    ``metrics.aggregate`` leaves them out; a resample in which some run has no value left is
+    left out. (nan, nan) when some run has no value at all (its mean, hence the mean over runs,
+    is nan) or no resample is left."""
+    if not 0 < level < 1:
+        raise ValueError(f"level: expected in (0, 1), got {level}")
+    runs = [np.asarray(v, dtype=float) for v in values_per_run]
+    if not runs or any(x.ndim != 1 for x in runs):
+        raise ValueError("values_per_run: expected a non-empty sequence of 1-D sequences")
+    rng = np.random.default_rng(seed)
+    means = np.empty((n, len(runs)))
+    for r, x in enumerate(runs):
+        if not np.isfinite(x).any():
+            return math.nan, math.nan
+        draw = x[rng.integers(0, x.size, size=(n, x.size))]
+        ok = np.isfinite(draw)
+        count = ok.sum(axis=1)
+        total = np.where(ok, draw, 0.0).sum(axis=1)
+        means[:, r] = np.divide(total, count, out=np.full(n, math.nan), where=count > 0)
+    draws = means.mean(axis=1)
+    draws = draws[np.isfinite(draws)]
+    if draws.size == 0:
+        return math.nan, math.nan
+    lo, hi = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2])
     return float(lo), float(hi)
 
 

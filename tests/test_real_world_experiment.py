@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from socialnav_lib import clip_windows as C
-from socialnav_lib import metrics, plots
+from socialnav_lib import metrics, plots, report_tables
 from socialnav_lib import real_world as rw
 from socialnav_lib import real_world_experiment as rwe
 from socialnav_lib import real_world_replay as rwr
@@ -250,6 +250,7 @@ def test_the_stage_runs_folds_and_writes_format_2_results(tmp_path):
     ]
     res = rwres.results_json(outcome, seconds=3.0)
     assert res["format"] == 2 and res["n_runs"] == 2 and res["n_test_windows"] == 2
+    assert res["interval_of"] == rwres.INTERVAL_OF == report_tables.INTERVAL_OF
     for row in res["rows"]:
         assert set(res["methods"][row]) == set(metrics.METRIC_KEYS)
         assert all(len(v) == 2 for v in res["methods"][row].values())

@@ -5,13 +5,12 @@ from __future__ import annotations
 import json
 import re
 
-import numpy as np
 import pytest
 
 from socialnav_lib import report
 from socialnav_lib.report import build_report, load_results
 from socialnav_lib.report_claims import evaluate_claims
-from socialnav_lib.stats import bootstrap_interval, load_paper_reference
+from socialnav_lib.stats import load_paper_reference
 
 # fixture runs often differ by a constant (up to rounding): scipy warns, the test is still right
 pytestmark = pytest.mark.filterwarnings("ignore:Precision loss:RuntimeWarning")
@@ -158,7 +157,7 @@ def real_world(dataset: str = "navwareset", cnmp_wins: bool = True, social: bool
     ]
     out = {
         "format": 2, "dataset": dataset, "dataset_name": dataset, "rows": list(methods),
-        "methods": methods, "intervals": intervals,
+        "methods": methods, "intervals": intervals, "interval_of": "mean over runs",
         "n_windows": {r: [12] * 5 for r in methods}, "folds": folds,
         "robots": {"HSR": {"v_max": 0.42, "a_max": 0.61}, "Jackal": {"v_max": 1.2, "a_max": 1.5}}
         if navware else {"pedestrian": {"v_max": 1.8, "a_max": 2.0}},
@@ -332,20 +331,33 @@ def test_table_iii_section_has_protocol_folds_every_row_and_intervals(tmp_path):
     assert "| 0 | scene 1, scene 2 | 400 | 50 | 12 |\n" in eth  # no reference windows
 
 
-def test_table_iii_says_its_interval_is_of_the_pooled_windows_not_of_the_mean_over_runs(tmp_path):
+def test_table_iii_states_one_definition_its_interval_is_of_the_mean_over_runs(tmp_path):
     write(tmp_path, full_results())
     text = build_report(tmp_path)
     head = text.split("## Table III")[1].split("\n### ")[0]
-    assert "the mean is the mean of the runs' means" in head
-    assert "the interval resamples the pooled windows" in head
-    assert "can lie outside its interval" in head
+    assert "the bootstrap 95 % interval of that same mean over runs" in head
+    assert "within the run" in head and "pooled" not in head
     part = table_iii_part(text, NAVWARE)
-    assert "[bootstrap 95 % interval of the mean over the pooled test windows]" in part
-    # what the words say, on constructed windows: run 0 has 9 windows of 0, run 1 one of 1
-    runs = [np.zeros(9), np.ones(1)]
-    mean_over_runs = np.mean([r.mean() for r in runs])  # 0.5
-    lo, hi = bootstrap_interval(np.concatenate(runs))  # around the pooled mean 0.1
-    assert not lo <= mean_over_runs <= hi and lo <= 0.1 <= hi
+    brackets = (
+        "[bootstrap 95 % interval of the mean over runs, each run's test windows resampled "
+        "within the run]"
+    )
+    assert part.count(brackets) == 2  # Table III and its guidelines' metrics
+    assert "| Ground Truth | 1.40 ± 0.02 [1.35, 1.45] |" in part
+
+
+def test_table_iii_leaves_out_the_pooled_intervals_of_older_results(tmp_path):
+    """A file without ``interval_of`` has intervals of the pooled windows' mean, another
+    statistic than the cell's: they are left out, and the table says to rerun the stage."""
+    results = full_results()
+    del results["real_world_navwareset.json"]["interval_of"]
+    write(tmp_path, results)
+    text = build_report(tmp_path)
+    part = table_iii_part(text, NAVWARE)
+    assert part.count("*old intervals left out*") == 2
+    assert "rerun the stage `real_world`" in part
+    assert "| Ground Truth | 1.40 ± 0.02 |" in part  # no brackets
+    assert "*old intervals left out*" not in table_iii_part(text, ETH_UCY)
 
 
 def test_table_iii_bold_only_if_significant(tmp_path):

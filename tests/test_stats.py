@@ -12,6 +12,8 @@ from socialnav_lib.stats import (
     RunStats,
     bold_if_significant,
     bold_set,
+    bootstrap_interval,
+    bootstrap_mean_over_runs,
     clustering_scores,
     format_table,
     growth_exponent,
@@ -148,3 +150,33 @@ def test_paper_reference_validation_names_the_cell(tmp_path):
     bad.write_text(json.dumps(raw))
     with pytest.raises(ValueError, match=r"table_III\.cells\.BC\.collisions: missing field 'std'"):
         load_paper_reference(bad)
+
+
+def test_bootstrap_mean_over_runs_contains_the_mean_over_runs_that_the_pooled_one_excludes():
+    """Run 0 has 90 windows around 0, run 1 ten around 1: the mean over runs is about 0.5, the
+    pooled mean about 0.1. The pooled interval (the old Table III one) excludes the mean over
+    runs; the interval of the mean over runs, windows resampled within each run, holds it."""
+    rng = np.random.default_rng(3)
+    runs = [rng.normal(0.0, 0.2, 90), rng.normal(1.0, 0.2, 10)]
+    mean_over_runs = float(np.mean([r.mean() for r in runs]))
+    lo, hi = bootstrap_interval(np.concatenate(runs))
+    assert not lo <= mean_over_runs <= hi
+    lo, hi = bootstrap_mean_over_runs(runs)
+    assert lo <= mean_over_runs <= hi and hi - lo < 0.3
+    assert bootstrap_mean_over_runs(runs) == (lo, hi)  # seeded: the same each call
+    assert bootstrap_mean_over_runs(runs, seed=1) != (lo, hi)
+
+
+def test_bootstrap_mean_over_runs_leaves_out_nan_as_a_runs_mean_does():
+    """nan windows (e.g. navigation time of a failed window) are left out of a run's mean; a run
+    with no defined window makes the mean over runs, and so the interval, nan."""
+    a, b = [1.0, 1.0, math.nan], [3.0, 3.0]
+    assert bootstrap_mean_over_runs([a, b]) == pytest.approx((2.0, 2.0))
+    assert all(math.isnan(x) for x in bootstrap_mean_over_runs([a, [math.nan]]))
+    assert all(math.isnan(x) for x in bootstrap_mean_over_runs([a, []]))
+    lo, hi = bootstrap_mean_over_runs([[0.0, math.nan, math.nan, 1.0], [1.0]])
+    assert 0.5 <= lo <= hi <= 1.0  # resamples with run 0 all nan left out
+    with pytest.raises(ValueError, match="level"):
+        bootstrap_mean_over_runs([a], level=1.0)
+    with pytest.raises(ValueError, match="values_per_run"):
+        bootstrap_mean_over_runs([])
