@@ -482,15 +482,11 @@ def _changed(v: Verdict, before: Mapping | None) -> str | None:
 
 
 def _cause(v: Verdict, old: Mapping) -> str:
-    """Why a verdict changed: its rule (when the recorded verdict names its rule), its numbers,
-    or both."""
-    rule = old.get("rule") is not None and old["rule"] != v.rule
-    numbers = old["evidence"] != list(v.evidence)
-    if rule and not numbers:
-        return "by a new rule over the same numbers"
-    return (
-        "under a new rule, with the results regenerated" if rule else "with the results regenerated"
-    )
+    """Why a verdict changed: its rule (when the recorded verdict names its rule; its evidence
+    is then worded otherwise, so it tells nothing of the numbers) or the regenerated results."""
+    if old.get("rule") is not None and old["rule"] != v.rule:
+        return "under a new rule"
+    return "with the results regenerated"
 
 
 def claims_section(verdicts: list[Verdict], before: Mapping | None = None) -> str:

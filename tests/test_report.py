@@ -726,11 +726,7 @@ def test_the_claims_say_whether_each_verdict_changed_since_the_recorded_ones(tmp
     assert "Then: a 1 Now: a 2" in text
     ruled = [Verdict(1, "not replicated", "old rule", ("a 1",)), then[1]]
     path.write_text(json.dumps(verdicts_json(ruled, "abc123")))
-    same_numbers = [Verdict(1, "replicated", "r", ("a 1",)), now[1]]
-    assert "replicated, by a new rule over the same numbers." in claims_section(
-        same_numbers, load_verdicts_before(path)
-    )
-    assert "replicated, under a new rule, with the results regenerated." in claims_section(
+    assert "from not replicated to replicated, under a new rule." in claims_section(
         now, load_verdicts_before(path)
     )
     path.write_text(json.dumps(verdicts_json(then, "abc123")))
