@@ -23,6 +23,7 @@ import argparse
 import ast
 import io
 import os
+import re
 import sys
 import tempfile
 import tokenize
@@ -225,9 +226,30 @@ def _failing_cell(executed: Path) -> tuple[int | None, str]:
     return None, ""
 
 
+_BAR = re.compile(r"\r|\|\s*[\d.]+[kM]?/[\d.?]+[kM]? \[")
+"""A line of a text progress bar (tqdm redraws with a carriage return; a bar's ``n/total [``)."""
+
+
+def _without_bars(text: str) -> str:
+    """``text`` (a cell's stderr) without the lines of text progress bars."""
+    return "".join(line for line in text.splitlines(keepends=True) if not _BAR.search(line))
+
+
 def _set_paths(executed: Path, path_py: Path, out_ipynb: Path) -> None:
-    """Record the real input (.py) and output paths in the executed copy's metadata."""
+    """Record the real input (.py) and output paths in the executed copy's metadata, and leave
+    the progress bars out of its cells' stderr (they were shown on the terminal when streamed):
+    the executed notebook keeps what the cells printed, warnings and errors."""
     nb = nbformat.read(executed, as_version=4)
+    for cell in nb.cells:
+        outputs = []
+        for o in cell.get("outputs", []):
+            if o.get("output_type") == "stream" and o.get("name") == "stderr":
+                o["text"] = _without_bars(o.get("text", ""))
+                if not o["text"]:
+                    continue
+            outputs.append(o)
+        if cell.cell_type == "code":
+            cell.outputs = outputs
     nb.metadata.setdefault("papermill", {})
     nb.metadata.papermill["input_path"] = str(path_py)
     nb.metadata.papermill["output_path"] = str(out_ipynb)

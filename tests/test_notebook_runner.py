@@ -205,5 +205,18 @@ def test_streamed_run_shows_the_cells_output_and_text_bars_on_the_terminal(tmp_p
     kept = _outputs(out)
     assert "IProgress" not in shown.err + kept and "Warning" not in shown.err + kept
     assert "RESULTS [0, 1, 2]" in kept  # the executed copy keeps the output too
+    assert "toy jobs: 100%" not in kept and "3/3 [" not in kept  # but not the bars
     run_notebook(path, tmp_path / "quiet.ipynb", {"n": 3}, progress=False)
     assert capsys.readouterr().err == ""  # not streamed unless asked
+
+
+def test_the_executed_copy_keeps_stderr_lines_but_not_progress_bars():
+    from socialnav_lib.notebook_runner import _without_bars
+
+    text = (
+        "UserWarning: something\n"
+        "\rtrain:   0%|          | 0/5 [00:00<?, ?it/s]\rtrain: 100%|##########| 5/5 [00:01<00:00]\n"
+        "jobs: 100%|##########| 3/3 [00:02<00:00,  1.5it/s]\n"
+        "done 3 jobs\n"
+    )
+    assert _without_bars(text) == "UserWarning: something\ndone 3 jobs\n"
