@@ -30,13 +30,11 @@ import numpy as np
 from socialnav_lib import metrics
 from socialnav_lib.real_world_windows import REFERENCE_SPLIT
 from socialnav_lib.records import EpisodeRecord, Thresholds
-from socialnav_lib.reference_policies import StandStill, StraightLine
+from socialnav_lib.reference_policies import STRAIGHT_LINE, StandStill, StraightLine
 from socialnav_lib.rollout import Policy, rollout
 from socialnav_lib.sim.world import WorldConfig
 from socialnav_lib.windows import Window, ground_truth_record, window_to_config
 
-STRAIGHT_LINE = "Straight line"
-"""Table III's row of ``reference_policies.StraightLine`` at the recorded mean speed."""
 STAND_STILL = "Stand still"
 """Table III's row of ``reference_policies.StandStill``."""
 GROUND_TRUTH = "Ground Truth"

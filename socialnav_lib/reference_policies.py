@@ -22,6 +22,10 @@ from socialnav_lib.rollout import Observation, ReferencePath
 from socialnav_lib.sim.state import ScenarioConfig
 from socialnav_lib.sim.world import WorldConfig
 
+STRAIGHT_LINE = "Straight line"
+"""The row name of :class:`StraightLine` (Table I's and Table III's reference that drives
+straight to the goal, ignoring people)."""
+
 
 class StraightLine:
     """Plans the straight line from the robot to its goal at ``speed`` [m/s]: every
@@ -33,7 +37,7 @@ class StraightLine:
     def __init__(
         self,
         speed: float | Sequence[float] = 0.8,
-        name: str = "Straight line",
+        name: str = STRAIGHT_LINE,
         times: Sequence[float] | None = None,
     ):
         """``speed``: one speed for every environment, or one per environment (B,) [m/s];

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import linregress
 
+from socialnav_lib.reference_policies import STRAIGHT_LINE  # claim 5's floor
 from socialnav_lib.report_tables import (
     CROWD_FILE,
     CROWD_METRICS,
@@ -61,8 +62,6 @@ SOCIAL = ("izic", "pzic", "mdtp")
 """The social metrics (claim 1; claim 5 against the Straight line)."""
 REAL = ("mdtp", "collisions", "success")
 """The paper's Table III metrics (claim 5)."""
-STRAIGHT_LINE = "Straight line"
-"""Claim 5's floor of social behaviour: the row that drives straight to the goal."""
 PAPER_N = (4, 5, 6, 7)
 """The crowd sizes of the paper's scenarios (the models' training range)."""
 CLAIM_5_ROWS = ("GE+CNMP", "BC", STRAIGHT_LINE, "Ground Truth")

@@ -55,6 +55,14 @@ BOOTSTRAP_RESAMPLES = 2000
 :func:`bootstrap_difference`."""
 
 
+def percentile_interval(draws: np.ndarray, level: float = 0.95) -> tuple[float, float]:
+    """The (1 - level) / 2 and (1 + level) / 2 quantiles of bootstrap ``draws``."""
+    if not 0 < level < 1:
+        raise ValueError(f"level: expected in (0, 1), got {level}")
+    lo, hi = np.quantile(np.asarray(draws, dtype=float), [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
 def bootstrap_interval(
     values: Sequence[float], level: float = 0.95, n: int = BOOTSTRAP_RESAMPLES, seed: int = 0
 ) -> tuple[float, float]:
@@ -69,8 +77,7 @@ def bootstrap_interval(
     if x.size == 0:
         return math.nan, math.nan
     idx = np.random.default_rng(seed).integers(0, x.size, size=(n, x.size))
-    lo, hi = np.quantile(x[idx].mean(axis=1), [(1 - level) / 2, (1 + level) / 2])
-    return float(lo), float(hi)
+    return percentile_interval(x[idx].mean(axis=1), level)
 
 
 def bootstrap_mean_over_runs(
@@ -106,8 +113,7 @@ def bootstrap_mean_over_runs(
     draws = draws[np.isfinite(draws)]
     if draws.size == 0:
         return math.nan, math.nan
-    lo, hi = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2])
-    return float(lo), float(hi)
+    return percentile_interval(draws, level)
 
 
 def bootstrap_difference(
@@ -127,8 +133,7 @@ def bootstrap_difference(
     diff = x[rng.integers(0, x.size, (n, x.size))].mean(1) - y[
         rng.integers(0, y.size, (n, y.size))
     ].mean(1)
-    lo, hi = np.quantile(diff, [(1 - level) / 2, (1 + level) / 2])
-    return float(x.mean() - y.mean()), (float(lo), float(hi))
+    return float(x.mean() - y.mean()), percentile_interval(diff, level)
 
 
 def group_bootstrap(
@@ -170,14 +175,6 @@ def group_bootstrap(
         runs = rng.integers(0, v.shape[0], per_run.shape)
         out.append(np.take_along_axis(per_run, runs, axis=1).mean(axis=1))
     return out
-
-
-def percentile_interval(draws: np.ndarray, level: float = 0.95) -> tuple[float, float]:
-    """The (1 - level) / 2 and (1 + level) / 2 quantiles of bootstrap ``draws``."""
-    if not 0 < level < 1:
-        raise ValueError(f"level: expected in (0, 1), got {level}")
-    lo, hi = np.quantile(np.asarray(draws, dtype=float), [(1 - level) / 2, (1 + level) / 2])
-    return float(lo), float(hi)
 
 
 INTERVAL_SIGNS = ("higher", "lower", "no difference")

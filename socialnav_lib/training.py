@@ -61,7 +61,7 @@ from socialnav_lib.layout import Layout
 from socialnav_lib.learning import Trajectories, parameter_count
 from socialnav_lib.metrics import success
 from socialnav_lib.records import RECORDS_FILE, EpisodeRecord, save_records
-from socialnav_lib.reference_policies import StraightLine, demonstrator_speeds
+from socialnav_lib.reference_policies import STRAIGHT_LINE, StraightLine, demonstrator_speeds
 from socialnav_lib.sim.state import ScenarioConfig
 from socialnav_lib.sim.world import WorldConfig
 
@@ -535,15 +535,11 @@ def shown_episodes(records: Sequence[EpisodeRecord], n_peds: int) -> dict[int, E
     return out
 
 
-STRAIGHT_LINE = "Straight line"
-"""Table I's reference row that ignores people (``reference_policies.StraightLine``)."""
-
-
 def straight_line_eval(
     layout: Layout,
     eval_cfg: EvalConfig,
     world: WorldConfig,
-    demonstrator: DemonstratorConfig = DemonstratorConfig(),  # noqa: B008
+    demonstrator: DemonstratorConfig,
     force: Force = False,
     progress: bool = True,
 ) -> dict:

@@ -98,7 +98,9 @@ def run(
         choices.table_i_eval_jobs(trained, picks, layout, profile.eval, world, force),
         workers=profile.workers,
     )
-    straight = training.straight_line_eval(layout, profile.eval, world, force=force)
+    straight = training.straight_line_eval(
+        layout, profile.eval, world, profile.demos.demonstrator, force=force
+    )
     records = records_by_method_run(evals)
     # deterministic: its one evaluation stands for every run (std 0 over runs)
     records[training.STRAIGHT_LINE] = records_by_method_run([straight])[training.STRAIGHT_LINE]
