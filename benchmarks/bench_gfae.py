@@ -2,7 +2,7 @@
 
 Both sides run the same model (TransformerConv, max pooling, the same decoder and weights) on the
 same batch of 4096 complete graphs of 8 nodes (hidden 64): forward, MSE over real nodes, backward
-and an Adam step. The dense side is ``socialnav_lib.gfae.GFAE``; the PyG side replaces the graph
+and an Adam step. The dense side is ``socialnav_lib.methods.gfae.model.GFAE``; the PyG side replaces the graph
 layer and pooling by ``TransformerConv`` + ``global_max_pool`` on a ``Batch`` with ``edge_index``
 (and the decoder's per-graph first layer by its node-list form). Prints medians and the ratio
 (goal: dense at least 5x faster), for the full step and for the encoder (layer + pooling) alone.
@@ -22,9 +22,9 @@ from timing import median_seconds, threads
 from torch import Tensor
 from torch_geometric.nn import TransformerConv, global_max_pool
 
-from socialnav_lib.gfae import GFAE, GFAEConfig, squared_error
-from socialnav_lib.graphs import POS_DIM, crowd_graphs
-from socialnav_lib.seeding import rng, torch_generator
+from socialnav_lib.core.seeding import rng, torch_generator
+from socialnav_lib.demos.graphs import POS_DIM, crowd_graphs
+from socialnav_lib.methods.gfae.model import GFAE, GFAEConfig, squared_error
 
 
 def complete_graphs(n_graphs: int, n_nodes: int, seed: int = 0) -> tuple[Tensor, Tensor]:
@@ -104,7 +104,9 @@ def main() -> None:
         )
         return decoder[1:](h1), z
 
-    def dense_loss() -> torch.Tensor:  # the training loss of socialnav_lib.gfae.train_gfae
+    def dense_loss() -> (
+        torch.Tensor
+    ):  # the training loss of socialnav_lib.methods.gfae.model.train_gfae
         err, count = squared_error(dense, x, mask)
         return err / count
 

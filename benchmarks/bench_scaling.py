@@ -36,17 +36,17 @@ from bench_sim import bench_ours, bench_pysocialforce, scene_config, world_for
 from timing import median_seconds, threads
 from tqdm import tqdm
 
-from socialnav_lib.artefacts import library_versions, write_json
-from socialnav_lib.bc import BC
-from socialnav_lib.cnmp import CNMP
-from socialnav_lib.evaluation import planning_latency
-from socialnav_lib.gfae import GFAE
-from socialnav_lib.learning import init_weights_
-from socialnav_lib.plots import plot_cost_scaling
-from socialnav_lib.policies import BCPolicy, CNMPPolicy, CrowdEncoder
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.seeding import torch_generator
-from socialnav_lib.stats import growth_exponent
+from socialnav_lib.core.artefacts import library_versions, write_json
+from socialnav_lib.core.seeding import torch_generator
+from socialnav_lib.core.stats import growth_exponent
+from socialnav_lib.experiments.evaluation import planning_latency
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.figures.plots import plot_cost_scaling
+from socialnav_lib.methods.bc.model import BC
+from socialnav_lib.methods.cnmp.model import CNMP
+from socialnav_lib.methods.gfae.model import GFAE
+from socialnav_lib.methods.learning import init_weights_
+from socialnav_lib.methods.policies import BCPolicy, CNMPPolicy, CrowdEncoder
 
 RESULTS = Path("data") / "results" / "bench_scaling.json"
 FIGURE = Path("figures") / "cost_scaling.png"
@@ -111,13 +111,13 @@ mean nothing."""
 
 def simulator_costs(s: Sizes) -> dict:
     """ms per env-step of ours and of PySocialForce at each of ``s.sim_agents``."""
-    wall = {"socialnav_lib.sim": [], "PySocialForce": []}
+    wall = {"socialnav_lib.world.sim": [], "PySocialForce": []}
     cpu = {k: [] for k in wall}
     steps = {k: [] for k in wall}
     for n in tqdm(s.sim_agents, desc="simulator"):
         ours, psf = s.steps(s.steps_at_8, n), s.steps(s.psf_steps_at_8, n)
         timings = {
-            "socialnav_lib.sim": (ours, bench_ours(n, s.envs, ours, s.repeats)),
+            "socialnav_lib.world.sim": (ours, bench_ours(n, s.envs, ours, s.repeats)),
             "PySocialForce": (psf, bench_pysocialforce(n, s.psf_scenes, psf, s.repeats)),
         }
         for name, (k, (w, c)) in timings.items():  # env-steps/s (wall, CPU) -> ms per env-step
@@ -132,7 +132,7 @@ def simulator_costs(s: Sizes) -> dict:
         "cost": wall,
         "cpu_cost": cpu,
         "steps": steps,
-        "scenes": {"socialnav_lib.sim": s.envs, "PySocialForce": s.psf_scenes},
+        "scenes": {"socialnav_lib.world.sim": s.envs, "PySocialForce": s.psf_scenes},
     }
 
 
@@ -271,12 +271,12 @@ def main(argv: list[str] | None = None) -> dict:
         "sizes": asdict(sizes),
         "costs": costs,
         "ratios": {
-            "simulator": ratio_at(sim, "socialnav_lib.sim", "PySocialForce"),
+            "simulator": ratio_at(sim, "socialnav_lib.world.sim", "PySocialForce"),
             "gfae": ratio_at(gfae, "dense (ours)", "PyG"),
         },
         "goals": {
             "simulator vs PySocialForce": goal_check(
-                sim, "socialnav_lib.sim", "PySocialForce", SIM_GOAL
+                sim, "socialnav_lib.world.sim", "PySocialForce", SIM_GOAL
             ),
             "dense GFAE vs PyG": goal_check(gfae, "dense (ours)", "PyG", GFAE_GOAL),
         },

@@ -23,9 +23,9 @@ import tempfile
 import numpy as np
 from timing import median_seconds, threads
 
-from socialnav_lib.scenarios import ROBOT_GOAL, ROBOT_START
-from socialnav_lib.seeding import rng
-from socialnav_lib.sim import Kind, ScenarioConfig, Simulator, WorldConfig
+from socialnav_lib.core.seeding import rng
+from socialnav_lib.world.scenarios import ROBOT_GOAL, ROBOT_START
+from socialnav_lib.world.sim import Kind, ScenarioConfig, Simulator, WorldConfig
 
 LATTICE = 0.6
 """Spacing of the start lattice [m]."""
@@ -190,7 +190,7 @@ def main(argv: list[str] | None = None) -> float:
         ours = bench_ours(n, args.envs, args.steps)
         theirs = bench_pysocialforce(n, args.psf_scenes, args.psf_steps)
     print(
-        f"socialnav_lib.sim : {args.envs} envs x {args.steps} steps, {n - 1} peds + robot, "
+        f"socialnav_lib.world.sim : {args.envs} envs x {args.steps} steps, {n - 1} peds + robot, "
         f"{world.substeps} substeps: {ours[0]:,.0f} env-steps/s (CPU time: {ours[1]:,.0f})"
     )
     print(

@@ -17,7 +17,7 @@
 # One configuration of each scenario with `n_peds` pedestrians, drawn from the demonstration
 # seed range, and the pedestrians' paths over `duration` seconds in the simulator while the
 # robot stands at its start (or drives straight at `robot_speed`). Layouts, timing and the
-# kinds per sub-scenario are documented in `socialnav_lib/scenarios.py`;
+# kinds per sub-scenario are documented in `socialnav_lib/world/scenarios.py`;
 # `socialnav_lib/stages/scenarios.py` runs the stage.
 # Writes `figures/scenarios.png` under `out_dir`.
 
@@ -26,13 +26,13 @@ from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib.artefacts import force_once
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
+from socialnav_lib.core.artefacts import force_once
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.experiments.profiles import get_profile
 from socialnav_lib.stages import scenarios
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.profiles (this stage is the same in all)
+profile = "default"  # profile name, see socialnav_lib.experiments.profiles (this stage is the same in all)
 seed = 0  # root seed: the shown configurations are the first of its demonstration range
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # unused: this figure is cheap and always redrawn

@@ -18,7 +18,7 @@
 # x 4 to 7 pedestrians), split per sub-scenario into train / validation / test. Here a socially
 # compliant receding-horizon planner with foresight of the pedestrian model stands in for the
 # teleoperator, with an operator style (preferred speed, comfort distance, passing side) drawn per
-# demonstration (`socialnav_lib/demonstrator.py`; docs/protocol.md, Demonstrations). Its quality
+# demonstration (`socialnav_lib/demos/demonstrator.py`; docs/protocol.md, Demonstrations). Its quality
 # is scored with the metrics of Table I, like a method's ("Demonstrations" row). As a
 # teleoperated demonstration, each ends on its goal: inside the success radius the planner drives
 # straight onto the goal and stops (within 0.1 m, speed zero), and the recording goes on for a
@@ -37,14 +37,16 @@ from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib.artefacts import force_once
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_tables import quality_table
+from socialnav_lib.core.artefacts import force_once
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.report.tables import quality_table
 from socialnav_lib.stages import demonstrations
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.profiles (sets the number of demos)
+profile = (
+    "default"  # profile name, see socialnav_lib.experiments.profiles (sets the number of demos)
+)
 seed = 0  # root seed: the demonstrations' configurations come from its seed range
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # recollect the demonstrations even if a matching dataset is stored

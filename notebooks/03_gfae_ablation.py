@@ -25,22 +25,22 @@
 # `n_runs` trainings through the profile's worker processes, each an artefact under
 # `data/cache/gfae_ablation/` keyed by its config, seed and the graphs' digest (an interrupted
 # stage resumes). The metric is the MSE of the reconstructed normalised positions on the test
-# graphs (`socialnav_lib/gfae.py`); `socialnav_lib/stages/gfae_ablation.py` runs the stage.
+# graphs (`socialnav_lib/methods/gfae/model.py`); `socialnav_lib/stages/gfae_ablation.py` runs the stage.
 # Writes `data/results/gfae_ablation.json` and the (TransformerConv, max) model of run r to
 # `data/models/gfae_run{r}.safetensors`.
 
 # %%
 from pathlib import Path
 
-from socialnav_lib.artefacts import force_once
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_tables import table_ii, table_ii_section
+from socialnav_lib.core.artefacts import force_once
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.stats import load_paper_reference
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.report.tables import table_ii, table_ii_section
 from socialnav_lib.stages import gfae_ablation
-from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.profiles (GFAE size, stride, runs, workers)
+profile = "default"  # profile name, see socialnav_lib.experiments.profiles (GFAE size, stride, runs, workers)
 seed = 0  # root seed: run r trains with seed 1000 seed + r (docs/protocol.md, Evaluation protocol)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain every ablation job even if its artefact is cached

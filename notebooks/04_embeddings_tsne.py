@@ -17,7 +17,7 @@
 # Every control step of every demonstration is embedded with each run's GFAE (the
 # TransformerConv / max model of the ablation, `data/models/gfae_run{r}.safetensors`): the state
 # representation z_t of GE+BC and GE+CNMP. They are saved, with a manifest naming the GFAE and
-# the dataset, to `data/embeddings/run{r}.npz` (`socialnav_lib.embedding_store.load_embeddings`).
+# the dataset, to `data/embeddings/run{r}.npz` (`socialnav_lib.demos.embedding_store.load_embeddings`).
 #
 # The paper shows t-SNE maps of the raw state space and of the graph-embedding space, coloured
 # by scenario, and says the states cluster by scenario only in the latter. Here: the same states
@@ -35,14 +35,16 @@ from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib.artefacts import force_once
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_tables import tsne_table, tsne_tests_table
+from socialnav_lib.core.artefacts import force_once
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.report.tables import tsne_table, tsne_tests_table
 from socialnav_lib.stages import embeddings_tsne
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.profiles (sets the number of runs)
+profile = (
+    "default"  # profile name, see socialnav_lib.experiments.profiles (sets the number of runs)
+)
 seed = 0  # root seed of the t-SNE and of the k-NN cross-validation folds
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # recompute the embeddings even if stored ones match their GFAE and dataset

@@ -26,7 +26,7 @@
 # (`choices.TRAINING_FACTORS`: for the CNMP the loss, the target times, the observations per
 # training sample, the model selection, the width; for BC and GE+BC as many alternatives of
 # width and length), each against the current pick. The rule that picks was written in
-# `socialnav_lib/choices.py` before this comparison ran: the highest success rate (within one
+# `socialnav_lib/experiments/choices.py` before this comparison ran: the highest success rate (within one
 # percentage point counts as equal), then the lowest PZIC, IZIC, the highest MDTP; remaining
 # ties go to the paper's own inference, the fewest training changes, the shorter hold, the
 # longer re-planning period. Diffusion Policy takes BC's hold time; the GE+CNMP ablations take
@@ -39,14 +39,16 @@
 # %%
 from pathlib import Path
 
-from socialnav_lib.artefacts import force_once
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_tables import choices_table
+from socialnav_lib.core.artefacts import force_once
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.report.tables import choices_table
 from socialnav_lib.stages import choose_settings
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.profiles (study runs, episodes, sizes)
+profile = (
+    "default"  # profile name, see socialnav_lib.experiments.profiles (study runs, episodes, sizes)
+)
 seed = 0  # root seed: run r trains with seed 1000 seed + r (as in the training stage)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain and re-evaluate every candidate even if its artefact is cached

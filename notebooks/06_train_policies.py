@@ -33,20 +33,22 @@
 # (method, run) is one job through the profile's worker processes, seeded with 1000 seed + r, and an
 # artefact under `data/cache/policies/` keyed by its config, seed and the digests of the dataset
 # and the embeddings (an interrupted stage resumes). Sizes come from the profile
-# (`socialnav_lib/profiles.py`); `socialnav_lib/stages/train_policies.py` runs the stage and
-# `socialnav_lib/training.py` builds the data. Writes `data/results/training.json`.
+# (`socialnav_lib/experiments/profiles.py`); `socialnav_lib/stages/train_policies.py` runs the stage and
+# `socialnav_lib/experiments/training.py` builds the data. Writes `data/results/training.json`.
 
 # %%
 from pathlib import Path
 
-from socialnav_lib.artefacts import force_once
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_tables import training_table
+from socialnav_lib.core.artefacts import force_once
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.report.tables import training_table
 from socialnav_lib.stages import train_policies
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.profiles (model sizes, runs, workers)
+profile = (
+    "default"  # profile name, see socialnav_lib.experiments.profiles (model sizes, runs, workers)
+)
 seed = 0  # root seed: run r trains with seed 1000 seed + r (docs/protocol.md, Evaluation protocol)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain every job even if its artefact is cached

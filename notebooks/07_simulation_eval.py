@@ -18,7 +18,7 @@
 # pedestrians, on the same fresh configurations for every method and run: `per_sub_scenario`
 # per sub-scenario (10 x 16 = 160 episodes per run at the default profile), drawn from the
 # evaluation seed range (disjoint from the demonstrations'), 60 s time limit. The policies plan
-# through one interface (`socialnav_lib/policies.py`: the CNMP, BC and Diffusion Policy
+# through one interface (`socialnav_lib/methods/policies.py`: the CNMP, BC and Diffusion Policy
 # wrappers) and the shared carrot controller; the evaluation never looks at a method's name.
 # Each method plans with the settings picked for it on validation episodes (notebook 05,
 # `data/results/choices.json`); GE+CNMP is evaluated once more with the other anchoring of its
@@ -41,16 +41,18 @@ from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib.artefacts import force_once
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.report import load_results
-from socialnav_lib.report_tables import fit_section, open_loop_table, table_i_section
+from socialnav_lib.core.artefacts import force_once
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.stats import PAPER_REFERENCE, load_paper_reference
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.report.build import load_results
+from socialnav_lib.report.tables import fit_section, open_loop_table, table_i_section
 from socialnav_lib.stages import simulation_eval
-from socialnav_lib.stats import PAPER_REFERENCE, load_paper_reference
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.profiles (protocol, runs, workers)
+profile = (
+    "default"  # profile name, see socialnav_lib.experiments.profiles (protocol, runs, workers)
+)
 seed = 0  # root seed of the trained runs (as in notebook 06) and of the configurations
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # re-run every evaluation rollout even if its artefact is cached

@@ -31,11 +31,11 @@
 # goal at the recorded speed, ignoring people), **Stand still** (the collisions the replay alone
 # causes) and the recorded robots. Each cell: mean ± std over the 5 folds, and a bootstrap 95 %
 # interval over the test windows. Choices are documented in
-# `socialnav_lib/real_world_experiment.py`, `real_world_windows.py` and `real_world_replay.py`.
+# `socialnav_lib/experiments/real_world.py`, `real_world_windows.py` and `real_world_replay.py`.
 #
 # Reads the project's `data/real_world/` (relative to the working directory, the project root
 # when the pipeline runs it; not `out_dir`), filled by `python -m socialnav_lib.real_world fetch`
-# (see `socialnav_lib/real_world.py`); without it the stage stops before writing anything. Every
+# (see `socialnav_lib/real_world/readers.py`); without it the stage stops before writing anything. Every
 # job is cached under `out_dir/data/cache/`.
 # `socialnav_lib/stages/real_world.py` runs the stage. Writes
 # `data/results/real_world_{navwareset,eth_ucy}.json` and
@@ -46,15 +46,15 @@ from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib.artefacts import force_once
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_tables import table_iii_dataset
+from socialnav_lib.core.artefacts import force_once
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.stats import load_paper_reference
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.report.tables import table_iii_dataset
 from socialnav_lib.stages import real_world
-from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.profiles (sets every size)
+profile = "default"  # profile name, see socialnav_lib.experiments.profiles (sets every size)
 seed = 0  # root seed: run r (fold r) trains with seed 1000 seed + r
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # retrain and re-evaluate even when cached

@@ -18,13 +18,13 @@
 # to highly crowded settings. Here Table I's models, as they are (trained on N <= 7 with
 # N_max = 7 slots, notebook 06, with the settings picked in notebook 05), drive in crowds no
 # model saw: `per_sub_scenario` configurations of each scenario at N = 8, 10, 12 and dense
-# N = 20, 30 (`socialnav_lib/scenarios.py`, seeds disjoint from the demonstrations', Table I's
+# N = 20, 30 (`socialnav_lib/world/scenarios.py`, seeds disjoint from the demonstrations', Table I's
 # and the validation ones), each model seeing the nearest 7 pedestrians to the robot
 # (`CrowdEncoder(nearest=True)`); the metrics count everybody. N = 4..7 are Table I's own
 # episodes (notebook 07's cached evaluations). Our demonstrator drives the same configurations
 # as a reference row, and its quality on the crowds is scored as the Demonstrations row is.
 # Every rollout is an artefact under `data/cache/sim_eval/` or `data/cache/crowd_demonstrator/`
-# (an interrupted stage resumes); `socialnav_lib/crowd_scaling.py` holds the protocol and
+# (an interrupted stage resumes); `socialnav_lib/experiments/crowd_scaling.py` holds the protocol and
 # `socialnav_lib/stages/crowd_scaling.py` runs the stage.
 #
 # Writes `data/results/crowd_scaling.json` (per method per N per metric, every run) and
@@ -36,16 +36,18 @@ from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib.artefacts import force_once
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_claims import crowd_scaling_section
-from socialnav_lib.results import CrowdScaling
+from socialnav_lib.core.artefacts import force_once
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import CrowdScaling
+from socialnav_lib.core.stats import load_paper_reference
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.report.claims import crowd_scaling_section
 from socialnav_lib.stages import crowd_scaling
-from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.profiles (crowd configurations, runs)
+profile = (
+    "default"  # profile name, see socialnav_lib.experiments.profiles (crowd configurations, runs)
+)
 seed = 0  # root seed of the trained runs (as in notebook 06) and of the crowds
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # re-run every crowd rollout even if its artefact is cached

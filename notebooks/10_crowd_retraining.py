@@ -36,17 +36,17 @@ from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib.artefacts import force_once
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_claims import crowd_retraining_section
-from socialnav_lib.report_tables import quality_table
-from socialnav_lib.results import CrowdRetraining
+from socialnav_lib.core.artefacts import force_once
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import CrowdRetraining
+from socialnav_lib.core.stats import load_paper_reference
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.report.claims import crowd_retraining_section
+from socialnav_lib.report.tables import quality_table
 from socialnav_lib.stages import crowd_retraining
-from socialnav_lib.stats import load_paper_reference
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.profiles (runs, sizes, workers)
+profile = "default"  # profile name, see socialnav_lib.experiments.profiles (runs, sizes, workers)
 seed = 0  # root seed: run r trains with seed 1000 seed + r (as notebooks 03 and 06)
 out_dir = "."  # project root where data/ and figures/ are written
 force = False  # recompute every artefact of way (b) even if it is cached

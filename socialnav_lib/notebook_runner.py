@@ -3,7 +3,7 @@
 Notebooks (``notebooks/NN_verb_noun.py``) keep their parameters in one cell tagged
 ``parameters`` (``# %% tags=["parameters"]``), one typed literal per line with a trailing comment::
 
-    profile = "default"  # profile name, see socialnav_lib.profiles
+    profile = "default"  # profile name, see socialnav_lib.experiments.profiles
     seed = 0  # root seed
     force = False  # recompute artefacts even when cached
 
@@ -170,7 +170,9 @@ def check_range(name: str, value: Any) -> None:
     """ValueError naming the parameter when ``value`` is outside its range
     (:data:`PARAMETER_RANGES`, ``profile`` among ``profiles.PROFILE_NAMES``)."""
     if name == "profile":
-        from socialnav_lib.profiles import PROFILE_NAMES  # imports torch: only when needed
+        from socialnav_lib.experiments.profiles import (
+            PROFILE_NAMES,  # imports torch: only when needed
+        )
 
         if value not in PROFILE_NAMES:
             raise ValueError(

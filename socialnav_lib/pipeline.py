@@ -21,11 +21,11 @@ import sys
 import time
 from pathlib import Path
 
-from socialnav_lib.artefacts import write_json
-from socialnav_lib.folder_profile import check_folder
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import PROFILE_NAMES, get_profile
-from socialnav_lib.results import Environment
+from socialnav_lib.core.artefacts import write_json
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import Environment
+from socialnav_lib.experiments.folder_profile import check_folder
+from socialnav_lib.experiments.profiles import PROFILE_NAMES, get_profile
 from socialnav_lib.stages import STAGES
 from socialnav_lib.stages import stage as stage_named
 
@@ -105,7 +105,7 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
     paired ``.ipynb`` is newer than its ``.py`` (``notebook_runner.check_pairing``), or an output
     folder that holds results of another profile or seed (``folder_profile.check_folder``)."""
     from socialnav_lib.notebook_runner import NotebookError, check_pairing, run_notebook
-    from socialnav_lib.report import build_report, write_report
+    from socialnav_lib.report.build import build_report, write_report
 
     get_profile(profile)  # fails early on an unknown profile
     if seed < 0:

@@ -32,26 +32,26 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from socialnav_lib.artefacts import read_json_object, write_json
-from socialnav_lib.clip_windows import (
+from socialnav_lib.core.artefacts import read_json_object, write_json
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import RealWorld
+from socialnav_lib.core.stats import bootstrap_interval
+from socialnav_lib.experiments.evaluation import json_float
+from socialnav_lib.experiments.real_world import GFAE_FILE, GFAE_STAGE, TRAIN_STAGE, RealWorldConfig
+from socialnav_lib.methods.gfae.model import load_gfae
+from socialnav_lib.methods.policy import MODEL_FILE, make_policy, read_info
+from socialnav_lib.real_world.navwareset import (
     ClipWindowConfig,
     clip_windows,
     interaction_windows,
     robot_limits,
 )
-from socialnav_lib.evaluation import json_float
-from socialnav_lib.families.policy import MODEL_FILE, make_policy, read_info
-from socialnav_lib.gfae import load_gfae
-from socialnav_lib.layout import Layout
-from socialnav_lib.metrics import aggregate
-from socialnav_lib.navwareset_scenes import ROBOTS, scene_label
-from socialnav_lib.real_world import read_navwareset_clip
-from socialnav_lib.real_world_experiment import GFAE_FILE, GFAE_STAGE, TRAIN_STAGE, RealWorldConfig
-from socialnav_lib.real_world_replay import evaluate_policy, reference_records, window_values
-from socialnav_lib.real_world_windows import to_window_frame
-from socialnav_lib.results import RealWorld
-from socialnav_lib.stats import bootstrap_interval
-from socialnav_lib.windows import Window
+from socialnav_lib.real_world.navwareset_scenes import ROBOTS, scene_label
+from socialnav_lib.real_world.readers import read_navwareset_clip
+from socialnav_lib.real_world.replay import evaluate_policy, reference_records, window_values
+from socialnav_lib.real_world.store import to_window_frame
+from socialnav_lib.real_world.windows import Window
+from socialnav_lib.world.metrics import aggregate
 
 COLUMNS = ("mdtp", "collisions", "success", "pzic", "izic", "navigation_time", "path_length")
 """The metrics printed (Table III's columns)."""

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from socialnav_lib.artefacts import (
+from socialnav_lib.core.artefacts import (
     ArtefactStore,
     created_at,
     digest,
@@ -191,7 +191,7 @@ def test_the_key_hashes_the_stage_code_version_and_unknown_stages_are_refused(tm
 
 
 def test_the_atomic_writer_leaves_the_old_file_or_the_whole_new_one(tmp_path):
-    from socialnav_lib.artefacts import atomic_path, write_json
+    from socialnav_lib.core.artefacts import atomic_path, write_json
 
     path = tmp_path / "sub" / "results.json"
     write_json(path, {"b": 1, "a": [1, 2]})

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from socialnav_lib.bc import (
+from socialnav_lib.core.seeding import rng
+from socialnav_lib.methods.bc.model import (
     BC,
     BCConfig,
     bc_episodes,
@@ -15,8 +16,7 @@ from socialnav_lib.bc import (
     bc_state,
     train_bc,
 )
-from socialnav_lib.learning import Affine, Trajectories
-from socialnav_lib.seeding import rng
+from socialnav_lib.methods.learning import Affine, Trajectories
 
 torch.set_num_threads(1)  # tiny models: threads only add contention on a shared 2-core machine
 

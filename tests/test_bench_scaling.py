@@ -67,7 +67,7 @@ def test_pysocialforce_is_imported_without_debug_lines_nor_a_log_file(tmp_path):
 
 
 def test_cost_figure_defines_its_exponent_k(tmp_path, monkeypatch):
-    from socialnav_lib import plots
+    from socialnav_lib.figures import plots
     from tests.test_crowd_scaling import drawn
 
     panel = {"title": "simulator", "size": "agents N", "unit": "s per step", "sizes": [8, 16]}

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from socialnav_lib import checkpoints
-from socialnav_lib.checkpoints import (
+from socialnav_lib.core import checkpoints
+from socialnav_lib.core.checkpoints import (
     FORMAT,
     copy_checkpoint,
     load_checkpoint,
@@ -18,7 +18,7 @@ from socialnav_lib.checkpoints import (
     save_checkpoint,
     sidecar,
 )
-from socialnav_lib.gfae import GFAE, GFAEConfig, load_gfae, save_gfae
+from socialnav_lib.methods.gfae.model import GFAE, GFAEConfig, load_gfae, save_gfae
 
 PACKAGE = Path(checkpoints.__file__).parent
 

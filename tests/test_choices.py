@@ -9,8 +9,8 @@ import random
 
 import pytest
 
-from socialnav_lib import choices
-from socialnav_lib.policies import BCPlanConfig, CNMPPlanConfig
+from socialnav_lib.experiments import choices
+from socialnav_lib.methods.policies import BCPlanConfig, CNMPPlanConfig
 
 
 def _row(choice, success, pzic, izic=0.0, mdtp=1.0):

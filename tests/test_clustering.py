@@ -6,14 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from socialnav_lib import clustering
-from socialnav_lib.stats import (
+from socialnav_lib.core.stats import (
     bootstrap_interval,
     clustering_scores,
     group_bootstrap,
     interval_sign,
     percentile_interval,
 )
+from socialnav_lib.experiments import clustering
 from tests.test_embeddings import _record
 
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from socialnav_lib.cnmp import CNMP, CNMPConfig, cnmp_loss, sample_tasks, train_cnmp
-from socialnav_lib.learning import Trajectories, init_weights_
-from socialnav_lib.seeding import torch_generator
+from socialnav_lib.core.seeding import torch_generator
+from socialnav_lib.methods.cnmp.model import CNMP, CNMPConfig, cnmp_loss, sample_tasks, train_cnmp
+from socialnav_lib.methods.learning import Trajectories, init_weights_
 
 torch.set_num_threads(1)  # tiny models: threads only add contention on a shared 2-core machine
 

@@ -4,15 +4,12 @@ from __future__ import annotations
 
 import pytest
 
-from socialnav_lib import code_versions as cv
-from socialnav_lib import (
-    crowd_scaling,
-    embeddings,
-    real_world_experiment,
-    real_world_windows,
-    training,
-)
-from socialnav_lib.artefacts import ArtefactStore
+from socialnav_lib.experiments import crowd_scaling, training
+from socialnav_lib.experiments import gfae_study as embeddings
+from socialnav_lib.experiments import real_world as real_world_experiment
+from socialnav_lib.real_world import store as real_world_windows
+from socialnav_lib.core import code_versions as cv
+from socialnav_lib.core.artefacts import ArtefactStore
 
 
 def test_every_artefact_stage_has_a_version_and_nothing_else_does():
@@ -38,8 +35,8 @@ def test_the_recorded_fingerprints_match_the_code():
     assert not stale, (
         "the code of these artefact stages changed since code_versions.json was written:\n  "
         + "\n  ".join(stale)
-        + "\nBump the stage's version in socialnav_lib/code_versions.py if what it computes "
-        "changed, then run `python -m socialnav_lib.code_versions --update` (if it computes "
+        + "\nBump the stage's version in socialnav_lib/core/code_versions.py if what it computes "
+        "changed, then run `python -m socialnav_lib.core.code_versions --update` (if it computes "
         'the same: `... --update --same-results "reason"`).'
     )
 
@@ -129,7 +126,7 @@ def test_an_update_under_an_unchanged_version_needs_a_reason(tmp_path):
 def test_the_update_command_refuses_without_a_reason(tmp_path, monkeypatch, capsys):
     path = tmp_path / "code_versions.json"
     monkeypatch.setattr(cv, "FILE", path)
-    small = {"gfae_graphs": (1, ("socialnav_lib.seeding",))}
+    small = {"gfae_graphs": (1, ("socialnav_lib.core.seeding",))}
     monkeypatch.setattr(cv, "CODE_VERSIONS", small)
     assert cv.main(["--update"]) == 0 and cv.main([]) == 0  # first record, then up to date
     recorded = cv.read_recorded(path)

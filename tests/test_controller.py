@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from socialnav_lib.seeding import rng
-from socialnav_lib.sim import (
+from socialnav_lib.core.seeding import rng
+from socialnav_lib.world.sim import (
     CarrotController,
     Kind,
     ReferencePath,

@@ -9,23 +9,24 @@ import pytest
 import torch
 from PIL import Image
 
-from socialnav_lib import crowd_scaling, scenarios
-from socialnav_lib.artefacts import digest
-from socialnav_lib.dataset import Dataset, DemoConfig, generator_config, split_indices
-from socialnav_lib.evaluation import EvalConfig, eval_configs
-from socialnav_lib.gfae import GFAE, GFAEConfig, reconstruction_mse
-from socialnav_lib.graphs import graphs_from_records
-from socialnav_lib.layout import Layout
-from socialnav_lib.plots import plot_gfae_mse_by_n
-from socialnav_lib.records import EpisodeRecord
-from socialnav_lib.report_claims import (
+from socialnav_lib.core.artefacts import digest
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.stats import load_paper_reference
+from socialnav_lib.demos.dataset import Dataset, DemoConfig, generator_config, split_indices
+from socialnav_lib.demos.graphs import graphs_from_records
+from socialnav_lib.experiments import crowd_scaling
+from socialnav_lib.experiments.evaluation import EvalConfig, eval_configs
+from socialnav_lib.figures.plots import plot_gfae_mse_by_n
+from socialnav_lib.methods.gfae.model import GFAE, GFAEConfig, reconstruction_mse
+from socialnav_lib.report.claims import (
     crowd_retraining_section,
     crowd_scaling_section,
     gfae_mse_verdict,
 )
-from socialnav_lib.report_tables import RETRAIN_FILE
-from socialnav_lib.sim import WorldConfig
-from socialnav_lib.stats import load_paper_reference
+from socialnav_lib.report.tables import RETRAIN_FILE
+from socialnav_lib.world import scenarios
+from socialnav_lib.world.records import EpisodeRecord
+from socialnav_lib.world.sim import WorldConfig
 
 PAPER = load_paper_reference()
 DEMOS = DemoConfig(per_sub_scenario=3, split=(1, 1, 1))

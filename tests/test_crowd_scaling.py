@@ -11,16 +11,17 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from socialnav_lib import crowd_scaling, metrics, scenarios
-from socialnav_lib.dataset import DemoConfig
-from socialnav_lib.evaluation import EvalConfig, eval_configs, evaluate
-from socialnav_lib.layout import Layout
-from socialnav_lib.plots import plot_crowd_scaling
-from socialnav_lib.reference_policies import StandStill, StraightLine
-from socialnav_lib.report_claims import crowd_scaling_section, crowd_verdict
-from socialnav_lib.report_tables import CROWD_FILE
-from socialnav_lib.sim import WorldConfig
-from socialnav_lib.stats import load_paper_reference
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.stats import load_paper_reference
+from socialnav_lib.demos.dataset import DemoConfig
+from socialnav_lib.demos.reference_policies import StandStill, StraightLine
+from socialnav_lib.experiments import crowd_scaling
+from socialnav_lib.experiments.evaluation import EvalConfig, eval_configs, evaluate
+from socialnav_lib.figures.plots import plot_crowd_scaling
+from socialnav_lib.report.claims import crowd_scaling_section, crowd_verdict
+from socialnav_lib.report.tables import CROWD_FILE
+from socialnav_lib.world import metrics, scenarios
+from socialnav_lib.world.sim import WorldConfig
 
 TABLE_I = EvalConfig(per_sub_scenario=1, time_limit=4.0)
 STUDY = crowd_scaling.CrowdScalingConfig(per_sub_scenario=1)
@@ -195,7 +196,7 @@ def test_crowd_figure_is_a_readable_image(tmp_path, summary):
 
 def drawn(monkeypatch, plot, *args, **kwargs):
     """The matplotlib Figure that ``plot(*args, **kwargs)`` saves."""
-    from socialnav_lib import plots
+    from socialnav_lib.figures import plots
 
     figures, save = [], plots.save_figure
     monkeypatch.setattr(

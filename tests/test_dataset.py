@@ -9,10 +9,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from socialnav_lib import dataset as ds
-from socialnav_lib.records import load_records, save_records
-from socialnav_lib.report_tables import quality_table
-from socialnav_lib.sim import WorldConfig
+from socialnav_lib.demos import dataset as ds
+from socialnav_lib.report.tables import quality_table
+from socialnav_lib.world.records import load_records, save_records
+from socialnav_lib.world.sim import WorldConfig
 
 WORLD = WorldConfig()
 TINY = ds.DemoConfig(

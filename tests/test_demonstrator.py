@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from socialnav_lib.demonstrator import Demonstrator, DemonstratorConfig, draw_style
-from socialnav_lib.metrics import episode_metrics
-from socialnav_lib.rollout import rollout
-from socialnav_lib.sim import Kind, ScenarioConfig, WorldConfig
+from socialnav_lib.demos.demonstrator import Demonstrator, DemonstratorConfig, draw_style
+from socialnav_lib.world.metrics import episode_metrics
+from socialnav_lib.world.rollout import rollout
+from socialnav_lib.world.sim import Kind, ScenarioConfig, WorldConfig
 
 WORLD = WorldConfig()
 R_PED = WORLD.ped_radius
@@ -152,8 +152,8 @@ def test_same_seed_same_episode_whatever_the_batch(episodes):
 
 
 def test_a_demonstration_ends_standing_on_its_goal_for_the_hold_time():
-    from socialnav_lib.dataset import Dataset, DemoConfig, generator_config, split_indices
-    from socialnav_lib.rollout import Ending
+    from socialnav_lib.demos.dataset import Dataset, DemoConfig, generator_config, split_indices
+    from socialnav_lib.world.rollout import Ending
 
     cfg = DemoConfig(hold_time=2.0)
     assert cfg.ending == Ending(radius=0.1, at_rest=True, hold=2.0)

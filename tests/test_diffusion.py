@@ -7,7 +7,8 @@ import pytest
 import torch
 from diffusers.training_utils import EMAModel
 
-from socialnav_lib.diffusion import (
+from socialnav_lib.core.seeding import rng, torch_generator
+from socialnav_lib.methods.diffusion.model import (
     DiffusionConfig,
     DiffusionPolicy,
     Mish,
@@ -16,8 +17,7 @@ from socialnav_lib.diffusion import (
     sample_actions,
     train_diffusion,
 )
-from socialnav_lib.learning import EMA, Affine, init_weights_, parameter_count
-from socialnav_lib.seeding import rng, torch_generator
+from socialnav_lib.methods.learning import EMA, Affine, init_weights_, parameter_count
 
 torch.set_num_threads(1)  # tiny models: threads only add contention on a shared 2-core machine
 

@@ -7,8 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from socialnav_lib.dataset import Dataset
-from socialnav_lib.embedding_store import (
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.demos.dataset import Dataset
+from socialnav_lib.demos.embedding_store import (
     RUN_STRIDE,
     dataset_n_max,
     load_embeddings,
@@ -16,7 +17,6 @@ from socialnav_lib.embedding_store import (
     run_seed,
     save_embeddings,
 )
-from socialnav_lib.layout import Layout
 
 
 def test_runs_of_different_root_seeds_never_share_a_training_seed():

@@ -10,20 +10,20 @@ import numpy as np
 import pytest
 import torch
 
-from socialnav_lib import embeddings as emb
-from socialnav_lib.artefacts import ArtefactStore, digest
-from socialnav_lib.dataset import Dataset, split_indices
-from socialnav_lib.embedding_store import load_embeddings
-from socialnav_lib.executor import JobError
-from socialnav_lib.gfae import GFAEConfig, embed, load_gfae, run_ablation_job
-from socialnav_lib.graphs import crowd_graphs, graphs_from_records, raw_states
-from socialnav_lib.layout import Layout
-from socialnav_lib.plots import plot_tsne
-from socialnav_lib.records import EpisodeRecord
-from socialnav_lib.report_tables import ablation_runs, table_ii, tsne_table
-from socialnav_lib.results import GFAEAblation
-from socialnav_lib.seeding import rng
-from socialnav_lib.stats import clustering_scores
+from socialnav_lib.core.artefacts import ArtefactStore, digest
+from socialnav_lib.core.executor import JobError
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import GFAEAblation
+from socialnav_lib.core.seeding import rng
+from socialnav_lib.core.stats import clustering_scores
+from socialnav_lib.demos.dataset import Dataset, split_indices
+from socialnav_lib.demos.embedding_store import load_embeddings
+from socialnav_lib.demos.graphs import crowd_graphs, graphs_from_records, raw_states
+from socialnav_lib.experiments import gfae_study as emb
+from socialnav_lib.figures.plots import plot_tsne
+from socialnav_lib.methods.gfae.model import GFAEConfig, embed, load_gfae, run_ablation_job
+from socialnav_lib.report.tables import ablation_runs, table_ii, tsne_table
+from socialnav_lib.world.records import EpisodeRecord
 
 N_MAX = 7
 TINY = GFAEConfig(hidden=8, decoder_hidden=8, batch_size=64, max_epochs=2, patience=2)

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from socialnav_lib import eth_ucy_windows as E
-from socialnav_lib import real_world as rw
-from socialnav_lib.layout import Layout
-from socialnav_lib.windows import WindowConfig
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.real_world import eth_ucy as E
+from socialnav_lib.real_world import readers as rw
+from socialnav_lib.real_world.windows import WindowConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Layout(ROOT).real_world_data

@@ -11,21 +11,19 @@ from dataclasses import replace
 
 import pytest
 
-from socialnav_lib import choices, training
-from socialnav_lib.bc import BCConfig
-from socialnav_lib.cnmp import CNMPConfig
-from socialnav_lib.crowd_scaling import VIEW_EVERYONE, VIEW_NEAREST, CrowdScalingConfig
-from socialnav_lib.dataset import DemoConfig, load_dataset
-from socialnav_lib.diffusion import DiffusionConfig
-from socialnav_lib.evaluation import EvalConfig, records_path
-from socialnav_lib.families.methods import METHODS
-from socialnav_lib.fit import REFERENCES
-from socialnav_lib.gfae import GFAEConfig
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.records import load_records
-from socialnav_lib.results import Choices
-from socialnav_lib.scenarios import SCENARIOS, VALIDATION_SEED_BASE
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import Choices
+from socialnav_lib.demos.dataset import DemoConfig, load_dataset
+from socialnav_lib.experiments import choices, training
+from socialnav_lib.experiments.crowd_scaling import VIEW_EVERYONE, VIEW_NEAREST, CrowdScalingConfig
+from socialnav_lib.experiments.evaluation import EvalConfig, records_path
+from socialnav_lib.experiments.fit import REFERENCES
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.methods.bc.model import BCConfig
+from socialnav_lib.methods.cnmp.model import CNMPConfig
+from socialnav_lib.methods.diffusion.model import DiffusionConfig
+from socialnav_lib.methods.gfae.model import GFAEConfig
+from socialnav_lib.methods.table import METHODS
 from socialnav_lib.stages import (
     choose_settings,
     crowd_retraining,
@@ -33,6 +31,8 @@ from socialnav_lib.stages import (
     simulation_eval,
     train_policies,
 )
+from socialnav_lib.world.records import load_records
+from socialnav_lib.world.scenarios import SCENARIOS, VALIDATION_SEED_BASE
 
 SHORT = 2.0  # [s] of every episode: the stages, not the policies, are tested
 TINY = replace(

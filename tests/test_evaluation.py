@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from socialnav_lib import evaluation, metrics, plots, scenarios
-from socialnav_lib.records import load_records, save_records
-from socialnav_lib.reference_policies import StandStill, StraightLine
-from socialnav_lib.sim import WorldConfig
+from socialnav_lib.demos.reference_policies import StandStill, StraightLine
+from socialnav_lib.experiments import evaluation
+from socialnav_lib.figures import plots
+from socialnav_lib.world import metrics, scenarios
+from socialnav_lib.world.records import load_records, save_records
+from socialnav_lib.world.sim import WorldConfig
 
 WORLD = WorldConfig()
 TIME_LIMIT = 35.0  # s: a straight line at 0.8 m/s needs about 22 s

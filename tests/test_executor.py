@@ -8,7 +8,7 @@ import re
 
 import pytest
 
-from socialnav_lib.executor import (
+from socialnav_lib.core.executor import (
     JobError,
     SerialExecutor,
     job_line,

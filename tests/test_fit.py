@@ -10,32 +10,32 @@ import numpy as np
 import pytest
 import torch
 
-from socialnav_lib import fit
-from socialnav_lib.bc import BC, BCConfig
-from socialnav_lib.cnmp import CNMP, CNMPConfig
-from socialnav_lib.diffusion import DiffusionConfig, DiffusionPolicy
-from socialnav_lib.families import family
-from socialnav_lib.forecast import (
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import Fit
+from socialnav_lib.core.seeding import torch_generator
+from socialnav_lib.experiments import fit
+from socialnav_lib.methods.bc.model import BC, BCConfig
+from socialnav_lib.methods.cnmp.model import CNMP, CNMPConfig
+from socialnav_lib.methods.diffusion.model import DiffusionConfig, DiffusionPolicy
+from socialnav_lib.methods.forecast import (
     ForecastContext,
     along_path,
     bc_forecast,
     cnmp_forecast,
     diffusion_forecast,
 )
-from socialnav_lib.layout import Layout
-from socialnav_lib.learning import init_weights_
-from socialnav_lib.policies import (
+from socialnav_lib.methods.learning import init_weights_
+from socialnav_lib.methods.policies import (
     BCPlanConfig,
     BCPolicy,
     CNMPPlanConfig,
     CNMPPolicy,
     CrowdEncoder,
 )
-from socialnav_lib.records import EpisodeRecord
-from socialnav_lib.report_tables import fit_section
-from socialnav_lib.results import Fit
-from socialnav_lib.rollout import Observation
-from socialnav_lib.seeding import torch_generator
+from socialnav_lib.methods.registry import family
+from socialnav_lib.report.tables import fit_section
+from socialnav_lib.world.records import EpisodeRecord
+from socialnav_lib.world.rollout import Observation
 
 DT = 0.1  # [s]
 SPEED = 0.5  # [m/s]

@@ -9,7 +9,18 @@ import numpy as np
 import pytest
 import torch
 
-from socialnav_lib.gfae import (
+from socialnav_lib.core.seeding import rng, torch_generator
+from socialnav_lib.demos.graphs import (
+    CrowdGraphs,
+    crowd_graphs,
+    graphs_from_records,
+    load_graph_splits,
+    nearest_crowd,
+    raw_states,
+    save_graph_splits,
+)
+from socialnav_lib.methods.gfae.layers import LAYERS, POOLINGS
+from socialnav_lib.methods.gfae.model import (
     GFAE,
     GFAEConfig,
     ablation_jobs,
@@ -20,18 +31,7 @@ from socialnav_lib.gfae import (
     save_gfae,
     train_gfae,
 )
-from socialnav_lib.graph_layers import LAYERS, POOLINGS
-from socialnav_lib.graphs import (
-    CrowdGraphs,
-    crowd_graphs,
-    graphs_from_records,
-    load_graph_splits,
-    nearest_crowd,
-    raw_states,
-    save_graph_splits,
-)
-from socialnav_lib.records import EpisodeRecord
-from socialnav_lib.seeding import rng, torch_generator
+from socialnav_lib.world.records import EpisodeRecord
 
 N_MAX = 7
 

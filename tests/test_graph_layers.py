@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from socialnav_lib.graph_layers import (
+from socialnav_lib.core.seeding import rng, torch_generator
+from socialnav_lib.methods.gfae.layers import (
     DenseAttentionalAggregation,
     DenseGATv2Conv,
     DenseGCNConv,
@@ -16,7 +17,6 @@ from socialnav_lib.graph_layers import (
     make_layer,
     make_pooling,
 )
-from socialnav_lib.seeding import rng, torch_generator
 
 pyg = pytest.importorskip("torch_geometric")
 from torch_geometric.data import Batch, Data  # noqa: E402

@@ -10,12 +10,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from socialnav_lib import kernel, training
-from socialnav_lib.evaluation import evaluate
-from socialnav_lib.families import FAMILIES
-from socialnav_lib.families.methods import METHODS
-from socialnav_lib.families.policy import PlanConfigs, load_model, make_policy
-from socialnav_lib.kernel import (
+from socialnav_lib.experiments import training
+from socialnav_lib.experiments.evaluation import evaluate
+from socialnav_lib.methods.kernel import model as kernel
+from socialnav_lib.methods.kernel.model import (
     BANDWIDTH_CANDIDATES,
     KernelConfig,
     KernelPlanConfig,
@@ -23,10 +21,13 @@ from socialnav_lib.kernel import (
     KernelPredictor,
     KernelRegression,
 )
-from socialnav_lib.learning import Trajectories
-from socialnav_lib.policies import CrowdEncoder
-from socialnav_lib.scenarios import EVAL_SEED_BASE, config_seed, make_config
-from socialnav_lib.sim import WorldConfig
+from socialnav_lib.methods.learning import Trajectories
+from socialnav_lib.methods.policies import CrowdEncoder
+from socialnav_lib.methods.policy import PlanConfigs, load_model, make_policy
+from socialnav_lib.methods.registry import FAMILIES
+from socialnav_lib.methods.table import METHODS
+from socialnav_lib.world.scenarios import EVAL_SEED_BASE, config_seed, make_config
+from socialnav_lib.world.sim import WorldConfig
 
 WORLD = WorldConfig()
 N_MAX = WORLD.n_max

@@ -1,11 +1,11 @@
-"""The layout: every path under an output folder comes from ``socialnav_lib.layout``."""
+"""The layout: every path under an output folder comes from ``socialnav_lib.core.layout``."""
 
 import ast
 from pathlib import Path
 
 import pytest
 
-from socialnav_lib.layout import Layout
+from socialnav_lib.core.layout import Layout
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "socialnav_lib"

@@ -16,18 +16,18 @@ import torch
 from torch import nn
 
 import socialnav_lib
-from socialnav_lib import training
-from socialnav_lib.bc import BCConfig
-from socialnav_lib.cnmp import CNMPConfig
-from socialnav_lib.evaluation import EvalConfig
-from socialnav_lib.families import FAMILIES, Family, family
-from socialnav_lib.families.methods import METHODS, MethodSpec, model_config
-from socialnav_lib.families.policy import load_model
-from socialnav_lib.learning import TrainHistory
-from socialnav_lib.metrics import success
-from socialnav_lib.records import records_by_method_run
-from socialnav_lib.reference_policies import StraightLine
-from socialnav_lib.sim import WorldConfig
+from socialnav_lib.demos.reference_policies import StraightLine
+from socialnav_lib.experiments import training
+from socialnav_lib.experiments.evaluation import EvalConfig
+from socialnav_lib.methods.bc.model import BCConfig
+from socialnav_lib.methods.cnmp.model import CNMPConfig
+from socialnav_lib.methods.learning import TrainHistory
+from socialnav_lib.methods.policy import load_model
+from socialnav_lib.methods.registry import FAMILIES, Family, family
+from socialnav_lib.methods.table import METHODS, MethodSpec, model_config
+from socialnav_lib.world.metrics import success
+from socialnav_lib.world.records import records_by_method_run
+from socialnav_lib.world.sim import WorldConfig
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,7 @@ ABOVE_FAMILIES = (
     "plots",
     "stats",
 )
-"""What ``socialnav_lib.families`` must not import: the jobs layer, the stages, the report layer."""
+"""What ``socialnav_lib.methods.registry`` must not import: the jobs layer, the stages, the report layer."""
 MOVED = {
     "training": (
         "MethodSpec", "METHODS", "model_config", "PlanConfigs", "make_policy", "load_model",

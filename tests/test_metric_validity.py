@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from socialnav_lib.demonstrator import DemonstratorConfig, draw_style
-from socialnav_lib.evaluation import evaluate
-from socialnav_lib.metric_validity import compare, separation
-from socialnav_lib.reference_policies import StraightLine, demonstrator_speeds
-from socialnav_lib.sim.state import Kind, ScenarioConfig
-from socialnav_lib.sim.world import WorldConfig
+from socialnav_lib.demos.demonstrator import DemonstratorConfig, draw_style
+from socialnav_lib.demos.reference_policies import StraightLine, demonstrator_speeds
+from socialnav_lib.experiments.evaluation import evaluate
+from socialnav_lib.experiments.metric_validity import compare, separation
+from socialnav_lib.world.sim.state import Kind, ScenarioConfig
+from socialnav_lib.world.sim.world import WorldConfig
 
 
 def empty(seed):
@@ -78,7 +78,7 @@ def separation_rule(lo, hi):
 
 
 def test_the_section_bolds_and_counts_only_the_metrics_that_separate():
-    from socialnav_lib.report_validity import metric_validity_section, simulation_part
+    from socialnav_lib.report.validity import metric_validity_section, simulation_part
 
     table = {"pzic": _cell(0.4, 0.1, 0.7), "mdtp": _cell(0.05, -0.02, 0.12)}
     sim = {
@@ -109,7 +109,7 @@ def test_the_section_bolds_and_counts_only_the_metrics_that_separate():
 
 
 def test_the_section_says_not_run_yet_for_files_without_the_field():
-    from socialnav_lib.report_validity import metric_validity_section
+    from socialnav_lib.report.validity import metric_validity_section
 
     assert metric_validity_section({}).count("Not run yet") == 2
     old = {"sim_eval.json": {"methods": {}}, "real_world_navwareset.json": {"methods": {}}}

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from socialnav_lib import metrics
-from socialnav_lib.records import EpisodeRecord, Thresholds
+from socialnav_lib.world import metrics
+from socialnav_lib.world.records import EpisodeRecord, Thresholds
 
 DT = 0.1
 
@@ -204,7 +204,7 @@ def test_episode_without_a_present_pedestrian_has_no_mdtp_and_is_left_out_of_the
 
 
 def test_robot_exactly_on_the_success_radius_has_arrived_in_metrics_and_rollout():
-    from socialnav_lib.rollout import Ending
+    from socialnav_lib.world.rollout import Ending
 
     th = Thresholds(goal_tolerance=0.5)  # 0.5 is exact in binary: the distance is exactly 0.5
     robot = np.array([[0.0, 0.0], [5.0, 0.0], [9.5, 0.0]])

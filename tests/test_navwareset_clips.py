@@ -9,14 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from socialnav_lib import clip_windows as C
-from socialnav_lib import metrics
-from socialnav_lib import navwareset_scenes as S
-from socialnav_lib import real_world as rw
-from socialnav_lib.layout import Layout
-from socialnav_lib.reference_policies import StandStill, StraightLine
-from socialnav_lib.rollout import rollout
-from socialnav_lib.windows import ground_truth_record, window_to_config
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.demos.reference_policies import StandStill, StraightLine
+from socialnav_lib.real_world import navwareset as C
+from socialnav_lib.real_world import navwareset_scenes as S
+from socialnav_lib.real_world import readers as rw
+from socialnav_lib.real_world.windows import ground_truth_record, window_to_config
+from socialnav_lib.world import metrics
+from socialnav_lib.world.rollout import rollout
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT / rw.DEFAULT_SOURCE_DIR  # the fetch step's default source folder

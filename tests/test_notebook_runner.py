@@ -184,7 +184,7 @@ def test_a_paired_ipynb_newer_than_its_py_is_refused_naming_it(notebook, tmp_pat
 
 
 JOBS_NOTEBOOK = """# %%
-from socialnav_lib.executor import SerialExecutor, map_jobs
+from socialnav_lib.core.executor import SerialExecutor, map_jobs
 
 # %% tags=["parameters"]
 n = 3  # jobs

@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 import torch
 
-from socialnav_lib.cnmp import CNMPConfig, train_cnmp
-from socialnav_lib.demonstrator import Demonstrator
-from socialnav_lib.embedding_store import raw_crowd_states
-from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE
-from socialnav_lib.open_loop import FRACTIONS, mean_path_check, summarise
-from socialnav_lib.rollout import Ending, rollout
-from socialnav_lib.sim import Kind, ScenarioConfig, WorldConfig
-from socialnav_lib.training import demo_trajectories
+from socialnav_lib.demos.demonstrator import Demonstrator
+from socialnav_lib.demos.embedding_store import raw_crowd_states
+from socialnav_lib.demos.graphs import SIM_CENTRE, SIM_SCALE
+from socialnav_lib.experiments.open_loop import FRACTIONS, mean_path_check, summarise
+from socialnav_lib.experiments.training import demo_trajectories
+from socialnav_lib.methods.cnmp.model import CNMPConfig, train_cnmp
+from socialnav_lib.world.rollout import Ending, rollout
+from socialnav_lib.world.sim import Kind, ScenarioConfig, WorldConfig
 
 WORLD = WorldConfig()
 ENDING = Ending(radius=0.1, at_rest=True, hold=3.0)

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from socialnav_lib import pipeline
+from socialnav_lib.experiments.profiles import PROFILE_NAMES, get_profile
 from socialnav_lib.notebook_runner import notebook_parameters, validate_parameters
-from socialnav_lib.profiles import PROFILE_NAMES, get_profile
 
 COMMON = {"profile": str, "seed": int, "out_dir": str, "force": bool, "force_since": float}
 
@@ -70,7 +70,7 @@ def test_compare_results_ignores_wall_time_but_not_values(tmp_path):
 KILLED_STAGE = """
 import json, os, sys
 from pathlib import Path
-from socialnav_lib.artefacts import ArtefactStore
+from socialnav_lib.core.artefacts import ArtefactStore
 
 store, log = ArtefactStore(Path(sys.argv[1]), {"toy": 1}), Path(sys.argv[2])
 for i in range(4):
@@ -162,8 +162,8 @@ def _folder_of(root, profile: str, seed: int, n_runs: int):
 
 
 def test_a_folder_of_another_profile_or_seed_is_refused_before_anything_is_written(tmp_path):
-    from socialnav_lib.folder_profile import check_folder
-    from socialnav_lib.layout import Layout
+    from socialnav_lib.core.layout import Layout
+    from socialnav_lib.experiments.folder_profile import check_folder
 
     root = _folder_of(tmp_path / "project", "default", 0, 5)
     env = (root / "data" / "results" / "environment.json").read_text()
@@ -184,8 +184,8 @@ def test_a_folder_of_another_profile_or_seed_is_refused_before_anything_is_writt
 
 
 def test_a_stage_file_of_another_profile_is_named_even_without_environment_json(tmp_path):
-    from socialnav_lib.folder_profile import check_folder
-    from socialnav_lib.layout import Layout
+    from socialnav_lib.core.layout import Layout
+    from socialnav_lib.experiments.folder_profile import check_folder
 
     root = tmp_path / "p"
     _write(root, "crowd_retraining.json", {"n_runs": 2})

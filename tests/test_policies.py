@@ -8,15 +8,18 @@ import numpy as np
 import pytest
 import torch
 
-from socialnav_lib import evaluation, metrics, scenarios
-from socialnav_lib.bc import BC, BCConfig, bc_pairs, train_bc
-from socialnav_lib.cnmp import CNMP, CNMPConfig
-from socialnav_lib.diffusion import DiffusionConfig, DiffusionPolicy
-from socialnav_lib.embedding_store import raw_crowd_states
-from socialnav_lib.embeddings import embed_records
-from socialnav_lib.gfae import GFAE, GFAEConfig
-from socialnav_lib.learning import Affine, init_weights_
-from socialnav_lib.policies import (
+from socialnav_lib.core.seeding import rng, torch_generator
+from socialnav_lib.demos.embedding_store import raw_crowd_states
+from socialnav_lib.demos.reference_policies import StraightLine
+from socialnav_lib.experiments import evaluation
+from socialnav_lib.experiments.gfae_study import embed_records
+from socialnav_lib.experiments.training import demo_trajectories
+from socialnav_lib.methods.bc.model import BC, BCConfig, bc_pairs, train_bc
+from socialnav_lib.methods.cnmp.model import CNMP, CNMPConfig
+from socialnav_lib.methods.diffusion.model import DiffusionConfig, DiffusionPolicy
+from socialnav_lib.methods.gfae.model import GFAE, GFAEConfig
+from socialnav_lib.methods.learning import Affine, init_weights_
+from socialnav_lib.methods.policies import (
     BCPlanConfig,
     BCPolicy,
     CNMPPlanConfig,
@@ -24,11 +27,9 @@ from socialnav_lib.policies import (
     CrowdEncoder,
     DiffusionPolicyWrapper,
 )
-from socialnav_lib.reference_policies import StraightLine
-from socialnav_lib.rollout import ReferencePath, observe, rollout
-from socialnav_lib.seeding import rng, torch_generator
-from socialnav_lib.sim import Simulator, WorldConfig
-from socialnav_lib.training import demo_trajectories
+from socialnav_lib.world import metrics, scenarios
+from socialnav_lib.world.rollout import ReferencePath, observe, rollout
+from socialnav_lib.world.sim import Simulator, WorldConfig
 
 WORLD = WorldConfig()
 N_MAX = WORLD.n_max

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from socialnav_lib import real_world as rw
-from socialnav_lib import windows as W
-from socialnav_lib.records import Thresholds
+from socialnav_lib.real_world import readers as rw
+from socialnav_lib.real_world import windows as W
+from socialnav_lib.world.records import Thresholds
 
 SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason=f"{SHARED} (shared data) not present")
@@ -161,7 +161,7 @@ def straight_window(speed=0.5):
 
 
 def test_ground_truth_record_is_the_recorded_ego_until_arrival():
-    from socialnav_lib import metrics
+    from socialnav_lib.world import metrics
 
     w = straight_window(speed=0.5)  # 2.5 m in 5 s; within 0.75 m of g from t = 3.5 s
     rec = W.ground_truth_record(w)
@@ -179,9 +179,9 @@ def test_ground_truth_record_is_the_recorded_ego_until_arrival():
 
 def test_window_to_config_replays_the_window_in_the_simulator():
     try:
-        from socialnav_lib.sim import Simulator, WorldConfig
+        from socialnav_lib.world.sim import Simulator, WorldConfig
     except ImportError as exc:  # the simulator is built by another part of the project
-        pytest.skip(f"socialnav_lib.sim not importable yet: {exc}")
+        pytest.skip(f"socialnav_lib.world.sim not importable yet: {exc}")
     w = straight_window()
     config = W.window_to_config(w)
     assert config.scenario == 0 and config.n_peds == 2

@@ -14,23 +14,25 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from socialnav_lib import clip_windows as C
-from socialnav_lib import metrics, plots, report_tables
-from socialnav_lib import real_world as rw
-from socialnav_lib import real_world_experiment as rwe
-from socialnav_lib import real_world_replay as rwr
-from socialnav_lib import real_world_results as rwres
-from socialnav_lib import real_world_windows as rww
-from socialnav_lib import windows as W
-from socialnav_lib.bc import BCConfig
-from socialnav_lib.cnmp import CNMPConfig
-from socialnav_lib.gfae import GFAEConfig
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.records import RECORDS_FILE, load_records
-from socialnav_lib.results import RealWorld
-from socialnav_lib.rollout import ReferencePath
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import RealWorld
+from socialnav_lib.experiments import real_world as rwe
+from socialnav_lib.experiments import real_world_results as rwres
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.figures import plots
+from socialnav_lib.methods.bc.model import BCConfig
+from socialnav_lib.methods.cnmp.model import CNMPConfig
+from socialnav_lib.methods.gfae.model import GFAEConfig
+from socialnav_lib.real_world import navwareset as C
+from socialnav_lib.real_world import readers as rw
+from socialnav_lib.real_world import replay as rwr
+from socialnav_lib.real_world import store as rww
+from socialnav_lib.real_world import windows as W
+from socialnav_lib.report import tables as report_tables
 from socialnav_lib.stages import real_world as real_world_stage
+from socialnav_lib.world import metrics
+from socialnav_lib.world.records import RECORDS_FILE, load_records
+from socialnav_lib.world.rollout import ReferencePath
 
 DATA = Layout(Path(__file__).resolve().parents[1]).real_world_data
 HAVE_DATA = (DATA / "navwareset_tracks" / "01_poses").is_dir()

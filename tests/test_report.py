@@ -7,10 +7,10 @@ import re
 
 import pytest
 
-from socialnav_lib import report
-from socialnav_lib.report import build_report, load_results
-from socialnav_lib.report_claims import evaluate_claims
-from socialnav_lib.stats import load_paper_reference
+from socialnav_lib.core.stats import load_paper_reference
+from socialnav_lib.report import build as report
+from socialnav_lib.report.build import build_report, load_results
+from socialnav_lib.report.claims import evaluate_claims
 
 # fixture runs often differ by a constant (up to rounding): scipy warns, the test is still right
 pytestmark = pytest.mark.filterwarnings("ignore:Precision loss:RuntimeWarning")
@@ -646,7 +646,7 @@ def test_failure_table_lists_every_method_and_scenario(tmp_path):
 
 
 def _choices_json() -> dict:
-    from socialnav_lib import choices
+    from socialnav_lib.experiments import choices
 
     rows = []
     for k, c in enumerate(choices.candidates("BC")):
@@ -707,7 +707,7 @@ def test_fit_section_marks_the_references_and_names_who_fits_worse_than_the_blin
 
 
 def test_the_claims_say_whether_each_verdict_changed_since_the_recorded_ones(tmp_path):
-    from socialnav_lib.report_claims import (
+    from socialnav_lib.report.claims import (
         Verdict,
         claims_section,
         load_verdicts_before,

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from socialnav_lib.records import EpisodeRecord
-from socialnav_lib.rollout import Ending, Observation, Policy, ReferencePath, rollout
-from socialnav_lib.sim import Kind, ScenarioConfig, WorldConfig
+from socialnav_lib.world.records import EpisodeRecord
+from socialnav_lib.world.rollout import Ending, Observation, Policy, ReferencePath, rollout
+from socialnav_lib.world.sim import Kind, ScenarioConfig, WorldConfig
 
 WORLD = WorldConfig()
 

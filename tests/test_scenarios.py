@@ -8,9 +8,10 @@ import matplotlib.colors
 import numpy as np
 import pytest
 
-from socialnav_lib import plots, scenarios
-from socialnav_lib.records import EpisodeRecord
-from socialnav_lib.sim import Kind, WorldConfig
+from socialnav_lib.figures import plots
+from socialnav_lib.world import scenarios
+from socialnav_lib.world.records import EpisodeRecord
+from socialnav_lib.world.sim import Kind, WorldConfig
 
 WORLD = WorldConfig()
 W, S, C, G = Kind.WALKING, Kind.STANDING, Kind.CONVERSATIONAL, Kind.WALKING_GROUP
@@ -306,7 +307,7 @@ def test_make_config_names_a_parameter_of_the_wrong_type(kwargs, name):
 
 
 def test_scenario_labels_are_known_to_the_simulator():
-    from socialnav_lib.sim.state import REAL_WORLD_SCENARIO, SCENARIO_LABELS
+    from socialnav_lib.world.sim.state import REAL_WORLD_SCENARIO, SCENARIO_LABELS
 
     assert set(scenarios.SCENARIOS) | {REAL_WORLD_SCENARIO} == set(SCENARIO_LABELS)
     with pytest.raises(ValueError, match="index"):
@@ -324,8 +325,8 @@ def test_plot_scenarios_writes_png(tmp_path):
 
 
 def test_validation_table_i_and_demonstration_configurations_share_no_seed():
-    from socialnav_lib.evaluation import eval_configs
-    from socialnav_lib.profiles import get_profile
+    from socialnav_lib.experiments.evaluation import eval_configs
+    from socialnav_lib.experiments.profiles import get_profile
 
     for name in ("smoke", "default"):
         p = get_profile(name)

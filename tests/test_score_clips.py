@@ -9,10 +9,10 @@ import pytest
 import torch
 
 from socialnav_lib import score_clips
-from socialnav_lib.checkpoints import save_checkpoint
-from socialnav_lib.families.policy import MODEL_FILE
-from socialnav_lib.layout import Layout
-from socialnav_lib.real_world_experiment import GFAE_FILE, GFAE_STAGE, TRAIN_STAGE
+from socialnav_lib.core.checkpoints import save_checkpoint
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.experiments.real_world import GFAE_FILE, GFAE_STAGE, TRAIN_STAGE
+from socialnav_lib.methods.policy import MODEL_FILE
 
 NAVWARESET_FOLD_1 = {
     "run": 1,

@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import pytest
 
-from socialnav_lib import crowd_scaling, scenarios
-from socialnav_lib.embedding_store import run_seed
-from socialnav_lib.evaluation import eval_configs
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.demos.embedding_store import run_seed
+from socialnav_lib.experiments import crowd_scaling
+from socialnav_lib.experiments.evaluation import eval_configs
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.world import scenarios
 
 
 def _seeds(root: int) -> dict[str, set[int]]:

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from socialnav_lib.seeding import rng
-from socialnav_lib.sim import (
+from socialnav_lib.core.seeding import rng
+from socialnav_lib.world.sim import (
     Kind,
     ReplayTracks,
     ScenarioConfig,

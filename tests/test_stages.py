@@ -12,14 +12,14 @@ from pathlib import Path
 import pytest
 
 import socialnav_lib.stages as stages_pkg
-from socialnav_lib import scenarios as scen
-from socialnav_lib.dataset import DemoConfig, load_dataset
-from socialnav_lib.gfae import GFAEConfig
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import get_profile
-from socialnav_lib.report_tables import quality_table, table_ii, tsne_table, tsne_tests_table
-from socialnav_lib.results import TSNE, DemonstrationsQuality, GFAEAblation
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import TSNE, DemonstrationsQuality, GFAEAblation
+from socialnav_lib.demos.dataset import DemoConfig, load_dataset
+from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.methods.gfae.model import GFAEConfig
+from socialnav_lib.report.tables import quality_table, table_ii, tsne_table, tsne_tests_table
 from socialnav_lib.stages import STAGES, demonstrations, embeddings_tsne, gfae_ablation, scenarios
+from socialnav_lib.world import scenarios as scen
 
 PACKAGE = Path(stages_pkg.__file__).parent
 STAGE_FILES = sorted(p for p in PACKAGE.glob("*.py") if p.name != "__init__.py")
@@ -77,12 +77,14 @@ def test_a_stage_imports_no_other_stage(path: Path) -> None:
 
 @pytest.mark.parametrize("path", STAGE_FILES, ids=lambda p: p.stem)
 def test_a_stage_formats_no_report_table(path: Path) -> None:
-    assert "socialnav_lib.report_tables" not in _imports(path)
+    assert "socialnav_lib.report.tables" not in _imports(path)
 
 
 def test_the_modules_below_the_stages_format_no_table() -> None:
-    assert "socialnav_lib.report_tables" not in _imports(SRC / "embeddings.py")
-    assert not {"socialnav_lib.stats", "socialnav_lib.report_tables"} & _imports(SRC / "dataset.py")
+    assert "socialnav_lib.report.tables" not in _imports(SRC / "embeddings.py")
+    assert not {"socialnav_lib.core.stats", "socialnav_lib.report.tables"} & _imports(
+        SRC / "dataset.py"
+    )
 
 
 def test_the_import_check_sees_every_spelling() -> None:

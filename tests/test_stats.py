@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from socialnav_lib.stats import (
+from socialnav_lib.core.stats import (
     RunStats,
     bold_if_significant,
     bold_set,
@@ -142,7 +142,7 @@ def test_paper_reference_structure_and_bolding_consistency():
 def test_paper_reference_validation_names_the_cell(tmp_path):
     tables = load_paper_reference()
     assert tables  # sanity
-    from socialnav_lib.stats import PAPER_REFERENCE
+    from socialnav_lib.core.stats import PAPER_REFERENCE
 
     raw = json.loads(PAPER_REFERENCE.read_text())
     del raw["tables"]["table_III"]["cells"]["BC"]["collisions"]["std"]

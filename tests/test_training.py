@@ -11,25 +11,25 @@ import pytest
 import torch
 from safetensors import safe_open
 
-from socialnav_lib import training
-from socialnav_lib.bc import BCConfig
-from socialnav_lib.checkpoints import load_checkpoint
-from socialnav_lib.cnmp import CNMPConfig
-from socialnav_lib.crowd_scaling import CrowdScalingConfig
-from socialnav_lib.diffusion import DiffusionConfig
-from socialnav_lib.embedding_store import crowd_states, raw_crowd_states
-from socialnav_lib.evaluation import EvalConfig
-from socialnav_lib.executor import JobError
-from socialnav_lib.families.methods import METHODS
-from socialnav_lib.families.policy import MODEL_FILE, load_model, make_policy
-from socialnav_lib.gfae import load_gfae
-from socialnav_lib.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
-from socialnav_lib.kernel import KernelConfig
-from socialnav_lib.learning import parameter_count
-from socialnav_lib.records import records_by_method_run
-from socialnav_lib.report_tables import training_table
-from socialnav_lib.scenarios import DEMO_SEED_BASE, config_seed, make_config
-from socialnav_lib.sim import WorldConfig
+from socialnav_lib.core.checkpoints import load_checkpoint
+from socialnav_lib.core.executor import JobError
+from socialnav_lib.demos.embedding_store import crowd_states, raw_crowd_states
+from socialnav_lib.demos.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
+from socialnav_lib.experiments import training
+from socialnav_lib.experiments.crowd_scaling import CrowdScalingConfig
+from socialnav_lib.experiments.evaluation import EvalConfig
+from socialnav_lib.methods.bc.model import BCConfig
+from socialnav_lib.methods.cnmp.model import CNMPConfig
+from socialnav_lib.methods.diffusion.model import DiffusionConfig
+from socialnav_lib.methods.gfae.model import load_gfae
+from socialnav_lib.methods.kernel.model import KernelConfig
+from socialnav_lib.methods.learning import parameter_count
+from socialnav_lib.methods.policy import MODEL_FILE, load_model, make_policy
+from socialnav_lib.methods.table import METHODS
+from socialnav_lib.report.tables import training_table
+from socialnav_lib.world.records import records_by_method_run
+from socialnav_lib.world.scenarios import DEMO_SEED_BASE, config_seed, make_config
+from socialnav_lib.world.sim import WorldConfig
 
 WORLD = WorldConfig()
 CNMP_CFG = CNMPConfig(hidden=16, iterations=60, eval_every=30, n_val_tasks=32)

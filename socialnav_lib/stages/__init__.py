@@ -2,15 +2,15 @@
 
 Every stage module exports ``run(profile, layout, seed=0, force=False) -> Results``:
 
-- ``profile``: the :class:`~socialnav_lib.profiles.Profile` (already under the root seed,
+- ``profile``: the :class:`~socialnav_lib.experiments.profiles.Profile` (already under the root seed,
   ``profiles.get_profile(name, seed)``), where every size comes from;
-- ``layout``: the :class:`~socialnav_lib.layout.Layout` of the output folder, where every path
+- ``layout``: the :class:`~socialnav_lib.core.layout.Layout` of the output folder, where every path
   comes from;
 - ``seed``: the root seed (the run seeds, ``embedding_store.run_seed``);
 - ``force``: recompute the artefacts even if cached (``artefacts.Force``: a Unix time keeps
   those made after it);
 
-and returns its typed results (``socialnav_lib.results``), after writing them and its figures.
+and returns its typed results (``socialnav_lib.core.results``), after writing them and its figures.
 A stage module imports the jobs layer and the layers below it, never another stage; what a stage
 needs of an earlier one it reads from the files that stage wrote (its results, through the
 results class, which names the stage to run when the file is missing). The notebooks under

@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import time
 
-from socialnav_lib import choices, training
-from socialnav_lib.artefacts import Force
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import Profile
-from socialnav_lib.results import Choices
+from socialnav_lib.core.artefacts import Force
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import Choices
+from socialnav_lib.experiments import choices, training
+from socialnav_lib.experiments.profiles import Profile
 
 
 def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> Choices:

@@ -16,14 +16,17 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from socialnav_lib import choices, crowd_scaling, embeddings, plots, scenarios, training
-from socialnav_lib.artefacts import ArtefactStore, Force, digest
-from socialnav_lib.dataset import SPLITS, load_dataset, quality
-from socialnav_lib.gfae import load_gfae
-from socialnav_lib.graph_layers import POOLINGS
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import Profile
-from socialnav_lib.results import CrowdRetraining
+from socialnav_lib.core.artefacts import ArtefactStore, Force, digest
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import CrowdRetraining
+from socialnav_lib.demos.dataset import SPLITS, load_dataset, quality
+from socialnav_lib.experiments import choices, crowd_scaling, training
+from socialnav_lib.experiments import gfae_study as embeddings
+from socialnav_lib.experiments.profiles import Profile
+from socialnav_lib.figures import plots
+from socialnav_lib.methods.gfae.layers import POOLINGS
+from socialnav_lib.methods.gfae.model import load_gfae
+from socialnav_lib.world import scenarios
 
 FIGURE = "crowd_scaling_retrained.png"
 """Every metric against N, per retrained method."""

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import time
 
-from socialnav_lib import choices, crowd_scaling, plots, training
-from socialnav_lib.artefacts import Force
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import Profile
-from socialnav_lib.results import CrowdScaling
+from socialnav_lib.core.artefacts import Force
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import CrowdScaling
+from socialnav_lib.experiments import choices, crowd_scaling, training
+from socialnav_lib.experiments.profiles import Profile
+from socialnav_lib.figures import plots
 
 FIGURE = "crowd_scaling.png"
 """Every metric against N, per method."""

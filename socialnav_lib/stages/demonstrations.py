@@ -1,6 +1,6 @@
 """Stage demonstrations (notebook 02): the demonstrations and their quality (paper Sec. IV-A).
 
-The demonstrator (``socialnav_lib.demonstrator``) drives every configuration of the profile's
+The demonstrator (``socialnav_lib.demos.demonstrator``) drives every configuration of the profile's
 ``demos`` (``dataset.collect_demonstrations``); the dataset under ``layout.demonstrations`` is
 reused when its manifest was written by the same generator config (else, or with ``force``, it
 is collected anew). Their quality is scored with Table I's metrics (``dataset.quality``).
@@ -11,13 +11,13 @@ first demonstration of the scenario with 7 pedestrians).
 
 from __future__ import annotations
 
-from socialnav_lib import dataset as demo_data
-from socialnav_lib import plots
-from socialnav_lib.artefacts import Force
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import Profile
-from socialnav_lib.results import DemonstrationsQuality
-from socialnav_lib.scenarios import SCENARIOS
+from socialnav_lib.core.artefacts import Force
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import DemonstrationsQuality
+from socialnav_lib.demos import dataset as demo_data
+from socialnav_lib.experiments.profiles import Profile
+from socialnav_lib.figures import plots
+from socialnav_lib.world.scenarios import SCENARIOS
 
 FIGURE = "demonstrations.png"
 """File name of the figure of every demonstration under ``layout.figures``."""

@@ -14,13 +14,15 @@ from __future__ import annotations
 
 import time
 
-from socialnav_lib import clustering, embeddings, plots
-from socialnav_lib import dataset as demo_data
-from socialnav_lib.artefacts import Force, digest
-from socialnav_lib.embedding_store import dataset_n_max, load_embeddings
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import Profile
-from socialnav_lib.results import TSNE
+from socialnav_lib.core.artefacts import Force, digest
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import TSNE
+from socialnav_lib.demos import dataset as demo_data
+from socialnav_lib.demos.embedding_store import dataset_n_max, load_embeddings
+from socialnav_lib.experiments import clustering
+from socialnav_lib.experiments import gfae_study as embeddings
+from socialnav_lib.experiments.profiles import Profile
+from socialnav_lib.figures import plots
 
 FIGURE = "tsne_raw_vs_gfae.png"
 """File name of Fig. 5 under ``layout.figures``."""

@@ -4,7 +4,7 @@ The crowd graphs of every ``profile.gfae_stride``-th control step of the train /
 demonstrations (stage demonstrations, ``layout.demonstrations``), 9 configurations x
 ``profile.n_runs`` trainings through the profile's worker processes, each an artefact under
 ``layout.cache`` keyed by its config, seed and the graphs' digest, so an interrupted stage
-resumes (``socialnav_lib.embeddings``). Writes ``gfae_ablation.json`` and the
+resumes (``socialnav_lib.experiments.gfae_study``). Writes ``gfae_ablation.json`` and the
 (TransformerConv, max) model of run r to ``layout.gfae(r)``.
 """
 
@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import time
 
-from socialnav_lib import dataset as demo_data
-from socialnav_lib import embeddings
-from socialnav_lib.artefacts import ArtefactStore, Force, digest
-from socialnav_lib.graphs import load_graph_splits
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import Profile
-from socialnav_lib.results import GFAEAblation
+from socialnav_lib.core.artefacts import ArtefactStore, Force, digest
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import GFAEAblation
+from socialnav_lib.demos import dataset as demo_data
+from socialnav_lib.demos.graphs import load_graph_splits
+from socialnav_lib.experiments import gfae_study as embeddings
+from socialnav_lib.experiments.profiles import Profile
 
 
 def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> GFAEAblation:

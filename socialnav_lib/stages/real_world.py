@@ -17,14 +17,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from socialnav_lib import plots
-from socialnav_lib.artefacts import Force
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import Profile
-from socialnav_lib.real_world import DEFAULT_DEST
-from socialnav_lib.real_world_experiment import LEARNT_METHODS, run_experiment
-from socialnav_lib.real_world_results import SAMPLE_RULE, results_json, samples
-from socialnav_lib.results import RealWorld
+from socialnav_lib.core.artefacts import Force
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import RealWorld
+from socialnav_lib.experiments.profiles import Profile
+from socialnav_lib.experiments.real_world import LEARNT_METHODS, run_experiment
+from socialnav_lib.experiments.real_world_results import SAMPLE_RULE, results_json, samples
+from socialnav_lib.figures import plots
+from socialnav_lib.real_world.readers import DEFAULT_DEST
 
 FIGURE = "real_world_samples_{dataset}.png"
 """Fig. 6's file name for one dataset, under ``layout.figures``."""

@@ -11,11 +11,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from socialnav_lib import plots, scenarios
-from socialnav_lib.artefacts import Force
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import Profile
-from socialnav_lib.sim import Kind
+from socialnav_lib.core.artefacts import Force
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.experiments.profiles import Profile
+from socialnav_lib.figures import plots
+from socialnav_lib.world import scenarios
+from socialnav_lib.world.sim import Kind
 
 FIGURE = "scenarios.png"
 """File name of the figure under ``layout.figures``."""

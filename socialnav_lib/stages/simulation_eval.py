@@ -18,19 +18,20 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from socialnav_lib import choices, fit, open_loop, plots, training
-from socialnav_lib.artefacts import Force
-from socialnav_lib.dataset import load_dataset
-from socialnav_lib.evaluation import eval_configs, records_path, summarise_runs
-from socialnav_lib.families.methods import METHODS
-from socialnav_lib.layout import Layout
-from socialnav_lib.metric_validity import compare
-from socialnav_lib.metrics import success
-from socialnav_lib.profiles import Profile
-from socialnav_lib.real_world_replay import window_values
-from socialnav_lib.records import EpisodeRecord, records_by_method_run, save_records
-from socialnav_lib.results import Fit, OpenLoop, SimEval
-from socialnav_lib.scenarios import SCENARIOS
+from socialnav_lib.core.artefacts import Force
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import Fit, OpenLoop, SimEval
+from socialnav_lib.demos.dataset import load_dataset
+from socialnav_lib.experiments import choices, fit, open_loop, training
+from socialnav_lib.experiments.evaluation import eval_configs, records_path, summarise_runs
+from socialnav_lib.experiments.metric_validity import compare
+from socialnav_lib.experiments.profiles import Profile
+from socialnav_lib.figures import plots
+from socialnav_lib.methods.table import METHODS
+from socialnav_lib.real_world.replay import window_values
+from socialnav_lib.world.metrics import success
+from socialnav_lib.world.records import EpisodeRecord, records_by_method_run, save_records
+from socialnav_lib.world.scenarios import SCENARIOS
 
 SNAPSHOTS_FIGURE = "snapshots_ge_cnmp.png"
 """The figure of the shown episodes, time from left to right (paper Fig. 3)."""

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import time
 
-from socialnav_lib import choices, training
-from socialnav_lib.artefacts import Force
-from socialnav_lib.families.methods import METHODS
-from socialnav_lib.layout import Layout
-from socialnav_lib.profiles import Profile
-from socialnav_lib.results import Training
+from socialnav_lib.core.artefacts import Force
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import Training
+from socialnav_lib.experiments import choices, training
+from socialnav_lib.experiments.profiles import Profile
+from socialnav_lib.methods.table import METHODS
 
 
 def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> Training:

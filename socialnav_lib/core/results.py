@@ -1,0 +1,512 @@
+"""The results files, typed: one dataclass per ``data/results/*.json``.
+
+A stage returns its :class:`Results` and writes it with :meth:`Results.write`; a later stage
+reads it with :meth:`Results.read`, which checks every top-level field, naming the file and the
+field, before anything uses it. (The report reads the files as JSON and checks each field where
+it uses it, ``report_tables.field``, so that it can render a partial run.) The JSON written is
+exactly the dataclass's fields (sorted keys, as ``artefacts.write_json``), so a results file
+written before these classes existed reads unchanged. The nested values stay JSON (dicts and
+lists); their layout is documented by the stage that writes them.
+"""
+
+from __future__ import annotations
+
+import types
+import typing
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar
+
+from socialnav_lib.core.artefacts import read_json_object, write_json
+from socialnav_lib.core.layout import Layout
+
+_JSON_TYPES = {
+    int: (int,),
+    float: (int, float),
+    str: (str,),
+    bool: (bool,),
+    dict: (dict,),
+    list: (list,),
+}
+"""The Python types of a JSON value that a field annotated with each type accepts."""
+
+R = TypeVar("R", bound="Results")
+
+
+def _allowed(annotation: Any) -> tuple[tuple[type, ...], bool]:
+    """(the JSON types a field of ``annotation`` accepts, whether null is accepted)."""
+    origin = typing.get_origin(annotation)
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(annotation)
+        kinds = tuple(t for a in args if a is not type(None) for t in _allowed(a)[0])
+        return kinds, type(None) in args
+    base = origin or annotation
+    return _JSON_TYPES[base], False
+
+
+@dataclass(frozen=True)
+class Results:
+    """Base of the results files. Subclasses set ``FILE`` (the file name under
+    ``data/results/``) and ``STAGE`` (the pipeline stage that writes it) and list the top-level
+    fields; a field with a default may be absent from the file (and is left out when it is
+    None)."""
+
+    FILE: ClassVar[str]
+    STAGE: ClassVar[str]
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object of the file (fields that may be absent are left out when None)."""
+        out = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is None and f.default is None:
+                continue
+            out[f.name] = value
+        return out
+
+    @classmethod
+    def from_json(cls: type[R], obj: Any, source: str | None = None) -> R:
+        """Check and wrap ``obj`` (the parsed file): ValueError naming ``source`` (default the
+        file name) and the field when a field is missing, unknown or of the wrong type."""
+        where = source or cls.FILE
+        if not isinstance(obj, dict):
+            raise ValueError(f"{where}: expected a JSON object, got {type(obj).__name__}")
+        hints = typing.get_type_hints(cls)
+        known = {f.name: f for f in fields(cls)}
+        unknown = sorted(set(obj) - set(known))
+        if unknown:
+            raise ValueError(f"{where}: unknown field(s) {', '.join(map(repr, unknown))}")
+        values = {}
+        for name, f in known.items():
+            if name not in obj:
+                if f.default is None:
+                    continue
+                raise ValueError(f"{where}: missing field {name!r} (written by stage {cls.STAGE})")
+            kinds, nullable = _allowed(hints[name])
+            value = obj[name]
+            ok = (value is None and nullable) or (
+                isinstance(value, kinds) and not (isinstance(value, bool) and bool not in kinds)
+            )
+            if not ok:
+                expected = " or ".join(k.__name__ for k in kinds) + (" or null" if nullable else "")
+                raise ValueError(
+                    f"{where}: field {name!r}: expected {expected}, got {type(value).__name__}"
+                )
+            values[name] = value
+        return cls(**values)
+
+    @classmethod
+    def read_path(cls: type[R], path: str | Path) -> R:
+        """The results file at ``path``; FileNotFoundError names it and the stage to run."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: missing (run stage {cls.STAGE} first)")
+        return cls.from_json(read_json_object(path), str(path))
+
+    @classmethod
+    def read(cls: type[R], layout: Layout, name: str | None = None) -> R:
+        """The results file ``name`` (default ``FILE``) of ``layout``."""
+        return cls.read_path(layout.results(name or cls.FILE))
+
+    def write(self, layout: Layout, name: str | None = None) -> Path:
+        """Write the file ``name`` (default ``FILE``) of ``layout`` atomically; its path."""
+        return write_json(layout.results(name or self.FILE), self.to_json())
+
+
+@dataclass(frozen=True)
+class DemonstrationsQuality(Results):
+    """How well the demonstrator did on the demonstrations' configurations (Table I's
+    "Demonstrations" row; ``dataset.quality``)."""
+
+    FILE = "demonstrations_quality.json"
+    STAGE = "demonstrations"
+    collection_seconds: float | None
+    """Wall time of the collection [s] (null when the dataset's manifest lacks it)."""
+    method: str
+    """Method name of the records (the demonstrator's)."""
+    n_demos: int
+    """Demonstrations scored."""
+    overall: dict
+    """``metrics.aggregate`` over every demonstration: {metric: value}."""
+    per_scenario: dict
+    """{"<scenario>": the same over that scenario's demonstrations}."""
+    stop: dict
+    """How they end: ``radius`` [m] and ``hold_time`` [s] of the recording, ``arrived``
+    (count), ``mean_stop_time`` [s], ``max_final_distance`` [m] to the goal."""
+
+
+@dataclass(frozen=True)
+class GFAEAblation(Results):
+    """Paper Table II: the GFAE's test reconstruction MSE per layer, pooling and run
+    (``embeddings.ablation_summary``)."""
+
+    FILE = "gfae_ablation.json"
+    STAGE = "gfae_ablation"
+    cpu_seconds: float | None
+    """The jobs' total process CPU time [s] (null when a job did not record it)."""
+    jobs: list
+    """Each job's result (layer, pooling, run, seed, test and val MSE, epochs, seconds,
+    whether it came from the cache)."""
+    jobs_trained: int
+    """Jobs trained in this call (the others came from the cache)."""
+    keys: list
+    """The jobs' artefact keys, sorted."""
+    provenance: dict
+    """Profile name, GFAE config, stride, dataset digest and graph counts per split."""
+    runs: dict
+    """{"<layer>/<pooling>": [test MSE of run 0, 1, ...]} (normalised positions)."""
+    seconds: float
+    """Wall time of the call that trained the jobs [s]."""
+    seconds_this_call: float
+    """Wall time of this call [s]."""
+
+
+@dataclass(frozen=True)
+class TSNE(Results):
+    """Paper Fig. 5 made numbers: how well the scenario labels cluster in the raw state space
+    and in the GFAE embedding space (``embeddings.tsne_analysis``)."""
+
+    FILE = "tsne.json"
+    STAGE = "embeddings_tsne"
+    gfae: dict
+    """``stats.clustering_scores`` (and ``knn_accuracy_by_demo``) on z, full-dimensional."""
+    gfae_tsne2d: dict
+    """The same on the 2-D t-SNE coordinates of z."""
+    k: int
+    """Neighbours of the k-NN scenario classifier."""
+    n_points: int
+    """States scored."""
+    per_scenario: dict
+    """{"<scenario>": states of that scenario}."""
+    perplexity: float
+    """The t-SNE perplexity."""
+    raw: dict
+    """The scores on the raw padded states, full-dimensional."""
+    raw_tsne2d: dict
+    """The same on their 2-D t-SNE coordinates."""
+    run: int
+    """The run whose GFAE embedded the states."""
+    seconds: float
+    """Wall time of the t-SNE and the scores [s]."""
+    seed: int
+    """Root seed of the t-SNE and the k-NN folds."""
+    spaces: dict
+    """{space: what it is, in words}."""
+    format: int | None = None
+    """``embeddings.TSNE_FORMAT`` of the file; absent in files older than the clustering tests
+    (format 1)."""
+    tests: dict | None = None
+    """The clustering tests that can fail (``clustering.clustering_tests``; format 2 on)."""
+
+
+@dataclass(frozen=True)
+class Choices(Results):
+    """The settings the paper leaves open, picked per method on validation episodes."""
+
+    FILE = "choices.json"
+    STAGE = "choose_settings"
+    candidates: list
+    episodes_per_run: int | list
+    """Validation episodes per run (a sorted list of the counts if they differ)."""
+    factors: dict
+    """Per family, the training factors of phase 2 in their order, with their levels."""
+    inherited: dict
+    keys: list
+    n_jobs: dict
+    picked: dict
+    rule: str
+    runs: list
+    seconds: float
+    seconds_this_call: float
+    seed_base: int
+
+
+@dataclass(frozen=True)
+class Training(Results):
+    """Every (method, run) trained: parameter counts, times and validation losses."""
+
+    FILE = "training.json"
+    STAGE = "train_policies"
+    jobs: int
+    jobs_trained: int
+    keys: list
+    methods: dict
+    seconds: float
+    seconds_this_call: float
+
+
+@dataclass(frozen=True)
+class SimEval(Results):
+    """Paper Table I: every method's metrics over the evaluation configurations."""
+
+    FILE = "sim_eval.json"
+    STAGE = "simulation_eval"
+    episodes_per_run: int
+    failures: dict
+    keys: list
+    latency_ms: dict
+    methods: dict
+    n_runs: int
+    param_counts: dict
+    per_scenario: dict
+    rollout_seconds: dict
+    seconds: float
+    seconds_this_call: float
+    metric_validity: dict | None = None
+    """Which metrics tell the Demonstrations from the Straight line
+    (``metric_validity.compare``); None in files older than it."""
+
+
+@dataclass(frozen=True)
+class OpenLoop(Results):
+    """The CNMP's open-loop mean path checked against the demonstrations."""
+
+    FILE = "open_loop.json"
+    STAGE = "simulation_eval"
+    after_seconds: float
+    method: str
+    n_demos: int
+    n_runs: int
+    per_scenario: dict
+
+
+@dataclass(frozen=True)
+class Fit(Results):
+    """How well each method fits its demonstrations, open loop (``fit.fit_checkpoints``;
+    docs/protocol.md, Fit to the demonstrations)."""
+
+    FILE = "fit.json"
+    STAGE = "simulation_eval"
+    every: float
+    """Seconds between conditioning steps [s] (t_k = 1, 2, ... s)."""
+    methods: dict
+    """{method: {"reference" (bool), "family" (null for a reference without a model), "runs"
+    and "holds" (per run; null for those), "seconds" (of its forecasts, all runs), "overall":
+    {"<tau>": cell}, "per_scenario": {"<s>": {"<tau>": cell}}}}; a cell is {"runs" (one mean
+    error per run [m]), "mean", "std" (sample; null for one run), "min", "max"}, or null where
+    the method predicts nothing (a one-step model at tau = 0)."""
+    n_demos: int
+    """Demonstrations scored (the test split's with at least one conditioning step)."""
+    n_runs: int
+    """Runs of the learned methods."""
+    n_starts: int
+    """Conditioning steps over all demonstrations (the same for every method and run)."""
+    offsets: list
+    """The times ahead tau scored [s] (their keys in the cells: ``"0"``, ``"1"``, ``"3"``)."""
+    scenarios: dict
+    """{"<s>": {"demos", "starts"}}: what each scenario's cells average over."""
+    seconds: float
+    """Wall time of the measure [s]."""
+    split: str
+    """The demonstrations' split scored ("test")."""
+
+
+@dataclass(frozen=True)
+class RealWorld(Results):
+    """Paper Table III on one real-world dataset (file ``real_world_<dataset>.json``)."""
+
+    FILE = "real_world_{dataset}.json"
+    STAGE = "real_world"
+    dataset: str
+    dataset_name: str
+    eval_seconds: dict
+    folds: list
+    format: int
+    frame: dict
+    intervals: dict
+    keys: list
+    methods: dict
+    n_runs: int
+    n_test_windows: int
+    n_windows: dict
+    parameter_count: dict
+    robots: dict
+    rows: list
+    rules: dict
+    scenes: dict
+    seconds: float
+    time_limit: float
+    train_seconds: dict
+    ground_truth_check: dict | None = None
+    interval_of: str | None = None
+    """What ``intervals`` are the bootstrap intervals of: ``"mean over runs"`` (each run's
+    windows resampled within the run); None in older files, whose intervals are of the pooled
+    windows' mean (the report leaves them out)."""
+    metric_validity: dict | None = None
+    """Which metrics tell the compliant robot from the non-compliant one and from the
+    Straight line, per robot and pooled (``real_world_results.metric_validity``); None in
+    files older than it or for a source without a reference row."""
+
+    @staticmethod
+    def file_of(dataset: str) -> str:
+        """The results file of ``dataset`` (``real_world_navwareset.json``)."""
+        return RealWorld.FILE.format(dataset=dataset)
+
+
+@dataclass(frozen=True)
+class CrowdScaling(Results):
+    """Navigation against crowd size, way (a): Table I's models in larger crowds."""
+
+    FILE = "crowd_scaling.json"
+    STAGE = "crowd_scaling"
+    demonstrator: dict
+    episodes: dict
+    format: int
+    keys: list
+    methods: dict
+    n_runs: int
+    ns: list
+    paper_ns: list
+    seconds: float
+    seconds_this_call: float
+    unseen_ns: list
+    view: str
+
+
+@dataclass(frozen=True)
+class CrowdRetraining(CrowdScaling):
+    """Navigation against crowd size, way (b): models retrained with N_max = 30."""
+
+    FILE = "crowd_retraining.json"
+    STAGE = "crowd_retraining"
+    crowd_demonstrations_quality: dict | None = None
+    demonstrations: dict | None = None
+    gfae_mse: dict | None = None
+    gfae_stride: int | None = None
+
+
+@dataclass(frozen=True)
+class Environment(Results):
+    """The machine and library versions of a pipeline call."""
+
+    FILE = "environment.json"
+    STAGE = "(any: the pipeline writes it)"
+    cores: int
+    cpu: str
+    libraries: dict
+    platform: str
+    profile: str
+    python: str
+    seed: int
+
+
+@dataclass(frozen=True)
+class BenchScaling(Results):
+    """Cost against crowd size (``nox -s bench``)."""
+
+    FILE = "bench_scaling.json"
+    STAGE = "(nox -s bench)"
+    clock: str
+    costs: dict
+    goals: dict
+    machine: dict
+    quick: bool
+    ratios: dict
+    sizes: dict
+    threads: int
+    versions: dict
+
+
+TYPED = (
+    DemonstrationsQuality,
+    GFAEAblation,
+    TSNE,
+    Choices,
+    Training,
+    SimEval,
+    OpenLoop,
+    Fit,
+    CrowdScaling,
+    CrowdRetraining,
+    Environment,
+    BenchScaling,
+)
+"""Every results file with one fixed name, in pipeline order."""
+
+REPORTED = ("deviations",)
+"""Top-level keys any results file may carry for the report beside its fields (a stage's own
+deviations from the paper, listed in the report's Deviations section)."""
+
+
+def kind_of(name: str) -> type[Results] | None:
+    """The class of the results file called ``name``, or None for a file of no fixed schema
+    (``timings_<profile>.json``: {stage: seconds})."""
+    for cls in TYPED:
+        if cls.FILE == name:
+            return cls
+    if name.startswith("real_world_") and name.endswith(".json"):
+        return RealWorld
+    return None
+
+
+def check_known_fields(name: str, obj: dict) -> None:
+    """ValueError naming the file and the key when the results file ``name`` holds a top-level
+    key that its class does not know (a misspelt key would otherwise be read by nobody). Fields
+    may be missing: the report renders a partial run and names a missing field where it uses
+    it."""
+    cls = kind_of(name)
+    if cls is None:
+        return
+    unknown = sorted(set(obj) - {f.name for f in fields(cls)} - set(REPORTED))
+    if unknown:
+        raise ValueError(
+            f"{name}: unknown field(s) {', '.join(map(repr, unknown))} (results.{cls.__name__})"
+        )
+
+
+PER_RUN_FIELDS = ("methods", "candidates", "runs")
+"""Top-level fields whose numeric lists (below the field's own level) hold one value per run:
+as many as the file's ``n_runs``, or as each other where the file records no ``n_runs``."""
+PERCENT_KEYS = ("success",)
+"""Keys whose numbers are percentages (0..100)."""
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def check_values(name: str, obj: dict) -> None:
+    """ValueError naming the file ``name`` and the field (a dotted path) of a value the report
+    cannot render: a list that mixes numbers with anything but null, an ``n_runs`` that is not
+    an integer >= 1, a success rate outside 0..100 %, or per-run lists (:data:`PER_RUN_FIELDS`)
+    of another length than ``n_runs`` (or than each other). A list of one value is a value that
+    does not depend on the run (a reference that needs no model, such as fit.json's blind mean
+    path) and is not held to ``n_runs``."""
+    lengths: dict[str, int] = {}
+
+    def walk(value: Any, path: str, key: str) -> None:
+        where = f"{name}: field {path!r}"
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(v, f"{path}.{k}" if path else str(k), str(k))
+            return
+        if key == "n_runs" and not (type(value) is int and value >= 1):
+            raise ValueError(f"{where}: expected an integer >= 1 (runs), got {value!r}")
+        numbers = [value] if _is_number(value) else []
+        if isinstance(value, list):
+            numbers = [v for v in value if _is_number(v)]
+            others = [(i, v) for i, v in enumerate(value) if v is not None and not _is_number(v)]
+            if numbers and others:
+                i, v = others[0]
+                raise ValueError(f"{where}: expected numbers (or null), got {v!r} at index {i}")
+            if numbers and "." in path and path.split(".")[0].split("[")[0] in PER_RUN_FIELDS:
+                lengths[path] = len(value)
+            for i, v in others:
+                walk(v, f"{path}[{i}]", key)
+        if key in PERCENT_KEYS and any(v < 0 or v > 100 for v in numbers):
+            raise ValueError(f"{where}: expected percentages in 0..100, got {value!r}")
+
+    walk(obj, "", "")
+    n_runs = obj.get("n_runs")
+    varying = {path: n for path, n in lengths.items() if n != 1}  # 1: the same for every run
+    for path, n in varying.items():
+        if isinstance(n_runs, int) and n != n_runs:
+            raise ValueError(
+                f"{name}: field {path!r}: {n} values, expected one per run (n_runs = {n_runs})"
+            )
+        first, m = next(iter(varying.items()))
+        if n != m:
+            raise ValueError(
+                f"{name}: field {path!r}: {n} values, but field {first!r} has {m} (one value "
+                "per run each)"
+            )

@@ -1,0 +1,373 @@
+"""``paper_results.md``: the paper's numbers and ours side by side, with a verdict on each claim.
+
+``python -m socialnav_lib.report [--out-dir DIR] [--check]``
+
+The report is built only from ``DIR/data/results/*.json`` (written by the stages), the figures
+present under ``DIR/figures/`` and the paper's hand-typed numbers (``paper_reference.json``), so
+it is deterministic: the same results give the same bytes (no clock, sorted keys). A missing
+results file makes its section say "not run yet" and its claims "not tested yet". With
+``--check`` nothing is written; the exit status is 1 (with a unified diff summary) when the
+committed ``paper_results.md`` differs from what the results give, and 2 (with one line naming
+the file and the field) when a results file is invalid or the folder mixes the results of two
+profiles or root seeds (``folder_profile``), the same status as any run without ``--check``
+on such results.
+
+Tables I-III and the t-SNE numbers are in :mod:`socialnav_lib.report.tables`, the claim verdicts
+and their decision rules in :mod:`socialnav_lib.report.claims`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import sys
+from pathlib import Path
+
+from socialnav_lib.core.artefacts import read_json_object, write_text
+from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import Environment, check_known_fields, check_values
+from socialnav_lib.core.stats import PAPER_REFERENCE, load_paper_reference
+from socialnav_lib.experiments.folder_profile import mismatches
+from socialnav_lib.report.claims import (
+    VERDICTS_BEFORE,
+    claims_section,
+    crowd_scaling_section,
+    evaluate_claims,
+    load_verdicts_before,
+    verdicts_json,
+)
+from socialnav_lib.report.tables import (
+    choices_section,
+    field,
+    fit_section,
+    not_run,
+    open_loop_section,
+    table_i_section,
+    table_ii_section,
+    table_iii_section,
+    training_section,
+    tsne_section,
+)
+from socialnav_lib.report.validity import metric_validity_section
+from socialnav_lib.stages import STAGES
+
+FIGURES = (
+    ("scenarios.png", "Fig. 2: the four scenarios"),
+    ("snapshots_ge_cnmp.png", "Fig. 3: snapshots of one GE+CNMP episode per scenario"),
+    ("tsne_raw_vs_gfae.png", "Fig. 5: t-SNE of the raw crowd states and of the GFAE embeddings"),
+    (
+        "real_world_samples_navwareset.png",
+        "Fig. 6 (NavWareSet): test windows, Ground Truth and each method's replay",
+    ),
+    (
+        "real_world_samples_eth_ucy.png",
+        "Fig. 6 (ETH/UCY): test windows, Ground Truth and each method's replay",
+    ),
+    ("demonstrations.png", "Ours: the demonstrations' robot paths per scenario and crowd size"),
+    ("crowd_scaling.png", "Ours: Table I's models (trained on N ≤ 7) against crowd size"),
+    (
+        "crowd_scaling_retrained.png",
+        "Ours: the models retrained with N_max = 30 slots, against crowd size",
+    ),
+    ("gfae_mse_by_n.png", "Ours: GFAE reconstruction error against crowd size"),
+    (
+        "cost_scaling.png",
+        "Ours: cost of the simulator, the GFAE embedding and planning against size "
+        "(benchmarks/bench_scaling.py)",
+    ),
+)
+"""Figure file (in ``Layout.figures``) -> its caption: the paper figure it corresponds to and
+what it shows; every caption differs from the others."""
+ANIMATIONS = (
+    ("demonstrations_scenario", "a demonstration of scenario {s}"),
+    ("ge_cnmp_scenario", "a GE+CNMP episode of scenario {s} (the episode of Fig. 3)"),
+)
+"""Animated figures (``<prefix><scenario>.gif``) -> what each shows; linked under Figures."""
+DEVIATIONS = (
+    (
+        "SEAN 2.0 (Unity) warehouse, Social Force pedestrians",
+        "our own 2D warehouse simulator, Social Force pedestrians with SEAN-like constants",
+        "SEAN needs Unity + ROS; a pure-Python batched simulator is what a replication needs",
+    ),
+    (
+        "160 demonstrations by a human teleoperator",
+        "160 demonstrations by a socially compliant planner with privileged foresight, with "
+        "per-demonstration operator style variation; each ends standing on its goal and is "
+        "recorded on for a hold time, as a teleoperated one ends",
+        "no human is available; the demonstrator must be good enough that learning from it is "
+        "meaningful",
+    ),
+    (
+        "SCAND real-world data, DR-SPAAM detections",
+        "NavWareSet (real HSR and Jackal robots among people: 15 scenes of the compliant robot, "
+        "5 folds by scene, the non-compliant robot in the same scenarios as a second reference) "
+        "and ETH/UCY (5 scenes of real pedestrians, one of them taken as the ego agent, leave "
+        "one scene out)",
+        "SCAND tracks are not obtainable here; these are the closest real data that are",
+    ),
+    (
+        "Diffusion Policy with 67M parameters",
+        "the same architecture; the `paper` profile has the 67M size, the default CPU profile a "
+        "smaller one, both reported with their parameter counts",
+        "a 67M U-Net does not train to convergence on 2 CPU cores",
+    ),
+    (
+        "CNMP observations (t_k, p_k, z_k, g) in absolute time and position",
+        "times and positions relative to the latest observation (the mean predicted as its "
+        "position plus an offset), Adam at 1e-3 with a cosine decay; the loss, target times, "
+        "observations per sample, model selection and size picked on validation episodes",
+        "in the absolute frame our CNMP missed the very position it was conditioned on by about "
+        "0.5 m on unseen demonstrations (docs/protocol.md, Fitting the CNMP)",
+    ),
+)
+"""The deviations table of docs/protocol.md, Deviations from the paper: (paper, here, why)."""
+
+
+def load_results(out_dir: str | Path) -> dict[str, dict]:
+    """Every ``out_dir/data/results/*.json`` as {file name: parsed object}, sorted by name;
+    ValueError naming the file (and the field) when one is not a JSON object, holds a key its
+    class does not know or a value the report cannot render (``results.check_values``)."""
+    folder = Layout(out_dir).results_dir
+    results = {}
+    for path in sorted(folder.glob("*.json")):
+        results[path.name] = read_json_object(path)
+        check_known_fields(path.name, results[path.name])
+        check_values(path.name, results[path.name])
+    return results
+
+
+def check_one_profile(out_dir: str | Path, results: dict) -> None:
+    """ValueError naming the files when ``results`` (of ``out_dir``) come from another profile or
+    root seed than the one ``environment.json`` names (``default``, 0 when it is absent):
+    the report never prints one profile's name over another's tables."""
+    env = results.get(Environment.FILE)
+    if env is not None:
+        env = Environment.from_json(env)
+    profile, seed = (env.profile, env.seed) if env else ("default", 0)
+    problems = mismatches(results, profile, seed)
+    if problems:
+        named = "environment.json" if env else "no environment.json, so assumed"
+        raise ValueError(
+            f"{Layout(out_dir).results_dir} mixes the results of two profiles or seeds "
+            f"({named}: profile {profile}, seed {seed}): {'; '.join(problems)}. Rerun those "
+            f"stages with --profile {profile} --seed {seed} into this folder, or run each "
+            "profile into its own folder (python -m socialnav_lib.pipeline --out-dir DIR)"
+        )
+
+
+def _profile(results: dict) -> str | None:
+    env = results.get("environment.json")
+    return None if env is None else str(field(env, "profile", "environment.json"))
+
+
+def _intro(results: dict) -> str:
+    profile = _profile(results) or "default"
+    flag = "" if profile == "default" else f" -- --profile {profile}"
+    return (
+        "# Paper results: Trajectory Learning with Graph Representations for Social Robot "
+        "Navigation\n\n"
+        "A replication of Kartal, Kilic, Yildirim and Ugur: the paper's tables regenerated by "
+        "this project's pipeline, its numbers and ours side by side, and a verdict on each of "
+        "the paper's claims with the rule it follows. Every number below is written by "
+        "`socialnav_lib.report` from `data/results/*.json` and the paper's own numbers "
+        "(`socialnav_lib/report/paper_reference.json`); the only hand-typed numbers are the paper's.\n\n"
+        "## How to reproduce\n\n"
+        f"```bash\npip install nox && nox -s replicate{flag}\n"
+        "nox -s report -- --check   # fails if this file differs from what the results give\n"
+        f"```\n\nProfile of these results: `{profile}`"
+        f"{'' if _profile(results) else ' (assumed; environment.json not run yet)'}.\n"
+    )
+
+
+def _environment(results: dict) -> str:
+    head = "## Environment\n\n"
+    env = results.get("environment.json")
+    if env is None:
+        return head + not_run("environment.json")
+    lines = ["| Item | Value |", "|:---|:---|"]
+    for key in ("python", "platform", "cpu", "cores", "profile", "seed"):
+        lines.append(f"| {key} | {env.get(key, '—')} |")
+    for name, version in sorted(env.get("libraries", {}).items()):
+        lines.append(f"| {name} | {'not installed' if version is None else version} |")
+    return head + "\n".join(lines) + "\n"
+
+
+def _figures(out_dir: Path) -> str:
+    figures = Layout(out_dir).figures
+    captions = dict(FIGURES)
+    shown = [(name, c) for name, c in FIGURES if (figures / name).is_file()]
+    shown += [  # a figure with no caption yet: its file name says what it shows
+        (path.name, f"Ours: {path.stem.replace('_', ' ')}")
+        for path in sorted(figures.glob("*.png"))
+        if path.name not in captions
+    ]
+    lines = [f"- {c}: `figures/{name}`\n\n  ![{c}](figures/{name})\n" for name, c in shown]
+    gifs = [
+        f"  - {what.format(s=path.stem.removeprefix(prefix))}: "
+        f"[figures/{path.name}](figures/{path.name})"
+        for prefix, what in ANIMATIONS
+        for path in sorted(figures.glob(f"{prefix}*.gif"))
+    ]
+    if gifs:
+        lines.append("- Animations (GIF):\n\n" + "\n".join(gifs) + "\n")
+    body = "\n".join(lines) if lines else "*Not run yet*: no figures under `figures/`.\n"
+    return "## Figures\n\n" + body
+
+
+def _deviations(results: dict) -> str:
+    lines = ["## Deviations\n", "| paper | here | why |", "|---|---|---|"]
+    lines += [f"| {p} | {h} | {w} |" for p, h, w in DEVIATIONS]
+    extra = [(name, d) for name, r in results.items() for d in r.get("deviations", [])]
+    if extra:
+        lines.append("\nReported by the stages:\n")
+        lines += [f"- `{name}`: {d}" for name, d in extra]
+    return "\n".join(lines) + "\n"
+
+
+def _wall_time(results: dict) -> str:
+    head = (
+        "## Wall time\n\n"
+        "Each stage's time in the latest call of the pipeline. A call that finds a stage's "
+        "artefacts in the cache (a resumed or repeated run) takes less than a run from an empty "
+        "cache, so the total is the time from an empty cache only when every stage computed "
+        "everything it reports.\n\n"
+    )
+    profile = _profile(results)
+    names = (
+        [f"timings_{profile}.json"]
+        if profile
+        else sorted(n for n in results if n.startswith("timings_"))
+    )
+    out = []
+    for name in names:
+        if name not in results:
+            out.append(not_run(name))
+            continue
+        t = {k: float(v) for k, v in results[name].items() if k != "deviations"}
+        stages = [s.name for s in STAGES]
+        order = [s for s in stages if s in t] + sorted(set(t) - set(stages))
+        lines = [f"`{name}`:\n", "| Stage | Seconds | Minutes |", "|:---|---:|---:|"]
+        lines += [f"| {s} | {t[s]:.1f} | {t[s] / 60:.1f} |" for s in order]
+        lines += [f"| {s} | not run yet | — |" for s in stages if s not in t]
+        total = sum(t.values())
+        lines.append(f"| **total** | **{total:.1f}** | **{total / 60:.1f}** |")
+        out.append("\n".join(lines) + "\n")
+    return head + ("\n".join(out) if out else not_run("timings_<profile>.json"))
+
+
+def build_report(
+    out_dir: str | Path,
+    reference: str | Path = PAPER_REFERENCE,
+    before: str | Path = VERDICTS_BEFORE,
+) -> str:
+    """The markdown of ``paper_results.md`` from ``out_dir/data/results/*.json``, the figures
+    under ``out_dir/figures``, the paper's numbers in ``reference`` and the earlier verdicts in
+    ``before`` (if that file exists); deterministic. ValueError names the file and the field of
+    invalid results, or the files of a folder that mixes profiles (:func:`check_one_profile`)."""
+    out_dir = Path(out_dir)
+    results = load_results(out_dir)
+    check_one_profile(out_dir, results)
+    paper = load_paper_reference(reference)
+    params = json.loads(Path(reference).read_text()).get("param_counts", {}).get("approximate", {})
+    sections = [
+        _intro(results),
+        _environment(results),
+        choices_section(results),
+        table_i_section(results, paper, params),
+        open_loop_section(results),
+        fit_section(results),
+        crowd_scaling_section(results, paper),
+        table_ii_section(results, paper),
+        tsne_section(results),
+        table_iii_section(results, paper),
+        metric_validity_section(results),
+        training_section(results),
+        claims_section(evaluate_claims(results, paper), load_verdicts_before(before)),
+        _figures(out_dir),
+        _deviations(results),
+        _wall_time(results),
+    ]
+    return "\n".join(s.rstrip("\n") + "\n" for s in sections)
+
+
+def write_report(out_dir: str | Path, text: str) -> Path:
+    """Write ``text`` to ``out_dir/paper_results.md`` atomically (temporary file + rename)."""
+    return write_text(Layout(out_dir).report, text)
+
+
+def check_report(out_dir: str | Path, text: str, max_lines: int = 40) -> tuple[bool, str]:
+    """(whether ``out_dir/paper_results.md`` equals ``text``, a summary of the differences:
+    counts of changed lines and the first ``max_lines`` lines of the unified diff)."""
+    path = Layout(out_dir).report
+    if not path.is_file():
+        return False, f"{path} does not exist; run `python -m socialnav_lib.report` to write it"
+    old = path.read_text(encoding="utf-8")
+    if old == text:
+        return True, f"{path} is up to date"
+    diff = list(
+        difflib.unified_diff(
+            old.splitlines(), text.splitlines(), str(path), "from the results", lineterm=""
+        )
+    )
+    added = sum(1 for d in diff if d.startswith("+") and not d.startswith("+++"))
+    removed = sum(1 for d in diff if d.startswith("-") and not d.startswith("---"))
+    shown = diff[:max_lines] + (
+        [f"... ({len(diff) - max_lines} more diff lines)"] if len(diff) > max_lines else []
+    )
+    head = f"{path} differs from what the results give: {removed} line(s) -, {added} line(s) +"
+    return False, "\n".join([head, *shown])
+
+
+EXIT_DIFFERS = 1
+"""``--check``: the committed report differs from what the results give."""
+EXIT_INVALID = 2
+"""A results file is invalid (the message names the file and the field) or the folder mixes
+profiles or seeds; nothing is written."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point: write the report, or with ``--check`` compare it."""
+    parser = argparse.ArgumentParser(
+        prog="python -m socialnav_lib.report",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=f"Exit status: 0 written, or up to date (--check); {EXIT_DIFFERS} the report "
+        f"differs from what the results give (--check); {EXIT_INVALID} invalid results (a "
+        "results file with a wrong value, named with its field) or results of two profiles or "
+        "seeds in one folder; nothing is written then.",
+    )
+    parser.add_argument("--out-dir", default=".", type=Path, help="holds data/results, figures/")
+    parser.add_argument("--check", action="store_true", help="compare, write nothing")
+    parser.add_argument(
+        "--save-verdicts",
+        metavar="LABEL",
+        help=f"record the claims' verdicts of these results as the earlier ones ({VERDICTS_BEFORE.name}; "
+        "LABEL names the results, e.g. a commit), then write nothing else",
+    )
+    args = parser.parse_args(argv)
+    try:
+        if args.save_verdicts:
+            results = load_results(args.out_dir)
+            check_one_profile(args.out_dir, results)
+            verdicts = evaluate_claims(results, load_paper_reference(PAPER_REFERENCE))
+        else:
+            text = build_report(args.out_dir)
+    except ValueError as exc:
+        print(f"error: invalid results: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    if args.save_verdicts:
+        data = verdicts_json(verdicts, args.save_verdicts)
+        path = write_text(VERDICTS_BEFORE, json.dumps(data, indent=1, sort_keys=True) + "\n")
+        print(f"[report] wrote {path}")
+        return 0
+    if args.check:
+        same, summary = check_report(args.out_dir, text)
+        print(summary)
+        return 0 if same else EXIT_DIFFERS
+    print(f"[report] wrote {write_report(args.out_dir, text)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
