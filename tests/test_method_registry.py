@@ -1,7 +1,7 @@
 """The method registry (issue 13): the built-in families, the method table and a method's
 overrides, a toy family added through the registry alone that goes through training, a
-checkpoint and closed-loop evaluation without any other module knowing of it, and the layer
-rule that ``families`` imports no jobs-layer module."""
+checkpoint and closed-loop evaluation without any other module knowing of it, and no name taken
+from the module it moved out of (the layer rules: tests/test_layers.py)."""
 
 from __future__ import annotations
 
@@ -130,31 +130,9 @@ def test_a_toy_family_trains_loads_and_drives_through_the_registry(project, toy)
     assert np.median(moved) == pytest.approx(min(speed, 0.8), rel=0.25)  # the learnt speed
 
 
-# --- the layers: families is below the jobs layer ---------------------------------------------
+# --- names that moved ----------------------------------------------------------------------
 
 PACKAGE = Path(socialnav_lib.__file__).parent
-JOBS_LAYER = (
-    "training",
-    "embeddings",
-    "clustering",
-    "choices",
-    "evaluation",
-    "real_world_experiment",
-    "crowd_scaling",
-    "open_loop",
-    "fit",
-)
-"""The jobs-layer modules (docs/architecture.md)."""
-ABOVE_FAMILIES = (
-    *JOBS_LAYER,
-    "stages",
-    "report",
-    "report_tables",
-    "report_claims",
-    "plots",
-    "stats",
-)
-"""What ``socialnav_lib.methods.registry`` must not import: the jobs layer, the stages, the report layer."""
 MOVED = {
     "training": (
         "MethodSpec", "METHODS", "model_config", "PlanConfigs", "make_policy", "load_model",
@@ -167,36 +145,6 @@ MOVED = {
     ),
 }  # fmt: skip
 """Names that moved out of a jobs-layer module (to ``families`` and ``embedding_store``)."""
-
-
-def _imported_modules(tree: ast.AST) -> set[str]:
-    """Every ``socialnav_lib`` module an AST imports (lazy imports inside functions too), as
-    dotted names below the package (``from socialnav_lib import training`` -> ``training``)."""
-    out = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            out.add(node.module)
-            out |= {f"{node.module}.{a.name}" for a in node.names}
-    prefix = "socialnav_lib."
-    return {m.removeprefix(prefix) for m in out if m.startswith(prefix)}
-
-
-def test_families_imports_no_jobs_layer_module_nor_a_stage_or_the_report():
-    files = sorted((PACKAGE / "families").glob("*.py"))
-    assert {f.stem for f in files} >= {
-        "__init__", "methods", "policy", "cnmp", "bc", "diffusion", "kernel"
-    }  # fmt: skip
-    for f in files:
-        imported = _imported_modules(ast.parse(f.read_text(), str(f)))
-        bad = sorted(m for m in imported if m.split(".")[0] in ABOVE_FAMILIES)
-        assert not bad, f"{f.relative_to(PACKAGE.parent)} imports {bad}"
-
-
-def test_the_ast_check_sees_a_lazy_import():
-    tree = ast.parse("def f():\n    from socialnav_lib import training\n")
-    assert "training" in _imported_modules(tree)
 
 
 def _moved_uses(tree: ast.AST) -> list[str]:

@@ -1,9 +1,8 @@
-"""The stage modules: what each writes and returns, at toy size, and the import rule that a
-stage never imports another stage (generic over every module of ``socialnav_lib/stages/``)."""
+"""The stage modules: what each writes and returns, at toy size, and the one signature of their
+``run`` (the rule that a stage never imports another stage: tests/test_layers.py)."""
 
 from __future__ import annotations
 
-import ast
 import inspect
 import json
 from dataclasses import MISSING, fields, replace
@@ -23,7 +22,6 @@ from socialnav_lib.world import scenarios as scen
 
 PACKAGE = Path(stages_pkg.__file__).parent
 STAGE_FILES = sorted(p for p in PACKAGE.glob("*.py") if p.name != "__init__.py")
-SRC = PACKAGE.parent
 
 TOY = replace(
     get_profile("smoke"),
@@ -48,51 +46,6 @@ def _same(a, b) -> bool:
     """Whether two results are the same JSON (NaN, as ``artefacts.write_json`` writes it,
     equal to NaN)."""
     return json.dumps(a.to_json(), sort_keys=True) == json.dumps(b.to_json(), sort_keys=True)
-
-
-def _imports(path: Path, code: str | None = None) -> set[str]:
-    """Every module the file ``path`` (or ``code`` as if it were that file) imports, lazy
-    imports inside functions included, made absolute; ``from X import name`` also counts as
-    importing ``X.name`` (it may be a module)."""
-    package = path.parent.relative_to(SRC.parent).as_posix().split("/")
-    code = path.read_text() if code is None else code
-    out = set()
-    for node in ast.walk(ast.parse(code, str(path))):
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                base = ".".join(package[: len(package) - node.level + 1] + [base] * bool(base))
-            out |= {base} | {f"{base}.{a.name}" for a in node.names}
-    return out
-
-
-@pytest.mark.parametrize("path", STAGE_FILES, ids=lambda p: p.stem)
-def test_a_stage_imports_no_other_stage(path: Path) -> None:
-    own = f"socialnav_lib.stages.{path.stem}"
-    others = {f"socialnav_lib.stages.{p.stem}" for p in STAGE_FILES} - {own}
-    assert not _imports(path) & others, f"{path.name} imports another stage"
-
-
-@pytest.mark.parametrize("path", STAGE_FILES, ids=lambda p: p.stem)
-def test_a_stage_formats_no_report_table(path: Path) -> None:
-    assert "socialnav_lib.report.tables" not in _imports(path)
-
-
-def test_the_modules_below_the_stages_format_no_table() -> None:
-    assert "socialnav_lib.report.tables" not in _imports(SRC / "embeddings.py")
-    assert not {"socialnav_lib.core.stats", "socialnav_lib.report.tables"} & _imports(
-        SRC / "dataset.py"
-    )
-
-
-def test_the_import_check_sees_every_spelling() -> None:
-    code = "from . import a\nfrom .b import c\nimport socialnav_lib.stages.d\n"
-    code += "def f():\n    from socialnav_lib.stages import e\n    from ..stages.g import h\n"
-    found = _imports(PACKAGE / "x.py", code)
-    for name in ("a", "b", "d", "e", "g"):
-        assert f"socialnav_lib.stages.{name}" in found, name
 
 
 def test_every_stage_has_a_run_of_the_one_signature() -> None:
