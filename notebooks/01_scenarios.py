@@ -22,31 +22,22 @@
 # Writes `figures/scenarios.png` under `out_dir`.
 
 # %%
-from pathlib import Path
-
 from IPython.display import Image, display
 
-from socialnav_lib.core.artefacts import force_once
-from socialnav_lib.core.layout import Layout
-from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.notebook import stage_args
 from socialnav_lib.stages import scenarios
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.experiments.profiles (this stage is the same in all)
-seed = 0  # root seed: the shown configurations are the first of its demonstration range
-out_dir = "."  # project root where data/ and figures/ are written
-force = False  # unused: this figure is cheap and always redrawn
-force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
-n_peds = 7  # pedestrians per scenario in the figure (4..7)
-duration = 30.0  # simulated seconds of pedestrian paths
-robot_speed = 0.0  # m/s of the straight-driving robot in the preview (0: it stands still)
+profile = "default"  # a name of experiments.profiles.PROFILE_NAMES (the figure is the same in all)
+seed = 0  # root seed, int >= 0: the shown configurations are the first of its demo range
+out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
+n_peds = 7  # pedestrians per scenario in the figure: 4..7
+duration = 30.0  # simulated seconds of pedestrian paths: > 0
+robot_speed = 0.0  # m/s of the straight-driving robot in the preview, >= 0 (0: it stands)
 
 # %%
 results = scenarios.run(
-    get_profile(profile, seed),
-    Layout(Path(out_dir)),
-    seed,
-    force_once(force, force_since),
+    *stage_args(profile, seed, out_dir),
     n_peds=n_peds,
     duration=duration,
     robot_speed=robot_speed,

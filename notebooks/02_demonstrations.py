@@ -33,29 +33,22 @@
 # stage.
 
 # %%
-from pathlib import Path
-
 from IPython.display import Image, display
 
-from socialnav_lib.core.artefacts import force_once
-from socialnav_lib.core.layout import Layout
-from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.notebook import stage_args
 from socialnav_lib.report.tables import quality_table
 from socialnav_lib.stages import demonstrations
 
 # %% tags=["parameters"]
-profile = (
-    "default"  # profile name, see socialnav_lib.experiments.profiles (sets the number of demos)
-)
-seed = 0  # root seed: the demonstrations' configurations come from its seed range
-out_dir = "."  # project root where data/ and figures/ are written
-force = False  # recollect the demonstrations even if a matching dataset is stored
-force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
+profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets the number of demos
+seed = 0  # root seed, int >= 0: the configurations come from its demonstration range
+out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
+force = False  # True: recollect the demonstrations even if a matching dataset is stored
+force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
 
 # %%
-results = demonstrations.run(
-    get_profile(profile, seed), Layout(Path(out_dir)), seed, force_once(force, force_since)
-)
+args = stage_args(profile, seed, out_dir, force, force_since)
+results = demonstrations.run(*args)
 
 # %% [markdown]
 # ## Quality of the demonstrations (Table I's metrics)
@@ -69,4 +62,4 @@ print(quality_table(results.to_json()))
 # One demonstration per scenario is animated in `figures/demonstrations_scenario{1..4}.gif`.
 
 # %%
-display(Image(filename=str(Layout(Path(out_dir)).figure(demonstrations.FIGURE))))
+display(Image(filename=str(args.layout.figure(demonstrations.FIGURE))))

@@ -30,26 +30,21 @@
 # `data/models/gfae_run{r}.safetensors`.
 
 # %%
-from pathlib import Path
-
-from socialnav_lib.core.artefacts import force_once
-from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.stats import load_paper_reference
-from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.notebook import stage_args
 from socialnav_lib.report.tables import table_ii, table_ii_section
 from socialnav_lib.stages import gfae_ablation
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.experiments.profiles (GFAE size, stride, runs, workers)
-seed = 0  # root seed: run r trains with seed 1000 seed + r (docs/protocol.md, Evaluation protocol)
-out_dir = "."  # project root where data/ and figures/ are written
-force = False  # retrain every ablation job even if its artefact is cached
-force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
+profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets GFAE size, runs
+seed = 0  # root seed, int >= 0: run r trains with seed 1000 seed + r (docs/protocol.md)
+out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
+force = False  # True: retrain every ablation job even if its artefact is cached
+force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
 
 # %%
-results = gfae_ablation.run(
-    get_profile(profile, seed), Layout(Path(out_dir)), seed, force_once(force, force_since)
-)
+args = stage_args(profile, seed, out_dir, force, force_since)
+results = gfae_ablation.run(*args)
 
 # %% [markdown]
 # ## Table II: ours with 5 decimals (the MSEs are about 1e-3), then beside the paper's

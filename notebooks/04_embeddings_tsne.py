@@ -31,29 +31,22 @@
 # `socialnav_lib/stages/embeddings_tsne.py` runs the stage.
 
 # %%
-from pathlib import Path
-
 from IPython.display import Image, display
 
-from socialnav_lib.core.artefacts import force_once
-from socialnav_lib.core.layout import Layout
-from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.notebook import stage_args
 from socialnav_lib.report.tables import tsne_table, tsne_tests_table
 from socialnav_lib.stages import embeddings_tsne
 
 # %% tags=["parameters"]
-profile = (
-    "default"  # profile name, see socialnav_lib.experiments.profiles (sets the number of runs)
-)
-seed = 0  # root seed of the t-SNE and of the k-NN cross-validation folds
-out_dir = "."  # project root where data/ and figures/ are written
-force = False  # recompute the embeddings even if stored ones match their GFAE and dataset
-force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
+profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets the number of runs
+seed = 0  # root seed, int >= 0: of the t-SNE and of the k-NN cross-validation folds
+out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
+force = False  # True: recompute the embeddings even if stored ones match GFAE and dataset
+force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
 
 # %%
-results = embeddings_tsne.run(
-    get_profile(profile, seed), Layout(Path(out_dir)), seed, force_once(force, force_since)
-)
+args = stage_args(profile, seed, out_dir, force, force_since)
+results = embeddings_tsne.run(*args)
 
 # %%
 print(tsne_table(results.to_json()))
@@ -67,4 +60,4 @@ print(tsne_table(results.to_json()))
 print(tsne_tests_table(results.tests))
 
 # %%
-display(Image(filename=str(Layout(Path(out_dir)).figure(embeddings_tsne.FIGURE))))
+display(Image(filename=str(args.layout.figure(embeddings_tsne.FIGURE))))

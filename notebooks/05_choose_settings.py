@@ -37,27 +37,20 @@
 # `data/results/choices.json`.
 
 # %%
-from pathlib import Path
-
-from socialnav_lib.core.artefacts import force_once
-from socialnav_lib.core.layout import Layout
-from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.notebook import stage_args
 from socialnav_lib.report.tables import choices_table
 from socialnav_lib.stages import choose_settings
 
 # %% tags=["parameters"]
-profile = (
-    "default"  # profile name, see socialnav_lib.experiments.profiles (study runs, episodes, sizes)
-)
-seed = 0  # root seed: run r trains with seed 1000 seed + r (as in the training stage)
-out_dir = "."  # project root where data/ and figures/ are written
-force = False  # retrain and re-evaluate every candidate even if its artefact is cached
-force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
+profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets runs, episodes
+seed = 0  # root seed, int >= 0: run r trains with seed 1000 seed + r (as in notebook 06)
+out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
+force = False  # True: retrain and re-evaluate every candidate even if cached
+force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
 
 # %%
-results = choose_settings.run(
-    get_profile(profile, seed), Layout(Path(out_dir)), seed, force_once(force, force_since)
-)
+args = stage_args(profile, seed, out_dir, force, force_since)
+results = choose_settings.run(*args)
 print(f"stage: {results.seconds / 60:.1f} min")
 
 # %% [markdown]

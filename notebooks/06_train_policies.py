@@ -33,31 +33,24 @@
 # (method, run) is one job through the profile's worker processes, seeded with 1000 seed + r, and an
 # artefact under `data/cache/policies/` keyed by its config, seed and the digests of the dataset
 # and the embeddings (an interrupted stage resumes). Sizes come from the profile
-# (`socialnav_lib/experiments/profiles.py`); `socialnav_lib/stages/train_policies.py` runs the stage and
-# `socialnav_lib/experiments/training.py` builds the data. Writes `data/results/training.json`.
+# (`socialnav_lib/experiments/profiles.py`); `socialnav_lib/stages/train_policies.py` runs the
+# stage and `socialnav_lib/experiments/` builds the data. Writes `data/results/training.json`.
 
 # %%
-from pathlib import Path
-
-from socialnav_lib.core.artefacts import force_once
-from socialnav_lib.core.layout import Layout
-from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.notebook import stage_args
 from socialnav_lib.report.tables import training_table
 from socialnav_lib.stages import train_policies
 
 # %% tags=["parameters"]
-profile = (
-    "default"  # profile name, see socialnav_lib.experiments.profiles (model sizes, runs, workers)
-)
-seed = 0  # root seed: run r trains with seed 1000 seed + r (docs/protocol.md, Evaluation protocol)
-out_dir = "."  # project root where data/ and figures/ are written
-force = False  # retrain every job even if its artefact is cached
-force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
+profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets sizes, runs
+seed = 0  # root seed, int >= 0: run r trains with seed 1000 seed + r (docs/protocol.md)
+out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
+force = False  # True: retrain every job even if its artefact is cached
+force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
 
 # %%
-results = train_policies.run(
-    get_profile(profile, seed), Layout(Path(out_dir)), seed, force_once(force, force_since)
-)
+args = stage_args(profile, seed, out_dir, force, force_since)
+results = train_policies.run(*args)
 print(f"stage: {results.seconds / 60:.1f} min")
 
 # %% [markdown]

@@ -18,8 +18,8 @@
 # pedestrians, on the same fresh configurations for every method and run: `per_sub_scenario`
 # per sub-scenario (10 x 16 = 160 episodes per run at the default profile), drawn from the
 # evaluation seed range (disjoint from the demonstrations'), 60 s time limit. The policies plan
-# through one interface (`socialnav_lib/methods/policies.py`: the CNMP, BC and Diffusion Policy
-# wrappers) and the shared carrot controller; the evaluation never looks at a method's name.
+# through one interface (`socialnav_lib/methods/`: the CNMP, BC and Diffusion Policy wrappers)
+# and the shared carrot controller; the evaluation never looks at a method's name.
 # Each method plans with the settings picked for it on validation episodes (notebook 05,
 # `data/results/choices.json`); GE+CNMP is evaluated once more with the other anchoring of its
 # mean path, as an ablation row.
@@ -37,36 +37,29 @@
 
 # %%
 import json
-from pathlib import Path
 
 from IPython.display import Image, display
 
-from socialnav_lib.core.artefacts import force_once
-from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.results import DemonstrationsQuality, Fit, SimEval
 from socialnav_lib.core.stats import PAPER_REFERENCE, load_paper_reference
-from socialnav_lib.experiments.profiles import get_profile
-from socialnav_lib.report.build import load_results
+from socialnav_lib.notebook import stage_args
 from socialnav_lib.report.tables import fit_section, open_loop_table, table_i_section
 from socialnav_lib.stages import simulation_eval
 
 # %% tags=["parameters"]
-profile = (
-    "default"  # profile name, see socialnav_lib.experiments.profiles (protocol, runs, workers)
-)
-seed = 0  # root seed of the trained runs (as in notebook 06) and of the configurations
-out_dir = "."  # project root where data/ and figures/ are written
-force = False  # re-run every evaluation rollout even if its artefact is cached
-force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
-shown_method = "GE+CNMP"  # method of the snapshots and GIFs (paper Fig. 3: ours)
-shown_run = 0  # run of the shown episodes
-shown_n_peds = 7  # pedestrians in the shown episodes (the largest N if none has this many)
+profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets protocol, runs
+seed = 0  # root seed, int >= 0: of the trained runs (as in notebook 06) and the episodes
+out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
+force = False  # True: re-run every evaluation rollout even if its artefact is cached
+force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
+shown_method = "GE+CNMP"  # a method of methods.table.METHODS, shown in snapshots and GIFs
+shown_run = 0  # run of the shown episodes: int >= 0
+shown_n_peds = 7  # pedestrians in the shown episodes, >= 1 (the largest N if none has it)
 
 # %%
+args = stage_args(profile, seed, out_dir, force, force_since)
 results = simulation_eval.run(
-    get_profile(profile, seed),
-    Layout(Path(out_dir)),
-    seed,
-    force_once(force, force_since),
+    *args,
     shown_method,
     shown_run,
     shown_n_peds,
@@ -82,7 +75,11 @@ print(f"stage: {results.sim_eval.seconds / 60:.1f} min")
 
 # %%
 paper_params = json.loads(PAPER_REFERENCE.read_text())["param_counts"]["approximate"]
-print(table_i_section(load_results(Path(out_dir)), load_paper_reference(), paper_params))
+table_i_files = {
+    SimEval.FILE: results.sim_eval.to_json(),
+    DemonstrationsQuality.FILE: DemonstrationsQuality.read(args.layout).to_json(),
+}
+print(table_i_section(table_i_files, load_paper_reference(), paper_params))
 
 # %% [markdown]
 # ## Open-loop check: where does GE+CNMP's mean path end?
@@ -107,7 +104,7 @@ print(open_loop_table(results.open_loop.to_json()))
 # as the report shows it:
 
 # %%
-print(fit_section(load_results(Path(out_dir))))
+print(fit_section({Fit.FILE: results.fit.to_json()}))
 
 # %% [markdown]
 # ## Qualitative episodes (paper Fig. 3): one per scenario, time from left to right
@@ -115,4 +112,4 @@ print(fit_section(load_results(Path(out_dir))))
 # Also written as one GIF per scenario, `figures/ge_cnmp_scenario{1..4}.gif`.
 
 # %%
-display(Image(filename=str(Layout(Path(out_dir)).figure(simulation_eval.SNAPSHOTS_FIGURE))))
+display(Image(filename=str(args.layout.figure(simulation_eval.SNAPSHOTS_FIGURE))))

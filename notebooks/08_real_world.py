@@ -31,38 +31,34 @@
 # goal at the recorded speed, ignoring people), **Stand still** (the collisions the replay alone
 # causes) and the recorded robots. Each cell: mean ± std over the 5 folds, and a bootstrap 95 %
 # interval over the test windows. Choices are documented in
-# `socialnav_lib/experiments/real_world.py`, `real_world_windows.py` and `real_world_replay.py`.
+# `socialnav_lib/experiments/real_world.py` and in `socialnav_lib/real_world/` (windows, replay).
 #
 # Reads the project's `data/real_world/` (relative to the working directory, the project root
 # when the pipeline runs it; not `out_dir`), filled by `python -m socialnav_lib.real_world fetch`
-# (see `socialnav_lib/real_world/readers.py`); without it the stage stops before writing anything. Every
-# job is cached under `out_dir/data/cache/`.
+# (`socialnav_lib/real_world/`); without it the stage stops before writing anything. Every job is
+# cached under `out_dir/data/cache/`.
 # `socialnav_lib/stages/real_world.py` runs the stage. Writes
 # `data/results/real_world_{navwareset,eth_ucy}.json` and
 # `figures/real_world_samples_{navwareset,eth_ucy}.png`.
 
 # %%
-from pathlib import Path
-
 from IPython.display import Image, display
 
-from socialnav_lib.core.artefacts import force_once
-from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.stats import load_paper_reference
-from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.notebook import stage_args
 from socialnav_lib.report.tables import table_iii_dataset
 from socialnav_lib.stages import real_world
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.experiments.profiles (sets every size)
-seed = 0  # root seed: run r (fold r) trains with seed 1000 seed + r
-out_dir = "."  # project root where data/ and figures/ are written
-force = False  # retrain and re-evaluate even when cached
-force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
+profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets every size
+seed = 0  # root seed, int >= 0: run r (fold r) trains with seed 1000 seed + r
+out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
+force = False  # True: retrain and re-evaluate even when cached
+force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
 
 # %%
-layout = Layout(Path(out_dir))
-results = real_world.run(get_profile(profile, seed), layout, seed, force_once(force, force_since))
+args = stage_args(profile, seed, out_dir, force, force_since)
+results = real_world.run(*args)
 
 # %% [markdown]
 # ## Table III per dataset (bold: significantly better, paired t-test over folds, p < 0.05)
@@ -78,4 +74,4 @@ for d, r in results.datasets.items():
 
 # %%
 for d in results.datasets:
-    display(Image(filename=str(real_world.figure_path(layout, d))))
+    display(Image(filename=str(real_world.figure_path(args.layout, d))))

@@ -32,31 +32,24 @@
 # and says by a rule written before the study ran whether GE+CNMP's advantage changes with N.
 
 # %%
-from pathlib import Path
-
 from IPython.display import Image, display
 
-from socialnav_lib.core.artefacts import force_once
-from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import CrowdScaling
 from socialnav_lib.core.stats import load_paper_reference
-from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.notebook import stage_args
 from socialnav_lib.report.claims import crowd_scaling_section
 from socialnav_lib.stages import crowd_scaling
 
 # %% tags=["parameters"]
-profile = (
-    "default"  # profile name, see socialnav_lib.experiments.profiles (crowd configurations, runs)
-)
-seed = 0  # root seed of the trained runs (as in notebook 06) and of the crowds
-out_dir = "."  # project root where data/ and figures/ are written
-force = False  # re-run every crowd rollout even if its artefact is cached
-force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
+profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets crowds, runs
+seed = 0  # root seed, int >= 0: of the trained runs (as in notebook 06) and of the crowds
+out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
+force = False  # True: re-run every crowd rollout even if its artefact is cached
+force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
 
 # %%
-results = crowd_scaling.run(
-    get_profile(profile, seed), Layout(Path(out_dir)), seed, force_once(force, force_since)
-)
+args = stage_args(profile, seed, out_dir, force, force_since)
+results = crowd_scaling.run(*args)
 print(f"stage: {results.seconds / 60:.1f} min")
 
 # %% [markdown]
@@ -66,4 +59,4 @@ print(f"stage: {results.seconds / 60:.1f} min")
 print(crowd_scaling_section({CrowdScaling.FILE: results.to_json()}, load_paper_reference()))
 
 # %%
-display(Image(filename=str(Layout(Path(out_dir)).figure(crowd_scaling.FIGURE))))
+display(Image(filename=str(args.layout.figure(crowd_scaling.FIGURE))))

@@ -32,30 +32,25 @@
 # `figures/gfae_mse_by_n.png`.
 
 # %%
-from pathlib import Path
-
 from IPython.display import Image, display
 
-from socialnav_lib.core.artefacts import force_once
-from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import CrowdRetraining
 from socialnav_lib.core.stats import load_paper_reference
-from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.notebook import stage_args
 from socialnav_lib.report.claims import crowd_retraining_section
 from socialnav_lib.report.tables import quality_table
 from socialnav_lib.stages import crowd_retraining
 
 # %% tags=["parameters"]
-profile = "default"  # profile name, see socialnav_lib.experiments.profiles (runs, sizes, workers)
-seed = 0  # root seed: run r trains with seed 1000 seed + r (as notebooks 03 and 06)
-out_dir = "."  # project root where data/ and figures/ are written
-force = False  # recompute every artefact of way (b) even if it is cached
-force_since = 0.0  # with force: keep the artefacts made after this Unix time (0: none)
+profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets runs, sizes
+seed = 0  # root seed, int >= 0: run r trains with seed 1000 seed + r (as notebooks 03, 06)
+out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
+force = False  # True: recompute every artefact of way (b) even if it is cached
+force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
 
 # %%
-results = crowd_retraining.run(
-    get_profile(profile, seed), Layout(Path(out_dir)), seed, force_once(force, force_since)
-)
+args = stage_args(profile, seed, out_dir, force, force_since)
+results = crowd_retraining.run(*args)
 print(f"stage: {results.seconds / 60:.1f} min")
 
 # %% [markdown]
@@ -72,4 +67,4 @@ print(crowd_retraining_section({CrowdRetraining.FILE: results.to_json()}, load_p
 
 # %%
 for name in (crowd_retraining.FIGURE, crowd_retraining.MSE_FIGURE):
-    display(Image(filename=str(Layout(Path(out_dir)).figure(name))))
+    display(Image(filename=str(args.layout.figure(name))))

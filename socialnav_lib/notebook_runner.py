@@ -41,8 +41,8 @@ from jupyter_client.kernelspec import KernelSpec
 from jupyter_client.manager import KernelManager
 from papermill.exceptions import PapermillExecutionError
 
-#: Directory that contains the ``socialnav_lib`` package (put on the kernel's PYTHONPATH).
-_PACKAGE_PARENT = str(Path(__file__).resolve().parent.parent)
+from socialnav_lib.notebook import ROOT
+
 #: Tags papermill adds to cells that are not part of the source notebook.
 _ADDED_TAGS = {"injected-parameters", "papermill-error-cell-tag"}
 #: Number of source lines of a failing cell quoted in a NotebookError.
@@ -91,7 +91,7 @@ class _ThisInterpreterKernelManager(KernelManager):
             language="python",
             metadata={"supported_encryption": ["curve"]},  # as ipykernel's own kernelspec
             env={
-                "PYTHONPATH": os.pathsep.join(p for p in (_PACKAGE_PARENT, python_path) if p),
+                "PYTHONPATH": os.pathsep.join(p for p in (str(ROOT), python_path) if p),
                 # text bars redrawn at most every few seconds: a few lines a minute in the
                 # executed copy and on the terminal (tqdm reads TQDM_* as its defaults)
                 "TQDM_MININTERVAL": os.environ.get("TQDM_MININTERVAL", str(BAR_SECONDS)),

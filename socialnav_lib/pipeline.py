@@ -2,8 +2,9 @@
 
 ``python -m socialnav_lib.pipeline [--profile NAME] [--out-dir DIR] [--only STAGE ...] [--force]``
 
-Each stage is a notebook under ``notebooks/`` run with the same four parameters (``profile``,
-``seed``, ``out_dir``, ``force``, and ``force_since``); its executed copy is kept under
+Each stage is a notebook under ``notebooks/`` run with the same parameters (``profile``,
+``seed``, ``out_dir``, and ``force`` and ``force_since`` where the notebook has them: where its
+stage caches anything); its executed copy is kept under
 ``data/executed/``. What a stage prints, and its text progress bars (jobs done of all, elapsed,
 time left), are streamed to this terminal as they come. Stages reuse their artefacts when their inputs are unchanged, so an interrupted
 run resumes. With ``--force`` every stage gets ``force_since`` = the call's start time, so an
@@ -26,11 +27,14 @@ from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Environment
 from socialnav_lib.experiments.folder_profile import check_folder
 from socialnav_lib.experiments.profiles import PROFILE_NAMES, get_profile
+from socialnav_lib.notebook import ROOT
 from socialnav_lib.stages import STAGES
 from socialnav_lib.stages import stage as stage_named
 
-ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
+"""The stage notebooks (``Stage.notebook`` names a file here)."""
+FORCE_PARAMETERS = ("force", "force_since")
+"""The parameters a notebook has only where its stage caches anything (not ``scenarios``)."""
 
 
 def prerequisites(name: str) -> list[str]:
@@ -104,7 +108,12 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
     ValueError names an unknown profile or stage, a negative seed, a selected notebook whose
     paired ``.ipynb`` is newer than its ``.py`` (``notebook_runner.check_pairing``), or an output
     folder that holds results of another profile or seed (``folder_profile.check_folder``)."""
-    from socialnav_lib.notebook_runner import NotebookError, check_pairing, run_notebook
+    from socialnav_lib.notebook_runner import (
+        NotebookError,
+        check_pairing,
+        notebook_parameters,
+        run_notebook,
+    )
     from socialnav_lib.report.build import build_report, write_report
 
     get_profile(profile)  # fails early on an unknown profile
@@ -134,17 +143,14 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
             continue
         print(f"[pipeline] stage {stage.name}: notebooks/{stage.notebook} (profile {profile})")
         start = time.perf_counter()
+        params = {"profile": profile, "seed": seed, "out_dir": str(out_dir)}
+        if set(FORCE_PARAMETERS) <= set(notebook_parameters(NOTEBOOKS / stage.notebook)):
+            params |= {"force": force, "force_since": force_since}
         try:
             run_notebook(
                 NOTEBOOKS / stage.notebook,
                 layout.executed(profile, stage.notebook),
-                {
-                    "profile": profile,
-                    "seed": seed,
-                    "out_dir": str(out_dir),
-                    "force": force,
-                    "force_since": force_since,
-                },
+                params,
                 cwd=ROOT,
                 progress=False,  # the stage's own output and bars are streamed instead
                 stream=True,

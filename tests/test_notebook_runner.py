@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import socialnav_lib
+from socialnav_lib.experiments.profiles import get_profile
 from socialnav_lib.notebook_runner import (
     NotebookError,
     _literal,
@@ -220,3 +221,21 @@ def test_the_executed_copy_keeps_stderr_lines_but_not_progress_bars():
         "done 3 jobs\n"
     )
     assert _without_bars(text) == "UserWarning: something\ndone 3 jobs\n"
+
+
+def test_a_notebook_s_out_dir_is_the_repository_root_s_whatever_the_working_directory(
+    tmp_path, monkeypatch
+):
+    from socialnav_lib.core.layout import Layout
+    from socialnav_lib.notebook import ROOT, stage_args
+
+    assert (ROOT / "socialnav_lib").is_dir() and (ROOT / "notebooks").is_dir()
+    monkeypatch.chdir(tmp_path)  # as Jupyter, which starts a notebook's kernel in notebooks/
+    profile, layout, seed, force = stage_args("smoke", 3, ".")
+    assert layout == Layout(ROOT) and seed == 3 and force is False
+    assert profile == get_profile("smoke", 3) != get_profile("smoke", 0)
+    assert stage_args("smoke", 0, "runs/x").layout == Layout(ROOT / "runs" / "x")
+    assert stage_args("smoke", 0, str(tmp_path / "y")).layout == Layout(tmp_path / "y")
+    assert stage_args("smoke", 0, ".", True, 0.0).force is True
+    assert stage_args("smoke", 0, ".", True, 12.5).force == 12.5
+    assert stage_args("smoke", 0, ".", False, 12.5).force is False

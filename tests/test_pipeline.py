@@ -11,19 +11,44 @@ from socialnav_lib import pipeline
 from socialnav_lib.experiments.profiles import PROFILE_NAMES, get_profile
 from socialnav_lib.notebook_runner import notebook_parameters, validate_parameters
 
-COMMON = {"profile": str, "seed": int, "out_dir": str, "force": bool, "force_since": float}
+COMMON = {"profile": str, "seed": int, "out_dir": str}
+FORCE = {"force": bool, "force_since": float}
+"""The parameters of every stage notebook, and those of every one whose stage caches anything."""
 
 
 def test_every_stage_has_its_notebook_with_the_common_parameters():
+    without_force = []
     for stage in pipeline.STAGES:
         path = pipeline.NOTEBOOKS / stage.notebook
         assert path.is_file(), f"{stage.name}: missing {path}"
         params = notebook_parameters(path)
-        for name, kind in COMMON.items():
+        expected = COMMON | (FORCE if "force" in params else {})
+        for name, kind in expected.items():
             assert name in params, f"{stage.notebook}: no parameter {name!r}"
             assert params[name][1] is kind, f"{stage.notebook}: {name} is {params[name][1]}"
-        assert params["profile"][0] == "default"
+        assert params["profile"][0] == "default" and params["out_dir"][0] == "."
+        assert all(comment for _, _, comment in params.values()), f"{stage.notebook}: uncommented"
+        without_force += [] if "force" in params else [stage.name]
+    assert without_force == ["scenarios"]  # its figure is cheap and always redrawn
+    assert pipeline.FORCE_PARAMETERS == tuple(FORCE)
     assert pipeline.stage_names() == [s.name for s in pipeline.STAGES]
+
+
+def test_a_notebook_gets_force_only_where_it_has_the_parameter(tmp_path, monkeypatch):
+    from socialnav_lib import notebook_runner
+
+    given = {}
+
+    def record(path_py, out_ipynb, parameters, **kwargs):
+        given[Path(path_py).name] = parameters
+
+    monkeypatch.setattr(notebook_runner, "run_notebook", record)
+    pipeline.run("smoke", tmp_path, ["scenarios", "demonstrations"], True, 0)
+    common = {"profile": "smoke", "seed": 0, "out_dir": str(tmp_path.resolve())}
+    assert given["01_scenarios.py"] == common
+    assert given["02_demonstrations.py"].pop("force") is True
+    assert given["02_demonstrations.py"].pop("force_since") > 0
+    assert given["02_demonstrations.py"] == common
 
 
 def test_unknown_parameter_and_wrong_type_are_named():
