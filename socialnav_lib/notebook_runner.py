@@ -3,9 +3,9 @@
 Notebooks (``notebooks/NN_verb_noun.py``) keep their parameters in one cell tagged
 ``parameters`` (``# %% tags=["parameters"]``), one typed literal per line with a trailing comment::
 
-    profile = "default"  # profile name, see socialnav_lib.experiments.profiles
-    seed = 0  # root seed
-    force = False  # recompute artefacts even when cached
+    profile = "default"  # a name of experiments.profiles.PROFILE_NAMES
+    seed = 0  # root seed, int >= 0
+    force = False  # True: recompute artefacts even when cached
 
 :func:`run_notebook` checks the given parameters against that cell and their ranges (unknown name,
 wrong type or a value outside :data:`PARAMETER_RANGES`: ``ValueError``) before a kernel starts,
