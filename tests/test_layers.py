@@ -102,7 +102,6 @@ def violations(table: Mapping[str, set[str]], layers: Mapping[str, int] = LAYERS
 
 def test_every_module_imports_only_its_own_layer_and_those_below():
     table = import_table()
-    assert {layer(m) for m in table} <= set(LAYERS)
     assert {"socialnav_lib.stages.scenarios", "socialnav_lib.world.sim.simulator"} <= set(table)
     assert not table[NAME], f"the package's __init__ imports {table[NAME]}"
     bad = violations(table)
@@ -122,10 +121,13 @@ def test_the_rule_fails_on_a_planted_upward_import_and_another_stage():
             "socialnav_lib.figures.plots",
         },
         "socialnav_lib.demos.dataset": {"socialnav_lib.core.stats", "socialnav_lib.world"},
+        "socialnav_lib.demos.graphs": {"socialnav_lib.methods.gfae.model"},
         "socialnav_lib.pipeline": {"socialnav_lib.report.build", "socialnav_lib"},
         "socialnav_lib.utils": set(),
     }
     assert violations(table) == [
+        "socialnav_lib.demos.graphs imports socialnav_lib.methods.gfae.model "
+        "(methods is above demos)",
         "socialnav_lib.stages.real_world imports socialnav_lib.stages.scenarios "
         "(a stage imports another stage)",
         "socialnav_lib.utils is in no layer (add its layer to LAYERS)",
