@@ -29,11 +29,11 @@ from socialnav_lib.stages import scenarios
 
 # %% tags=["parameters"]
 profile = "default"  # a name of experiments.profiles.PROFILE_NAMES (the figure is the same in all)
-seed = 0  # root seed, int >= 0: the shown configurations are the first of its demo range
+seed = 0  # root seed (an int, 0 or more): the shown configurations are the first of its demo range
 out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
 n_peds = 7  # pedestrians per scenario in the figure: 4..7
 duration = 30.0  # simulated seconds of pedestrian paths: > 0
-robot_speed = 0.0  # m/s of the straight-driving robot in the preview, >= 0 (0: it stands)
+robot_speed = 0.0  # m/s of the straight-driving robot in the preview, 0 or more (0: it stands)
 
 # %%
 results = scenarios.run(

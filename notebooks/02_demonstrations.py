@@ -41,10 +41,10 @@ from socialnav_lib.stages import demonstrations
 
 # %% tags=["parameters"]
 profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets the number of demos
-seed = 0  # root seed, int >= 0: the configurations come from its demonstration range
+seed = 0  # root seed (an int, 0 or more): the configurations come from its demonstration range
 out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
 force = False  # True: recollect the demonstrations even if a matching dataset is stored
-force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
+force_since = 0.0  # a Unix time (0: none): with force, keep the artefacts made after it
 
 # %%
 args = stage_args(profile, seed, out_dir, force, force_since)

@@ -39,10 +39,10 @@ from socialnav_lib.stages import embeddings_tsne
 
 # %% tags=["parameters"]
 profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets the number of runs
-seed = 0  # root seed, int >= 0: of the t-SNE and of the k-NN cross-validation folds
+seed = 0  # root seed (an int, 0 or more): of the t-SNE and of the k-NN cross-validation folds
 out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
 force = False  # True: recompute the embeddings even if stored ones match GFAE and dataset
-force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
+force_since = 0.0  # a Unix time (0: none): with force, keep the artefacts made after it
 
 # %%
 args = stage_args(profile, seed, out_dir, force, force_since)

@@ -48,13 +48,13 @@ from socialnav_lib.stages import simulation_eval
 
 # %% tags=["parameters"]
 profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets protocol, runs
-seed = 0  # root seed, int >= 0: of the trained runs (as in notebook 06) and the episodes
+seed = 0  # root seed (an int, 0 or more): of the trained runs (as in notebook 06) and the episodes
 out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
 force = False  # True: re-run every evaluation rollout even if its artefact is cached
-force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
+force_since = 0.0  # a Unix time (0: none): with force, keep the artefacts made after it
 shown_method = "GE+CNMP"  # a method of methods.table.METHODS, shown in snapshots and GIFs
-shown_run = 0  # run of the shown episodes: int >= 0
-shown_n_peds = 7  # pedestrians in the shown episodes, >= 1 (the largest N if none has it)
+shown_run = 0  # run of the shown episodes: 0 or more
+shown_n_peds = 7  # pedestrians in the shown episodes, 1 or more (the largest N if none has it)
 
 # %%
 args = stage_args(profile, seed, out_dir, force, force_since)

@@ -51,10 +51,10 @@ from socialnav_lib.stages import real_world
 
 # %% tags=["parameters"]
 profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets every size
-seed = 0  # root seed, int >= 0: run r (fold r) trains with seed 1000 seed + r
+seed = 0  # root seed (an int, 0 or more): run r (fold r) trains with seed 1000 seed + r
 out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
 force = False  # True: retrain and re-evaluate even when cached
-force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
+force_since = 0.0  # a Unix time (0: none): with force, keep the artefacts made after it
 
 # %%
 args = stage_args(profile, seed, out_dir, force, force_since)

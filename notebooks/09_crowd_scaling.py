@@ -42,10 +42,10 @@ from socialnav_lib.stages import crowd_scaling
 
 # %% tags=["parameters"]
 profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets crowds, runs
-seed = 0  # root seed, int >= 0: of the trained runs (as in notebook 06) and of the crowds
+seed = 0  # root seed (an int, 0 or more): of the trained runs (as in notebook 06) and of the crowds
 out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
 force = False  # True: re-run every crowd rollout even if its artefact is cached
-force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
+force_since = 0.0  # a Unix time (0: none): with force, keep the artefacts made after it
 
 # %%
 args = stage_args(profile, seed, out_dir, force, force_since)

@@ -43,10 +43,10 @@ from socialnav_lib.stages import crowd_retraining
 
 # %% tags=["parameters"]
 profile = "default"  # a name of experiments.profiles.PROFILE_NAMES; it sets runs, sizes
-seed = 0  # root seed, int >= 0: run r trains with seed 1000 seed + r (as notebooks 03, 06)
+seed = 0  # root seed (an int, 0 or more): run r trains with seed 1000 seed + r (as 03, 06)
 out_dir = "."  # folder of data/ and figures/: relative to the repository root, or absolute
 force = False  # True: recompute every artefact of way (b) even if it is cached
-force_since = 0.0  # Unix time >= 0: with force, keep the artefacts made after it (0: none)
+force_since = 0.0  # a Unix time (0: none): with force, keep the artefacts made after it
 
 # %%
 args = stage_args(profile, seed, out_dir, force, force_since)

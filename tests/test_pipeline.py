@@ -27,7 +27,8 @@ def test_every_stage_has_its_notebook_with_the_common_parameters():
             assert name in params, f"{stage.notebook}: no parameter {name!r}"
             assert params[name][1] is kind, f"{stage.notebook}: {name} is {params[name][1]}"
         assert params["profile"][0] == "default" and params["out_dir"][0] == "."
-        assert all(comment for _, _, comment in params.values()), f"{stage.notebook}: uncommented"
+        for name, (_, _, comment) in params.items():  # papermill skips a line with two "="
+            assert comment and "=" not in comment, f"{stage.notebook}: {name}'s comment"
         without_force += [] if "force" in params else [stage.name]
     assert without_force == ["scenarios"]  # its figure is cheap and always redrawn
     assert pipeline.FORCE_PARAMETERS == tuple(FORCE)
