@@ -40,7 +40,7 @@ from IPython.display import Image, display
 from socialnav_lib.core.artefacts import force_once
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.experiments.profiles import get_profile
-from socialnav_lib.report.tables import quality_table
+from socialnav_lib.report.table1 import quality_table
 from socialnav_lib.stages import demonstrations
 
 # %% tags=["parameters"]

@@ -34,9 +34,9 @@ from pathlib import Path
 
 from socialnav_lib.core.artefacts import force_once
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.core.stats import load_paper_reference
 from socialnav_lib.experiments.profiles import get_profile
-from socialnav_lib.report.tables import table_ii, table_ii_section
+from socialnav_lib.report.format import load_paper_reference
+from socialnav_lib.report.table2 import table_ii, table_ii_section
 from socialnav_lib.stages import gfae_ablation
 
 # %% tags=["parameters"]

@@ -38,7 +38,7 @@ from IPython.display import Image, display
 from socialnav_lib.core.artefacts import force_once
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.experiments.profiles import get_profile
-from socialnav_lib.report.tables import tsne_table, tsne_tests_table
+from socialnav_lib.report.tsne import tsne_table, tsne_tests_table
 from socialnav_lib.stages import embeddings_tsne
 
 # %% tags=["parameters"]

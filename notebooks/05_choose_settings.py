@@ -42,7 +42,7 @@ from pathlib import Path
 from socialnav_lib.core.artefacts import force_once
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.experiments.profiles import get_profile
-from socialnav_lib.report.tables import choices_table
+from socialnav_lib.report.studies import choices_table
 from socialnav_lib.stages import choose_settings
 
 # %% tags=["parameters"]

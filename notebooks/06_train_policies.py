@@ -42,7 +42,7 @@ from pathlib import Path
 from socialnav_lib.core.artefacts import force_once
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.experiments.profiles import get_profile
-from socialnav_lib.report.tables import training_table
+from socialnav_lib.report.table1 import training_table
 from socialnav_lib.stages import train_policies
 
 # %% tags=["parameters"]

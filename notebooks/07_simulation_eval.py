@@ -43,10 +43,11 @@ from IPython.display import Image, display
 
 from socialnav_lib.core.artefacts import force_once
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.core.stats import PAPER_REFERENCE, load_paper_reference
 from socialnav_lib.experiments.profiles import get_profile
 from socialnav_lib.report.build import load_results
-from socialnav_lib.report.tables import fit_section, open_loop_table, table_i_section
+from socialnav_lib.report.format import PAPER_REFERENCE, load_paper_reference
+from socialnav_lib.report.studies import fit_section, open_loop_table
+from socialnav_lib.report.table1 import table_i_section
 from socialnav_lib.stages import simulation_eval
 
 # %% tags=["parameters"]

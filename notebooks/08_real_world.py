@@ -48,9 +48,9 @@ from IPython.display import Image, display
 
 from socialnav_lib.core.artefacts import force_once
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.core.stats import load_paper_reference
 from socialnav_lib.experiments.profiles import get_profile
-from socialnav_lib.report.tables import table_iii_dataset
+from socialnav_lib.report.format import load_paper_reference
+from socialnav_lib.report.table3 import table_iii_dataset
 from socialnav_lib.stages import real_world
 
 # %% tags=["parameters"]

@@ -39,9 +39,9 @@ from IPython.display import Image, display
 from socialnav_lib.core.artefacts import force_once
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import CrowdScaling
-from socialnav_lib.core.stats import load_paper_reference
 from socialnav_lib.experiments.profiles import get_profile
-from socialnav_lib.report.claims import crowd_scaling_section
+from socialnav_lib.report.crowd import crowd_scaling_section
+from socialnav_lib.report.format import load_paper_reference
 from socialnav_lib.stages import crowd_scaling
 
 # %% tags=["parameters"]

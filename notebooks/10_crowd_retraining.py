@@ -39,10 +39,10 @@ from IPython.display import Image, display
 from socialnav_lib.core.artefacts import force_once
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import CrowdRetraining
-from socialnav_lib.core.stats import load_paper_reference
 from socialnav_lib.experiments.profiles import get_profile
-from socialnav_lib.report.claims import crowd_retraining_section
-from socialnav_lib.report.tables import quality_table
+from socialnav_lib.report.crowd import crowd_retraining_section
+from socialnav_lib.report.format import load_paper_reference
+from socialnav_lib.report.table1 import quality_table
 from socialnav_lib.stages import crowd_retraining
 
 # %% tags=["parameters"]

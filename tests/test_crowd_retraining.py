@@ -11,19 +11,19 @@ from PIL import Image
 
 from socialnav_lib.core.artefacts import digest
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.core.stats import load_paper_reference
 from socialnav_lib.demos.dataset import Dataset, DemoConfig, generator_config, split_indices
 from socialnav_lib.demos.graphs import graphs_from_records
 from socialnav_lib.experiments import crowd_scaling
 from socialnav_lib.experiments.evaluation import EvalConfig, eval_configs
 from socialnav_lib.figures.plots import plot_gfae_mse_by_n
 from socialnav_lib.methods.gfae.model import GFAE, GFAEConfig, reconstruction_mse
-from socialnav_lib.report.claims import (
+from socialnav_lib.report.crowd import (
+    RETRAIN_FILE,
     crowd_retraining_section,
     crowd_scaling_section,
     gfae_mse_verdict,
 )
-from socialnav_lib.report.tables import RETRAIN_FILE
+from socialnav_lib.report.format import load_paper_reference
 from socialnav_lib.world import scenarios
 from socialnav_lib.world.records import EpisodeRecord
 from socialnav_lib.world.sim import WorldConfig

@@ -12,14 +12,13 @@ import pytest
 from PIL import Image
 
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.core.stats import load_paper_reference
 from socialnav_lib.demos.dataset import DemoConfig
 from socialnav_lib.demos.reference_policies import StandStill, StraightLine
 from socialnav_lib.experiments import crowd_scaling
 from socialnav_lib.experiments.evaluation import EvalConfig, eval_configs, evaluate
 from socialnav_lib.figures.plots import plot_crowd_scaling
-from socialnav_lib.report.claims import crowd_scaling_section, crowd_verdict
-from socialnav_lib.report.tables import CROWD_FILE
+from socialnav_lib.report.crowd import CROWD_FILE, crowd_scaling_section, crowd_verdict
+from socialnav_lib.report.format import load_paper_reference
 from socialnav_lib.world import metrics, scenarios
 from socialnav_lib.world.sim import WorldConfig
 

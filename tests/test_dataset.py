@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from socialnav_lib.demos import dataset as ds
-from socialnav_lib.report.tables import quality_table
+from socialnav_lib.report.table1 import quality_table
 from socialnav_lib.world.records import load_records, save_records
 from socialnav_lib.world.sim import WorldConfig
 

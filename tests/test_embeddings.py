@@ -22,7 +22,9 @@ from socialnav_lib.demos.graphs import crowd_graphs, graphs_from_records, raw_st
 from socialnav_lib.experiments import gfae_study as emb
 from socialnav_lib.figures.plots import plot_tsne
 from socialnav_lib.methods.gfae.model import GFAEConfig, embed, load_gfae, run_ablation_job
-from socialnav_lib.report.tables import ablation_runs, table_ii, tsne_table
+from socialnav_lib.report.table2 import table_ii
+from socialnav_lib.report.table2 import table_ii_runs as ablation_runs
+from socialnav_lib.report.tsne import tsne_table
 from socialnav_lib.world.records import EpisodeRecord
 
 N_MAX = 7

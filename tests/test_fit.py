@@ -33,7 +33,7 @@ from socialnav_lib.methods.policies import (
     CrowdEncoder,
 )
 from socialnav_lib.methods.registry import family
-from socialnav_lib.report.tables import fit_section
+from socialnav_lib.report.studies import fit_section
 from socialnav_lib.world.records import EpisodeRecord
 from socialnav_lib.world.rollout import Observation
 

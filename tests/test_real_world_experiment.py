@@ -28,7 +28,7 @@ from socialnav_lib.real_world import readers as rw
 from socialnav_lib.real_world import replay as rwr
 from socialnav_lib.real_world import store as rww
 from socialnav_lib.real_world import windows as W
-from socialnav_lib.report import tables as report_tables
+from socialnav_lib.report import table3 as report_tables
 from socialnav_lib.stages import real_world as real_world_stage
 from socialnav_lib.world import metrics
 from socialnav_lib.world.records import RECORDS_FILE, load_records

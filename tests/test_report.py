@@ -7,10 +7,10 @@ import re
 
 import pytest
 
-from socialnav_lib.core.stats import load_paper_reference
 from socialnav_lib.report import build as report
 from socialnav_lib.report.build import build_report, load_results
 from socialnav_lib.report.claims import evaluate_claims
+from socialnav_lib.report.format import load_paper_reference
 
 # fixture runs often differ by a constant (up to rounding): scipy warns, the test is still right
 pytestmark = pytest.mark.filterwarnings("ignore:Precision loss:RuntimeWarning")

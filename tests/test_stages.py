@@ -17,7 +17,9 @@ from socialnav_lib.core.results import TSNE, DemonstrationsQuality, GFAEAblation
 from socialnav_lib.demos.dataset import DemoConfig, load_dataset
 from socialnav_lib.experiments.profiles import get_profile
 from socialnav_lib.methods.gfae.model import GFAEConfig
-from socialnav_lib.report.tables import quality_table, table_ii, tsne_table, tsne_tests_table
+from socialnav_lib.report.table1 import quality_table
+from socialnav_lib.report.table2 import table_ii
+from socialnav_lib.report.tsne import tsne_table, tsne_tests_table
 from socialnav_lib.stages import STAGES, demonstrations, embeddings_tsne, gfae_ablation, scenarios
 from socialnav_lib.world import scenarios as scen
 

@@ -1,4 +1,5 @@
-"""stats: summaries, paired t-test by hand, bolding rules, markdown tables, clustering, reference."""
+"""stats: summaries, paired t-test by hand, bolding rules, clustering; and the report's markdown
+tables and the paper reference (``report.format``), which the bolding rules are checked against."""
 
 from __future__ import annotations
 
@@ -15,13 +16,12 @@ from socialnav_lib.core.stats import (
     bootstrap_interval,
     bootstrap_mean_over_runs,
     clustering_scores,
-    format_table,
     growth_exponent,
-    load_paper_reference,
     paired_ttest,
     significantly_better,
     summarise,
 )
+from socialnav_lib.report.format import format_table, load_paper_reference
 
 
 def test_summarise_mean_and_sample_std():
@@ -142,7 +142,7 @@ def test_paper_reference_structure_and_bolding_consistency():
 def test_paper_reference_validation_names_the_cell(tmp_path):
     tables = load_paper_reference()
     assert tables  # sanity
-    from socialnav_lib.core.stats import PAPER_REFERENCE
+    from socialnav_lib.report.format import PAPER_REFERENCE
 
     raw = json.loads(PAPER_REFERENCE.read_text())
     del raw["tables"]["table_III"]["cells"]["BC"]["collisions"]["std"]

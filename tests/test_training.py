@@ -26,7 +26,7 @@ from socialnav_lib.methods.kernel.model import KernelConfig
 from socialnav_lib.methods.learning import parameter_count
 from socialnav_lib.methods.policy import MODEL_FILE, load_model, make_policy
 from socialnav_lib.methods.table import METHODS
-from socialnav_lib.report.tables import training_table
+from socialnav_lib.report.table1 import training_table
 from socialnav_lib.world.records import records_by_method_run
 from socialnav_lib.world.scenarios import DEMO_SEED_BASE, config_seed, make_config
 from socialnav_lib.world.sim import WorldConfig

@@ -12,8 +12,14 @@ the file and the field) when a results file is invalid or the folder mixes the r
 profiles or root seeds (``folder_profile``), the same status as any run without ``--check``
 on such results.
 
-Tables I-III and the t-SNE numbers are in :mod:`socialnav_lib.report.tables`, the claim verdicts
-and their decision rules in :mod:`socialnav_lib.report.claims`.
+One module per section or table: :mod:`~socialnav_lib.report.table1` (Table I and the training),
+:mod:`~socialnav_lib.report.table2` (Table II), :mod:`~socialnav_lib.report.tsne` (Fig. 5 made
+numbers), :mod:`~socialnav_lib.report.table3` (Table III), :mod:`~socialnav_lib.report.studies`
+(choices, open loop, fit), :mod:`~socialnav_lib.report.crowd` (crowd size, with its verdicts),
+:mod:`~socialnav_lib.report.validity` (which metrics tell good from bad) and
+:mod:`~socialnav_lib.report.claims` (the claims' verdicts and their decision rules), on the
+shared helpers of :mod:`~socialnav_lib.report.common` and the formatting of
+:mod:`~socialnav_lib.report.format`.
 """
 
 from __future__ import annotations
@@ -27,28 +33,22 @@ from pathlib import Path
 from socialnav_lib.core.artefacts import read_json_object, write_text
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Environment, check_known_fields, check_values
-from socialnav_lib.core.stats import PAPER_REFERENCE, load_paper_reference
 from socialnav_lib.experiments.folder_profile import mismatches
 from socialnav_lib.report.claims import (
     VERDICTS_BEFORE,
     claims_section,
-    crowd_scaling_section,
     evaluate_claims,
     load_verdicts_before,
     verdicts_json,
 )
-from socialnav_lib.report.tables import (
-    choices_section,
-    field,
-    fit_section,
-    not_run,
-    open_loop_section,
-    table_i_section,
-    table_ii_section,
-    table_iii_section,
-    training_section,
-    tsne_section,
-)
+from socialnav_lib.report.common import field, not_run
+from socialnav_lib.report.crowd import crowd_scaling_section
+from socialnav_lib.report.format import PAPER_REFERENCE, load_paper_reference
+from socialnav_lib.report.studies import choices_section, fit_section, open_loop_section
+from socialnav_lib.report.table1 import table_i_section, training_section
+from socialnav_lib.report.table2 import table_ii_section
+from socialnav_lib.report.table3 import table_iii_section
+from socialnav_lib.report.tsne import tsne_section
 from socialnav_lib.report.validity import metric_validity_section
 from socialnav_lib.stages import STAGES
 

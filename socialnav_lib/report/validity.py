@@ -8,7 +8,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from socialnav_lib.core.stats import BOOTSTRAP_RESAMPLES
-from socialnav_lib.report.tables import CHOICE_METRICS, EXTRA_METRIC_NAMES
+from socialnav_lib.report.common import EXTRA_METRIC_NAMES
+from socialnav_lib.report.studies import CHOICE_METRICS
 from socialnav_lib.world.metrics import METRIC_KEYS
 
 NOT_RUN = "Not run yet (the results file has no `metric_validity`; stage {stage}).\n"
