@@ -560,6 +560,26 @@ def test_figures_deviations_and_wall_time(tmp_path):
     assert "| **total** | **120.0** | **2.0** |" in text
 
 
+def test_the_deviations_are_the_protocols_table_rendered_once(tmp_path):
+    rows = report.load_deviations()
+    assert len(rows) >= 5 and all(len(r) == 3 for r in rows)
+    assert rows[0][0] == "SEAN 2.0 (Unity) warehouse"
+    write(tmp_path, full_results())
+    section = build_report(tmp_path).split("## Deviations\n")[1].split("\n## ")[0]
+    assert all(f"| {p} | {h} | {w} |" in section for p, h, w in rows)
+    readme = (report.PROTOCOL.parents[1] / "README.md").read_text(encoding="utf-8")
+    assert rows[0][1] not in readme and "docs/protocol.md#deviations-from-the-paper" in readme
+    bad = tmp_path / "protocol.md"
+    bad.write_text(
+        "## Deviations from the paper\n\n| paper | here | why |\n|---|---|---|\n| a | b |\n"
+    )
+    with pytest.raises(ValueError, match="expected 3 cells"):
+        report.load_deviations(bad)
+    bad.write_text("## Other\n")
+    with pytest.raises(ValueError, match="no section"):
+        report.load_deviations(bad)
+
+
 def test_every_figure_has_its_own_caption_and_the_gifs_are_linked(tmp_path):
     write(tmp_path, full_results())
     figures = tmp_path / "figures"

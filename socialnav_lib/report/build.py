@@ -3,14 +3,14 @@
 ``python -m socialnav_lib.report [--out-dir DIR] [--check]``
 
 The report is built only from ``DIR/data/results/*.json`` (written by the stages), the figures
-present under ``DIR/figures/`` and the paper's hand-typed numbers (``paper_reference.json``), so
-it is deterministic: the same results give the same bytes (no clock, sorted keys). A missing
-results file makes its section say "not run yet" and its claims "not tested yet". With
-``--check`` nothing is written; the exit status is 1 (with a unified diff summary) when the
-committed ``paper_results.md`` differs from what the results give, and 2 (with one line naming
-the file and the field) when a results file is invalid or the folder mixes the results of two
-profiles or root seeds (``folder_profile``), the same status as any run without ``--check``
-on such results.
+present under ``DIR/figures/``, the paper's hand-typed numbers (``paper_reference.json``) and
+the deviations table of docs/protocol.md (:func:`load_deviations`), so it is deterministic: the
+same results give the same bytes (no clock, sorted keys). A missing results file makes its
+section say "not run yet" and its claims "not tested yet". With ``--check`` nothing is written;
+the exit status is 1 (with a unified diff summary) when the committed ``paper_results.md``
+differs from what the results give, and 2 (with one line naming the file and the field) when a
+results file is invalid or the folder mixes the results of two profiles or root seeds
+(``folder_profile``), the same status as any run without ``--check`` on such results.
 
 One module per section or table: :mod:`~socialnav_lib.report.table1` (Table I and the training),
 :mod:`~socialnav_lib.report.table2` (Table II), :mod:`~socialnav_lib.report.tsne` (Fig. 5 made
@@ -84,44 +84,29 @@ ANIMATIONS = (
     ("ge_cnmp_scenario", "a GE+CNMP episode of scenario {s} (the episode of Fig. 3)"),
 )
 """Animated figures (``<prefix><scenario>.gif``) -> what each shows; linked under Figures."""
-DEVIATIONS = (
-    (
-        "SEAN 2.0 (Unity) warehouse, Social Force pedestrians",
-        "our own 2D warehouse simulator, Social Force pedestrians with SEAN-like constants",
-        "SEAN needs Unity + ROS; a pure-Python batched simulator is what a replication needs",
-    ),
-    (
-        "160 demonstrations by a human teleoperator",
-        "160 demonstrations by a socially compliant planner with privileged foresight, with "
-        "per-demonstration operator style variation; each ends standing on its goal and is "
-        "recorded on for a hold time, as a teleoperated one ends",
-        "no human is available; the demonstrator must be good enough that learning from it is "
-        "meaningful",
-    ),
-    (
-        "SCAND real-world data, DR-SPAAM detections",
-        "NavWareSet (real HSR and Jackal robots among people: 15 scenes of the compliant robot, "
-        "5 folds by scene, the non-compliant robot in the same scenarios as a second reference) "
-        "and ETH/UCY (5 scenes of real pedestrians, one of them taken as the ego agent, leave "
-        "one scene out)",
-        "SCAND tracks are not obtainable here; these are the closest real data that are",
-    ),
-    (
-        "Diffusion Policy with 67M parameters",
-        "the same architecture; the `paper` profile has the 67M size, the default CPU profile a "
-        "smaller one, both reported with their parameter counts",
-        "a 67M U-Net does not train to convergence on 2 CPU cores",
-    ),
-    (
-        "CNMP observations (t_k, p_k, z_k, g) in absolute time and position",
-        "times and positions relative to the latest observation (the mean predicted as its "
-        "position plus an offset), Adam at 1e-3 with a cosine decay; the loss, target times, "
-        "observations per sample, model selection and size picked on validation episodes",
-        "in the absolute frame our CNMP missed the very position it was conditioned on by about "
-        "0.5 m on unseen demonstrations (docs/protocol.md, Fitting the CNMP)",
-    ),
-)
-"""The deviations table of docs/protocol.md, Deviations from the paper: (paper, here, why)."""
+PROTOCOL = Path(__file__).resolve().parents[2] / "docs" / "protocol.md"
+"""The protocol, whose section :data:`DEVIATIONS_HEADING` holds the deviations table."""
+DEVIATIONS_HEADING = "## Deviations from the paper"
+"""The heading of the protocol's section whose table (paper | here | why) is every deviation."""
+
+
+def load_deviations(path: str | Path = PROTOCOL) -> tuple[tuple[str, str, str], ...]:
+    """The rows (paper, here, why) of the table in the section :data:`DEVIATIONS_HEADING` of
+    ``path`` (docs/protocol.md), in order; ValueError naming the file when the section, its
+    table or a row's three cells are missing."""
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    if DEVIATIONS_HEADING not in lines:
+        raise ValueError(f"{path}: no section {DEVIATIONS_HEADING!r}")
+    section = lines[lines.index(DEVIATIONS_HEADING) + 1 :]
+    section = section[: next((i for i, s in enumerate(section) if s.startswith("## ")), None)]
+    table = [s for s in section if s.startswith("|")]
+    if table[:2] != ["| paper | here | why |", "|---|---|---|"]:
+        raise ValueError(f"{path}: {DEVIATIONS_HEADING}: expected a table | paper | here | why |")
+    rows = [tuple(c.strip() for c in s.strip().strip("|").split("|")) for s in table[2:]]
+    for row in rows:
+        if len(row) != 3 or not all(row):
+            raise ValueError(f"{path}: {DEVIATIONS_HEADING}: expected 3 cells, got {row!r}")
+    return tuple(rows)
 
 
 def load_results(out_dir: str | Path) -> dict[str, dict]:
@@ -215,9 +200,11 @@ def _figures(out_dir: Path) -> str:
     return "## Figures\n\n" + body
 
 
-def _deviations(results: dict) -> str:
+def _deviations(results: dict, protocol: str | Path) -> str:
+    """The Deviations section: the protocol's table (:func:`load_deviations`), then the
+    deviations the stages report in their results files."""
     lines = ["## Deviations\n", "| paper | here | why |", "|---|---|---|"]
-    lines += [f"| {p} | {h} | {w} |" for p, h, w in DEVIATIONS]
+    lines += [f"| {p} | {h} | {w} |" for p, h, w in load_deviations(protocol)]
     extra = [(name, d) for name, r in results.items() for d in r.get("deviations", [])]
     if extra:
         lines.append("\nReported by the stages:\n")
@@ -260,10 +247,11 @@ def build_report(
     out_dir: str | Path,
     reference: str | Path = PAPER_REFERENCE,
     before: str | Path = VERDICTS_BEFORE,
+    protocol: str | Path = PROTOCOL,
 ) -> str:
     """The markdown of ``paper_results.md`` from ``out_dir/data/results/*.json``, the figures
-    under ``out_dir/figures``, the paper's numbers in ``reference`` and the earlier verdicts in
-    ``before`` (if that file exists); deterministic. ValueError names the file and the field of
+    under ``out_dir/figures``, the paper's numbers in ``reference``, the earlier verdicts in
+    ``before`` (if that file exists) and the deviations table of ``protocol``; deterministic. ValueError names the file and the field of
     invalid results, or the files of a folder that mixes profiles (:func:`check_one_profile`)."""
     out_dir = Path(out_dir)
     results = load_results(out_dir)
@@ -285,7 +273,7 @@ def build_report(
         training_section(results),
         claims_section(evaluate_claims(results, paper), load_verdicts_before(before)),
         _figures(out_dir),
-        _deviations(results),
+        _deviations(results, protocol),
         _wall_time(results),
     ]
     return "\n".join(s.rstrip("\n") + "\n" for s in sections)
