@@ -142,8 +142,8 @@ def check_one_profile(out_dir: str | Path, results: dict) -> None:
 
 
 def _profile(results: dict) -> str | None:
-    env = results.get("environment.json")
-    return None if env is None else str(field(env, "profile", "environment.json"))
+    env = results.get(Environment.FILE)
+    return None if env is None else str(field(env, "profile", Environment.FILE))
 
 
 def _intro(results: dict) -> str:
@@ -167,9 +167,9 @@ def _intro(results: dict) -> str:
 
 def _environment(results: dict) -> str:
     head = "## Environment\n\n"
-    env = results.get("environment.json")
+    env = results.get(Environment.FILE)
     if env is None:
-        return head + not_run("environment.json")
+        return head + not_run(Environment.FILE)
     lines = ["| Item | Value |", "|:---|:---|"]
     for key in ("python", "platform", "cpu", "cores", "profile", "seed"):
         lines.append(f"| {key} | {env.get(key, '—')} |")

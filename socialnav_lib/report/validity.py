@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from socialnav_lib.core.results import RealWorld, SimEval
 from socialnav_lib.core.stats import BOOTSTRAP_RESAMPLES
 from socialnav_lib.report.common import EXTRA_METRIC_NAMES
 from socialnav_lib.report.studies import CHOICE_METRICS
@@ -16,7 +17,8 @@ NOT_RUN = "Not run yet (the results file has no `metric_validity`; stage {stage}
 """The line of a part whose results file lacks the field."""
 NAMES = {**CHOICE_METRICS, **EXTRA_METRIC_NAMES}
 """Metric key -> name printed."""
-NAVWARESET = "real_world_navwareset.json"
+NAVWARESET = RealWorld.file_of("navwareset")
+"""The results file of the NavWareSet part."""
 COMPARISONS = {
     "compliant_vs_non_compliant": "compliant − non-compliant recorded robot (other windows)",
     "compliant_vs_straight_line": "compliant recorded robot − Straight line (the same windows)",
@@ -103,7 +105,7 @@ def metric_validity_section(results: Mapping) -> str:
             "demonstrator's speed (simulation) or the recorded robot's (NavWareSet), ignoring "
             "people.\n\n",
             "### Simulation: Demonstrations against the Straight line\n\n",
-            simulation_part(results.get("sim_eval.json")),
+            simulation_part(results.get(SimEval.FILE)),
             "\n### NavWareSet: the compliant recorded robot against the non-compliant one and "
             "the Straight line\n\n",
             navwareset_part(results.get(NAVWARESET)),
