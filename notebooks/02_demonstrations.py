@@ -36,7 +36,7 @@
 from IPython.display import Image, display
 
 from socialnav_lib.notebook import stage_args
-from socialnav_lib.report.tables import quality_table
+from socialnav_lib.report.table1 import quality_table
 from socialnav_lib.stages import demonstrations
 
 # %% tags=["parameters"]

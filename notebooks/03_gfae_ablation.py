@@ -30,9 +30,9 @@
 # `data/models/gfae_run{r}.safetensors`.
 
 # %%
-from socialnav_lib.core.stats import load_paper_reference
 from socialnav_lib.notebook import stage_args
-from socialnav_lib.report.tables import table_ii, table_ii_section
+from socialnav_lib.report.format import load_paper_reference
+from socialnav_lib.report.table2 import table_ii, table_ii_section
 from socialnav_lib.stages import gfae_ablation
 
 # %% tags=["parameters"]

@@ -34,7 +34,7 @@
 from IPython.display import Image, display
 
 from socialnav_lib.notebook import stage_args
-from socialnav_lib.report.tables import tsne_table, tsne_tests_table
+from socialnav_lib.report.tsne import tsne_table, tsne_tests_table
 from socialnav_lib.stages import embeddings_tsne
 
 # %% tags=["parameters"]

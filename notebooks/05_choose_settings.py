@@ -38,7 +38,7 @@
 
 # %%
 from socialnav_lib.notebook import stage_args
-from socialnav_lib.report.tables import choices_table
+from socialnav_lib.report.studies import choices_table
 from socialnav_lib.stages import choose_settings
 
 # %% tags=["parameters"]

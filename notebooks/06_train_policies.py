@@ -38,7 +38,7 @@
 
 # %%
 from socialnav_lib.notebook import stage_args
-from socialnav_lib.report.tables import training_table
+from socialnav_lib.report.table1 import training_table
 from socialnav_lib.stages import train_policies
 
 # %% tags=["parameters"]

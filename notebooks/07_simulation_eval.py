@@ -41,9 +41,10 @@ import json
 from IPython.display import Image, display
 
 from socialnav_lib.core.results import DemonstrationsQuality, Fit, SimEval
-from socialnav_lib.core.stats import PAPER_REFERENCE, load_paper_reference
 from socialnav_lib.notebook import stage_args
-from socialnav_lib.report.tables import fit_section, open_loop_table, table_i_section
+from socialnav_lib.report.format import PAPER_REFERENCE, load_paper_reference
+from socialnav_lib.report.studies import fit_section, open_loop_table
+from socialnav_lib.report.table1 import table_i_section
 from socialnav_lib.stages import simulation_eval
 
 # %% tags=["parameters"]
