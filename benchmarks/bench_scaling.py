@@ -36,12 +36,13 @@ from bench_sim import bench_ours, bench_pysocialforce, scene_config, world_for
 from timing import median_seconds, threads
 from tqdm import tqdm
 
-from socialnav_lib.core.artefacts import library_versions, write_json
+from socialnav_lib.core.artefacts import library_versions
+from socialnav_lib.core.atomic import write_json
 from socialnav_lib.core.seeding import torch_generator
 from socialnav_lib.core.stats import growth_exponent
 from socialnav_lib.experiments.evaluation import planning_latency
 from socialnav_lib.experiments.profiles import get_profile
-from socialnav_lib.figures.plots import plot_cost_scaling
+from socialnav_lib.figures.crowd import plot_cost_scaling
 from socialnav_lib.methods.bc.model import BC
 from socialnav_lib.methods.cnmp.model import CNMP
 from socialnav_lib.methods.gfae.model import GFAE

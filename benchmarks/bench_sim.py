@@ -24,7 +24,7 @@ import numpy as np
 from timing import median_seconds, threads
 
 from socialnav_lib.core.seeding import rng
-from socialnav_lib.world.scenarios import ROBOT_GOAL, ROBOT_START
+from socialnav_lib.world.paper_layouts import ROBOT_GOAL, ROBOT_START
 from socialnav_lib.world.sim import Kind, ScenarioConfig, Simulator, WorldConfig
 
 LATTICE = 0.6

@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from socialnav_lib.core.artefacts import write_json
+from socialnav_lib.core.atomic import write_json
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Environment
 from socialnav_lib.experiments.folder_profile import check_folder

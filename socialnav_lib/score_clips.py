@@ -32,7 +32,8 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from socialnav_lib.core.artefacts import read_json_object, write_json
+from socialnav_lib.core.artefacts import read_json_object
+from socialnav_lib.core.atomic import write_json
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import RealWorld
 from socialnav_lib.core.stats import bootstrap_interval

@@ -6,14 +6,14 @@ import pytest
 import torch
 
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.core.seeding import torch_generator
+from socialnav_lib.core.seeding import DEMO_SEED_BASE, torch_generator
 from socialnav_lib.demos import embedding_store
 from socialnav_lib.demos.dataset import Dataset, save_dataset, split_indices
 from socialnav_lib.demos.reference_policies import StraightLine
 from socialnav_lib.experiments import gfae_study as embeddings
 from socialnav_lib.methods.gfae.model import GFAE, GFAEConfig
 from socialnav_lib.world.rollout import rollout
-from socialnav_lib.world.scenarios import DEMO_SEED_BASE, config_seed, make_config
+from socialnav_lib.world.scenarios import config_seed, make_config
 from socialnav_lib.world.sim import WorldConfig
 
 torch.set_num_threads(1)

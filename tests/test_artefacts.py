@@ -191,7 +191,7 @@ def test_the_key_hashes_the_stage_code_version_and_unknown_stages_are_refused(tm
 
 
 def test_the_atomic_writer_leaves_the_old_file_or_the_whole_new_one(tmp_path):
-    from socialnav_lib.core.artefacts import atomic_path, write_json
+    from socialnav_lib.core.atomic import atomic_path, write_json
 
     path = tmp_path / "sub" / "results.json"
     write_json(path, {"b": 1, "a": [1, 2]})

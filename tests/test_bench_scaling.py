@@ -67,12 +67,12 @@ def test_pysocialforce_is_imported_without_debug_lines_nor_a_log_file(tmp_path):
 
 
 def test_cost_figure_defines_its_exponent_k(tmp_path, monkeypatch):
-    from socialnav_lib.figures import plots
+    from socialnav_lib.figures import crowd
     from tests.test_crowd_scaling import drawn
 
     panel = {"title": "simulator", "size": "agents N", "unit": "s per step", "sizes": [8, 16]}
     panel |= {"cost": {"ours": [1.0, 2.0]}, "exponent": {"ours": 1.0}}
-    fig = drawn(monkeypatch, plots.plot_cost_scaling, {"sim": panel}, tmp_path / "c.png")
+    fig = drawn(monkeypatch, crowd.plot_cost_scaling, {"sim": panel}, tmp_path / "c.png")
     legend = fig.axes[0].get_legend()
     assert legend.get_title().get_text() == "k: cost ~ N^k (least-squares fit in log-log)"
     assert [t.get_text() for t in legend.get_texts()] == ["ours (k = 1.00)"]

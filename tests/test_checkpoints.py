@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from socialnav_lib.core import checkpoints
+from socialnav_lib.core.artefacts import sha256_file
 from socialnav_lib.core.checkpoints import (
     FORMAT,
     copy_checkpoint,
@@ -39,7 +40,7 @@ def test_round_trip(tmp_path):
     assert set(state) == {"weight", "bias"}
     assert all(torch.equal(state[k], v) for k, v in model.state_dict().items())
     meta = json.loads(sidecar(path).read_text())
-    assert meta["format"] == FORMAT and meta["sha256"] == checkpoints.sha256_file(path)
+    assert meta["format"] == FORMAT and meta["sha256"] == sha256_file(path)
     with pytest.raises(TypeError, match=r"state_dict\['step'\]"):
         save_checkpoint(path, {"step": 3}, {})
     with pytest.raises(ValueError, match="'.safetensors'"):

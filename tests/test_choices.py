@@ -9,6 +9,7 @@ import random
 
 import pytest
 
+from socialnav_lib.core.seeding import VALIDATION_SEED_BASE
 from socialnav_lib.experiments import choices
 from socialnav_lib.methods.policies import BCPlanConfig, CNMPPlanConfig
 
@@ -95,7 +96,7 @@ def test_the_anchoring_ablation_flips_only_the_anchoring():
 
 def test_the_study_compares_only_validation_episodes():
     study = choices.ChoiceStudyConfig()
-    assert study.eval.seed_base == choices.scenarios.VALIDATION_SEED_BASE
+    assert study.eval.seed_base == VALIDATION_SEED_BASE
     with pytest.raises(ValueError, match="validation range"):
         choices.ChoiceStudyConfig(eval=choices.EvalConfig())
 

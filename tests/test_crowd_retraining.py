@@ -9,6 +9,7 @@ import pytest
 import torch
 from PIL import Image
 
+from socialnav_lib.core import seeding
 from socialnav_lib.core.artefacts import digest
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.stats import load_paper_reference
@@ -16,7 +17,7 @@ from socialnav_lib.demos.dataset import Dataset, DemoConfig, generator_config, s
 from socialnav_lib.demos.graphs import graphs_from_records
 from socialnav_lib.experiments import crowd_scaling
 from socialnav_lib.experiments.evaluation import EvalConfig, eval_configs
-from socialnav_lib.figures.plots import plot_gfae_mse_by_n
+from socialnav_lib.figures.crowd import plot_gfae_mse_by_n
 from socialnav_lib.methods.gfae.model import GFAE, GFAEConfig, reconstruction_mse
 from socialnav_lib.report.claims import (
     crowd_retraining_section,
@@ -68,15 +69,15 @@ def test_crowd_demonstrations_draw_seeds_of_their_own_range():
         assert len(configs) == 4 * DEMOS.per_sub_scenario
         demo_seeds |= {c.seed for c in configs}
         crowd = EvalConfig(
-            per_sub_scenario=10, seed_base=scenarios.CROWD_SEED_BASE, crowd_size=job.world.n_max
+            per_sub_scenario=10, seed_base=seeding.CROWD_SEED_BASE, crowd_size=job.world.n_max
         )
         eval_seeds |= {c.seed for c in eval_configs(crowd, job.world)}
     assert not demo_seeds & eval_seeds
-    assert min(demo_seeds) >= scenarios.CROWD_DEMO_SEED_BASE > max(eval_seeds)
+    assert min(demo_seeds) >= seeding.CROWD_DEMO_SEED_BASE > max(eval_seeds)
     with pytest.raises(ValueError, match="base"):
         scenarios.crowd_config_seed(1, 8, 0, base=0)
     with pytest.raises(ValueError, match="seed_base"):
-        EvalConfig(crowd_size=8, seed_base=scenarios.EVAL_SEED_BASE)
+        EvalConfig(crowd_size=8, seed_base=seeding.EVAL_SEED_BASE)
 
 
 def test_the_joined_dataset_has_30_slots_and_keeps_table_i_split():

@@ -11,13 +11,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from socialnav_lib.core import seeding
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.stats import load_paper_reference
 from socialnav_lib.demos.dataset import DemoConfig
 from socialnav_lib.demos.reference_policies import StandStill, StraightLine
 from socialnav_lib.experiments import crowd_scaling
 from socialnav_lib.experiments.evaluation import EvalConfig, eval_configs, evaluate
-from socialnav_lib.figures.plots import plot_crowd_scaling
+from socialnav_lib.figures.crowd import plot_crowd_scaling
 from socialnav_lib.report.claims import crowd_scaling_section, crowd_verdict
 from socialnav_lib.report.tables import CROWD_FILE
 from socialnav_lib.world import metrics, scenarios
@@ -39,7 +40,7 @@ def test_crowd_protocol_draws_n_people_in_n_slots_from_the_crowd_seeds():
     with pytest.raises(ValueError, match="n_peds"):
         STUDY.protocol(7, TABLE_I)
     with pytest.raises(ValueError, match="crowd_size"):
-        EvalConfig(crowd_size=9, seed_base=scenarios.CROWD_SEED_BASE)
+        EvalConfig(crowd_size=9, seed_base=seeding.CROWD_SEED_BASE)
     with pytest.raises(ValueError, match="seed_base"):
         EvalConfig(crowd_size=8)
     with pytest.raises(ValueError, match="methods"):
@@ -196,11 +197,11 @@ def test_crowd_figure_is_a_readable_image(tmp_path, summary):
 
 def drawn(monkeypatch, plot, *args, **kwargs):
     """The matplotlib Figure that ``plot(*args, **kwargs)`` saves."""
-    from socialnav_lib.figures import plots
+    from socialnav_lib.figures import common
 
-    figures, save = [], plots.save_figure
+    figures, save = [], common.save_figure
     monkeypatch.setattr(
-        plots, "save_figure", lambda fig, path: figures.append(fig) or save(fig, path)
+        common, "save_figure", lambda fig, path: figures.append(fig) or save(fig, path)
     )
     plot(*args, **kwargs)
     (fig,) = figures

@@ -9,9 +9,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from socialnav_lib.core.artefacts import sha256_file
 from socialnav_lib.demos import dataset as ds
 from socialnav_lib.report.tables import quality_table
-from socialnav_lib.world.records import load_records, save_records
+from socialnav_lib.world.records import RECORDS_FILE, load_records, save_records
 from socialnav_lib.world.sim import WorldConfig
 
 WORLD = WorldConfig()
@@ -79,14 +80,14 @@ def test_save_load_roundtrip_is_exact(tiny, saved):
 
 
 def test_truncated_file_is_rejected_naming_file_and_field(saved):
-    path = saved / ds.RECORDS_FILE
+    path = saved / RECORDS_FILE
     path.write_bytes(path.read_bytes()[:-100])
     with pytest.raises(ValueError, match=r"records\.npz.*bytes"):
         ds.load_dataset(saved)
 
 
 def test_checksum_mismatch_is_rejected_naming_file_and_field(saved):
-    path = saved / ds.RECORDS_FILE
+    path = saved / RECORDS_FILE
     data = bytearray(path.read_bytes())
     data[len(data) // 2] ^= 0xFF  # same size, one byte changed
     path.write_bytes(bytes(data))
@@ -95,14 +96,14 @@ def test_checksum_mismatch_is_rejected_naming_file_and_field(saved):
 
 
 def test_nan_field_is_rejected_naming_file_and_field(saved):
-    path = saved / ds.RECORDS_FILE
+    path = saved / RECORDS_FILE
     records = load_records(path)
     bad = records[1].ped_pos.copy()
     bad[3, 0, 1] = np.nan
     records[1] = replace(records[1], ped_pos=bad)
     save_records(path, records)
     manifest = json.loads((saved / ds.MANIFEST_FILE).read_text())  # checksums made consistent
-    manifest["files"][ds.RECORDS_FILE] = {"sha256": ds._sha256(path), "bytes": path.stat().st_size}
+    manifest["files"][RECORDS_FILE] = {"sha256": sha256_file(path), "bytes": path.stat().st_size}
     (saved / ds.MANIFEST_FILE).write_text(json.dumps(manifest))
     with pytest.raises(ValueError, match=r"records\.npz.*ped_pos"):
         ds.load_dataset(saved)
@@ -122,12 +123,12 @@ def test_missing_manifest_and_record_field_are_reported(saved, tmp_path):
     (other / ds.MANIFEST_FILE).unlink()
     with pytest.raises(FileNotFoundError, match="manifest"):
         ds.load_dataset(other)
-    with np.load(saved / ds.RECORDS_FILE) as data:  # a records file without one field
+    with np.load(saved / RECORDS_FILE) as data:  # a records file without one field
         arrays = {k: data[k] for k in data.files if k != "2/robot_vel"}
-    path = saved / ds.RECORDS_FILE
+    path = saved / RECORDS_FILE
     np.savez_compressed(path, **arrays)
     manifest = json.loads((saved / ds.MANIFEST_FILE).read_text())
-    manifest["files"][ds.RECORDS_FILE] = {"sha256": ds._sha256(path), "bytes": path.stat().st_size}
+    manifest["files"][RECORDS_FILE] = {"sha256": sha256_file(path), "bytes": path.stat().st_size}
     (saved / ds.MANIFEST_FILE).write_text(json.dumps(manifest))
     with pytest.raises(ValueError, match=r"records\.npz.*robot_vel"):
         ds.load_dataset(saved)

@@ -8,13 +8,12 @@ import numpy as np
 import pytest
 
 from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.seeding import RUN_STRIDE, run_seed
 from socialnav_lib.demos.dataset import Dataset
 from socialnav_lib.demos.embedding_store import (
-    RUN_STRIDE,
     dataset_n_max,
     load_embeddings,
     read_embeddings_manifest,
-    run_seed,
     save_embeddings,
 )
 

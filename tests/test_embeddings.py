@@ -20,7 +20,7 @@ from socialnav_lib.demos.dataset import Dataset, split_indices
 from socialnav_lib.demos.embedding_store import load_embeddings
 from socialnav_lib.demos.graphs import crowd_graphs, graphs_from_records, raw_states
 from socialnav_lib.experiments import gfae_study as emb
-from socialnav_lib.figures.plots import plot_tsne
+from socialnav_lib.figures.embeddings import plot_tsne
 from socialnav_lib.methods.gfae.model import GFAEConfig, embed, load_gfae, run_ablation_job
 from socialnav_lib.report.tables import ablation_runs, table_ii, tsne_table
 from socialnav_lib.world.records import EpisodeRecord

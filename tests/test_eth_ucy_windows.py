@@ -45,7 +45,7 @@ def standing(xy, n: int = 51) -> np.ndarray:
 )
 def test_an_ego_is_kept_only_if_it_travels_1_5_to_4_m(speed, kept):
     tracks = make_tracks(np.stack([walker(speed), standing([0.0, 5.0])], axis=1))
-    windows = E.scene_windows(tracks, "zara1")
+    windows = E.pedestrian_windows(tracks, "zara1")
     assert [w.ego_id for w in windows] == ([0] if kept else [])  # the standing one never moves
     for w in windows:
         assert w.t_start == 0.0 and w.dataset == "eth_ucy" and w.peds_present[:, 0].all()
@@ -64,18 +64,18 @@ def test_an_ego_is_kept_only_if_it_travels_1_5_to_4_m(speed, kept):
 
 def test_an_ego_alone_or_absent_for_part_of_the_window_is_dropped():
     far = make_tracks(np.stack([walker(0.5), standing([0.0, 10.5])], axis=1))
-    assert E.scene_windows(far, "eth") == []  # nobody within 10 m
+    assert E.pedestrian_windows(far, "eth") == []  # nobody within 10 m
     present = np.ones((51, 2), bool)
     present[30:, 1] = False  # walker 1 leaves after 2.9 s: crowd, not an ego
     tracks = make_tracks(np.stack([walker(0.5), walker(0.5, y=3.0)], axis=1), present=present)
-    (w,) = E.scene_windows(tracks, "eth")
+    (w,) = E.pedestrian_windows(tracks, "eth")
     assert w.ego_id == 0 and w.peds_present[:59, 0].all() and not w.peds_present[59:, 0].any()
 
 
 @pytest.mark.parametrize(("person", "interaction"), [((2.0, 0.0), True), ((2.0, -3.0), False)])
 def test_a_person_on_the_straight_line_makes_an_interaction_window(person, interaction):
     tracks = make_tracks(np.stack([walker(0.8), standing(person)], axis=1))
-    (w,) = E.scene_windows(tracks, "eth")
+    (w,) = E.pedestrian_windows(tracks, "eth")
     assert w.info["interaction"] is interaction
 
 
@@ -104,7 +104,8 @@ def pair_scene(scene: str) -> rw.Tracks:
 @pytest.fixture(scope="module")
 def parts() -> dict:
     return {
-        g: [w for s in ss for w in E.scene_windows(pair_scene(s), g)] for g, ss in E.GROUPS.items()
+        g: [w for s in ss for w in E.pedestrian_windows(pair_scene(s), g)]
+        for g, ss in E.GROUPS.items()
     }
 
 
@@ -206,7 +207,7 @@ def test_config_defaults_and_derived_values():
 )
 def test_smoke_the_windows_of_zara1_follow_the_rules():
     tracks = rw.load_scene("crowds_zara01", DATA)
-    windows = E.scene_windows(tracks, "zara1")
+    windows = E.pedestrian_windows(tracks, "zara1")
     assert windows and any(w.info["interaction"] for w in windows)
     assert {w.info["block"] for w in windows} <= set(E.BLOCKS)
     keys = [(w.t_start, w.ego_id) for w in windows]

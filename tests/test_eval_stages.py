@@ -13,6 +13,7 @@ import pytest
 
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Choices
+from socialnav_lib.core.seeding import VALIDATION_SEED_BASE
 from socialnav_lib.demos.dataset import DemoConfig, load_dataset
 from socialnav_lib.experiments import choices, training
 from socialnav_lib.experiments.crowd_scaling import VIEW_EVERYONE, VIEW_NEAREST, CrowdScalingConfig
@@ -32,7 +33,7 @@ from socialnav_lib.stages import (
     train_policies,
 )
 from socialnav_lib.world.records import load_records
-from socialnav_lib.world.scenarios import SCENARIOS, VALIDATION_SEED_BASE
+from socialnav_lib.world.scenarios import SCENARIOS
 
 SHORT = 2.0  # [s] of every episode: the stages, not the policies, are tested
 TINY = replace(

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from socialnav_lib.core import seeding
 from socialnav_lib.demos.reference_policies import StandStill, StraightLine
 from socialnav_lib.experiments import evaluation
-from socialnav_lib.figures import plots
+from socialnav_lib.figures import episodes
 from socialnav_lib.world import metrics, scenarios
 from socialnav_lib.world.records import load_records, save_records
 from socialnav_lib.world.sim import WorldConfig
@@ -42,7 +43,7 @@ def still(configs):
 def test_default_protocol_is_the_papers():
     cfg = evaluation.EvalConfig()
     assert cfg.per_sub_scenario == 10 and cfg.episodes_per_run == 160
-    assert cfg.time_limit == 60.0 and cfg.seed_base == scenarios.EVAL_SEED_BASE
+    assert cfg.time_limit == 60.0 and cfg.seed_base == seeding.EVAL_SEED_BASE
     with pytest.raises(ValueError, match="per_sub_scenario"):
         evaluation.EvalConfig(per_sub_scenario=0)
 
@@ -56,7 +57,7 @@ def test_eval_configs_are_identical_for_every_call_and_disjoint_from_the_demos()
         for field in ("ped_start", "ped_goal", "ped_speed", "ped_kind", "robot_goal"):
             np.testing.assert_array_equal(getattr(x, field), getattr(y, field))
     assert [(c.scenario, c.n_peds) for c in a[::2]] == scenarios.SUB_SCENARIOS
-    demo = {c.seed for c in scenarios.generate(scenarios.DEMO_SEED_BASE, 10, WORLD)}
+    demo = {c.seed for c in scenarios.generate(seeding.DEMO_SEED_BASE, 10, WORLD)}
     full = evaluation.eval_configs(evaluation.EvalConfig(), WORLD)
     assert len({c.seed for c in full}) == 160 and demo.isdisjoint(c.seed for c in full)
 
@@ -163,16 +164,16 @@ def test_records_path_names_method_and_run_and_records_round_trip(tmp_path, stil
 
 def test_snapshots_and_gif_are_readable_images(tmp_path, straight):
     by_scenario = {r.scenario: r for r in straight if r.n_peds == 7 and r.scenario in (1, 3)}
-    png = plots.plot_snapshots(WORLD, by_scenario, tmp_path / "snapshots.png", n_cols=3)
+    png = episodes.plot_snapshots(WORLD, by_scenario, tmp_path / "snapshots.png", n_cols=3)
     with Image.open(png) as im:
         im.verify()
     with Image.open(png) as im:
         assert im.width > im.height > 100  # 2 rows of 3 wide panels
-    gif = plots.save_episode_gif(WORLD, by_scenario[1], tmp_path / "episode.gif", stride=20)
+    gif = episodes.save_episode_gif(WORLD, by_scenario[1], tmp_path / "episode.gif", stride=20)
     T = len(by_scenario[1].t)
     with Image.open(gif) as im:  # every 20th step and the last
         assert im.format == "GIF" and im.n_frames == len({*range(0, T, 20), T - 1}) > 1
     assert gif.stat().st_size < 2_000_000
     assert not list(tmp_path.glob("*.tmp"))  # atomic writes leave no temp files
     with pytest.raises(ValueError, match="times"):
-        plots.plot_snapshots(WORLD, by_scenario, tmp_path / "x.png", times=[])
+        episodes.plot_snapshots(WORLD, by_scenario, tmp_path / "x.png", times=[])

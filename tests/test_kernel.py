@@ -10,6 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from socialnav_lib.core.seeding import EVAL_SEED_BASE
 from socialnav_lib.experiments import training
 from socialnav_lib.experiments.evaluation import evaluate
 from socialnav_lib.methods.kernel import model as kernel
@@ -26,7 +27,7 @@ from socialnav_lib.methods.policies import CrowdEncoder
 from socialnav_lib.methods.policy import PlanConfigs, load_model, make_policy
 from socialnav_lib.methods.registry import FAMILIES
 from socialnav_lib.methods.table import METHODS
-from socialnav_lib.world.scenarios import EVAL_SEED_BASE, config_seed, make_config
+from socialnav_lib.world.scenarios import config_seed, make_config
 from socialnav_lib.world.sim import WorldConfig
 
 WORLD = WorldConfig()

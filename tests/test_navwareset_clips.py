@@ -11,6 +11,7 @@ import pytest
 
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.demos.reference_policies import StandStill, StraightLine
+from socialnav_lib.real_world import fetch as rf
 from socialnav_lib.real_world import navwareset as C
 from socialnav_lib.real_world import navwareset_scenes as S
 from socialnav_lib.real_world import readers as rw
@@ -19,7 +20,7 @@ from socialnav_lib.world import metrics
 from socialnav_lib.world.rollout import rollout
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT / rw.DEFAULT_SOURCE_DIR  # the fetch step's default source folder
+SHARED = ROOT / rf.DEFAULT_SOURCE_DIR  # the fetch step's default source folder
 T0_NS = 1730817548102506496  # a clip's first Unix time stamp [ns]
 STEP_NS = 100_000_000  # 10 Hz
 
@@ -150,7 +151,7 @@ def test_a_clip_of_one_time_stamp_is_rejected(tmp_path):
 
 
 def test_sources_pin_the_481_clips_at_the_public_commit():
-    tracks = [s for s in rw.load_sources() if s.path.startswith(rw.TRACKS_DIR + "/")]
+    tracks = [s for s in rf.load_sources() if s.path.startswith(rw.TRACKS_DIR + "/")]
     assert len(tracks) == 481
     assert {s.path.split("/")[1] for s in tracks} == {
         lab.folder.split("/")[1] for lab in S.SCENE_LABELS.values()
@@ -165,7 +166,7 @@ def test_sources_pin_the_481_clips_at_the_public_commit():
 @pytest.mark.skipif(not (SHARED / rw.TRACKS_DIR).is_dir(), reason="shared clips not present")
 def test_every_shared_clip_is_pinned_and_the_labels_are_the_readme_table():
     on_disk = {p.relative_to(SHARED).as_posix() for p in (SHARED / rw.TRACKS_DIR).glob("*/*.csv")}
-    assert on_disk == {s.path for s in rw.load_sources() if s.path.startswith(rw.TRACKS_DIR)}
+    assert on_disk == {s.path for s in rf.load_sources() if s.path.startswith(rw.TRACKS_DIR)}
     readme = (SHARED / rw.TRACKS_DIR / "README.md").read_text()
     cells = {}
     for line in readme.splitlines():
@@ -334,5 +335,5 @@ def test_smoke_the_fetched_clips_of_one_scene_per_robot():
     counts = C.scene_window_counts([1, 15], DATA, progress=False)
     for n, row in counts.items():
         assert row["clips"] == len(S.scene_clips(n, DATA)) and 0 < row["interaction"] <= row["kept"]
-    (w, *_) = C.scene_windows(15, DATA)
+    (w, *_) = C.load_scene_windows(15, DATA)
     assert w.scene == "scene_15" and w.ego_id == 0 and C.travel(w) >= 1.5

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from socialnav_lib.core import seeding
 from socialnav_lib.core.seeding import rng, torch_generator
 from socialnav_lib.demos.embedding_store import raw_crowd_states
 from socialnav_lib.demos.reference_policies import StraightLine
@@ -38,7 +39,7 @@ RAW_DIM = 2 * (N_MAX + 1)
 
 def mixed_configs():
     """Three configurations with N = 4, 7 and 5 pedestrians (evaluation seed range)."""
-    base = scenarios.EVAL_SEED_BASE
+    base = seeding.EVAL_SEED_BASE
     return [
         scenarios.make_config(s, n, scenarios.config_seed(s, n, 0, base), WORLD)
         for s, n in ((1, 4), (2, 7), (4, 5))
@@ -160,7 +161,7 @@ def test_diffusion_wrapper_samples_every_action_horizon_calls():
 
 @pytest.fixture(scope="module")
 def straight_records():
-    base = scenarios.DEMO_SEED_BASE
+    base = seeding.DEMO_SEED_BASE
     configs = [
         scenarios.make_config(s, n, scenarios.config_seed(s, n, i, base), WORLD)
         for s, n in ((1, 4), (2, 6), (3, 7), (4, 5))

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from socialnav_lib.real_world import fetch as rf
 from socialnav_lib.real_world import readers as rw
 from socialnav_lib.real_world import windows as W
 from socialnav_lib.world.records import Thresholds
@@ -201,33 +202,6 @@ def test_window_to_config_replays_the_window_in_the_simulator():
 
 # --------------------------------------------------------------------------- malformed input
 
-NAV_HEADER = "timestamp,robot_x,robot_y,robot_yaw_rad," + ",".join(
-    f"x{k},y{k}" for k in range(1, 6)
-)
-
-
-def nav_row(ts, x=1.0):
-    return f"{ts},{x},2.0,0.1," + ",".join(["3.0"] * 10)
-
-
-@pytest.mark.parametrize(
-    ("lines", "row", "what"),
-    [
-        ([NAV_HEADER.replace(",y5", ""), nav_row(1)], 1, "lacks columns"),
-        ([NAV_HEADER, nav_row(100), nav_row(200)[:-4]], 3, "expected 14 columns"),
-        ([NAV_HEADER, nav_row(100), nav_row(200, x="abc")], 3, "is not a number"),
-        ([NAV_HEADER, nav_row(100), nav_row(200, x="nan")], 3, "not finite"),
-        ([NAV_HEADER, nav_row(100), nav_row(200), nav_row(200)], 4, "not later"),
-        ([NAV_HEADER, nav_row(100), nav_row(50)], 3, "not later"),
-    ],
-)
-def test_navwareset_reader_rejects_malformed_rows(tmp_path, lines, row, what):
-    path = tmp_path / "13_robot_and_participants.csv"
-    path.write_text("\n".join(lines) + "\n")
-    with pytest.raises(ValueError, match=what) as err:
-        rw.read_navwareset(path)
-    assert str(path) in str(err.value) and f"row {row}" in str(err.value)
-
 
 @pytest.mark.parametrize(
     ("lines", "row", "what"),
@@ -249,20 +223,15 @@ def test_eth_ucy_reader_rejects_malformed_rows(tmp_path, lines, row, what):
 
 
 def test_readers_name_the_file_of_invalid_utf8_and_of_a_one_row_table(tmp_path):
-    nav = tmp_path / "13_robot_and_participants.csv"
-    nav.write_bytes((NAV_HEADER + "\n" + nav_row(100) + "\n").encode() + b"\xff\xfe,1\n")
     eth = tmp_path / "students003.txt"
     eth.write_bytes(b"0\t1\t1.0\t2.0\n10\t1\t1.0\t\xe92.0\n")
-    for read, path, row in ((rw.read_navwareset, nav, 3), (rw.read_eth_ucy, eth, 2)):
-        with pytest.raises(ValueError, match="not UTF-8") as err:
-            read(path)
-        assert str(path) in str(err.value) and f"row {row}" in str(err.value)
-    nav.write_text(NAV_HEADER + "\n" + nav_row(100) + "\n")  # one sample
+    with pytest.raises(ValueError, match="not UTF-8") as err:
+        rw.read_eth_ucy(eth)
+    assert str(eth) in str(err.value) and "row 2" in str(err.value)
     eth.write_text("0\t1\t1.0\t2.0\n0\t2\t3.0\t2.0\n")  # two people, one frame
-    for read, path in ((rw.read_navwareset, nav), (rw.read_eth_ucy, eth)):
-        with pytest.raises(ValueError, match="at least 2 distinct time samples") as err:
-            read(path)
-        assert str(path) in str(err.value)
+    with pytest.raises(ValueError, match="at least 2 distinct time samples") as err:
+        rw.read_eth_ucy(eth)
+    assert str(eth) in str(err.value)
 
 
 def test_obsmat_reader_rejects_nan_and_reads_time_from_frames(tmp_path):
@@ -278,13 +247,13 @@ def test_obsmat_reader_rejects_nan_and_reads_time_from_frames(tmp_path):
 
 
 def test_missing_file_names_path_and_fetch_command(tmp_path):
-    for read in (rw.read_navwareset, rw.read_eth_ucy, rw.read_obsmat):
+    for read in (rw.read_eth_ucy, rw.read_obsmat, rw.read_navwareset_clip):
         with pytest.raises(FileNotFoundError) as err:
             read(tmp_path / "nope.txt")
         assert str(tmp_path / "nope.txt") in str(err.value)
         assert "python -m socialnav_lib.real_world fetch --from ../shared/data" in str(err.value)
     with pytest.raises(FileNotFoundError, match="fetch --from"):
-        rw.load_scene("scene_13", root=tmp_path)
+        rw.load_scene("students003", root=tmp_path)
 
 
 # --------------------------------------------------------------------------- fetch
@@ -311,24 +280,24 @@ def tiny_sources(tmp_path, monkeypatch):
         )
     pinned = tmp_path / "sources.json"
     pinned.write_text(json.dumps({"files": entries}))
-    monkeypatch.setattr(rw, "SOURCES_FILE", pinned)
+    monkeypatch.setattr(rf, "SOURCES_FILE", pinned)
     return src, files
 
 
 def test_fetch_copies_and_verifies(tiny_sources, tmp_path):
     src, files = tiny_sources
     dest = tmp_path / "dest"
-    paths = rw.fetch(dest, src, progress=False)
+    paths = rf.fetch(dest, src, progress=False)
     assert sorted(p.relative_to(dest).as_posix() for p in paths) == sorted(files)
     for rel, data in files.items():
         assert (dest / rel).read_bytes() == data
-    rw.verify(dest)
+    rf.verify(dest)
     assert not list(dest.rglob("*.tmp"))
     (dest / "navwareset/a.csv").write_bytes(b"changed")
     with pytest.raises(ValueError, match="does not match the pinned"):
-        rw.verify(dest)
-    rw.fetch(dest, src, progress=False)  # a wrong file in dest is replaced
-    rw.verify(dest)
+        rf.verify(dest)
+    rf.fetch(dest, src, progress=False)  # a wrong file in dest is replaced
+    rf.verify(dest)
 
 
 def test_fetch_rejects_a_tampered_source_file(tiny_sources, tmp_path):
@@ -336,7 +305,7 @@ def test_fetch_rejects_a_tampered_source_file(tiny_sources, tmp_path):
     (src / "eth_ucy/all_data/b.txt").write_bytes(b"0\t1\t2.0\t3.5\n")
     dest = tmp_path / "dest"
     with pytest.raises(ValueError, match="does not match the pinned") as err:
-        rw.fetch(dest, src, progress=False)
+        rf.fetch(dest, src, progress=False)
     assert str(src / "eth_ucy/all_data/b.txt") in str(err.value)
     assert not (dest / "eth_ucy/all_data/b.txt").exists()
     assert not list(dest.rglob("*.tmp"))
@@ -351,34 +320,34 @@ def test_fetch_without_source_or_network_names_the_fetch_command(
         urls.append(url)
         raise urllib.error.URLError("network is unreachable")
 
-    monkeypatch.setattr(rw, "_download", offline)
-    with pytest.raises(rw.FetchError) as err:
-        rw.fetch(tmp_path / "dest", None, progress=False)
+    monkeypatch.setattr(rf, "_download", offline)
+    with pytest.raises(rf.FetchError) as err:
+        rf.fetch(tmp_path / "dest", None, progress=False)
     assert "python -m socialnav_lib.real_world fetch --from" in str(err.value)
     assert "--from" in str(err.value)
     assert urls == [
         "https://raw.githubusercontent.com/owner/repo/" + "0" * 40 + "/data/navwareset/a.csv"
     ]
-    assert rw.main(["fetch", "--download", "--dest", str(tmp_path / "d2")]) == 1
+    assert rf.main(["fetch", "--download", "--dest", str(tmp_path / "d2")]) == 1
     assert (
-        rw.main(["fetch", "--from", str(tmp_path / "missing"), "--dest", str(tmp_path / "d3")]) == 1
+        rf.main(["fetch", "--from", str(tmp_path / "missing"), "--dest", str(tmp_path / "d3")]) == 1
     )
 
 
 def test_fetch_cli_copies(tiny_sources, tmp_path):
     src, files = tiny_sources
-    assert rw.main(["fetch", "--from", str(src), "--dest", str(tmp_path / "d")]) == 0
-    assert rw.main(["verify", "--dest", str(tmp_path / "d")]) == 0
+    assert rf.main(["fetch", "--from", str(src), "--dest", str(tmp_path / "d")]) == 0
+    assert rf.main(["verify", "--dest", str(tmp_path / "d")]) == 0
 
 
 def test_sources_table_pins_every_scene_file():
-    sources = {s.path: s for s in rw.load_sources()}
+    sources = {s.path: s for s in rf.load_sources()}
     for spec in rw.SCENES.values():
         assert spec.path in sources
     for s in sources.values():
         assert len(s.commit) == 40 and len(s.sha256) == 64 and s.size > 0
         assert s.url.startswith("https://raw.githubusercontent.com/")
-    assert "/" not in rw.DEFAULT_SOURCE_DIR[:1]  # relative, never an absolute path
+    assert "/" not in rf.DEFAULT_SOURCE_DIR[:1]  # relative, never an absolute path
 
 
 # --------------------------------------------------------------------------- the real files
@@ -386,26 +355,15 @@ def test_sources_table_pins_every_scene_file():
 
 @needs_shared
 def test_fetch_from_shared_data_verifies_every_pinned_file(tmp_path):
-    paths = rw.fetch(tmp_path / "real_world", SHARED, progress=False)
-    assert len(paths) == len(rw.load_sources())
+    paths = rf.fetch(tmp_path / "real_world", SHARED, progress=False)
+    assert len(paths) == len(rf.load_sources())
     tampered = tmp_path / "tampered"
     shutil.copytree(SHARED / "navwareset", tampered / "navwareset")
     shutil.copytree(SHARED / "eth_ucy", tampered / "eth_ucy")
     csv = tampered / "navwareset/scene_13/13_robot_and_participants.csv"
     csv.write_text(csv.read_text().replace("3.05,0.5", "3.06,0.5", 1))
     with pytest.raises(ValueError, match="13_robot_and_participants.csv"):
-        rw.fetch(tmp_path / "other", tampered, progress=False)
-
-
-@needs_shared
-def test_navwareset_reader_reads_scene_13():
-    tracks = rw.load_scene("scene_13", SHARED)
-    assert tracks.xy.shape == (2498, 6, 2) and tracks.present.all() and tracks.ego == 0
-    assert tracks.duration == pytest.approx(249.7, abs=0.05)
-    assert np.median(np.diff(tracks.t)) == pytest.approx(0.1, abs=1e-3)
-    np.testing.assert_allclose(tracks.xy[0, 1], [3.05, 0.5])  # participant 1, first row
-    out, pres = W.resample(tracks, tracks.t)
-    assert pres.all() and np.array_equal(out, tracks.xy)
+        rf.fetch(tmp_path / "other", tampered, progress=False)
 
 
 @needs_shared

@@ -19,10 +19,11 @@ from socialnav_lib.core.results import RealWorld
 from socialnav_lib.experiments import real_world as rwe
 from socialnav_lib.experiments import real_world_results as rwres
 from socialnav_lib.experiments.profiles import get_profile
-from socialnav_lib.figures import plots
+from socialnav_lib.figures import common
 from socialnav_lib.methods.bc.model import BCConfig
 from socialnav_lib.methods.cnmp.model import CNMPConfig
 from socialnav_lib.methods.gfae.model import GFAEConfig
+from socialnav_lib.real_world import fetch as rf
 from socialnav_lib.real_world import navwareset as C
 from socialnav_lib.real_world import readers as rw
 from socialnav_lib.real_world import replay as rwr
@@ -285,9 +286,9 @@ def test_the_stage_writes_what_it_returns_and_its_figure(tmp_path, capsys, monke
     layout = toy_layout(tmp_path)
     monkeypatch.chdir(tmp_path)  # the stage reads the fetched data of the working directory
     profile = replace(get_profile("smoke"), real_world=tiny_cfg(), n_runs=2, workers=1)
-    figures, save = [], plots.save_figure
+    figures, save = [], common.save_figure
     monkeypatch.setattr(
-        plots, "save_figure", lambda fig, path: figures.append(fig) or save(fig, path)
+        common, "save_figure", lambda fig, path: figures.append(fig) or save(fig, path)
     )
     results = real_world_stage.run(profile, layout, seed=1)
     (fig,) = figures  # Fig. 6: its words are the tables', its fold count the data's
@@ -363,7 +364,7 @@ def test_jobs_are_cached_and_resumable(tmp_path):
     assert [r["computed"] for r in done] == [["gfae", "train", "eval"], ["train", "eval"]]
 
 
-@pytest.mark.skipif(not HAVE_DATA, reason=f"real data not fetched: {rw.FETCH_COMMAND}")
+@pytest.mark.skipif(not HAVE_DATA, reason=f"real data not fetched: {rf.FETCH_COMMAND}")
 def test_navwareset_folds_on_the_fetched_clips():
     source = C.NavWareSetSource()
     parts = source.parts(DATA, progress=False)

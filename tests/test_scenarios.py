@@ -8,15 +8,17 @@ import matplotlib.colors
 import numpy as np
 import pytest
 
-from socialnav_lib.figures import plots
+from socialnav_lib.core import seeding
+from socialnav_lib.figures import common, simulation
 from socialnav_lib.world import scenarios
+from socialnav_lib.world.paper_layouts import SIGMA
 from socialnav_lib.world.records import EpisodeRecord
 from socialnav_lib.world.sim import Kind, WorldConfig
 
 WORLD = WorldConfig()
 W, S, C, G = Kind.WALKING, Kind.STANDING, Kind.CONVERSATIONAL, Kind.WALKING_GROUP
 
-# The module docstring's layout table: kind counts and group sizes per sub-scenario.
+# paper_layouts's docstring table: kind counts and group sizes per sub-scenario.
 EXPECTED = {
     (1, 4): ({W: 2, S: 2}, []),
     (1, 5): ({W: 3, S: 2}, []),
@@ -36,7 +38,7 @@ EXPECTED = {
     (4, 7): ({C: 4, W: 3}, [4]),
 }
 
-# The module docstring's crowd table (issue 14): kind counts, group sizes and roles.
+# crowd_layouts's docstring table (issue 14): kind counts, group sizes and roles.
 EXPECTED_CROWDS = {
     (1, 8): ({W: 5, S: 3}, [], {"oncoming": 5, "standing right": 3}),
     (1, 10): ({W: 7, S: 3}, [], {"oncoming": 7, "standing right": 3}),
@@ -88,9 +90,9 @@ CROWD_WORLD = WorldConfig(n_max=scenarios.CROWD_N_MAX)
 # SHA-256 of generate(base, 2, WorldConfig()) for the demonstration, Table I and validation
 # bases, computed before the crowd sub-scenarios were added: N = 4..7 must stay bit-identical.
 PAPER_FINGERPRINTS = {
-    scenarios.DEMO_SEED_BASE: "bd573ee24951e947e7f0ba04914277cc733767ff9afeff00721c2beec91e7641",
-    scenarios.EVAL_SEED_BASE: "11c312b15049a1ecb24b4396f87c98b82e71309afca90668e067e2cd1051aa0e",
-    scenarios.VALIDATION_SEED_BASE: (
+    seeding.DEMO_SEED_BASE: "bd573ee24951e947e7f0ba04914277cc733767ff9afeff00721c2beec91e7641",
+    seeding.EVAL_SEED_BASE: "11c312b15049a1ecb24b4396f87c98b82e71309afca90668e067e2cd1051aa0e",
+    seeding.VALIDATION_SEED_BASE: (
         "18ba77a0a4dbe31ba642ee7070c9d9bd7e155750e5890571f5c70daad2d55f76"
     ),
 }
@@ -154,19 +156,19 @@ def test_crowds_of_n_up_to_12_extend_the_n_7_layout():
 
 
 def test_crowd_seeds_lie_in_their_own_range():
-    last = scenarios.SEEDS_PER_SUB_SCENARIO - 1
+    last = seeding.SEEDS_PER_SUB_SCENARIO - 1
     seeds = {
         scenarios.crowd_config_seed(s, n, i)
         for s, n in scenarios.CROWD_SUB_SCENARIOS
         for i in (0, 1, last)
     }
     assert len(seeds) == 3 * len(scenarios.CROWD_SUB_SCENARIOS) == 60
-    highest_paper_seed = scenarios.config_seed(4, 7, last, scenarios.VALIDATION_SEED_BASE)
-    assert min(seeds) == scenarios.CROWD_SEED_BASE > highest_paper_seed
-    assert max(seeds) < scenarios.CROWD_SEED_BASE + 20 * scenarios.SEEDS_PER_SUB_SCENARIO
+    highest_paper_seed = scenarios.config_seed(4, 7, last, seeding.VALIDATION_SEED_BASE)
+    assert min(seeds) == seeding.CROWD_SEED_BASE > highest_paper_seed
+    assert max(seeds) < seeding.CROWD_SEED_BASE + 20 * seeding.SEEDS_PER_SUB_SCENARIO
     configs = scenarios.generate_crowds(per_sub_scenario=1)
     assert [(c.scenario, c.n_peds) for c in configs] == list(scenarios.CROWD_SUB_SCENARIOS)
-    assert configs[0].seed == scenarios.CROWD_SEED_BASE
+    assert configs[0].seed == seeding.CROWD_SEED_BASE
     paths, _ = scenarios.preview_paths(configs, CROWD_WORLD, duration=1.0)  # one simulator
     assert [p.shape[1] for p in paths] == [n for _, n in scenarios.CROWD_SUB_SCENARIOS]
 
@@ -205,12 +207,12 @@ def test_noise_is_gaussian_with_sigma_0_2(crowds):
             if crowds:  # the redraws of dense layouts must not shrink the noise
                 seed = scenarios.crowd_config_seed(s, n, i)
             else:
-                seed = scenarios.config_seed(s, n, i, scenarios.EVAL_SEED_BASE)
+                seed = scenarios.config_seed(s, n, i, seeding.EVAL_SEED_BASE)
             c = scenarios.make_config(s, n, seed)
             residuals += [c.ped_start - start, (c.ped_goal - goal)[moving]]
     r = np.concatenate(residuals)  # (K, 2), K ~ 5000 (paper), ~ 20000 (crowds)
     assert r.shape[0] > 4000
-    np.testing.assert_allclose(r.std(axis=0), scenarios.SIGMA, rtol=0.05)
+    np.testing.assert_allclose(r.std(axis=0), SIGMA, rtol=0.05)
     np.testing.assert_allclose(r.mean(axis=0), 0.0, atol=0.015)
 
 
@@ -222,14 +224,14 @@ def test_seed_ranges_are_disjoint():
             for i in range(per)
         }
 
-    demo, evaluation = seeds(scenarios.DEMO_SEED_BASE), seeds(scenarios.EVAL_SEED_BASE)
+    demo, evaluation = seeds(seeding.DEMO_SEED_BASE), seeds(seeding.EVAL_SEED_BASE)
     assert len(demo) == len(evaluation) == 160
     assert demo.isdisjoint(evaluation)
-    last = scenarios.SEEDS_PER_SUB_SCENARIO - 1  # even the largest index stays below EVAL
-    assert max(seeds(scenarios.DEMO_SEED_BASE, 1) | {scenarios.config_seed(4, 7, last, 0)}) < (
-        scenarios.EVAL_SEED_BASE
+    last = seeding.SEEDS_PER_SUB_SCENARIO - 1  # even the largest index stays below EVAL
+    assert max(seeds(seeding.DEMO_SEED_BASE, 1) | {scenarios.config_seed(4, 7, last, 0)}) < (
+        seeding.EVAL_SEED_BASE
     )
-    configs = scenarios.generate(scenarios.DEMO_SEED_BASE, per_sub_scenario=2)
+    configs = scenarios.generate(seeding.DEMO_SEED_BASE, per_sub_scenario=2)
     assert [(c.scenario, c.n_peds) for c in configs] == [
         sn for sn in scenarios.SUB_SCENARIOS for _ in range(2)
     ]
@@ -283,7 +285,7 @@ def test_bad_arguments_raise():
     with pytest.raises(ValueError, match="world.n_max"):
         scenarios.make_config(1, 12, 0, WorldConfig())
     with pytest.raises(ValueError, match="n_peds"):  # the paper's seed ranges hold N = 4..7 only
-        scenarios.config_seed(1, 8, 0, scenarios.DEMO_SEED_BASE)
+        scenarios.config_seed(1, 8, 0, seeding.DEMO_SEED_BASE)
     with pytest.raises(ValueError, match="n_peds"):
         scenarios.crowd_config_seed(1, 7, 0)
     with pytest.raises(ValueError, match="seed"):
@@ -311,13 +313,13 @@ def test_scenario_labels_are_known_to_the_simulator():
 
     assert set(scenarios.SCENARIOS) | {REAL_WORLD_SCENARIO} == set(SCENARIO_LABELS)
     with pytest.raises(ValueError, match="index"):
-        scenarios.config_seed(1, 4, scenarios.SEEDS_PER_SUB_SCENARIO, 0)
+        scenarios.config_seed(1, 4, seeding.SEEDS_PER_SUB_SCENARIO, 0)
 
 
 def test_plot_scenarios_writes_png(tmp_path):
     configs = {s: scenarios.make_config(s, 4, 0) for s in scenarios.SCENARIOS}
     paths, _ = scenarios.preview_paths(list(configs.values()), WORLD, duration=2.0)
-    out = plots.plot_scenarios(
+    out = simulation.plot_scenarios(
         WORLD, configs, dict(zip(configs, paths, strict=True)), tmp_path / "s.png"
     )
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -343,16 +345,16 @@ def test_validation_table_i_and_demonstration_configurations_share_no_seed():
         assert table_i.isdisjoint(validation)
     # whole ranges, not only the configurations drawn: Table I's largest seed lies below the
     # validation range
-    last = scenarios.SEEDS_PER_SUB_SCENARIO - 1
-    assert scenarios.config_seed(4, 7, last, scenarios.EVAL_SEED_BASE) < (
-        scenarios.VALIDATION_SEED_BASE
+    last = seeding.SEEDS_PER_SUB_SCENARIO - 1
+    assert scenarios.config_seed(4, 7, last, seeding.EVAL_SEED_BASE) < (
+        seeding.VALIDATION_SEED_BASE
     )
 
 
 def _drawn_figure(monkeypatch):
-    """Make ``plots.save_figure`` keep the figure it is given (returned list) instead of saving."""
+    """Make ``common.save_figure`` keep the figure it is given (returned list) instead of saving."""
     figures = []
-    monkeypatch.setattr(plots, "save_figure", lambda fig, path: figures.append(fig) or path)
+    monkeypatch.setattr(common, "save_figure", lambda fig, path: figures.append(fig) or path)
     return figures
 
 
@@ -365,7 +367,7 @@ def test_a_fifth_scenario_gets_its_own_panel_in_the_scenario_grids(monkeypatch, 
     base = scenarios.make_config(1, 4, 0)
     configs = {s: base for s in range(1, 6)}  # five scenarios (the fifth drawn like the first)
     paths = {s: np.repeat(base.ped_start[None], 3, axis=0) for s in configs}  # (T, N, 2)
-    plots.plot_scenarios(WORLD, configs, paths, tmp_path / "s.png")
+    simulation.plot_scenarios(WORLD, configs, paths, tmp_path / "s.png")
     titles = _panel_titles(figures[-1])
     assert len(titles) == 5 and titles[-1].startswith("Scenario 5"), titles
     records = [
@@ -385,10 +387,10 @@ def test_a_fifth_scenario_gets_its_own_panel_in_the_scenario_grids(monkeypatch, 
         )
         for s in range(5)  # labels 0..4: five panels
     ]
-    plots.plot_demonstrations(WORLD, records, tmp_path / "d.png")
+    simulation.plot_demonstrations(WORLD, records, tmp_path / "d.png")
     assert len(_panel_titles(figures[-1])) == 5
     with pytest.raises(ValueError, match="n_panels"):
-        plots.plot_demonstrations(WORLD, [], tmp_path / "none.png")
+        simulation.plot_demonstrations(WORLD, [], tmp_path / "none.png")
 
 
 def test_the_demonstrations_draw_the_robot_in_one_colour_no_pedestrian_kind_has(
@@ -412,15 +414,15 @@ def test_the_demonstrations_draw_the_robot_in_one_colour_no_pedestrian_kind_has(
         )
         for n in (4, 5, 6, 7)
     ]
-    plots.plot_demonstrations(WORLD, records, tmp_path / "d.png")
+    simulation.plot_demonstrations(WORLD, records, tmp_path / "d.png")
     (fig,) = figures
     to_rgb = matplotlib.colors.to_rgb
-    kind_colours = {to_rgb(c) for c, _ in plots.KIND_STYLE.values()}
+    kind_colours = {to_rgb(c) for c, _ in common.KIND_STYLE.values()}
     robot = [line for line in fig.axes[0].lines if len(line.get_xdata()) == 2]
     assert len(robot) == 4 and {to_rgb(line.get_color()) for line in robot} == {
-        to_rgb(plots.ROBOT_COLOUR)
+        to_rgb(simulation.ROBOT_COLOUR)
     }
-    assert to_rgb(plots.ROBOT_COLOUR) not in kind_colours
+    assert to_rgb(simulation.ROBOT_COLOUR) not in kind_colours
     assert len({line.get_linestyle() for line in robot}) == 4  # N told apart by the line style
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "robot, N = 4" in labels and "pedestrian: walking" in labels

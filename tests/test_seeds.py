@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import pytest
 
+from socialnav_lib.core import seeding
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.demos.embedding_store import run_seed
+from socialnav_lib.core.seeding import run_seed
 from socialnav_lib.experiments import crowd_scaling
 from socialnav_lib.experiments.evaluation import eval_configs
 from socialnav_lib.experiments.profiles import get_profile
@@ -39,10 +40,10 @@ def _seeds(root: int) -> dict[str, set[int]]:
 
 def test_root_0_keeps_the_base_ranges():
     cfg = get_profile("default")
-    assert cfg.demos.seed_base == scenarios.DEMO_SEED_BASE
-    assert cfg.eval.seed_base == scenarios.EVAL_SEED_BASE
-    assert cfg.choices.eval.seed_base == scenarios.VALIDATION_SEED_BASE
-    assert min(_seeds(0)["crowds"]) == scenarios.CROWD_SEED_BASE
+    assert cfg.demos.seed_base == seeding.DEMO_SEED_BASE
+    assert cfg.eval.seed_base == seeding.EVAL_SEED_BASE
+    assert cfg.choices.eval.seed_base == seeding.VALIDATION_SEED_BASE
+    assert min(_seeds(0)["crowds"]) == seeding.CROWD_SEED_BASE
     assert get_profile("default", 0) == cfg and get_profile("default", 0).seeded(0) == cfg
 
 
@@ -53,17 +54,15 @@ def test_two_roots_never_share_a_configuration_and_each_keeps_its_ranges_apart()
     assert not every_zero & every_one
     for seeds in (zero, one):
         assert sum(len(v) for v in seeds.values()) == len(set().union(*seeds.values()))
-    shift = scenarios.ROOT_STRIDE
+    shift = seeding.ROOT_STRIDE
     assert one["table_i"] == {s + shift for s in zero["table_i"]}
-    assert (
-        get_profile("default", 2).seeded(2).eval.seed_base == scenarios.EVAL_SEED_BASE + 2 * shift
-    )
+    assert get_profile("default", 2).seeded(2).eval.seed_base == seeding.EVAL_SEED_BASE + 2 * shift
     assert {run_seed(0, r) for r in range(5)}.isdisjoint({run_seed(1, r) for r in range(5)})
 
 
 def test_seed_ranges_are_checked():
     with pytest.raises(ValueError, match="root"):
-        scenarios.seed_range(scenarios.EVAL_SEED_BASE, -1)
+        seeding.seed_range(seeding.EVAL_SEED_BASE, -1)
     with pytest.raises(ValueError, match="root"):
         get_profile("default", 1.5)
-    assert scenarios.root_of(scenarios.seed_range(scenarios.CROWD_SEED_BASE, 3)) == 3
+    assert seeding.root_of(seeding.seed_range(seeding.CROWD_SEED_BASE, 3)) == 3

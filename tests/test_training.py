@@ -13,6 +13,7 @@ from safetensors import safe_open
 
 from socialnav_lib.core.checkpoints import load_checkpoint
 from socialnav_lib.core.executor import JobError
+from socialnav_lib.core.seeding import DEMO_SEED_BASE
 from socialnav_lib.demos.embedding_store import crowd_states, raw_crowd_states
 from socialnav_lib.demos.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
 from socialnav_lib.experiments import training
@@ -28,7 +29,7 @@ from socialnav_lib.methods.policy import MODEL_FILE, load_model, make_policy
 from socialnav_lib.methods.table import METHODS
 from socialnav_lib.report.tables import training_table
 from socialnav_lib.world.records import records_by_method_run
-from socialnav_lib.world.scenarios import DEMO_SEED_BASE, config_seed, make_config
+from socialnav_lib.world.scenarios import config_seed, make_config
 from socialnav_lib.world.sim import WorldConfig
 
 WORLD = WorldConfig()

@@ -23,11 +23,9 @@ import json
 import os
 import shutil
 import sys
-import tempfile
 import time
 import uuid
-from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path, PurePath
@@ -35,45 +33,12 @@ from typing import Any
 
 import numpy as np
 
+from socialnav_lib.core.code_versions import version
+
 META = "meta.json"
 #: Arrays with more elements than this enter a key by their SHA-256 instead of their values.
 _MAX_INLINE = 1000
 _KEY_CHARS = 16
-
-
-@contextmanager
-def atomic_path(path: str | Path, mode: int = 0o644) -> Iterator[Path]:
-    """The one atomic writer: yields a temporary path beside ``path`` to write to, which is
-    renamed onto ``path`` (permissions ``mode``) when the block ends, and removed if it raises.
-    So ``path`` is always either what it was or the complete new file, never a partial one."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f"{path.name}.", suffix=".tmp")
-    os.close(fd)
-    tmp = Path(name)
-    try:
-        yield tmp
-        os.chmod(tmp, mode)  # mkstemp makes 0600; outputs are ordinary readable files
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (:func:`atomic_path`); returns the path."""
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
-    return Path(path)
-
-
-def write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`atomic_path`); returns the path."""
-    return write_bytes(path, text.encode("utf-8"))
-
-
-def write_json(path: str | Path, obj: Any, indent: int = 1) -> Path:
-    """Write ``obj`` as JSON (sorted keys) to ``path`` atomically; returns the path."""
-    return write_text(path, json.dumps(obj, indent=indent, sort_keys=True))
 
 
 def read_json_object(path: str | Path) -> dict:
@@ -106,7 +71,7 @@ def canonical(obj: Any, where: str = "config") -> Any:
             return {"__ndarray__": obj.tolist(), "dtype": str(obj.dtype)}
         blob = np.ascontiguousarray(obj).tobytes()
         return {
-            "__ndarray_sha256__": hashlib.sha256(blob).hexdigest(),
+            "__ndarray_sha256__": sha256_bytes(blob),
             "dtype": str(obj.dtype),
             "shape": list(obj.shape),
         }
@@ -151,6 +116,11 @@ def key(
         hashed["code_version"] = code_version
     text = _dumps(hashed)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:_KEY_CHARS]
+
+
+def sha256_bytes(data: bytes) -> str:
+    """SHA-256 (hex) of ``data``."""
+    return hashlib.sha256(data).hexdigest()
 
 
 def sha256_file(path: str | Path) -> str:
@@ -300,8 +270,6 @@ class ArtefactStore:
     def code_version(self, stage: str) -> int:
         """The code version of ``stage``; ValueError naming a stage that has none."""
         if self.versions is None:
-            from socialnav_lib.core.code_versions import version
-
             return version(stage)
         if stage not in self.versions:
             raise ValueError(f"stage {stage!r}: no code version (known: {sorted(self.versions)})")

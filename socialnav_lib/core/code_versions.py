@@ -32,9 +32,11 @@ import sys
 from collections.abc import Mapping
 from pathlib import Path
 
+from socialnav_lib.core.atomic import write_json
+
 PACKAGE = "socialnav_lib"
 PACKAGE_DIR = Path(__file__).resolve().parent.parent
-SELF = f"{PACKAGE}.code_versions"
+SELF = f"{PACKAGE}.core.code_versions"
 """This module: in no closure (see :func:`closure`)."""
 FILE = Path(__file__).resolve().with_name("code_versions.json")
 """Where the fingerprints are recorded (part of the package)."""
@@ -240,8 +242,6 @@ def recorded_python(path: Path = FILE) -> str | None:
 
 def write(stages: Mapping[str, dict], path: Path = FILE) -> None:
     """Write ``code_versions.json`` atomically (with :func:`python_version`)."""
-    from socialnav_lib.core.artefacts import write_json
-
     write_json(path, {"python": python_version(), "stages": dict(sorted(stages.items()))})
 
 

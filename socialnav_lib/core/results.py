@@ -17,7 +17,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
-from socialnav_lib.core.artefacts import read_json_object, write_json
+from socialnav_lib.core.artefacts import read_json_object
+from socialnav_lib.core.atomic import write_json
 from socialnav_lib.core.layout import Layout
 
 _JSON_TYPES = {

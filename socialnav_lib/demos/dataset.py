@@ -18,7 +18,6 @@ ValueError that names the file and the field.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import time
@@ -28,19 +27,19 @@ from pathlib import Path
 import numpy as np
 
 from socialnav_lib import __version__
-from socialnav_lib.core.artefacts import canonical, read_json_object, write_json
+from socialnav_lib.core.artefacts import canonical, read_json_object, sha256_file
+from socialnav_lib.core.atomic import write_json
+from socialnav_lib.core.seeding import DEMO_SEED_BASE
 from socialnav_lib.demos.demonstrator import Demonstrator, DemonstratorConfig
 from socialnav_lib.world.metrics import aggregate, aggregate_by
-from socialnav_lib.world.records import EpisodeRecord, load_records, save_records
+from socialnav_lib.world.records import RECORDS_FILE, EpisodeRecord, load_records, save_records
 from socialnav_lib.world.rollout import Ending, rollout
-from socialnav_lib.world.scenarios import DEMO_SEED_BASE, SUB_SCENARIOS, config_seed, make_config
+from socialnav_lib.world.scenarios import SUB_SCENARIOS, config_seed, make_config
 from socialnav_lib.world.sim import WorldConfig
 
 SCHEMA_VERSION = 2
 """Version of the on-disk layout; bump it when the manifest or the records change meaning
 (2: a demonstration ends standing on its goal and is recorded on for ``hold_time``)."""
-RECORDS_FILE = "records.npz"
-"""File of the episode records inside a dataset directory."""
 MANIFEST_FILE = "manifest.json"
 """File of the manifest inside a dataset directory."""
 SPLITS = ("train", "val", "test")
@@ -230,14 +229,6 @@ def collect_demonstrations(cfg: DemoConfig, world: WorldConfig, progress: bool =
     return Dataset(records, split, generator_config(cfg, world), collection_seconds=seconds)
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def save_dataset(directory: str | Path, dataset: Dataset) -> Path:
     """Write ``dataset`` into ``directory`` (records, then the manifest; each atomically).
 
@@ -254,7 +245,7 @@ def save_dataset(directory: str | Path, dataset: Dataset) -> Path:
     manifest = {
         "schema_version": SCHEMA_VERSION,
         "generator": dataset.generator,
-        "files": {RECORDS_FILE: {"sha256": _sha256(path), "bytes": path.stat().st_size}},
+        "files": {RECORDS_FILE: {"sha256": sha256_file(path), "bytes": path.stat().st_size}},
         "counts": {"total": len(dataset.records), **{k: len(v) for k, v in dataset.split.items()}},
         "per_sub_scenario": per_sub,
         "split": {k: list(v) for k, v in dataset.split.items()},
@@ -310,7 +301,7 @@ def load_dataset(directory: str | Path) -> Dataset:
                 f"{path}: truncated or altered: {size} bytes, {MANIFEST_FILE} field "
                 f"'files.{name}.bytes' says {meta['bytes']}"
             )
-        digest = _sha256(path)
+        digest = sha256_file(path)
         if digest != meta["sha256"]:
             raise ValueError(
                 f"{path}: checksum mismatch: SHA-256 {digest}, {MANIFEST_FILE} field "

@@ -1,12 +1,11 @@
-"""The data of run r that later stages read: its training seed, and the crowd states z_t.
+"""The data of run r that later stages read: the crowd states z_t.
 
-Run r of root seed k trains with seed ``1000 k + r`` (:func:`run_seed`; docs/protocol.md,
-Evaluation protocol: seeds 0..4 for seed 0), so the runs of two root seeds never share a
-training seed. Run r's GFAE embeds every control step of every demonstration; the embeddings
-z_t live in ``data/embeddings/run{r}.npz`` with a manifest ``run{r}.json`` (``Layout.embeddings``,
-:func:`save_embeddings`, :func:`load_embeddings`; stage embeddings_tsne writes them). A method
-trained on raw crowd states reads the raw padded positions instead (:func:`raw_crowd_states`);
-:func:`crowd_states` gives either, aligned with the dataset's records.
+Run r's GFAE (trained with seed ``seeding.run_seed``) embeds every control step of every
+demonstration; the embeddings z_t live in ``data/embeddings/run{r}.npz`` with a manifest
+``run{r}.json`` (``Layout.embeddings``, :func:`save_embeddings`, :func:`load_embeddings`; stage
+embeddings_tsne writes them). A method trained on raw crowd states reads the raw padded
+positions instead (:func:`raw_crowd_states`); :func:`crowd_states` gives either, aligned with
+the dataset's records.
 """
 
 from __future__ import annotations
@@ -17,24 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from socialnav_lib.core.artefacts import sha256_file, write_json
+from socialnav_lib.core.artefacts import sha256_file
+from socialnav_lib.core.atomic import write_json
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.demos.dataset import Dataset
 from socialnav_lib.demos.graphs import graphs_from_records, raw_states
 from socialnav_lib.world.records import EpisodeRecord, save_npz
-
-RUN_STRIDE = 1000
-"""Training seeds of one root seed: ``RUN_STRIDE * seed + r`` for r < RUN_STRIDE."""
-
-
-def run_seed(seed: int, run: int) -> int:
-    """Training seed of run ``run`` under root ``seed``: RUN_STRIDE * seed + run (seeds 0..4 for
-    seed 0, 1000..1004 for seed 1): the runs of different root seeds never coincide."""
-    if seed < 0 or run < 0:
-        raise ValueError(f"seed / run: expected >= 0, got {seed} / {run}")
-    if run >= RUN_STRIDE:
-        raise ValueError(f"run: expected < {RUN_STRIDE}, got {run}")
-    return RUN_STRIDE * seed + run
 
 
 def dataset_n_max(dataset: Dataset) -> int:

@@ -3,7 +3,7 @@
 The paper does not say how long a demonstration goes on after the robot stops on its goal, how
 GE+CNMP's mean trajectory is handed to the controller (plainly, or anchored at the robot), how
 many observations condition it, or how often a method re-plans. Each of these is compared here
-on **validation configurations** (``scenarios.VALIDATION_SEED_BASE``, 10 per sub-scenario by
+on **validation configurations** (``seeding.VALIDATION_SEED_BASE``, 10 per sub-scenario by
 default, disjoint from the demonstrations' and from Table I's), on the first runs of each
 studied method (:class:`ChoiceStudyConfig`), and the rule :func:`pick` chooses the setting every
 run of Table I then uses. Table I's configurations are never used for choosing.
@@ -63,6 +63,7 @@ from typing import Any
 
 import numpy as np
 
+from socialnav_lib.core import seeding
 from socialnav_lib.core.artefacts import Force, canonical
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Choices
@@ -73,7 +74,7 @@ from socialnav_lib.methods.policies import BCPlanConfig, CNMPPlanConfig
 from socialnav_lib.methods.policy import PlanConfigs
 from socialnav_lib.methods.registry import family
 from socialnav_lib.methods.table import METHODS
-from socialnav_lib.world import metrics, scenarios
+from socialnav_lib.world import metrics
 from socialnav_lib.world.records import RECORDS_FILE, load_records
 from socialnav_lib.world.sim import WorldConfig
 
@@ -133,7 +134,7 @@ class ChoiceStudyConfig:
     runs: tuple[int, ...] = (0, 1)
     """Runs of each candidate trained and evaluated (fewer than Table I's 5, for the budget);
     they are Table I's runs 0 and 1 of the picked candidates, whose checkpoints are reused."""
-    eval: EvalConfig = EvalConfig(seed_base=scenarios.VALIDATION_SEED_BASE)
+    eval: EvalConfig = EvalConfig(seed_base=seeding.VALIDATION_SEED_BASE)
     """The validation episodes: 10 per sub-scenario from the validation seed range, 60 s."""
     hold_times: tuple[float, ...] = HOLD_TIMES
     """Hold times compared [s]."""
@@ -143,10 +144,10 @@ class ChoiceStudyConfig:
             raise ValueError(
                 f"ChoiceStudyConfig.runs: expected distinct runs >= 0, got {self.runs}"
             )
-        if self.eval.seed_base % scenarios.ROOT_STRIDE != scenarios.VALIDATION_SEED_BASE:
+        if self.eval.seed_base % seeding.ROOT_STRIDE != seeding.VALIDATION_SEED_BASE:
             raise ValueError(
                 f"ChoiceStudyConfig.eval.seed_base: expected the validation range "
-                f"{scenarios.VALIDATION_SEED_BASE}, got {self.eval.seed_base}"
+                f"{seeding.VALIDATION_SEED_BASE}, got {self.eval.seed_base}"
             )
         if not self.hold_times or min(self.hold_times) < 0:
             raise ValueError(

@@ -57,6 +57,7 @@ from pathlib import Path
 
 import torch
 
+from socialnav_lib.core import seeding
 from socialnav_lib.core.artefacts import ArtefactStore, Force, canonical, reusable
 from socialnav_lib.core.executor import run_jobs
 from socialnav_lib.core.layout import Layout
@@ -129,9 +130,9 @@ class CrowdScalingConfig:
     """Way (b): the methods retrained with N_max = 30."""
 
     def __post_init__(self) -> None:
-        if not 1 <= self.per_sub_scenario <= scenarios.SEEDS_PER_SUB_SCENARIO:
+        if not 1 <= self.per_sub_scenario <= seeding.SEEDS_PER_SUB_SCENARIO:
             raise ValueError(
-                f"CrowdScalingConfig.per_sub_scenario: expected 1..{scenarios.SEEDS_PER_SUB_SCENARIO},"
+                f"CrowdScalingConfig.per_sub_scenario: expected 1..{seeding.SEEDS_PER_SUB_SCENARIO},"
                 f" got {self.per_sub_scenario}"
             )
         for name in ("methods", "retrain_methods"):
@@ -159,8 +160,8 @@ class CrowdScalingConfig:
         cfg = dataclasses.replace(
             table_i,
             per_sub_scenario=self.per_sub_scenario,
-            seed_base=scenarios.seed_range(
-                scenarios.CROWD_SEED_BASE, scenarios.root_of(table_i.seed_base)
+            seed_base=seeding.seed_range(
+                seeding.CROWD_SEED_BASE, seeding.root_of(table_i.seed_base)
             ),
             crowd_size=n_peds,
             nearest=nearest,
@@ -376,7 +377,7 @@ def crowd_demo_jobs(
     sub-scenario (one job per N, in a world of exactly N slots; seeds ``CROWD_DEMO_SEED_BASE``),
     with the demonstrations' constants, ending and time limit; cached in ``layout``'s store."""
     jobs = []
-    base = scenarios.seed_range(scenarios.CROWD_DEMO_SEED_BASE, scenarios.root_of(demos.seed_base))
+    base = seeding.seed_range(seeding.CROWD_DEMO_SEED_BASE, seeding.root_of(demos.seed_base))
     for n in UNSEEN_NS:
         configs = EvalConfig(per_sub_scenario=demos.per_sub_scenario, seed_base=base, crowd_size=n)
         jobs.append(DemonstratorJob(configs, WorldConfig(n_max=n), demos, str(layout.root), force))
@@ -401,8 +402,8 @@ def crowd_dataset(
             "table_i_digest": table_i_digest,
             "sizes": list(UNSEEN_NS),
             "per_sub_scenario": demos.per_sub_scenario,
-            "seed_base": scenarios.seed_range(
-                scenarios.CROWD_DEMO_SEED_BASE, scenarios.root_of(demos.seed_base)
+            "seed_base": seeding.seed_range(
+                seeding.CROWD_DEMO_SEED_BASE, seeding.root_of(demos.seed_base)
             ),
             "seeds": sorted(int(r.seed) for r in crowd),
         },

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from socialnav_lib.core import seeding
 from socialnav_lib.core.artefacts import canonical
 from socialnav_lib.world import metrics, scenarios
 from socialnav_lib.world.records import EpisodeRecord
@@ -62,7 +63,7 @@ class EvalConfig:
     per_sub_scenario: int = 10
     """Fresh configurations per sub-scenario (paper: 10 x 16 sub-scenarios = 160 episodes per
     run)."""
-    seed_base: int = scenarios.EVAL_SEED_BASE
+    seed_base: int = seeding.EVAL_SEED_BASE
     """First seed of the evaluation configurations; disjoint from ``DEMO_SEED_BASE``'s range
     (``scenarios.config_seed``)."""
     time_limit: float = 60.0
@@ -82,9 +83,9 @@ class EvalConfig:
     error."""
 
     def __post_init__(self) -> None:
-        if not 1 <= self.per_sub_scenario <= scenarios.SEEDS_PER_SUB_SCENARIO:
+        if not 1 <= self.per_sub_scenario <= seeding.SEEDS_PER_SUB_SCENARIO:
             raise ValueError(
-                f"EvalConfig.per_sub_scenario: expected 1..{scenarios.SEEDS_PER_SUB_SCENARIO}, "
+                f"EvalConfig.per_sub_scenario: expected 1..{seeding.SEEDS_PER_SUB_SCENARIO}, "
                 f"got {self.per_sub_scenario}"
             )
         if not self.time_limit > 0:
@@ -96,11 +97,11 @@ class EvalConfig:
             raise ValueError(
                 f"EvalConfig.crowd_size: expected 0 or one of {sizes}, got {self.crowd_size}"
             )
-        in_range = self.seed_base % scenarios.ROOT_STRIDE in scenarios.CROWD_SEED_BASES
+        in_range = self.seed_base % seeding.ROOT_STRIDE in seeding.CROWD_SEED_BASES
         if self.crowd_size and not in_range:
             raise ValueError(
                 f"EvalConfig.seed_base: the crowds are drawn from one of CROWD_SEED_BASES = "
-                f"{scenarios.CROWD_SEED_BASES} (of a root seed: + k ROOT_STRIDE), got "
+                f"{seeding.CROWD_SEED_BASES} (of a root seed: + k ROOT_STRIDE), got "
                 f"{self.seed_base}"
             )
 

@@ -22,7 +22,7 @@ Stage ``embeddings_tsne`` (paper Fig. 5):
 5. t-SNE of raw padded states and of z (run 0) for the same evenly subsampled states, and how
    well the scenario labels cluster in each space (:func:`tsne_analysis`).
 
-Run r trains with seed ``1000 seed + r`` (``embedding_store.run_seed``; docs/protocol.md,
+Run r trains with seed ``1000 seed + r`` (``seeding.run_seed``; docs/protocol.md,
 Evaluation protocol: seeds 0..4 for seed 0), so the runs of two root seeds never share a
 training seed.
 """
@@ -49,14 +49,13 @@ from socialnav_lib.core.artefacts import (
 from socialnav_lib.core.checkpoints import copy_checkpoint
 from socialnav_lib.core.executor import run_jobs
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.core.seeding import seed_sequence
+from socialnav_lib.core.seeding import run_seed, seed_sequence
 from socialnav_lib.core.stats import clustering_scores
 from socialnav_lib.demos.dataset import Dataset
 from socialnav_lib.demos.embedding_store import (
     dataset_n_max,
     load_embeddings,
     read_embeddings_manifest,
-    run_seed,
     save_embeddings,
 )
 from socialnav_lib.demos.graphs import (
@@ -140,7 +139,7 @@ class CachedJob:
     """One ablation job and where its artefact lives; picklable (for worker processes)."""
 
     job: AblationJob
-    """The training (its ``run`` is the training seed, ``embedding_store.run_seed``; no
+    """The training (its ``run`` is the training seed, ``seeding.run_seed``; no
     ``model_path``)."""
     run: int
     """Run index r (0..n_runs-1)."""

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from socialnav_lib.core.seeding import VALIDATION_SEED_BASE, seed_range
 from socialnav_lib.demos.dataset import DemoConfig
 from socialnav_lib.experiments.choices import ChoiceStudyConfig
 from socialnav_lib.experiments.crowd_scaling import CrowdScalingConfig
@@ -24,7 +25,6 @@ from socialnav_lib.methods.cnmp.model import CNMPConfig
 from socialnav_lib.methods.diffusion.model import DiffusionConfig
 from socialnav_lib.methods.gfae.model import GFAEConfig
 from socialnav_lib.methods.kernel.model import KernelConfig
-from socialnav_lib.world.scenarios import VALIDATION_SEED_BASE, seed_range
 from socialnav_lib.world.sim.world import WorldConfig
 
 PROFILE_NAMES = ("smoke", "default", "paper")
@@ -95,8 +95,8 @@ class Profile:
     def seeded(self, root: int) -> Profile:
         """This profile under root seed ``root``: the seed ranges of the demonstrations, Table
         I's and the validation configurations shifted to root ``root``'s
-        (``scenarios.seed_range``; root 0 keeps the base ranges). With the run seeds
-        (``embedding_store.run_seed``) and the crowd ranges, which follow Table I's and the
+        (``seeding.seed_range``; root 0 keeps the base ranges). With the run seeds
+        (``seeding.run_seed``) and the crowd ranges, which follow Table I's and the
         demonstrations' root, every stochastic step of a run draws from its root seed."""
         choices_eval = replace(
             self.choices.eval, seed_base=seed_range(self.choices.eval.seed_base, root)

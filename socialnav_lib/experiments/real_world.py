@@ -55,7 +55,7 @@ from socialnav_lib.core.artefacts import (
 )
 from socialnav_lib.core.checkpoints import save_checkpoint
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.demos.embedding_store import run_seed
+from socialnav_lib.core.seeding import run_seed
 from socialnav_lib.demos.graphs import CrowdGraphs
 from socialnav_lib.methods.bc.model import BCConfig
 from socialnav_lib.methods.cnmp.model import CNMPConfig
@@ -276,7 +276,7 @@ class RealWorldJob:
     run: int
     """Run index r = the test fold."""
     seed: int
-    """Training seed of run r (``embedding_store.run_seed``: 1000 x root seed + r)."""
+    """Training seed of run r (``seeding.run_seed``: 1000 x root seed + r)."""
     cfg: RealWorldConfig
     """The stage's sizes."""
     windows_path: str

@@ -3,7 +3,7 @@
 Stage ``train_policies`` (paper Alg. 1 stage 2 and Sec. IV-B "Baselines"): for each run r and
 each method of ``families.methods.METHODS``, one training job (:class:`TrainJob`,
 :func:`train_job`) on the train split with validation-based model selection
-(``learning.fit``), seeded with ``embedding_store.run_seed(seed, r)`` and, for the GE methods,
+(``learning.fit``), seeded with ``seeding.run_seed(seed, r)`` and, for the GE methods,
 on the embeddings z_t of run r's GFAE (``embedding_store.load_embeddings``). Each job is an
 artefact ``<cache>/policies/<key>/`` (the checkpoint ``model.safetensors`` + ``model.json``,
 ``checkpoints.save_checkpoint``, whose info says what the model is and how its training went)
@@ -49,9 +49,10 @@ from socialnav_lib.core.artefacts import (
 from socialnav_lib.core.checkpoints import save_checkpoint
 from socialnav_lib.core.executor import run_jobs
 from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.seeding import run_seed
 from socialnav_lib.demos.dataset import Dataset, load_dataset
 from socialnav_lib.demos.demonstrator import DemonstratorConfig
-from socialnav_lib.demos.embedding_store import crowd_states, dataset_n_max, run_seed
+from socialnav_lib.demos.embedding_store import crowd_states, dataset_n_max
 from socialnav_lib.demos.graphs import SIM_CENTRE, SIM_SCALE
 from socialnav_lib.demos.reference_policies import STRAIGHT_LINE, StraightLine, demonstrator_speeds
 from socialnav_lib.experiments.evaluation import (
@@ -119,7 +120,7 @@ class TrainJob:
     run: int
     """Run index r: the GE methods use run r's GFAE embeddings."""
     seed: int
-    """Training seed (``embedding_store.run_seed(root seed, run)``)."""
+    """Training seed (``seeding.run_seed(root seed, run)``)."""
     model_cfg: Any
     """The model's config (the family's, with the method's overrides:
     ``families.methods.model_config``)."""

@@ -1,7 +1,7 @@
-"""``python -m socialnav_lib.real_world``: :func:`socialnav_lib.real_world.readers.main`."""
+"""``python -m socialnav_lib.real_world``: :func:`socialnav_lib.real_world.fetch.main`."""
 
 import sys
 
-from socialnav_lib.real_world.readers import main
+from socialnav_lib.real_world.fetch import main
 
 sys.exit(main())

@@ -46,13 +46,14 @@ from typing import ClassVar
 
 import numpy as np
 
+from socialnav_lib.real_world.fetch import DEFAULT_DEST
 from socialnav_lib.real_world.navwareset import (
     ClipWindowConfig,
     is_interaction,
     mean_speed,
     window_starts,
 )
-from socialnav_lib.real_world.readers import DEFAULT_DEST, SCENES, Tracks, load_scene
+from socialnav_lib.real_world.readers import SCENES, Tracks, load_scene
 from socialnav_lib.real_world.windows import (
     Window,
     WindowConfig,
@@ -133,13 +134,14 @@ def block_of(t_start: float, scene_duration: float, config: EthUcyWindowConfig) 
     return "other"
 
 
-def scene_windows(
+def pedestrian_windows(
     tracks: Tracks,
     part: str,
     config: EthUcyWindowConfig = EthUcyWindowConfig(),
     progress: bool = False,
 ) -> list[Window]:
-    """The kept windows of one ETH/UCY scene (module doc), world frame, in (time, ego) order.
+    """The kept windows of one ETH/UCY scene read into ``tracks``, each with a kept pedestrian as
+    the ego (module doc), world frame, in (time, ego) order.
 
     ``info``: ``scene``, ``part`` (the scene group), ``robot`` (``pedestrian``), ``v_max`` and
     ``a_max`` of the simulated robot [m/s], [m/s^2], ``mean_speed`` (recorded ego path length /
@@ -202,7 +204,7 @@ class EthUcySource:
         return [Path(root) / SCENES[s].path for scenes in GROUPS.values() for s in scenes]
 
     def parts(self, root: str | Path = DEFAULT_DEST, progress: bool = True) -> dict:
-        """``{group: its kept windows}`` (:func:`scene_windows` of each of its scenes, at most
+        """``{group: its kept windows}`` (:func:`pedestrian_windows` of each of its scenes, at most
         ``max_kept_per_group`` evenly spread), every group of :data:`GROUPS`."""
         return {
             group: evenly_spaced(
@@ -210,7 +212,9 @@ class EthUcySource:
                     [
                         w
                         for s in scenes
-                        for w in scene_windows(load_scene(s, root), group, self.config, progress)
+                        for w in pedestrian_windows(
+                            load_scene(s, root), group, self.config, progress
+                        )
                     ]
                 ),
                 self.config.max_kept_per_group,

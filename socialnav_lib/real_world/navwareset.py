@@ -1,6 +1,7 @@
 """5 s windows cut from NavWareSet's robot clips, the robots' limits, and the interaction test.
 
-Issue 12's protocol for the clips of ``navwareset_scenes`` (not yet wired into Table III):
+Issue 12's protocol for the clips of ``navwareset_scenes``, which Table III's NavWareSet rows
+use (:class:`NavWareSetSource`):
 
 - **Grid, crowd and goal** as in ``windows`` (the paper's protocol): 5 s at 20 Hz, the nearest
   10 humans within 10 m, goal g = the recorded robot's position at the window's end
@@ -36,6 +37,7 @@ from typing import ClassVar
 import numpy as np
 from tqdm import tqdm
 
+from socialnav_lib.real_world.fetch import DEFAULT_DEST
 from socialnav_lib.real_world.navwareset_scenes import (
     ROBOTS,
     SCENE_LABELS,
@@ -45,7 +47,7 @@ from socialnav_lib.real_world.navwareset_scenes import (
     scene_folds,
     scene_label,
 )
-from socialnav_lib.real_world.readers import DEFAULT_DEST, Tracks
+from socialnav_lib.real_world.readers import Tracks
 from socialnav_lib.real_world.windows import (
     Window,
     WindowConfig,
@@ -144,14 +146,6 @@ def robot_limits(robot: str, clips: Sequence[Tracks], percentile: float = 95.0) 
     return RobotLimits(robot, v_max, a_max, len(clips), percentile)
 
 
-def load_robot_limits(robot: str, root: str | Path = DEFAULT_DEST) -> RobotLimits:
-    """:func:`robot_limits` of ``robot`` over the clips of all its scenes under ``root``."""
-    if robot not in ROBOTS:
-        raise ValueError(f"robot: expected one of {ROBOTS}, got {robot!r}")
-    scenes = [n for n, lab in SCENE_LABELS.items() if lab.robot == robot]
-    return robot_limits(robot, [c for n in scenes for c in load_clips(n, root)])
-
-
 # --------------------------------------------------------------------------- windows
 
 
@@ -216,12 +210,13 @@ def clip_windows(tracks: Tracks, config: ClipWindowConfig = ClipWindowConfig()) 
     return out
 
 
-def scene_windows(
+def load_scene_windows(
     scene: int,
     root: str | Path = DEFAULT_DEST,
     config: ClipWindowConfig = ClipWindowConfig(),
 ) -> list[Window]:
-    """The kept windows of every clip of NavWareSet scene ``scene``, clip by clip."""
+    """The kept windows of every clip of NavWareSet scene ``scene`` (its number), read from
+    ``root``, clip by clip."""
     return [w for clip in load_clips(scene, root) for w in clip_windows(clip, config)]
 
 
@@ -236,7 +231,7 @@ def scene_window_counts(
     out = {}
     todo = list(SCENE_LABELS if scenes is None else scenes)
     for n in tqdm(todo, desc="clip windows", disable=not progress):
-        label, ws = scene_label(n), scene_windows(n, root, config)
+        label, ws = scene_label(n), load_scene_windows(n, root, config)
         out[n] = {
             "robot": label.robot,
             "scenario": label.scenario,

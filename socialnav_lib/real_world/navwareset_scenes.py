@@ -4,8 +4,9 @@
 analysis notebook): five scenarios, two robots (Toyota HSR, Clearpath Jackal) and two robot behaviours,
 compliant (socially aware navigation) and non-compliant (minimal social awareness). Learning
 from demonstrations learns from the compliant scenes only; the non-compliant ones are the same
-scenarios driven badly. Scene 13's clips are cut from the continuous recording that
-``real_world.SCENES["scene_13"]`` reads; both are named ``scene_13``.
+scenarios driven badly. Scene 13's clips are cut from a continuous recording
+(``navwareset/scene_13/``, pinned in ``sources.json`` but not read: it is not part of the
+experiment).
 
 **Folds** (issue 12: splits by scene, never by time inside a scene). The 15 compliant scenes
 are dealt to 5 folds, stratified by robot and scenario: sorted by (robot, scenario, scene
@@ -22,15 +23,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from socialnav_lib.real_world.readers import (
-    DEFAULT_DEST,
-    FETCH_COMMAND,
-    TRACKS_DIR,
-    Tracks,
-    check_pinned,
-    load_sources,
-    read_navwareset_clip,
-)
+from socialnav_lib.real_world.fetch import DEFAULT_DEST, FETCH_COMMAND, check_pinned, load_sources
+from socialnav_lib.real_world.readers import TRACKS_DIR, Tracks, read_navwareset_clip
 
 ROBOTS = ("HSR", "Jackal")
 """The two robots: Toyota HSR and Clearpath Jackal."""

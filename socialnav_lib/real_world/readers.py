@@ -1,70 +1,31 @@
-"""Real-world trajectory data: sources, fetch, and readers into one trajectory table per scene.
+"""Real-world trajectory data read into one trajectory table per scene (:class:`Tracks`).
 
 The paper's real-world test (Sec. IV-B) uses SCAND with DR-SPAAM detections, which are not
-obtainable here. docs/protocol.md (Real-world protocol) replaces them with public data:
+obtainable here. docs/protocol.md (Real-world protocol) replaces them with public data, fetched
+and checked by ``fetch``:
 
-- **ETH/UCY** (``eth_ucy``): pedestrians seen from above, no robot; one pedestrian of each
-  window is taken as the ego agent (``socialnav_lib.real_world.windows``);
-- **NavWareSet scene 13** (``navwareset``): a real robot (Toyota HSR) among 5 tracked people,
-  250 s at 10 Hz; the robot is the ego agent, as in SCAND;
+- **ETH/UCY** (:func:`read_eth_ucy`, :func:`read_obsmat`; the scenes of :data:`SCENES`):
+  pedestrians seen from above, no robot; one pedestrian of each window is taken as the ego agent
+  (``socialnav_lib.real_world.windows``);
+- **NavWareSet's robot clips** (:data:`TRACKS_DIR`, :func:`read_navwareset_clip`): 481 short
+  clips of 34 scenes, a real robot (HSR or Jackal) among tracked people, compliant or not
+  (labels in ``socialnav_lib.real_world.navwareset_scenes``); the robot is the ego agent, as in
+  SCAND.
 
-and **NavWareSet's robot clips** (:data:`TRACKS_DIR`, :func:`read_navwareset_clip`): 481 short
-clips of 34 scenes, HSR or Jackal, compliant or not (labels in ``socialnav_lib.real_world.navwareset_scenes``).
-
-Table III uses the clips (``clip_windows.NavWareSetSource``) and five ETH/UCY scenes
-(``eth_ucy_windows.EthUcySource``); scene 13's continuous recording is read here but no longer
-part of the experiment (its clips are among the non-compliant reference scenes). Every scene in
-:data:`SCENES` has a reader and pinned checksums.
-
-Data live in ``data/real_world/`` (never committed), filled by::
-
-    python -m socialnav_lib.real_world fetch --from ../shared/data   # copy from a local folder
-    python -m socialnav_lib.real_world fetch --download              # from GitHub, pinned commits
-
-Either way each file's SHA-256 is checked against ``real_world_sources.json`` (repository,
-commit, path and checksum of every file, taken from the sources' READMEs).
+Table III uses the clips (``navwareset.NavWareSetSource``) and five ETH/UCY scenes
+(``eth_ucy.EthUcySource``). Every scene in :data:`SCENES` has a reader and pinned checksums.
 """
 
 from __future__ import annotations
 
-import argparse
-import hashlib
-import json
 import math
-import sys
-import urllib.error
-import urllib.request
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
-from socialnav_lib.core.artefacts import write_bytes
-from socialnav_lib.core.layout import Layout
-
-DEFAULT_DEST = str(Layout(Path()).real_world_data)
-"""Where the fetched files go, relative to the project root (``Layout.real_world_data``;
-ignored by git)."""
-DEFAULT_SOURCE_DIR = "../shared/data"
-"""Default local folder for ``fetch --from`` (relative to the project root)."""
-FETCH_COMMAND = f"python -m socialnav_lib.real_world fetch --from {DEFAULT_SOURCE_DIR}"
-"""The command named by every error about missing real-world data."""
-SOURCES_FILE = Path(__file__).with_name("sources.json")
-"""Pinned sources: repository, commit, path and SHA-256 of every file."""
-
-
-class FetchError(RuntimeError):
-    """A real-world file could not be obtained (no local folder and no network)."""
-
-
-def _missing(path: Path, what: str) -> FileNotFoundError:
-    return FileNotFoundError(
-        f"{path}: {what} not found; fill {DEFAULT_DEST}/ first with: {FETCH_COMMAND} "
-        "(or: python -m socialnav_lib.real_world fetch --download)"
-    )
-
+from socialnav_lib.real_world.fetch import DEFAULT_DEST, check_pinned, missing_error
 
 # --------------------------------------------------------------------------- trajectory table
 
@@ -143,7 +104,7 @@ def _read_text(path: Path) -> str:
     """The UTF-8 text of data file ``path``; FileNotFoundError naming the fetch command if it is
     missing, ValueError naming the file and the row of the first byte that is not UTF-8."""
     if not path.is_file():
-        raise _missing(path, "real-world data file")
+        raise missing_error(path, "real-world data file")
     data = path.read_bytes()
     try:
         return data.decode("utf-8")
@@ -219,35 +180,6 @@ def _increasing_stamps(path: Path, rows: list) -> np.ndarray:
         if stamps[k] <= stamps[k - 1]:
             _not_later(path, rows[k][0], stamps[k], stamps[k - 1])
     return stamps
-
-
-def read_navwareset(path: str | Path, scene: str = "scene_13") -> Tracks:
-    """Read NavWareSet's ``<scene>_robot_and_participants.csv`` (robot pose and 5 people, 10 Hz).
-
-    Header ``timestamp,robot_x,robot_y,robot_yaw_rad,x1,y1,...,x5,y5``; ``timestamp`` in integer
-    ns (Unix epoch), positions in m, all in one world frame and on one clock (data README). The
-    robot becomes agent id 0 and the ego; participant k becomes agent id k. Every row must have a
-    strictly later timestamp than the row before.
-    """
-    path = Path(path)
-    columns = ["timestamp", "robot_x", "robot_y", *(f"{a}{k}" for k in range(1, 6) for a in "xy")]
-    rows = _read_fields(path, columns, sep=",", header=True)
-    values = _numbers(path, rows, columns)  # (T, 13); checks every field, NaN included
-    stamps = _increasing_stamps(path, rows)
-    # (T,) s; multiplied, not divided as read_navwareset_clip does, so that the windows of the
-    # committed Table III stay bit-identical
-    t = (stamps - stamps[0]).astype(np.float64) * 1e-9
-    xy = values[:, 1:].reshape(len(rows), 6, 2)  # (T, robot + 5 people, 2)
-    return Tracks(
-        t=t,
-        agent_ids=np.arange(6),
-        xy=xy,
-        present=np.ones((len(rows), 6), dtype=bool),
-        ego=0,
-        dataset="navwareset",
-        scene=scene,
-        source=str(path),
-    )
 
 
 TRACKS_DIR = "navwareset_tracks"
@@ -409,22 +341,19 @@ class SceneSpec:
     """Where a scene's file lies under ``data/real_world`` and how to read it."""
 
     dataset: str
-    """``navwareset`` or ``eth_ucy``."""
+    """``eth_ucy`` (NavWareSet is read clip by clip, ``navwareset_scenes``)."""
     scene: str
     """Scene name."""
     path: str
     """File path relative to the data root (the same layout as ``../shared/data``)."""
     reader: str
-    """``navwareset``, ``eth_ucy`` (4 columns) or ``obsmat``."""
+    """``eth_ucy`` (4 columns, :func:`read_eth_ucy`) or ``obsmat`` (:func:`read_obsmat`)."""
     frames_per_step: int = 10
     """Frame ids per 0.4 s annotation step (ETH/UCY only; 6 for EWAP ``seq_eth``)."""
 
 
 _ETH = "eth_ucy/all_data"
 SCENES: dict[str, SceneSpec] = {
-    "scene_13": SceneSpec(
-        "navwareset", "scene_13", "navwareset/scene_13/13_robot_and_participants.csv", "navwareset"
-    ),
     "seq_eth": SceneSpec(
         "eth_ucy",
         "seq_eth",
@@ -465,166 +394,9 @@ def load_scene(name: str, root: str | Path = DEFAULT_DEST, verify: bool = True) 
     spec = SCENES[name]
     path = Path(root) / spec.path
     if not path.is_file():
-        raise _missing(path, f"data file of scene {name!r}")
+        raise missing_error(path, f"data file of scene {name!r}")
     if verify:
         check_pinned(root, spec.path)
-    if spec.reader == "navwareset":
-        return read_navwareset(path, scene=name)
     if spec.reader == "obsmat":
         return read_obsmat(path, scene=name, frames_per_step=spec.frames_per_step)
     return read_eth_ucy(path, scene=name, frames_per_step=spec.frames_per_step)
-
-
-# --------------------------------------------------------------------------- sources and fetch
-
-
-@dataclass(frozen=True)
-class SourceFile:
-    """One file of ``data/real_world`` and where it comes from (``real_world_sources.json``)."""
-
-    path: str
-    """Path relative to the data root."""
-    repo: str
-    """GitHub ``owner/name``."""
-    commit: str
-    """Pinned commit (40 hex digits)."""
-    repo_path: str
-    """Path inside the repository."""
-    sha256: str
-    """SHA-256 of the file's bytes (hex)."""
-    size: int
-    """File size [bytes]."""
-
-    @property
-    def url(self) -> str:
-        """Raw download URL at the pinned commit."""
-        return f"https://raw.githubusercontent.com/{self.repo}/{self.commit}/{self.repo_path}"
-
-
-def load_sources(path: str | Path | None = None) -> list[SourceFile]:
-    """The pinned source files listed in ``path`` (default :data:`SOURCES_FILE`)."""
-    data = json.loads(Path(path or SOURCES_FILE).read_text(encoding="utf-8"))
-    return [SourceFile(**entry) for entry in data["files"]]
-
-
-def _sha256(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
-
-
-def _check_digest(origin: str | Path, data: bytes, source: SourceFile) -> None:
-    got = _sha256(data)
-    if got != source.sha256:
-        raise ValueError(
-            f"{origin}: SHA-256 {got} does not match the pinned {source.sha256} of "
-            f"{source.repo}@{source.commit[:12]}:{source.repo_path}; "
-            "the file is not the published one"
-        )
-
-
-def check_pinned(root: str | Path, rel: str, sources: dict[str, SourceFile] | None = None) -> None:
-    """Check that ``root/rel`` has the SHA-256 pinned for ``rel`` (``sources``: path -> entry,
-    default :func:`load_sources`); ValueError naming the file if it is not pinned or differs."""
-    sources = sources if sources is not None else {s.path: s for s in load_sources()}
-    if rel not in sources:
-        raise ValueError(f"{rel}: no pinned checksum in {SOURCES_FILE.name}")
-    path = Path(root) / rel
-    _check_digest(path, path.read_bytes(), sources[rel])
-
-
-def _download(url: str, timeout: float = 30.0) -> bytes:
-    """The bytes at ``url`` (urllib; raises OSError / URLError on network failure)."""
-    with urllib.request.urlopen(url, timeout=timeout) as response:  # noqa: S310 (https only)
-        return response.read()
-
-
-def fetch(
-    dest: str | Path = DEFAULT_DEST,
-    source_dir: str | Path | None = None,
-    *,
-    progress: bool = True,
-) -> list[Path]:
-    """Fill ``dest`` with every pinned real-world file and verify its SHA-256.
-
-    Files come from ``source_dir`` (same layout, e.g. ``../shared/data``) when given, else are
-    downloaded from ``raw.githubusercontent.com`` at the pinned commits. A file already in
-    ``dest`` with the right checksum is kept. Nothing is written unless its checksum matches
-    (ValueError naming the file otherwise); writes are atomic. Returns the files' paths.
-    """
-    dest = Path(dest)
-    if source_dir is not None and not Path(source_dir).is_dir():
-        raise FileNotFoundError(
-            f"{source_dir}: source folder not found; pass the folder holding navwareset/, "
-            "navwareset_tracks/ and eth_ucy/ with --from DIR, or download with --download"
-        )
-    written = []
-    for src in tqdm(load_sources(), desc="fetch real-world data", disable=not progress):
-        target = dest / src.path
-        if target.is_file() and _sha256(target.read_bytes()) == src.sha256:
-            written.append(target)
-            continue
-        if source_dir is not None:
-            origin: str | Path = Path(source_dir) / src.path
-            if not Path(origin).is_file():
-                raise FileNotFoundError(f"{origin}: source file not found (needed for {src.path})")
-            data = Path(origin).read_bytes()
-        else:
-            origin = src.url
-            try:
-                data = _download(src.url)
-            except (OSError, urllib.error.URLError) as exc:
-                raise FetchError(
-                    f"could not download {src.url} ({exc}). Without network, copy the files "
-                    f"from a local folder instead: {FETCH_COMMAND} (the --from option names "
-                    "the folder holding navwareset/, navwareset_tracks/ and eth_ucy/)"
-                ) from exc
-        _check_digest(origin, data, src)
-        write_bytes(target, data)
-        written.append(target)
-    return written
-
-
-def verify(root: str | Path = DEFAULT_DEST) -> None:
-    """Check that every pinned file is under ``root`` with its checksum (raise otherwise)."""
-    for src in load_sources():
-        path = Path(root) / src.path
-        if not path.is_file():
-            raise _missing(path, "real-world data file")
-        _check_digest(path, path.read_bytes(), src)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """CLI: ``python -m socialnav_lib.real_world fetch [--from DIR | --download] [--dest DIR]``."""
-    parser = argparse.ArgumentParser(prog="python -m socialnav_lib.real_world")
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("fetch", help="copy or download the real-world data, verify checksums")
-    p.add_argument(
-        "--from",
-        dest="source_dir",
-        default=DEFAULT_SOURCE_DIR,
-        help=f"local folder holding the data folders, e.g. eth_ucy/ (default {DEFAULT_SOURCE_DIR})",
-    )
-    p.add_argument(
-        "--download",
-        action="store_true",
-        help="download from GitHub at the pinned commits instead of copying",
-    )
-    p.add_argument("--dest", default=DEFAULT_DEST, help=f"target folder (default {DEFAULT_DEST})")
-    sub.add_parser("verify", help="check the fetched files' checksums").add_argument(
-        "--dest", default=DEFAULT_DEST
-    )
-    args = parser.parse_args(argv)
-    try:
-        if args.command == "verify":
-            verify(args.dest)
-            print(f"{args.dest}: all {len(load_sources())} files present with pinned checksums")
-            return 0
-        paths = fetch(args.dest, None if args.download else args.source_dir)
-    except (FetchError, FileNotFoundError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    print(f"wrote {len(paths)} verified files under {args.dest}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -37,8 +37,8 @@ import numpy as np
 
 from socialnav_lib.core.artefacts import ArtefactStore, Force, sha256_file
 from socialnav_lib.real_world.eth_ucy import EthUcySource
+from socialnav_lib.real_world.fetch import FETCH_COMMAND
 from socialnav_lib.real_world.navwareset import NavWareSetSource
-from socialnav_lib.real_world.readers import FETCH_COMMAND
 from socialnav_lib.real_world.windows import Window
 from socialnav_lib.world.records import save_npz
 

@@ -24,7 +24,8 @@ import json
 import sys
 from pathlib import Path
 
-from socialnav_lib.core.artefacts import read_json_object, write_text
+from socialnav_lib.core.artefacts import read_json_object
+from socialnav_lib.core.atomic import write_text
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Environment, check_known_fields, check_values
 from socialnav_lib.core.stats import PAPER_REFERENCE, load_paper_reference

@@ -6,7 +6,7 @@ Every stage module exports ``run(profile, layout, seed=0, force=False) -> Result
   ``profiles.get_profile(name, seed)``), where every size comes from;
 - ``layout``: the :class:`~socialnav_lib.core.layout.Layout` of the output folder, where every path
   comes from;
-- ``seed``: the root seed (the run seeds, ``embedding_store.run_seed``);
+- ``seed``: the root seed (the run seeds, ``seeding.run_seed``);
 - ``force``: recompute the artefacts even if cached (``artefacts.Force``: a Unix time keeps
   those made after it);
 

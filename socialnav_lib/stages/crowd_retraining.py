@@ -23,7 +23,7 @@ from socialnav_lib.demos.dataset import SPLITS, load_dataset, quality
 from socialnav_lib.experiments import choices, crowd_scaling, training
 from socialnav_lib.experiments import gfae_study as embeddings
 from socialnav_lib.experiments.profiles import Profile
-from socialnav_lib.figures import plots
+from socialnav_lib.figures.crowd import plot_crowd_scaling, plot_gfae_mse_by_n
 from socialnav_lib.methods.gfae.layers import POOLINGS
 from socialnav_lib.methods.gfae.model import load_gfae
 from socialnav_lib.world import scenarios
@@ -120,7 +120,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     results.write(layout)
     print(f"wrote {path.resolve()} (stage: {results.seconds / 60:.1f} min)")
     data = results.to_json()
-    written = plots.plot_crowd_scaling(data, layout.figure(FIGURE), trained=data["ns"])
+    written = plot_crowd_scaling(data, layout.figure(FIGURE), trained=data["ns"])
     print(f"wrote {written.resolve()}")  # way (b) trained on every crowd size shown
-    print(f"wrote {plots.plot_gfae_mse_by_n(data, layout.figure(MSE_FIGURE)).resolve()}")
+    print(f"wrote {plot_gfae_mse_by_n(data, layout.figure(MSE_FIGURE)).resolve()}")
     return results

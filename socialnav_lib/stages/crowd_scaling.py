@@ -17,7 +17,7 @@ from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import CrowdScaling
 from socialnav_lib.experiments import choices, crowd_scaling, training
 from socialnav_lib.experiments.profiles import Profile
-from socialnav_lib.figures import plots
+from socialnav_lib.figures.crowd import plot_crowd_scaling
 
 FIGURE = "crowd_scaling.png"
 """Every metric against N, per method."""
@@ -60,6 +60,6 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     )
     results.write(layout)
     print(f"wrote {path.resolve()} (stage: {results.seconds / 60:.1f} min)")
-    written = plots.plot_crowd_scaling(results.to_json(), layout.figure(FIGURE))
+    written = plot_crowd_scaling(results.to_json(), layout.figure(FIGURE))
     print(f"wrote {written.resolve()}")
     return results

@@ -16,7 +16,8 @@ from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import DemonstrationsQuality
 from socialnav_lib.demos import dataset as demo_data
 from socialnav_lib.experiments.profiles import Profile
-from socialnav_lib.figures import plots
+from socialnav_lib.figures.episodes import save_episode_gif
+from socialnav_lib.figures.simulation import plot_demonstrations
 from socialnav_lib.world.scenarios import SCENARIOS
 
 FIGURE = "demonstrations.png"
@@ -59,7 +60,7 @@ def run(
     path = results.write(layout)
     print(f"wrote {path.resolve()}")
 
-    written = plots.plot_demonstrations(world, dataset.records, layout.figure(FIGURE))
+    written = plot_demonstrations(world, dataset.records, layout.figure(FIGURE))
     print(f"wrote {written.resolve()}")
     for s in SCENARIOS:
         shown = next(
@@ -70,6 +71,6 @@ def run(
                 f"{data_dir}: no demonstration of scenario {s} with {GIF_N_PEDS} pedestrians "
                 "to animate (profile field 'demos.sub_scenarios')"
             )
-        gif = plots.save_episode_gif(world, shown, layout.figure(gif_name(s)))
+        gif = save_episode_gif(world, shown, layout.figure(gif_name(s)))
         print(f"wrote {gif.resolve()} (seed {shown.seed}, {gif.stat().st_size / 1e6:.2f} MB)")
     return results

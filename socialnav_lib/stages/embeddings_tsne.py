@@ -22,7 +22,7 @@ from socialnav_lib.demos.embedding_store import dataset_n_max, load_embeddings
 from socialnav_lib.experiments import clustering
 from socialnav_lib.experiments import gfae_study as embeddings
 from socialnav_lib.experiments.profiles import Profile
-from socialnav_lib.figures import plots
+from socialnav_lib.figures.embeddings import plot_tsne
 
 FIGURE = "tsne_raw_vs_gfae.png"
 """File name of Fig. 5 under ``layout.figures``."""
@@ -67,7 +67,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
         f"{s['knn_accuracy']:.2f} (other demos only: {s['knn_accuracy_by_demo']:.2f})"
         for s in (results.raw, results.gfae)
     ]
-    written = plots.plot_tsne(
+    written = plot_tsne(
         tsne["raw_2d"], tsne["gfae_2d"], states.scenario, layout.figure(FIGURE), notes=notes
     )
     print(f"wrote {written.resolve()}")

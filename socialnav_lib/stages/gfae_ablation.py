@@ -23,7 +23,7 @@ from socialnav_lib.experiments.profiles import Profile
 
 def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> GFAEAblation:
     """Train the 9 GFAE configurations for ``profile.n_runs`` runs (run r with seed
-    ``embedding_store.run_seed(seed, r)``), export the main GFAE of each run; writes and returns
+    ``seeding.run_seed(seed, r)``), export the main GFAE of each run; writes and returns
     ``gfae_ablation.json``."""
     store = ArtefactStore(layout.cache)
     path = layout.results(GFAEAblation.FILE)

@@ -23,8 +23,8 @@ from socialnav_lib.core.results import RealWorld
 from socialnav_lib.experiments.profiles import Profile
 from socialnav_lib.experiments.real_world import LEARNT_METHODS, run_experiment
 from socialnav_lib.experiments.real_world_results import SAMPLE_RULE, results_json, samples
-from socialnav_lib.figures import plots
-from socialnav_lib.real_world.readers import DEFAULT_DEST
+from socialnav_lib.figures.real_world import plot_real_world_samples
+from socialnav_lib.real_world.fetch import DEFAULT_DEST
 
 FIGURE = "real_world_samples_{dataset}.png"
 """Fig. 6's file name for one dataset, under ``layout.figures``."""
@@ -72,7 +72,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
         out[d] = RealWorld.from_json(results_json(outcome, seconds), name)
         print(f"wrote {out[d].write(layout, name)}")
         windows, records = samples(outcome, cfg.n_samples)
-        figure = plots.plot_real_world_samples(
+        figure = plot_real_world_samples(
             windows,
             records,
             figure_path(layout, d),

@@ -14,7 +14,7 @@ from pathlib import Path
 from socialnav_lib.core.artefacts import Force
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.experiments.profiles import Profile
-from socialnav_lib.figures import plots
+from socialnav_lib.figures.simulation import plot_scenarios
 from socialnav_lib.world import scenarios
 from socialnav_lib.world.sim import Kind
 
@@ -59,7 +59,7 @@ def run(
     ped_paths, robot_paths = scenarios.preview_paths(
         list(configs.values()), world, duration=duration, robot_speed=robot_speed
     )
-    written = plots.plot_scenarios(
+    written = plot_scenarios(
         world,
         configs,
         dict(zip(configs, ped_paths, strict=True)),

@@ -26,7 +26,7 @@ from socialnav_lib.experiments import choices, fit, open_loop, training
 from socialnav_lib.experiments.evaluation import eval_configs, records_path, summarise_runs
 from socialnav_lib.experiments.metric_validity import compare
 from socialnav_lib.experiments.profiles import Profile
-from socialnav_lib.figures import plots
+from socialnav_lib.figures.episodes import plot_snapshots, save_episode_gif
 from socialnav_lib.methods.table import METHODS
 from socialnav_lib.real_world.replay import window_values
 from socialnav_lib.world.metrics import success
@@ -141,9 +141,9 @@ def run(
     shown = training.shown_episodes(records[shown_method][shown_run], shown_n_peds)
     for s, rec in shown.items():
         print(f"scenario {s}: seed {rec.seed}, N = {rec.n_peds}, success {success(rec)}")
-    written = plots.plot_snapshots(world, shown, layout.figure(SNAPSHOTS_FIGURE))
+    written = plot_snapshots(world, shown, layout.figure(SNAPSHOTS_FIGURE))
     print(f"wrote {written.resolve()}")
     for s in SCENARIOS:
-        gif = plots.save_episode_gif(world, shown[s], layout.figure(gif_figure(s)))
+        gif = save_episode_gif(world, shown[s], layout.figure(gif_figure(s)))
         print(f"wrote {gif.resolve()} ({gif.stat().st_size / 1e6:.2f} MB)")
     return SimulationEval(sim_eval, check, fitted)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from socialnav_lib.core.artefacts import atomic_path
+from socialnav_lib.core.atomic import atomic_path
 
 
 @dataclass(frozen=True)
@@ -215,7 +215,8 @@ def load_records(path: str | Path) -> list[EpisodeRecord]:
 
 
 RECORDS_FILE = "records.npz"
-"""The episode records inside a rollout artefact (an evaluation or a demonstrator job's)."""
+"""The file of the episode records inside a rollout artefact (an evaluation or a demonstrator
+job's) and inside a demonstration dataset directory (``dataset.save_dataset``)."""
 
 
 def records_by_method_run(results) -> dict[str, list[list[EpisodeRecord]]]:
