@@ -13,11 +13,11 @@ its sidecar ``model.json``; a GE+CNMP checkpoint finds its run's GFAE in the sam
 method, dataset, fold and the scenes it learnt from. The checkpoint is read and checked (a
 simulation checkpoint or a GFAE is refused, saying what it is) before any window is cut, and a
 warning says when it learnt from another dataset than NavWareSet or from the clips' own scene.
-``--clips`` holds clips in either NavWareSet CSV format (``real_world.read_navwareset_clip``;
+``--clips`` holds clips in either NavWareSet CSV format (``readers.read_navwareset_clip``;
 README, Data and licences). The windows are cut by the rules of Table III
-(``clip_windows``: 5 s at 20 Hz, the robot travels at least 1.5 m, interaction windows only
+(``navwareset``: 5 s at 20 Hz, the robot travels at least 1.5 m, interaction windows only
 unless ``--all-windows``), the simulated robot gets the speed and acceleration limits of
-``--robot`` estimated from these clips (``clip_windows.robot_limits``; or ``--v-max`` /
+``--robot`` estimated from these clips (``navwareset.robot_limits``; or ``--v-max`` /
 ``--a-max``), and the checkpoint, the Straight line, Stand still and the recorded robot (Ground
 Truth) are scored by replay with the same metrics as Table III: the mean over windows and a
 bootstrap 95 % interval. Prints the table; ``--out`` also writes it as JSON (atomically).

@@ -1,4 +1,4 @@
-"""Run r's data: its training seed, and its embeddings z_t stored with a manifest."""
+"""Run r's data: its embeddings z_t stored with a manifest."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.core.seeding import RUN_STRIDE, run_seed
 from socialnav_lib.demos.dataset import Dataset
 from socialnav_lib.demos.embedding_store import (
     dataset_n_max,
@@ -16,16 +15,6 @@ from socialnav_lib.demos.embedding_store import (
     read_embeddings_manifest,
     save_embeddings,
 )
-
-
-def test_runs_of_different_root_seeds_never_share_a_training_seed():
-    assert [run_seed(0, r) for r in range(5)] == [0, 1, 2, 3, 4]  # the committed runs
-    seeds = {run_seed(s, r) for s in range(4) for r in range(5)}
-    assert len(seeds) == 20 and run_seed(1, 0) == RUN_STRIDE
-    with pytest.raises(ValueError, match="run: expected < 1000"):
-        run_seed(0, RUN_STRIDE)
-    with pytest.raises(ValueError, match="seed / run"):
-        run_seed(-1, 0)
 
 
 def test_n_max_comes_from_the_generator_and_its_absence_names_the_field():

@@ -8,7 +8,7 @@ import pytest
 
 from socialnav_lib.core import seeding
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.core.seeding import run_seed
+from socialnav_lib.core.seeding import RUN_STRIDE, run_seed
 from socialnav_lib.experiments import crowd_scaling
 from socialnav_lib.experiments.evaluation import eval_configs
 from socialnav_lib.experiments.profiles import get_profile
@@ -61,8 +61,20 @@ def test_two_roots_never_share_a_configuration_and_each_keeps_its_ranges_apart()
 
 
 def test_seed_ranges_are_checked():
+    with pytest.raises(ValueError, match="index: expected 0 <= index < 10000"):
+        seeding.sub_scenario_seed(seeding.DEMO_SEED_BASE, 0, seeding.SEEDS_PER_SUB_SCENARIO)
     with pytest.raises(ValueError, match="root"):
         seeding.seed_range(seeding.EVAL_SEED_BASE, -1)
     with pytest.raises(ValueError, match="root"):
         get_profile("default", 1.5)
     assert seeding.root_of(seeding.seed_range(seeding.CROWD_SEED_BASE, 3)) == 3
+
+
+def test_runs_of_different_root_seeds_never_share_a_training_seed():
+    assert [run_seed(0, r) for r in range(5)] == [0, 1, 2, 3, 4]  # the committed runs
+    seeds = {run_seed(s, r) for s in range(4) for r in range(5)}
+    assert len(seeds) == 20 and run_seed(1, 0) == RUN_STRIDE
+    with pytest.raises(ValueError, match="run: expected < 1000"):
+        run_seed(0, RUN_STRIDE)
+    with pytest.raises(ValueError, match="seed / run"):
+        run_seed(-1, 0)

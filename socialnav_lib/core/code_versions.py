@@ -56,9 +56,9 @@ CODE_VERSIONS: dict[str, tuple[int, tuple[str, ...]]] = {
     "real_world_eval": (2, ("socialnav_lib.experiments.real_world",)),
 }
 """{artefact stage: (code version, the modules that compute its artefacts)}. The stage names
-are those of ``training.TRAIN_STAGE`` / ``EVAL_STAGE``, ``embeddings.GRAPHS_STAGE`` /
-``ABLATION_STAGE``, ``crowd_scaling.STAGE``, ``real_world_windows.WINDOWS_STAGE`` and
-``real_world_experiment.*_STAGE``."""
+are those of ``experiments.training.TRAIN_STAGE`` / ``EVAL_STAGE``,
+``experiments.gfae_study.GRAPHS_STAGE`` / ``ABLATION_STAGE``, ``experiments.crowd_scaling.STAGE``,
+``real_world.store.WINDOWS_STAGE`` and ``experiments.real_world.*_STAGE``."""
 
 
 def version(stage: str) -> int:

@@ -2,7 +2,7 @@
 
 ETH/UCY has no robot: every window takes one pedestrian as the ego, and the simulated robot,
 started at that pedestrian's start, must reach where the pedestrian was 5 s later among the
-recorded crowd. The table is built under NavWareSet's rules (``clip_windows``), with folds by
+recorded crowd. The table is built under NavWareSet's rules (``navwareset``), with folds by
 scene, as the data allow:
 
 - **Folds** (:data:`GROUPS`): the five standard ETH/UCY scenes ETH, HOTEL, UNIV, ZARA1 and
@@ -11,7 +11,7 @@ scene, as the data allow:
   protocol), so no test window shares a scene with a training window.
 - **Grid, crowd and goal** as in ``windows`` (the paper's protocol): 5 s at 20 Hz, the nearest
   10 humans within 10 m, g = the ego's position at the window's end. Window starts are 1 s
-  apart from each scene's start (``clip_windows.window_starts``); a window lies wholly inside
+  apart from each scene's start (``navwareset.window_starts``); a window lies wholly inside
   its scene.
 - **Egos**: every pedestrian present for the whole window (the resampling never extrapolates).
   Kept if its start-goal distance is at least ``min_travel`` = 1.5 m (NavWareSet's rule, the
@@ -26,7 +26,7 @@ scene, as the data allow:
   ``train``, ``val`` or ``other`` for the windows across the gap); so training and validation
   windows of one scene are at least 5 s apart. Every window of the test group is a test
   candidate, whatever its block.
-- **Test windows** are the interaction windows (``clip_windows.is_interaction``: someone
+- **Test windows** are the interaction windows (``navwareset.is_interaction``: someone
   enters the personal zone of the straight-line robot) of the test group, in (scene, time,
   ego) order, ``max_test`` = 150 of them evenly spread (``windows.evenly_spaced``); training
   and validation take every kept window of their blocks, at most ``max_train_per_group`` = 400
@@ -70,7 +70,7 @@ GROUPS: dict[str, tuple[str, ...]] = {
     "zara1": ("crowds_zara01",),
     "zara2": ("crowds_zara02",),
 }
-"""Scene group (fold) -> its scenes (keys of ``real_world.SCENES``); fold r is the r-th group."""
+"""Scene group (fold) -> its scenes (keys of ``readers.SCENES``); fold r is the r-th group."""
 
 BLOCKS = ("train", "val", "other")
 """Values of a window's ``info["block"]`` (module doc)."""

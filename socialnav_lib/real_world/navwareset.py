@@ -259,7 +259,7 @@ def capped(windows: list[Window], n: int | None) -> list[Window]:
 @dataclass(frozen=True)
 class NavWareSetSource:
     """NavWareSet's robot clips as a Table III dataset (the source contract of
-    ``real_world_experiment``): parts are scenes, run r tests on fold r of the compliant scenes
+    ``experiments.real_world``): parts are scenes, run r tests on fold r of the compliant scenes
     (``navwareset_scenes.fold_split``), and the reference row is the recorded non-compliant
     robot of fold r of the non-compliant scenes, dealt to folds by the same rule.
 

@@ -115,7 +115,7 @@ def scene_clips(scene: int, root: str | Path = DEFAULT_DEST) -> list[Path]:
 
 
 def load_clips(scene: int, root: str | Path = DEFAULT_DEST, verify: bool = True) -> list[Tracks]:
-    """Every clip of ``scene`` read (``real_world.read_navwareset_clip``), named ``scene_NN``.
+    """Every clip of ``scene`` read (``readers.read_navwareset_clip``), named ``scene_NN``.
 
     With ``verify`` each file's SHA-256 is checked against the pinned sources first.
     """

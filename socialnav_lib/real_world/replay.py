@@ -6,7 +6,7 @@ pedestrian slots) starts at rest at the ego's start with the ego's initial headi
 by the policy through the shared ``CarrotController`` while the recorded people are replayed
 (they do not react); they hold their last recorded position after the window's end. Its speed
 and acceleration limits are those of the robot that drove the clip (``info["v_max"]``,
-``info["a_max"]``: HSR or Jackal, ``clip_windows.robot_limits``; the warehouse robot's for a
+``info["a_max"]``: HSR or Jackal, ``navwareset.robot_limits``; the warehouse robot's for a
 pedestrian ego). Success: within 0.75 m of g before the time limit (the episode ends there), as
 in simulation.
 
@@ -107,7 +107,7 @@ def reference_records(
 ) -> dict[str, list[EpisodeRecord]]:
     """The rows of one run that learn nothing, from its ``split``: Straight line and Stand still
     replayed on the test windows, the Ground Truth of the test windows, and, named
-    ``reference`` when given, the Ground Truth of the ``real_world_windows.REFERENCE_SPLIT``
+    ``reference`` when given, the Ground Truth of the ``store.REFERENCE_SPLIT``
     windows."""
     test = split["test"]
     out = {

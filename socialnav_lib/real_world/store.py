@@ -3,17 +3,17 @@ their frame, and how they are stored.
 
 **Datasets** are window sources (:data:`SOURCES`; one table entry and one module each):
 
-- ``navwareset`` (``clip_windows.NavWareSetSource``): NavWareSet's robot clips of 34 scenes;
+- ``navwareset`` (``navwareset.NavWareSetSource``): NavWareSet's robot clips of 34 scenes;
   the models learn from the 15 *compliant* scenes (a robot driven with social awareness), 5
   folds by scene; the recorded *non-compliant* robots of the same scenarios are a reference row.
-- ``eth_ucy`` (``eth_ucy_windows.EthUcySource``): the five ETH/UCY scenes, one pedestrian of
+- ``eth_ucy`` (``eth_ucy.EthUcySource``): the five ETH/UCY scenes, one pedestrian of
   each window taken as the ego, leave one scene out.
 
 A source cuts every kept window of every part (scene or scene group) once; the stage moves them
 into their window frames (:func:`to_window_frame`) and stores them as one artefact
 (:func:`cached_windows`). Run r is fold r: ``source.split(parts, r)`` gives its train, val and
 test windows (test: *interaction windows* only, where a person would enter the personal zone of
-a robot driving the straight line at the recorded speed; ``clip_windows.is_interaction``).
+a robot driving the straight line at the recorded speed; ``navwareset.is_interaction``).
 
 **Window frame** (ours; README "Deviations"). Each window is moved rigidly so that the ego
 starts at the origin heading along +x (its initial heading from its first 0.2 m of motion).
@@ -89,7 +89,7 @@ class WindowSource(Protocol):
 
 SOURCES: dict[str, type] = {"navwareset": NavWareSetSource, "eth_ucy": EthUcySource}
 """Dataset name -> its window source class (default-constructed in
-``real_world_experiment.RealWorldConfig``), in Table III's order."""
+``experiments.real_world.RealWorldConfig``), in Table III's order."""
 
 
 def require_data(data_dir: str | Path, sources: Sequence = ()) -> None:

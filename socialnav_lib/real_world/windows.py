@@ -20,7 +20,7 @@ Choices the paper leaves open, made here:
   below ``min_displacement`` or above ``max_ego_speed`` * 5 s (faster than the simulated robot
   could follow: pedestrian egos only), or nobody is in the crowd at any step (no social metric is
   defined). An ETH/UCY ego must be present for the whole window. The window sources of Table III
-  (``clip_windows``, ``eth_ucy_windows``) set the minimum to 1.5 m and add their own rules
+  (``navwareset``, ``eth_ucy``) set the minimum to 1.5 m and add their own rules
   (interaction windows, folds by scene).
 """
 
