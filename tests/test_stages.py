@@ -45,7 +45,7 @@ with 4), one run, no worker processes, a tiny GFAE."""
 
 
 def _same(a, b) -> bool:
-    """Whether two results are the same JSON (NaN, as ``artefacts.write_json`` writes it,
+    """Whether two results are the same JSON (NaN, as ``atomic.write_json`` writes it,
     equal to NaN)."""
     return json.dumps(a.to_json(), sort_keys=True) == json.dumps(b.to_json(), sort_keys=True)
 

@@ -4,7 +4,7 @@ A stage returns its :class:`Results` and writes it with :meth:`Results.write`; a
 reads it with :meth:`Results.read`, which checks every top-level field, naming the file and the
 field, before anything uses it. (The report reads the files as JSON and checks each field where
 it uses it, ``report_tables.field``, so that it can render a partial run.) The JSON written is
-exactly the dataclass's fields (sorted keys, as ``artefacts.write_json``), so a results file
+exactly the dataclass's fields (sorted keys, as ``atomic.write_json``), so a results file
 written before these classes existed reads unchanged. The nested values stay JSON (dicts and
 lists); their layout is documented by the stage that writes them.
 """

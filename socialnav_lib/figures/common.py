@@ -2,7 +2,9 @@
 
 Every figure function (``simulation``, ``episodes``, ``embeddings``, ``real_world``, ``crowd``)
 draws on its own matplotlib ``Figure`` (no pyplot global state, Agg rendering) and writes the
-file through :func:`save_figure`, atomically (temp file, then ``os.replace``).
+file atomically (temp file, then ``os.replace``): a figure through :func:`save_figure`, called
+as ``common.save_figure`` so that patching that one name catches every figure (the tests do);
+an animation through ``core.atomic.atomic_path``.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ The weights are computed with the largest log-weight subtracted (log-sum-exp), s
 bandwidths select the nearest point instead of dividing 0 by 0, and the points weighing less
 than e^-40 of the largest (:data:`NEGLIGIBLE`) are left out of the sum, which keeps one
 planning call cheap. The goal is stored but not weighed: every simulated demonstration drives
-to the same goal (``scenarios.ROBOT_GOAL``).
+to the same goal (``paper_layouts.ROBOT_GOAL``).
 
 What it knows that a deployable policy would not: it carries the whole training set, and it
 compares crowds slot by slot, which needs the same N and pedestrians whose slot identities are
