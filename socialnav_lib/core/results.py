@@ -4,7 +4,7 @@ A stage returns its :class:`Results` and writes it with :meth:`Results.write`; a
 reads it with :meth:`Results.read`, which checks every top-level field, naming the file and the
 field, before anything uses it. (The report reads the files as JSON and checks each field where
 it uses it, ``report_tables.field``, so that it can render a partial run.) The JSON written is
-exactly the dataclass's fields (sorted keys, as ``artefacts.write_json``), so a results file
+exactly the dataclass's fields (sorted keys, as ``atomic.write_json``), so a results file
 written before these classes existed reads unchanged. The nested values stay JSON (dicts and
 lists); their layout is documented by the stage that writes them.
 """
@@ -17,7 +17,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
-from socialnav_lib.core.artefacts import read_json_object, write_json
+from socialnav_lib.core.artefacts import read_json_object
+from socialnav_lib.core.atomic import write_json
 from socialnav_lib.core.layout import Layout
 
 _JSON_TYPES = {
