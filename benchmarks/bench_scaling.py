@@ -43,10 +43,12 @@ from socialnav_lib.experiments.evaluation import planning_latency
 from socialnav_lib.experiments.profiles import get_profile
 from socialnav_lib.figures.plots import plot_cost_scaling
 from socialnav_lib.methods.bc.model import BC
+from socialnav_lib.methods.bc.policy import BCPolicy
 from socialnav_lib.methods.cnmp.model import CNMP
+from socialnav_lib.methods.cnmp.policy import CNMPPolicy
+from socialnav_lib.methods.encoder import CrowdEncoder
 from socialnav_lib.methods.gfae.model import GFAE
 from socialnav_lib.methods.learning import init_weights_
-from socialnav_lib.methods.policies import BCPolicy, CNMPPolicy, CrowdEncoder
 
 RESULTS = Path("data") / "results" / "bench_scaling.json"
 FIGURE = Path("figures") / "cost_scaling.png"

@@ -37,7 +37,8 @@ from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import RealWorld
 from socialnav_lib.core.stats import bootstrap_interval
 from socialnav_lib.experiments.evaluation import json_float
-from socialnav_lib.experiments.real_world import GFAE_FILE, GFAE_STAGE, TRAIN_STAGE, RealWorldConfig
+from socialnav_lib.experiments.real_world import GFAE_FILE, GFAE_STAGE, TRAIN_STAGE
+from socialnav_lib.experiments.real_world_setup import RealWorldConfig
 from socialnav_lib.methods.gfae.model import load_gfae
 from socialnav_lib.methods.policy import MODEL_FILE, make_policy, read_info
 from socialnav_lib.real_world.navwareset import (

@@ -11,7 +11,7 @@ from socialnav_lib.demos import embedding_store
 from socialnav_lib.demos.dataset import Dataset, save_dataset, split_indices
 from socialnav_lib.demos.reference_policies import StraightLine
 from socialnav_lib.experiments import gfae_study as embeddings
-from socialnav_lib.methods.gfae.model import GFAE, GFAEConfig
+from socialnav_lib.methods.gfae.model import GFAE, GFAEConfig, save_gfae
 from socialnav_lib.world.rollout import rollout
 from socialnav_lib.world.scenarios import DEMO_SEED_BASE, config_seed, make_config
 from socialnav_lib.world.sim import WorldConfig
@@ -44,7 +44,7 @@ def project(tmp_path_factory):
     save_dataset(out.demonstrations, dataset)
     cfg = GFAEConfig(hidden=8, decoder_hidden=8)
     gfae = GFAE(cfg, WORLD.n_max + 1, torch_generator(0, "gfae"))
-    embeddings.save_run_gfae(out, 0, gfae, cfg)
+    save_gfae(out.gfae(0), gfae, cfg)
     zs = embeddings.embed_records(gfae, records, WORLD.n_max)
     embedding_store.save_embeddings(out, 0, zs, {"test": True})
     return out, dataset

@@ -9,8 +9,11 @@ import random
 
 import pytest
 
-from socialnav_lib.experiments import choices
-from socialnav_lib.methods.policies import BCPlanConfig, CNMPPlanConfig
+from socialnav_lib.experiments import choice_study, choices
+from socialnav_lib.experiments.evaluation import EvalConfig
+from socialnav_lib.methods.bc.policy import BCPlanConfig
+from socialnav_lib.methods.cnmp.policy import CNMPPlanConfig
+from socialnav_lib.world.scenarios import VALIDATION_SEED_BASE
 
 
 def _row(choice, success, pzic, izic=0.0, mdtp=1.0):
@@ -94,10 +97,10 @@ def test_the_anchoring_ablation_flips_only_the_anchoring():
 
 
 def test_the_study_compares_only_validation_episodes():
-    study = choices.ChoiceStudyConfig()
-    assert study.eval.seed_base == choices.scenarios.VALIDATION_SEED_BASE
+    study = choice_study.ChoiceStudyConfig()
+    assert study.eval.seed_base == VALIDATION_SEED_BASE
     with pytest.raises(ValueError, match="validation range"):
-        choices.ChoiceStudyConfig(eval=choices.EvalConfig())
+        choice_study.ChoiceStudyConfig(eval=EvalConfig())
 
 
 def test_training_candidates_change_one_factor_of_the_current_pick():

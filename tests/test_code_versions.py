@@ -4,18 +4,18 @@ from __future__ import annotations
 
 import pytest
 
-from socialnav_lib.experiments import crowd_scaling, training
+from socialnav_lib.core import code_versions as cv
+from socialnav_lib.core.artefacts import ArtefactStore
+from socialnav_lib.experiments import crowd_scaling, sim_eval, training
 from socialnav_lib.experiments import gfae_study as embeddings
 from socialnav_lib.experiments import real_world as real_world_experiment
 from socialnav_lib.real_world import store as real_world_windows
-from socialnav_lib.core import code_versions as cv
-from socialnav_lib.core.artefacts import ArtefactStore
 
 
 def test_every_artefact_stage_has_a_version_and_nothing_else_does():
     stages = {
         training.TRAIN_STAGE,
-        training.EVAL_STAGE,
+        sim_eval.EVAL_STAGE,
         embeddings.GRAPHS_STAGE,
         embeddings.ABLATION_STAGE,
         crowd_scaling.STAGE,

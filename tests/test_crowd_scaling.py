@@ -76,7 +76,7 @@ def summary():
         b = evaluate(policy, crowd_world, crowds, time_limit=4.0, progress=False)
         records[name] = (a, b)
     demo = records["GE+CNMP"]
-    return crowd_scaling.summarise(
+    return crowd_scaling.crowd_summary(
         {m: [a, a] for m, (a, _) in records.items()},
         {m: [b, b] for m, (_, b) in records.items()},
         demo[0],
@@ -98,7 +98,7 @@ def test_summary_has_every_method_n_metric_and_run(summary):
     assert out["demonstrator"]["per_n"]["8"]["mdtp"] == pytest.approx(at_8["mdtp"])
     assert out["demonstrator"]["quality"]["n_demos"] == 4
     with pytest.raises(ValueError, match="same methods"):
-        crowd_scaling.summarise({"GE+CNMP": [[]]}, {"BC": [[]]}, [], [], None)
+        crowd_scaling.crowd_summary({"GE+CNMP": [[]]}, {"BC": [[]]}, [], [], None)
 
 
 def _results(count_advantage, mdtp_advantage, paper_advantage, spread=0.02):

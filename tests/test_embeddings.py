@@ -21,7 +21,13 @@ from socialnav_lib.demos.embedding_store import load_embeddings
 from socialnav_lib.demos.graphs import crowd_graphs, graphs_from_records, raw_states
 from socialnav_lib.experiments import gfae_study as emb
 from socialnav_lib.figures.plots import plot_tsne
-from socialnav_lib.methods.gfae.model import GFAEConfig, embed, load_gfae, run_ablation_job
+from socialnav_lib.methods.gfae.model import (
+    GFAEConfig,
+    embed,
+    load_gfae,
+    run_ablation_job,
+    save_gfae,
+)
 from socialnav_lib.report.tables import ablation_runs, table_ii, tsne_table
 from socialnav_lib.world.records import EpisodeRecord
 
@@ -208,11 +214,11 @@ def test_embeddings_aligned_and_deterministic(tmp_path, graphs_path, dataset) ->
     loaded = load_embeddings(Layout(tmp_path), 0, dataset.records)
     assert all(np.array_equal(a, b) for a, b in zip(zs, loaded, strict=True))
     assert emb.embed_dataset(Layout(tmp_path), dataset, "sha256:d", run=0) == (path, True)
-    emb.save_run_gfae(Layout(tmp_path), 0, model, model.cfg)  # the same model, saved again
+    save_gfae(Layout(tmp_path).gfae(0), model, model.cfg)  # the same model, saved again
     assert emb.embed_dataset(Layout(tmp_path), dataset, "sha256:d", run=0) == (path, True)
     with torch.no_grad():
         next(model.parameters())[0] += 1e-3
-    emb.save_run_gfae(Layout(tmp_path), 0, model, model.cfg)  # another model
+    save_gfae(Layout(tmp_path).gfae(0), model, model.cfg)  # another model
     assert emb.embed_dataset(Layout(tmp_path), dataset, "sha256:d", run=0) == (path, False)
     assert emb.embed_dataset(Layout(tmp_path), dataset, "sha256:e", run=0) == (path, False)
     with pytest.raises(ValueError, match="lengths"):

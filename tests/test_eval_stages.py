@@ -14,7 +14,7 @@ import pytest
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Choices
 from socialnav_lib.demos.dataset import DemoConfig, load_dataset
-from socialnav_lib.experiments import choices, training
+from socialnav_lib.experiments import choice_study, choices, training
 from socialnav_lib.experiments.crowd_scaling import VIEW_EVERYONE, VIEW_NEAREST, CrowdScalingConfig
 from socialnav_lib.experiments.evaluation import EvalConfig, records_path
 from socialnav_lib.experiments.fit import REFERENCES
@@ -45,7 +45,7 @@ TINY = replace(
     bc=BCConfig(hidden=8, epochs=1),
     diffusion=DiffusionConfig(down_dims=(8, 16), step_embed_dim=8, epochs=1, lr_warmup_steps=1),
     eval=EvalConfig(per_sub_scenario=1, time_limit=SHORT, latency_calls=1),
-    choices=choices.ChoiceStudyConfig(
+    choices=choice_study.ChoiceStudyConfig(
         runs=(0,),
         eval=EvalConfig(per_sub_scenario=1, seed_base=VALIDATION_SEED_BASE, time_limit=SHORT),
         hold_times=(0.0,),

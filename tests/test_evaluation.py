@@ -106,12 +106,12 @@ def test_planning_latency_is_a_positive_finite_time(configs):
     assert math.isfinite(ms) and ms > 0
 
 
-def test_summarise_runs_gives_the_sim_eval_structure(configs, straight, still):
+def test_sim_eval_summary_gives_the_sim_eval_structure(configs, straight, still):
     slow = evaluation.evaluate(
         StraightLine(0.6), WORLD, configs, time_limit=TIME_LIMIT, progress=False
     )
     by_method = {"straight": [straight, slow], "stand still": [still, still]}
-    out = evaluation.summarise_runs(
+    out = evaluation.sim_eval_summary(
         by_method, {"straight": 0, "stand still": 0}, {"straight": 0.1, "stand still": 0.01}
     )
     json.dumps(out, allow_nan=False)  # JSON-serialisable, no nan
@@ -147,7 +147,7 @@ def test_summarise_runs_gives_the_sim_eval_structure(configs, straight, still):
     n_failed = sum(not metrics.success(r) for r in straight + slow)
     assert out["failures"]["straight"]["n_failures"] == n_failed
     with pytest.raises(ValueError, match="stand still"):  # unpaired episodes
-        evaluation.summarise_runs({"straight": [straight], "stand still": [still[::-1]]}, {}, {})
+        evaluation.sim_eval_summary({"straight": [straight], "stand still": [still[::-1]]}, {}, {})
 
 
 def test_records_path_names_method_and_run_and_records_round_trip(tmp_path, still):

@@ -15,23 +15,14 @@ from socialnav_lib.core.results import Fit
 from socialnav_lib.core.seeding import torch_generator
 from socialnav_lib.experiments import fit
 from socialnav_lib.methods.bc.model import BC, BCConfig
+from socialnav_lib.methods.bc.policy import BCPlanConfig, BCPolicy, bc_forecast
 from socialnav_lib.methods.cnmp.model import CNMP, CNMPConfig
+from socialnav_lib.methods.cnmp.policy import CNMPPlanConfig, CNMPPolicy, cnmp_forecast
 from socialnav_lib.methods.diffusion.model import DiffusionConfig, DiffusionPolicy
-from socialnav_lib.methods.forecast import (
-    ForecastContext,
-    along_path,
-    bc_forecast,
-    cnmp_forecast,
-    diffusion_forecast,
-)
+from socialnav_lib.methods.diffusion.policy import diffusion_forecast
+from socialnav_lib.methods.encoder import CrowdEncoder
+from socialnav_lib.methods.forecast import ForecastContext, along_path
 from socialnav_lib.methods.learning import init_weights_
-from socialnav_lib.methods.policies import (
-    BCPlanConfig,
-    BCPolicy,
-    CNMPPlanConfig,
-    CNMPPolicy,
-    CrowdEncoder,
-)
 from socialnav_lib.methods.registry import family
 from socialnav_lib.report.tables import fit_section
 from socialnav_lib.world.records import EpisodeRecord

@@ -12,17 +12,17 @@ import pytest
 
 from socialnav_lib.experiments import training
 from socialnav_lib.experiments.evaluation import evaluate
+from socialnav_lib.methods.encoder import CrowdEncoder
 from socialnav_lib.methods.kernel import model as kernel
 from socialnav_lib.methods.kernel.model import (
     BANDWIDTH_CANDIDATES,
     KernelConfig,
     KernelPlanConfig,
-    KernelPolicy,
     KernelPredictor,
     KernelRegression,
 )
+from socialnav_lib.methods.kernel.policy import KernelPolicy
 from socialnav_lib.methods.learning import Trajectories
-from socialnav_lib.methods.policies import CrowdEncoder
 from socialnav_lib.methods.policy import PlanConfigs, load_model, make_policy
 from socialnav_lib.methods.registry import FAMILIES
 from socialnav_lib.methods.table import METHODS

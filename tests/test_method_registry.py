@@ -17,7 +17,7 @@ from torch import nn
 
 import socialnav_lib
 from socialnav_lib.demos.reference_policies import StraightLine
-from socialnav_lib.experiments import training
+from socialnav_lib.experiments import sim_eval, training
 from socialnav_lib.experiments.evaluation import EvalConfig
 from socialnav_lib.methods.bc.model import BCConfig
 from socialnav_lib.methods.cnmp.model import CNMPConfig
@@ -117,9 +117,9 @@ def test_a_toy_family_trains_loads_and_drives_through_the_registry(project, toy)
     assert result["family"] == "toy" and result["toy"] and not result["cached"]
     model, info = load_model(result["artefact"])
     assert isinstance(model, ToySpeed) and float(model.speed.detach()) > 0
-    job = training.eval_job_for(result, out, EvalConfig(per_sub_scenario=1), WorldConfig())
+    job = sim_eval.eval_job_for(result, out, EvalConfig(per_sub_scenario=1), WorldConfig())
     assert job.cost == 0
-    (evaluated,) = training.run_evaluations([job], workers=0, progress=False)
+    (evaluated,) = sim_eval.run_evaluations([job], workers=0, progress=False)
     records = records_by_method_run([evaluated])["Toy"][0]
     assert len(records) == 16 and all(r.method == "Toy" for r in records)
     speed = float(model.speed.detach()) * info["scale"]

@@ -10,7 +10,7 @@ import torch
 from socialnav_lib.demos.demonstrator import Demonstrator
 from socialnav_lib.demos.embedding_store import raw_crowd_states
 from socialnav_lib.demos.graphs import SIM_CENTRE, SIM_SCALE
-from socialnav_lib.experiments.open_loop import FRACTIONS, mean_path_check, summarise
+from socialnav_lib.experiments.open_loop import FRACTIONS, mean_path_check, open_loop_summary
 from socialnav_lib.experiments.training import demo_trajectories
 from socialnav_lib.methods.cnmp.model import CNMPConfig, train_cnmp
 from socialnav_lib.world.rollout import Ending, rollout
@@ -68,7 +68,7 @@ def test_a_trained_model_mean_path_ends_within_the_success_radius(demos):
     for r in rows:
         assert r["within"] and r["end"] < 0.75, r
         assert r["closest"] <= r["end"] + 1e-9
-    s = summarise({0: rows})
+    s = open_loop_summary({0: rows})
     assert s["n_demos"] == 2 and s["per_scenario"]["1"]["0.8"]["within"] == 100.0
 
 

@@ -15,18 +15,14 @@ from socialnav_lib.experiments import evaluation
 from socialnav_lib.experiments.gfae_study import embed_records
 from socialnav_lib.experiments.training import demo_trajectories
 from socialnav_lib.methods.bc.model import BC, BCConfig, bc_pairs, train_bc
+from socialnav_lib.methods.bc.policy import BCPlanConfig, BCPolicy
 from socialnav_lib.methods.cnmp.model import CNMP, CNMPConfig
+from socialnav_lib.methods.cnmp.policy import CNMPPlanConfig, CNMPPolicy
 from socialnav_lib.methods.diffusion.model import DiffusionConfig, DiffusionPolicy
+from socialnav_lib.methods.diffusion.policy import DiffusionPolicyWrapper
+from socialnav_lib.methods.encoder import CrowdEncoder
 from socialnav_lib.methods.gfae.model import GFAE, GFAEConfig
 from socialnav_lib.methods.learning import Affine, init_weights_
-from socialnav_lib.methods.policies import (
-    BCPlanConfig,
-    BCPolicy,
-    CNMPPlanConfig,
-    CNMPPolicy,
-    CrowdEncoder,
-    DiffusionPolicyWrapper,
-)
 from socialnav_lib.world import metrics, scenarios
 from socialnav_lib.world.rollout import ReferencePath, observe, rollout
 from socialnav_lib.world.sim import Simulator, WorldConfig

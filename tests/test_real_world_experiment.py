@@ -19,6 +19,7 @@ from socialnav_lib.core.results import RealWorld
 from socialnav_lib.experiments import real_world as rwe
 from socialnav_lib.experiments import real_world_results as rwres
 from socialnav_lib.experiments.profiles import get_profile
+from socialnav_lib.experiments.real_world_setup import RealWorldConfig
 from socialnav_lib.figures import plots
 from socialnav_lib.methods.bc.model import BCConfig
 from socialnav_lib.methods.cnmp.model import CNMPConfig
@@ -210,7 +211,7 @@ def test_reference_rows_of_a_clip_through_the_pipeline(tmp_path):
 def test_missing_data_names_the_fetch_command_and_writes_nothing(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
-    cfg = rwe.RealWorldConfig(sources=(ToySource(),))
+    cfg = RealWorldConfig(sources=(ToySource(),))
     with pytest.raises(FileNotFoundError) as err:
         rwe.run_experiment(cfg, Layout(out), Layout(out).real_world_data, n_runs=1, progress=False)
     assert "python -m socialnav_lib.real_world fetch --from ../shared/data" in str(err.value)
@@ -226,8 +227,8 @@ def toy_layout(root: Path) -> Layout:
     return layout
 
 
-def tiny_cfg(**source) -> rwe.RealWorldConfig:
-    return rwe.RealWorldConfig(
+def tiny_cfg(**source) -> RealWorldConfig:
+    return RealWorldConfig(
         sources=(ToySource(**source),),
         gfae=GFAEConfig(hidden=8, decoder_hidden=8, max_epochs=1, patience=1),
         gfae_max_graphs=50,

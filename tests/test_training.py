@@ -15,7 +15,7 @@ from socialnav_lib.core.checkpoints import load_checkpoint
 from socialnav_lib.core.executor import JobError
 from socialnav_lib.demos.embedding_store import crowd_states, raw_crowd_states
 from socialnav_lib.demos.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
-from socialnav_lib.experiments import training
+from socialnav_lib.experiments import sim_eval, training
 from socialnav_lib.experiments.crowd_scaling import CrowdScalingConfig
 from socialnav_lib.experiments.evaluation import EvalConfig
 from socialnav_lib.methods.bc.model import BCConfig
@@ -142,16 +142,16 @@ def test_every_checkpoint_becomes_a_policy_and_evaluations_are_cached(project, t
         assert policy.name == r["method"]
         assert parameter_count(policy.model.requires_grad_(True)) == r["parameter_count"]
     cfg = EvalConfig(per_sub_scenario=1, time_limit=1.0)
-    jobs = training.eval_jobs(results[:3], out, cfg, WORLD)
-    first = training.run_evaluations(jobs, workers=0, progress=False)
-    again = training.run_evaluations(jobs, workers=0, progress=False)
+    jobs = sim_eval.eval_jobs(results[:3], out, cfg, WORLD)
+    first = sim_eval.run_evaluations(jobs, workers=0, progress=False)
+    again = sim_eval.run_evaluations(jobs, workers=0, progress=False)
     assert not any(r["cached"] for r in first) and all(r["cached"] for r in again)
     by_method = records_by_method_run(again)
     assert list(by_method) == [r["method"] for r in results[:3]]
     for name, runs in by_method.items():
         assert len(runs) == 1 and len(runs[0]) == cfg.episodes_per_run
         assert all(rec.method == name for rec in runs[0])
-    shown = training.shown_episodes(by_method[results[0]["method"]][0], n_peds=7)
+    shown = sim_eval.shown_episodes(by_method[results[0]["method"]][0], n_peds=7)
     assert sorted(shown) == [1, 2, 3, 4] and all(r.n_peds == 7 for r in shown.values())
     assert all(r.scenario == s for s, r in shown.items())
 
@@ -160,7 +160,7 @@ def test_planning_latencies_are_positive(project, trained):
     out, _ = project
     _, results = trained
     config = make_config(1, 7, config_seed(1, 7, 0, DEMO_SEED_BASE), WORLD)
-    ms = training.planning_latencies(results, out, WORLD, config, n_calls=2)
+    ms = sim_eval.planning_latencies(results, out, WORLD, config, n_calls=2)
     assert list(ms) == [r["method"] for r in results]
     assert all(np.isfinite(v) and v > 0 for v in ms.values())
 
@@ -171,15 +171,15 @@ def test_every_checkpoint_drives_a_crowd_of_12_seeing_the_nearest_7(project, tra
     table_i = EvalConfig(per_sub_scenario=1, time_limit=1.0)
     crowd, world = CrowdScalingConfig(per_sub_scenario=1).protocol(12, table_i)
     assert world.n_max == 12 and crowd.nearest and crowd.crowd_size == 12
-    jobs = training.eval_jobs(results, out, crowd, world)
-    plain = training.eval_jobs(results, out, table_i, WORLD)
+    jobs = sim_eval.eval_jobs(results, out, crowd, world)
+    plain = sim_eval.eval_jobs(results, out, table_i, WORLD)
     assert {j.entry for j in jobs}.isdisjoint(j.entry for j in plain)
-    done = training.run_evaluations(jobs, workers=0, progress=False)
+    done = sim_eval.run_evaluations(jobs, workers=0, progress=False)
     for name, runs in records_by_method_run(done).items():
         assert [(r.scenario, r.n_peds) for r in runs[0]] == [(s, 12) for s in (1, 2, 3, 4)], name
     blind = replace(jobs[0], eval_cfg=replace(crowd, nearest=False))  # 12 slots for 7: an error
     with pytest.raises(JobError):
-        training.run_evaluations([blind], workers=0, progress=False)
+        sim_eval.run_evaluations([blind], workers=0, progress=False)
 
 
 def test_table_i_keys_do_not_depend_on_the_crowd_options():

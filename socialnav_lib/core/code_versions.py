@@ -46,12 +46,21 @@ CODE_VERSIONS: dict[str, tuple[int, tuple[str, ...]]] = {
         ("socialnav_lib.experiments.gfae_study", "socialnav_lib.methods.gfae.model"),
     ),
     "policies": (2, ("socialnav_lib.experiments.training",)),
-    "sim_eval": (2, ("socialnav_lib.experiments.training",)),
+    "sim_eval": (2, ("socialnav_lib.experiments.sim_eval",)),
     "crowd_demonstrator": (1, ("socialnav_lib.experiments.crowd_scaling",)),
     "real_world_windows": (1, ("socialnav_lib.real_world.store",)),
-    "real_world_gfae": (1, ("socialnav_lib.experiments.real_world",)),
-    "real_world_policies": (2, ("socialnav_lib.experiments.real_world",)),
-    "real_world_eval": (2, ("socialnav_lib.experiments.real_world",)),
+    "real_world_gfae": (
+        1,
+        ("socialnav_lib.experiments.real_world", "socialnav_lib.experiments.real_world_setup"),
+    ),
+    "real_world_policies": (
+        2,
+        ("socialnav_lib.experiments.real_world", "socialnav_lib.experiments.real_world_setup"),
+    ),
+    "real_world_eval": (
+        2,
+        ("socialnav_lib.experiments.real_world", "socialnav_lib.experiments.real_world_setup"),
+    ),
 }
 """{artefact stage: (code version, the modules that compute its artefacts)}. The stage names
 are those of ``training.TRAIN_STAGE`` / ``EVAL_STAGE``, ``embeddings.GRAPHS_STAGE`` /

@@ -3,9 +3,10 @@
 A stage returns its :class:`Results` and writes it with :meth:`Results.write`; a later stage
 reads it with :meth:`Results.read`, which checks every top-level field, naming the file and the
 field, before anything uses it. (The report reads the files as JSON and checks each field where
-it uses it, ``report_tables.field``, so that it can render a partial run.) The JSON written is
-exactly the dataclass's fields (sorted keys, as ``artefacts.write_json``), so a results file
-written before these classes existed reads unchanged. The nested values stay JSON (dicts and
+it uses it, so that it can render a partial run; ``result_checks`` checks their keys and values
+first.) The JSON written is exactly the dataclass's fields (sorted keys, as
+``artefacts.write_json``), so a results file written before these classes existed reads
+unchanged. The nested values stay JSON (dicts and
 lists); their layout is documented by the stage that writes them.
 """
 
@@ -138,7 +139,7 @@ class DemonstrationsQuality(Results):
 @dataclass(frozen=True)
 class GFAEAblation(Results):
     """Paper Table II: the GFAE's test reconstruction MSE per layer, pooling and run
-    (``embeddings.ablation_summary``)."""
+    (``gfae_study.ablation_summary``)."""
 
     FILE = "gfae_ablation.json"
     STAGE = "gfae_ablation"
@@ -164,7 +165,7 @@ class GFAEAblation(Results):
 @dataclass(frozen=True)
 class TSNE(Results):
     """Paper Fig. 5 made numbers: how well the scenario labels cluster in the raw state space
-    and in the GFAE embedding space (``embeddings.tsne_analysis``)."""
+    and in the GFAE embedding space (``gfae_study.tsne_analysis``)."""
 
     FILE = "tsne.json"
     STAGE = "embeddings_tsne"
@@ -193,7 +194,7 @@ class TSNE(Results):
     spaces: dict
     """{space: what it is, in words}."""
     format: int | None = None
-    """``embeddings.TSNE_FORMAT`` of the file; absent in files older than the clustering tests
+    """``gfae_study.TSNE_FORMAT`` of the file; absent in files older than the clustering tests
     (format 1)."""
     tests: dict | None = None
     """The clustering tests that can fail (``clustering.clustering_tests``; format 2 on)."""
@@ -423,10 +424,6 @@ TYPED = (
 )
 """Every results file with one fixed name, in pipeline order."""
 
-REPORTED = ("deviations",)
-"""Top-level keys any results file may carry for the report beside its fields (a stage's own
-deviations from the paper, listed in the report's Deviations section)."""
-
 
 def kind_of(name: str) -> type[Results] | None:
     """The class of the results file called ``name``, or None for a file of no fixed schema
@@ -437,76 +434,3 @@ def kind_of(name: str) -> type[Results] | None:
     if name.startswith("real_world_") and name.endswith(".json"):
         return RealWorld
     return None
-
-
-def check_known_fields(name: str, obj: dict) -> None:
-    """ValueError naming the file and the key when the results file ``name`` holds a top-level
-    key that its class does not know (a misspelt key would otherwise be read by nobody). Fields
-    may be missing: the report renders a partial run and names a missing field where it uses
-    it."""
-    cls = kind_of(name)
-    if cls is None:
-        return
-    unknown = sorted(set(obj) - {f.name for f in fields(cls)} - set(REPORTED))
-    if unknown:
-        raise ValueError(
-            f"{name}: unknown field(s) {', '.join(map(repr, unknown))} (results.{cls.__name__})"
-        )
-
-
-PER_RUN_FIELDS = ("methods", "candidates", "runs")
-"""Top-level fields whose numeric lists (below the field's own level) hold one value per run:
-as many as the file's ``n_runs``, or as each other where the file records no ``n_runs``."""
-PERCENT_KEYS = ("success",)
-"""Keys whose numbers are percentages (0..100)."""
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def check_values(name: str, obj: dict) -> None:
-    """ValueError naming the file ``name`` and the field (a dotted path) of a value the report
-    cannot render: a list that mixes numbers with anything but null, an ``n_runs`` that is not
-    an integer >= 1, a success rate outside 0..100 %, or per-run lists (:data:`PER_RUN_FIELDS`)
-    of another length than ``n_runs`` (or than each other). A list of one value is a value that
-    does not depend on the run (a reference that needs no model, such as fit.json's blind mean
-    path) and is not held to ``n_runs``."""
-    lengths: dict[str, int] = {}
-
-    def walk(value: Any, path: str, key: str) -> None:
-        where = f"{name}: field {path!r}"
-        if isinstance(value, dict):
-            for k, v in value.items():
-                walk(v, f"{path}.{k}" if path else str(k), str(k))
-            return
-        if key == "n_runs" and not (type(value) is int and value >= 1):
-            raise ValueError(f"{where}: expected an integer >= 1 (runs), got {value!r}")
-        numbers = [value] if _is_number(value) else []
-        if isinstance(value, list):
-            numbers = [v for v in value if _is_number(v)]
-            others = [(i, v) for i, v in enumerate(value) if v is not None and not _is_number(v)]
-            if numbers and others:
-                i, v = others[0]
-                raise ValueError(f"{where}: expected numbers (or null), got {v!r} at index {i}")
-            if numbers and "." in path and path.split(".")[0].split("[")[0] in PER_RUN_FIELDS:
-                lengths[path] = len(value)
-            for i, v in others:
-                walk(v, f"{path}[{i}]", key)
-        if key in PERCENT_KEYS and any(v < 0 or v > 100 for v in numbers):
-            raise ValueError(f"{where}: expected percentages in 0..100, got {value!r}")
-
-    walk(obj, "", "")
-    n_runs = obj.get("n_runs")
-    varying = {path: n for path, n in lengths.items() if n != 1}  # 1: the same for every run
-    for path, n in varying.items():
-        if isinstance(n_runs, int) and n != n_runs:
-            raise ValueError(
-                f"{name}: field {path!r}: {n} values, expected one per run (n_runs = {n_runs})"
-            )
-        first, m = next(iter(varying.items()))
-        if n != m:
-            raise ValueError(
-                f"{name}: field {path!r}: {n} values, but field {first!r} has {m} (one value "
-                "per run each)"
-            )

@@ -6,7 +6,7 @@ should be verified". Here Table I's models, as they are (trained on N <= 7 with 
 drive in crowds no model saw: the crowd sub-scenarios of ``scenarios`` (N = 8, 10, 12 of each
 scenario, dense variants at N = 20 and 30; seeds from ``CROWD_SEED_BASE``, disjoint from the
 demonstrations', Table I's and the validation configurations'). A model sees the nearest
-N_max = 7 pedestrians to the robot (``policies.CrowdEncoder(nearest=True)``, how the real-world
+N_max = 7 pedestrians to the robot (``encoder.CrowdEncoder(nearest=True)``, how the real-world
 protocol keeps the nearest 10); the metrics count every pedestrian of the crowd.
 
 - **Methods**: every Table I method with its picked settings (``choices``), every run (not
@@ -22,7 +22,7 @@ protocol keeps the nearest 10); the metrics count every pedestrian of the crowd.
   on the crowds is scored as the Demonstrations row is (``dataset.quality``). It is deterministic:
   one run.
 
-Results (:func:`summarise`, ``results.CrowdScaling``): per method per N per metric the
+Results (:func:`crowd_summary`, ``results.CrowdScaling``): per method per N per metric the
 value of every run; the report (``report_claims.crowd_scaling_section``) tests every method
 against GE+CNMP per N and says by a rule written there whether GE+CNMP's advantage changes with N.
 
@@ -118,7 +118,7 @@ class CrowdScalingConfig:
     """Configurations per crowd sub-scenario (scenario, N): 10 x 4 scenarios x 5 sizes = 200
     episodes per run beside Table I's 160 (as many per sub-scenario as Table I)."""
     methods: tuple[str, ...] = CROWD_METHODS
-    """Methods evaluated (names of ``families.methods.METHODS``)."""
+    """Methods evaluated (names of ``table.METHODS``)."""
     retrain_runs: int = 3
     """Way (b): runs of every retrained GFAE and policy (3 instead of 5, for the CPU budget)."""
     retrain_gfae_stride: int = 16
@@ -285,7 +285,7 @@ def _values(records: Sequence[EpisodeRecord]) -> dict[str, float | None]:
     return {k: json_float(v) for k, v in metrics.aggregate(records).items() if k != "n_episodes"}
 
 
-def summarise(
+def crowd_summary(
     table_i: Mapping[str, Sequence[Sequence[EpisodeRecord]]],
     crowds: Mapping[str, Sequence[Sequence[EpisodeRecord]]],
     demonstrator_table_i: Sequence[EpisodeRecord],
@@ -345,18 +345,18 @@ def load_job_records(results: Sequence[Mapping]) -> list[list[EpisodeRecord]]:
     return [load_records(Path(r["artefact"]) / RECORDS_FILE) for r in results]
 
 
-def summarise_jobs(
+def crowd_summary_from_jobs(
     evals: Sequence[Mapping],
     n_table_i: int,
     demonstrator: Sequence[Mapping],
     ending,
     view: str = VIEW_NEAREST,
 ) -> dict:
-    """:func:`summarise` of job results: ``evals``, the evaluation jobs' (Table I's first
+    """:func:`crowd_summary` of job results: ``evals``, the evaluation jobs' (Table I's first
     ``n_table_i``, then the crowds'), and ``demonstrator``, the demonstrator jobs'
     (:func:`demonstrator_jobs`: Table I's first)."""
     demo = load_job_records(demonstrator)
-    return summarise(
+    return crowd_summary(
         records_by_method_run(evals[:n_table_i]),
         records_by_method_run(evals[n_table_i:]),
         demo[0],

@@ -11,9 +11,9 @@ Typical use (one method, one run)::
     records = evaluate(policy, world, configs)
     save_records(records_path(layout.episodes, policy.name, run), records)
     ...
-    results = summarise_runs({name: [records_run0, ...]}, param_counts, latency_ms)
+    results = sim_eval_summary({name: [records_run0, ...]}, param_counts, latency_ms)
 
-``summarise_runs`` gives the ``sim_eval.json`` structure read by ``report_tables``.
+``sim_eval_summary`` gives the ``sim_eval.json`` structure read by ``report_tables``.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ __all__ = [
     "planning_latency",
     "records_path",
     "run_metrics",
-    "summarise_runs",
+    "sim_eval_summary",
 ]
 
 
@@ -78,7 +78,7 @@ class EvalConfig:
     the world needs at least N pedestrian slots."""
     nearest: bool = False
     """The policies see the nearest N_max pedestrians of a crowd larger than the N_max they
-    were trained with (``policies.CrowdEncoder(nearest=True)``); False: such a crowd is an
+    were trained with (``encoder.CrowdEncoder(nearest=True)``); False: such a crowd is an
     error."""
 
     def __post_init__(self) -> None:
@@ -287,7 +287,7 @@ def failure_analysis(runs: Sequence[Sequence[EpisodeRecord]]) -> dict:
     }
 
 
-def summarise_runs(
+def sim_eval_summary(
     records_by_method_run: Mapping[str, Sequence[Sequence[EpisodeRecord]]],
     param_counts: Mapping[str, int],
     latency_ms: Mapping[str, float],

@@ -32,9 +32,9 @@ from tqdm import tqdm
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.stats import summarise
 from socialnav_lib.demos.dataset import Dataset
+from socialnav_lib.methods.encoder import CrowdEncoder
 from socialnav_lib.methods.forecast import ForecastContext
 from socialnav_lib.methods.gfae.model import GFAE, load_gfae
-from socialnav_lib.methods.policies import CrowdEncoder
 from socialnav_lib.methods.policy import PlanConfigs, load_model
 from socialnav_lib.methods.registry import family
 from socialnav_lib.world.records import EpisodeRecord

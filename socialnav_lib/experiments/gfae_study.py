@@ -76,7 +76,6 @@ from socialnav_lib.methods.gfae.model import (
     embed,
     load_gfae,
     run_ablation_job,
-    save_gfae,
 )
 from socialnav_lib.world.records import EpisodeRecord
 
@@ -284,13 +283,6 @@ def ablation_summary(
         "keys": keys,
         "provenance": canonical(provenance or {}, "provenance"),
     }
-
-
-def save_run_gfae(layout: Layout, run: int, model: GFAE, cfg: GFAEConfig) -> Path:
-    """Save ``model`` as the GFAE of run ``run`` (``layout.gfae(run)``, a checkpoint)."""
-    path = layout.gfae(run)
-    save_gfae(path, model, cfg)
-    return path
 
 
 def export_main_gfae(layout: Layout, results: Sequence[dict]) -> list[Path]:

@@ -2,7 +2,7 @@
 Which metrics tell good from bad).
 
 Two behaviours are compared metric by metric on per-episode values (one value per episode or
-window, as ``real_world_replay.window_values`` gives them): the difference of their means with
+window, as ``real_world.replay.window_values`` gives them): the difference of their means with
 its bootstrap 95 % interval, and whether the metric *separates* them (the interval excludes 0,
 ``stats.interval_sign``). Independent samples (other episodes) resample each sample on its own
 (``stats.bootstrap_difference``); paired samples (the same windows driven two ways) resample

@@ -91,7 +91,7 @@ def mean_path_check(
     return rows
 
 
-def summarise(rows_by_run: Mapping[int, Sequence[Mapping]]) -> dict:
+def open_loop_summary(rows_by_run: Mapping[int, Sequence[Mapping]]) -> dict:
     """``{"per_scenario": {scenario: {fraction: {end, after, closest, within}}}, "n_runs",
     "n_demos"}``: means over runs and demonstrations (``within`` in %), scenarios and
     fractions as strings (JSON keys)."""
@@ -117,7 +117,7 @@ def summarise(rows_by_run: Mapping[int, Sequence[Mapping]]) -> dict:
 def check_checkpoints(
     results: Sequence[Mapping], layout: Layout, dataset: Dataset, split: str = "test"
 ) -> dict:
-    """:func:`summarise` of :func:`mean_path_check` of the CNMP checkpoints ``results``
+    """:func:`open_loop_summary` of :func:`mean_path_check` of the CNMP checkpoints ``results``
     (``training.run_training`` results, one per run) on the ``split`` demonstrations, each
     cut at the hold its checkpoint was trained with, on the crowd states it was trained on
     (run r's embeddings of ``layout``, or raw states). Returns the ``open_loop.json``
@@ -138,4 +138,4 @@ def check_checkpoints(
             info["centre"],
             info["scale"],
         )
-    return summarise(rows) | {"method": results[0]["method"] if results else None}
+    return open_loop_summary(rows) | {"method": results[0]["method"] if results else None}

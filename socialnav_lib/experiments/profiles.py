@@ -15,10 +15,10 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from socialnav_lib.demos.dataset import DemoConfig
-from socialnav_lib.experiments.choices import ChoiceStudyConfig
+from socialnav_lib.experiments.choice_study import ChoiceStudyConfig
 from socialnav_lib.experiments.crowd_scaling import CrowdScalingConfig
 from socialnav_lib.experiments.evaluation import EvalConfig
-from socialnav_lib.experiments.real_world import RealWorldConfig, smoke_real_world
+from socialnav_lib.experiments.real_world_setup import RealWorldConfig, smoke_real_world
 from socialnav_lib.methods.bc.model import BCConfig
 from socialnav_lib.methods.cnmp.model import CNMPConfig
 from socialnav_lib.methods.diffusion.model import DiffusionConfig
@@ -55,7 +55,7 @@ class Profile:
     the success circle at stride 3): about as many graphs as before, and the 45 trainings of
     the ablation keep their budget."""
     tsne_points: int = 3000
-    """States in the t-SNE figure and its clustering numbers (``embeddings.TSNEConfig``)."""
+    """States in the t-SNE figure and its clustering numbers (``gfae_study.TSNEConfig``)."""
     cnmp: CNMPConfig = field(
         default_factory=lambda: CNMPConfig(
             hidden=128, n_targets=10, iterations=5000, eval_every=250, n_val_tasks=256
@@ -110,7 +110,7 @@ class Profile:
 
     @property
     def models(self) -> dict[str, Any]:
-        """The model config of every method family, by family name (``families.FAMILIES``):
+        """The model config of every method family, by family name (``registry.FAMILIES``):
         what ``training.training_jobs`` trains each method with."""
         return {
             "cnmp": self.cnmp,

@@ -2,11 +2,11 @@
 replay on scenes they never saw, beside two policies that ignore people and the recorded robots
 (paper Sec. IV-B "Real-World Dataset Experiments", Table III and Fig. 6).
 
-The windows, their sources and their frame are ``real_world_windows``; the replay and the rows
-that learn nothing ``real_world_replay``; the results file and Fig. 6's samples
-``real_world_results``; the stage ``stages.real_world``. This module holds the stage's sizes
-(:class:`RealWorldConfig`), the models' view of a window (:func:`window_graphs`,
-:func:`window_trajectories`), the jobs and :func:`run_experiment`.
+The windows, their sources and their frame are ``real_world.store`` (and the source modules);
+the replay and the rows that learn nothing ``real_world.replay``; the results file and Fig. 6's
+samples ``experiments.real_world_results``; the stage ``stages.real_world``. The stage's sizes
+(``RealWorldConfig``) and the models' view of a window, with the choices the paper leaves open,
+are ``experiments.real_world_setup``. This module holds the jobs and :func:`run_experiment`.
 
 Run r is fold r, so the runs' spread includes test-set variation and paired t-tests pair folds.
 Per run r and learnt method, one job (:class:`RealWorldJob`, :func:`run_job`) of cached
@@ -14,23 +14,7 @@ artefacts: the GFAE of run r on the train windows' crowd graphs (GE+CNMP only), 
 (GE+CNMP on (t, p_t, z_t, g); BC on [raw padded state, g]) trained on the train windows with model
 selection on the validation windows, and its replay evaluation on the test windows. Jobs go
 through ``executor.run_jobs``; an interrupted stage resumes from the finished artefacts. The rows
-that learn nothing are scored in the stage itself (``real_world_replay.reference_records``).
-
-Choices the paper leaves open (README "Deviations"; the replay and the window frame are
-documented in ``real_world_replay`` and ``real_world_windows``):
-
-- **Time limit** 1.5 x the window length (7.5 s), each source's ``time_limit``.
-- **Scale.** Models see positions divided by the source's ``scale`` (about the longest ego path
-  a window keeps: 6 m NavWareSet, 4 m ETH/UCY), the GFAE's node positions, the raw state, p_t and
-  g alike (``policies.CrowdEncoder`` with centre (0, 0)).
-- **Model step.** Windows are resampled at 20 Hz (paper); the models see every ``step_stride``-th
-  sample (10 Hz = the simulator's 0.1 s control step), so one BC action is the displacement over
-  0.1 s. CNMP times enter as t / 10 s; a training sample has 1..3 observations: inference
-  conditions on one.
-- **Inference.** GE+CNMP (``policies.CNMPPolicy``): conditioned on the current observation only,
-  queried 2 s ahead every 0.5 s, the mean trajectory handed to the controller as it is (the
-  paper's inference). BC (``policies.BCPolicy``): 15 steps of 0.1 s rolled forward every 0.2 s,
-  the crowd moved at its observed velocities.
+that learn nothing are scored in the stage itself (``real_world.replay.reference_records``).
 """
 
 from __future__ import annotations
@@ -39,10 +23,9 @@ import dataclasses
 import json
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from socialnav_lib.core import executor
@@ -56,18 +39,17 @@ from socialnav_lib.core.artefacts import (
 from socialnav_lib.core.checkpoints import save_checkpoint
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.demos.embedding_store import run_seed
-from socialnav_lib.demos.graphs import CrowdGraphs
-from socialnav_lib.methods.bc.model import BCConfig
-from socialnav_lib.methods.cnmp.model import CNMPConfig
-from socialnav_lib.methods.gfae.model import GFAEConfig, load_gfae, save_gfae, train_gfae
-from socialnav_lib.methods.learning import Trajectories, parameter_count
-from socialnav_lib.methods.policies import BCPlanConfig, CNMPPlanConfig, CrowdEncoder
-from socialnav_lib.methods.policy import MODEL_FILE, PlanConfigs, make_policy, read_info
+from socialnav_lib.experiments.real_world_setup import (
+    RealWorldConfig,
+    window_graphs,
+    window_trajectories,
+)
+from socialnav_lib.methods.gfae.model import load_gfae, save_gfae, train_gfae
+from socialnav_lib.methods.learning import parameter_count
+from socialnav_lib.methods.policy import MODEL_FILE, make_policy, read_info
 from socialnav_lib.methods.registry import family
 from socialnav_lib.methods.table import METHODS as METHOD_SPECS
 from socialnav_lib.methods.table import model_config
-from socialnav_lib.real_world.eth_ucy import EthUcySource, EthUcyWindowConfig
-from socialnav_lib.real_world.navwareset import NavWareSetSource
 from socialnav_lib.real_world.replay import (
     GROUND_TRUTH,
     STAND_STILL,
@@ -76,189 +58,28 @@ from socialnav_lib.real_world.replay import (
     reference_records,
 )
 from socialnav_lib.real_world.store import (
-    SOURCES,
-    WINDOW_RATE,
     WindowSource,
     cached_windows,
     load_windows,
     require_data,
 )
-from socialnav_lib.real_world.windows import Window
 from socialnav_lib.world.records import RECORDS_FILE, load_records, save_records
 from socialnav_lib.world.sim.world import WorldConfig
 
 LEARNT_METHODS = ("BC", "GE+CNMP")
-"""The learnt methods of Table III (paper order); their specs are in ``families.methods``."""
+"""The learnt methods of Table III (paper order); their specs are in ``methods.table``."""
 GFAE_STAGE = "real_world_gfae"
 """Artefact stage of one run's GFAE on one dataset (checkpoint ``gfae.safetensors`` +
 ``gfae.json``, and :data:`INFO_FILE` with how its training went)."""
 TRAIN_STAGE = "real_world_policies"
-"""Artefact stage of one trained model (checkpoint ``families.policy.MODEL_FILE``, its info
-what ``families.policy.make_policy`` reads)."""
+"""Artefact stage of one trained model (checkpoint ``methods.policy.MODEL_FILE``, its info
+what ``methods.policy.make_policy`` reads)."""
 EVAL_STAGE = "real_world_eval"
 """Artefact stage of one replay evaluation (``records.npz`` + :data:`INFO_FILE`)."""
 GFAE_FILE = "gfae.safetensors"
 """The GFAE inside its artefact (``gfae.save_gfae``: a checkpoint)."""
 INFO_FILE = "info.json"
 """Seconds and sizes of a GFAE training or a replay evaluation, inside its artefact."""
-
-
-def _default_gfae() -> GFAEConfig:
-    return GFAEConfig(hidden=32, decoder_hidden=32, batch_size=256, max_epochs=12, patience=4)
-
-
-def _default_cnmp() -> CNMPConfig:
-    return CNMPConfig(
-        hidden=64,
-        n_max_obs=3,
-        iterations=2000,
-        eval_every=250,
-        n_val_tasks=256,
-        batch_size=32,
-        lr=1e-3,
-        time_horizon=10.0,
-    )
-
-
-def _default_bc() -> BCConfig:
-    return BCConfig(hidden=64, batch_size=256, lr=1e-3, epochs=6)
-
-
-@dataclass(frozen=True)
-class RealWorldConfig:
-    """Sizes of the real-world stage (defaults: the ``default`` profile); runs and workers come
-    from the profile."""
-
-    sources: tuple = field(default_factory=lambda: tuple(cls() for cls in SOURCES.values()))
-    """The window sources evaluated (``real_world_windows.SOURCES``), each giving one Table
-    III."""
-    n_crowd: int = 10
-    """Crowd slots of a window (paper: the nearest 10 humans); the replay world's ``n_max``."""
-    step_stride: int = 2
-    """20 Hz window samples per model step (2: 10 Hz = the 0.1 s control step; ours)."""
-    gfae: GFAEConfig = field(default_factory=_default_gfae)
-    """GFAE (TransformerConv + max pooling, the paper's choice) sized for the stage's budget."""
-    gfae_max_graphs: int = 6000
-    """At most this many training graphs (evenly spaced over the train windows' model steps) per
-    GFAE training; validation graphs likewise (ours, for the time budget)."""
-    cnmp: CNMPConfig = field(default_factory=_default_cnmp)
-    """GE+CNMP (lambda = 1, 5-layer MLPs, width 64, 2000 steps) sized for the budget; times
-    normalised by 10 s; 1..3 observations per training sample (module doc)."""
-    bc: BCConfig = field(default_factory=_default_bc)
-    """BC (5-layer MLP) sized for the budget; model selection on the validation windows."""
-    cnmp_plan: CNMPPlanConfig = field(
-        default_factory=lambda: CNMPPlanConfig(replan_period=0.5, horizon=2.0, anchor=False)
-    )
-    """GE+CNMP inference: condition on the current observation, query 2 s ahead every 0.5 s,
-    the mean trajectory as it is (module doc)."""
-    bc_plan: BCPlanConfig = field(default_factory=BCPlanConfig)
-    """BC inference: roll the model 15 steps (1.5 s) forward every 0.2 s."""
-    n_samples: int = 3
-    """Test windows shown in Fig. 6 (``real_world_results.samples``)."""
-
-    def __post_init__(self) -> None:
-        names = [getattr(s, "name", None) for s in self.sources]
-        if not names or None in names or len(set(names)) != len(names):
-            raise ValueError(
-                f"RealWorldConfig.sources: expected distinct named window sources, got {names}"
-            )
-        for name in ("n_crowd", "step_stride", "gfae_max_graphs", "n_samples"):
-            if getattr(self, name) < 1:
-                raise ValueError(
-                    f"RealWorldConfig.{name}: expected >= 1, got {getattr(self, name)}"
-                )
-
-    @property
-    def datasets(self) -> tuple[str, ...]:
-        """The names of :attr:`sources`, in order."""
-        return tuple(s.name for s in self.sources)
-
-    def source(self, dataset: str) -> WindowSource:
-        """The source named ``dataset``; ValueError naming the configured ones if absent."""
-        for s in self.sources:
-            if s.name == dataset:
-                return s
-        raise ValueError(f"dataset {dataset!r}: expected one of {self.datasets}")
-
-    @property
-    def step_dt(self) -> float:
-        """One model step [s] (0.1 s at 20 Hz): ``step_stride`` / 20 Hz."""
-        return self.step_stride / WINDOW_RATE
-
-    def plans(self) -> PlanConfigs:
-        """The wrappers' planning settings (``families.policy.make_policy``)."""
-        return PlanConfigs(cnmp=self.cnmp_plan, bc=self.bc_plan)
-
-    @property
-    def models(self) -> dict[str, CNMPConfig | BCConfig]:
-        """The model config of each family this stage trains
-        (``families.methods.model_config``)."""
-        return {"cnmp": self.cnmp, "bc": self.bc}
-
-
-def smoke_real_world() -> RealWorldConfig:
-    """The ``smoke`` profile's stage: a few windows per run, models trained for a few steps."""
-    return RealWorldConfig(
-        sources=(
-            NavWareSetSource(max_train=60, max_test=8),
-            EthUcySource(
-                replace(
-                    EthUcyWindowConfig(), max_train_per_group=15, max_val_per_group=5, max_test=8
-                )
-            ),
-        ),
-        gfae=GFAEConfig(hidden=16, decoder_hidden=16, max_epochs=2, patience=1),
-        gfae_max_graphs=2000,
-        cnmp=replace(_default_cnmp(), hidden=32, iterations=100, eval_every=50, n_val_tasks=64),
-        bc=replace(_default_bc(), hidden=32, epochs=2),
-        n_samples=2,
-    )
-
-
-# --- the models' view of a window ----------------------------------------------------------------
-
-
-def crowd_encoder(scale: float, n_crowd: int, gfae=None) -> CrowdEncoder:
-    """The models' view of a crowd in the window frame: centre (0, 0), positions / ``scale``;
-    z = the GFAE embedding (``gfae`` given) or the raw padded state of ``n_crowd`` slots."""
-    return CrowdEncoder(gfae, n_crowd, centre=(0.0, 0.0), scale=scale)
-
-
-def _steps(windows: Sequence[Window], stride: int):
-    """Robot (G, 2), crowd (G, N, 2), presence (G, N) of every ``stride``-th sample of every
-    window, concatenated, and the per-window counts."""
-    robot = np.concatenate([w.ego_xy[::stride] for w in windows])
-    peds = np.concatenate([w.peds_xy[::stride] for w in windows])
-    present = np.concatenate([w.peds_present[::stride] for w in windows])
-    return robot, peds, present, [len(w.t[::stride]) for w in windows]
-
-
-def window_graphs(
-    windows: Sequence[Window], cfg: RealWorldConfig, scale: float, max_graphs: int | None = None
-) -> CrowdGraphs:
-    """Crowd graphs (``cfg.n_crowd`` + 1 node slots) of every model step of ``windows`` (in their
-    frames), positions / ``scale``; at most ``max_graphs`` evenly spaced ones."""
-    robot, peds, present, _ = _steps(windows, cfg.step_stride)
-    graphs = crowd_encoder(scale, cfg.n_crowd).graphs(robot, peds, present)
-    if max_graphs is not None and len(graphs) > max_graphs:
-        graphs = graphs.subset(np.linspace(0, len(graphs) - 1, max_graphs).round().astype(int))
-    return graphs
-
-
-def window_trajectories(
-    windows: Sequence[Window], cfg: RealWorldConfig, scale: float, gfae=None
-) -> Trajectories:
-    """The windows as demonstrations: t (s since the window start), p_t = ego / scale, g / scale,
-    and z_t = the GFAE embedding (``gfae``) or the raw padded state, at every model step."""
-    encoder = crowd_encoder(scale, cfg.n_crowd, gfae)
-    robot, peds, present, counts = _steps(windows, cfg.step_stride)
-    z = np.split(encoder(robot, peds, present), np.cumsum(counts)[:-1])
-    return Trajectories(
-        t=tuple(w.t[:: cfg.step_stride] for w in windows),
-        p=tuple(encoder.normalise(w.ego_xy[:: cfg.step_stride]) for w in windows),
-        z=tuple(z),
-        g=np.stack([encoder.normalise(w.goal) for w in windows]),
-    )
 
 
 # --- jobs ----------------------------------------------------------------------------------------
@@ -270,9 +91,9 @@ class RealWorldJob:
     each a cached artefact; picklable (for worker processes)."""
 
     dataset: str
-    """A name of ``real_world_windows.SOURCES``."""
+    """A name of ``real_world.store.SOURCES``."""
     method: str
-    """A name of :data:`LEARNT_METHODS` (its spec in ``families.methods.METHODS``)."""
+    """A name of :data:`LEARNT_METHODS` (its spec in ``table.METHODS``)."""
     run: int
     """Run index r = the test fold."""
     seed: int
@@ -280,7 +101,7 @@ class RealWorldJob:
     cfg: RealWorldConfig
     """The stage's sizes."""
     windows_path: str
-    """The dataset's ``windows.npz`` (``real_world_windows.cached_windows``)."""
+    """The dataset's ``windows.npz`` (``real_world.store.cached_windows``)."""
     store_root: str
     """Root of the artefact store (``Layout.cache``)."""
     force: Force = False
@@ -385,7 +206,7 @@ def _train_model(
     job: RealWorldJob, split: dict, gfae_entry: Path | None, tmp: Path, progress: bool
 ) -> None:
     """Train the job's model on the train windows (validation windows for selection) and
-    write the checkpoint with the info that ``families.policy.make_policy`` reads (and
+    write the checkpoint with the info that ``methods.policy.make_policy`` reads (and
     ``gfae_artefact``, the GFAE's folder relative to the store root, for GE methods)."""
     gfae = None if gfae_entry is None else load_gfae(Path(gfae_entry) / GFAE_FILE)[0]
     cfg, spec, scale = job.cfg, METHOD_SPECS[job.method], job.source.scale
@@ -544,7 +365,7 @@ class DatasetOutcome:
     """What the stage produced for one dataset."""
 
     dataset: str
-    """A name of ``real_world_windows.SOURCES``."""
+    """A name of ``real_world.store.SOURCES``."""
     source: WindowSource
     """Its window source."""
     parts: dict
@@ -607,18 +428,3 @@ def run_experiment(
                 records.setdefault(row, []).append(recs)
         out[d] = DatasetOutcome(d, source, parts, splits, records, mine)
     return out
-
-
-__all__ = [
-    "LEARNT_METHODS",
-    "DatasetOutcome",
-    "RealWorldConfig",
-    "RealWorldJob",
-    "make_jobs",
-    "run_experiment",
-    "run_job",
-    "run_jobs",
-    "smoke_real_world",
-    "window_graphs",
-    "window_trajectories",
-]

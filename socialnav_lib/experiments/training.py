@@ -1,7 +1,7 @@
-"""Training every navigation method, and evaluating the trained policies in simulation.
+"""Training every navigation method: one cached training job per (method, run).
 
 Stage ``train_policies`` (paper Alg. 1 stage 2 and Sec. IV-B "Baselines"): for each run r and
-each method of ``families.methods.METHODS``, one training job (:class:`TrainJob`,
+each method of ``methods.table.METHODS``, one training job (:class:`TrainJob`,
 :func:`train_job`) on the train split with validation-based model selection
 (``learning.fit``), seeded with ``embedding_store.run_seed(seed, r)`` and, for the GE methods,
 on the embeddings z_t of run r's GFAE (``embedding_store.load_embeddings``). Each job is an
@@ -9,14 +9,8 @@ artefact ``<cache>/policies/<key>/`` (the checkpoint ``model.safetensors`` + ``m
 ``checkpoints.save_checkpoint``, whose info says what the model is and how its training went)
 keyed by the method, its model config, the seed and the digests of its inputs (the dataset, and
 the embeddings of run r), so an interrupted stage resumes. Loading reads weights only, never
-unpickles, and verifies the checkpoint's checksum.
-
-Stage ``simulation_eval`` (Table I): each (method, run) is rolled out on the same evaluation
-configurations (:class:`EvalJob`, :func:`eval_job`), its episode records cached as an artefact
-``<cache>/sim_eval/<key>/records.npz`` keyed by the checkpoint's digest (and the GFAE's), the
-evaluation protocol and the policy settings. ``families.policy.make_policy`` builds the policy
-of a checkpoint from its info (the method family and crowd state it records), so the
-evaluation never looks at a method's name.
+unpickles, and verifies the checkpoint's checksum. The trained checkpoints are evaluated in
+simulation by ``experiments.sim_eval``.
 
 The training data of every method come from the same demonstrations, in one normalised frame
 (``graphs.SIM_CENTRE`` / ``SIM_SCALE``, the GFAE's graph normalisation):
@@ -50,32 +44,16 @@ from socialnav_lib.core.checkpoints import save_checkpoint
 from socialnav_lib.core.executor import run_jobs
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.demos.dataset import Dataset, load_dataset
-from socialnav_lib.demos.demonstrator import DemonstratorConfig
 from socialnav_lib.demos.embedding_store import crowd_states, dataset_n_max, run_seed
 from socialnav_lib.demos.graphs import SIM_CENTRE, SIM_SCALE
-from socialnav_lib.demos.reference_policies import STRAIGHT_LINE, StraightLine, demonstrator_speeds
-from socialnav_lib.experiments.evaluation import (
-    EvalConfig,
-    eval_configs,
-    evaluate,
-    planning_latency,
-)
-from socialnav_lib.methods.gfae.model import load_gfae
 from socialnav_lib.methods.learning import Trajectories, parameter_count
-from socialnav_lib.methods.policy import MODEL_FILE, PlanConfigs, make_policy, read_info
+from socialnav_lib.methods.policy import MODEL_FILE, read_info
 from socialnav_lib.methods.registry import family
 from socialnav_lib.methods.table import METHODS, MethodSpec, model_config
-from socialnav_lib.world.metrics import success
-from socialnav_lib.world.records import RECORDS_FILE, EpisodeRecord, save_records
-from socialnav_lib.world.sim.state import ScenarioConfig
-from socialnav_lib.world.sim.world import WorldConfig
+from socialnav_lib.world.records import EpisodeRecord
 
 TRAIN_STAGE = "policies"
 """Artefact stage of one training job."""
-EVAL_STAGE = "sim_eval"
-"""Artefact stage of one (method, run) evaluation."""
-TIMES_FILE = "times.json"
-"""Wall and CPU seconds of an evaluation, inside its artefact."""
 
 
 # --- training data -----------------------------------------------------------------------------
@@ -115,14 +93,14 @@ class TrainJob:
     """One (method, run) training; picklable (for worker processes)."""
 
     method: str
-    """A key of ``families.methods.METHODS``."""
+    """A key of ``methods.table.METHODS``."""
     run: int
     """Run index r: the GE methods use run r's GFAE embeddings."""
     seed: int
     """Training seed (``embedding_store.run_seed(root seed, run)``)."""
     model_cfg: Any
     """The model's config (the family's, with the method's overrides:
-    ``families.methods.model_config``)."""
+    ``table.model_config``)."""
     out_dir: str
     """Project root (a :class:`~socialnav_lib.core.layout.Layout`'s): its demonstrations, embeddings
     and artefact store."""
@@ -185,7 +163,7 @@ def training_jobs(
 ) -> list[TrainJob]:
     """The jobs of every run (``range(n_runs)``, or the runs listed), method and hold time
     (run-major, methods in ``methods`` order, then ``holds[method]``, default ``(0.0,)``), with
-    the model configs ``models`` (one per family: ``families.methods.model_config``) and, per
+    the model configs ``models`` (one per family: ``table.model_config``) and, per
     method, the training overrides ``training[method]`` on top (a training choice of
     ``choices``; default none). Reads the dataset's manifest (n_max) and digests the dataset
     and each run's embeddings (GE methods)."""
@@ -341,246 +319,3 @@ def training_summary(results: Sequence[dict], seconds: float, path: str | Path) 
         "jobs": len(results),
         "jobs_trained": sum(not r["cached"] for r in results),
     } | stage_seconds(path, results, seconds)
-
-
-# --- evaluation jobs ---------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class EvalJob:
-    """One (method, run) closed-loop evaluation; picklable."""
-
-    method: str
-    """Method name."""
-    run: int
-    """Run index r."""
-    checkpoint: str
-    """The training artefact directory."""
-    gfae_path: str | None
-    """Run r's GFAE (``Layout.gfae``) for the GE methods, else None."""
-    eval_cfg: EvalConfig
-    """The protocol (configurations, time limit)."""
-    world: WorldConfig
-    """The simulated world."""
-    out_dir: str
-    """Project root (the cache is ``data/cache``)."""
-    plans: PlanConfigs = PlanConfigs()
-    """Planning settings of the wrappers."""
-    force: Force = False
-    """Re-evaluate even if the artefact exists."""
-
-    @property
-    def family(self) -> str:
-        """The model family of the checkpoint (from its checkpoint's info)."""
-        return read_info(self.checkpoint)["family"]
-
-    @property
-    def cost(self) -> int:
-        """The family's cost rank (``executor.run_jobs`` submits the costly jobs first)."""
-        return family(self.family).cost
-
-    @property
-    def inputs(self) -> list[str]:
-        """Digests of the checkpoint and (GE methods) of the GFAE."""
-        out = [digest(self.checkpoint)]
-        return out + ([digest(self.gfae_path)] if self.gfae_path is not None else [])
-
-    @property
-    def config(self) -> dict:
-        """What the key hashes besides the inputs."""
-        return {
-            "method": self.method,
-            "eval": self.eval_cfg.key_config,
-            "world": self.world,
-            "plans": self.plans,
-        }
-
-    @property
-    def entry(self) -> Path:
-        """The artefact directory (it may not exist yet)."""
-        store = ArtefactStore(Layout(self.out_dir).cache)
-        return store.entry(EVAL_STAGE, self.config, self.inputs)
-
-    def cached(self) -> bool:
-        """Whether a complete, verified artefact of this evaluation exists."""
-        return reusable(self.entry, self.force)
-
-
-def eval_job_for(
-    result: Mapping[str, Any],
-    layout: Layout,
-    eval_cfg: EvalConfig,
-    world: WorldConfig,
-    plans: PlanConfigs = PlanConfigs(),  # noqa: B008
-    force: Force = False,
-    name: str | None = None,
-) -> EvalJob:
-    """The :class:`EvalJob` of one training result (:func:`run_training`) with ``plans``,
-    named ``name`` (default: the trained method's; another name makes an evaluation-only
-    variant of the same checkpoint, e.g. another way of planning)."""
-    run = result["run"]
-    gfae = str(layout.gfae(run)) if result["crowd"] == "gfae" else None
-    return EvalJob(
-        name or result["method"],
-        run,
-        result["artefact"],
-        gfae,
-        eval_cfg,
-        world,
-        str(layout.root),
-        plans,
-        force,
-    )
-
-
-def eval_jobs(
-    train_results: Sequence[dict],
-    layout: Layout,
-    eval_cfg: EvalConfig,
-    world: WorldConfig,
-    plans: PlanConfigs | Mapping[str, PlanConfigs] = PlanConfigs(),  # noqa: B008
-    force: Force = False,
-) -> list[EvalJob]:
-    """One :class:`EvalJob` per training result (:func:`run_training`), in that order, with
-    ``plans`` (one for all, or one per method name)."""
-    return [
-        eval_job_for(
-            r,
-            layout,
-            eval_cfg,
-            world,
-            plans if isinstance(plans, PlanConfigs) else plans[r["method"]],
-            force,
-        )
-        for r in train_results
-    ]
-
-
-def eval_job(job: EvalJob, progress: bool = False) -> dict:
-    """Roll out one (method, run) on ``eval_configs(job.eval_cfg, job.world)`` into its
-    artefact, or reuse it -> {method, run, artefact, seconds, cpu_seconds, cached} (wall and
-    process CPU seconds of the rollout). One torch thread."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    computed = []
-    try:
-
-        def compute(tmp: Path) -> None:
-            gfae = None if job.gfae_path is None else load_gfae(job.gfae_path)[0]
-            policy = make_policy(job.checkpoint, gfae, job.plans, job.method, job.eval_cfg.nearest)
-            configs = eval_configs(job.eval_cfg, job.world)
-            start, cpu = time.perf_counter(), time.process_time()
-            records = evaluate(
-                policy, job.world, configs, time_limit=job.eval_cfg.time_limit, progress=progress
-            )
-            seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
-            save_records(tmp / RECORDS_FILE, records)
-            times = {"seconds": round(seconds, 2), "cpu_seconds": round(cpu, 2)}
-            (tmp / TIMES_FILE).write_text(json.dumps(times))  # tmp: installed atomically
-            computed.append(True)
-
-        store = ArtefactStore(Layout(job.out_dir).cache)
-        entry = store.load_or_compute(EVAL_STAGE, job.config, job.inputs, compute, job.force)
-    finally:
-        torch.set_num_threads(threads)
-    info = json.loads((entry / TIMES_FILE).read_text())
-    return {
-        "method": job.method,
-        "run": job.run,
-        "artefact": str(entry),
-        "seconds": info["seconds"],
-        "cpu_seconds": info.get("cpu_seconds"),
-        "cached": not computed,
-    }
-
-
-def run_evaluations(
-    jobs: Sequence[EvalJob], workers: int = 2, address: str | None = None, progress: bool = True
-) -> list[dict]:
-    """:func:`eval_job` of every job, in job order (``executor.run_jobs``)."""
-    return run_jobs(jobs, eval_job, workers, address, "evaluate policies", progress)
-
-
-def planning_latencies(
-    train_results: Sequence[dict],
-    layout: Layout,
-    world: WorldConfig,
-    config: ScenarioConfig,
-    n_calls: int,
-    plans: PlanConfigs | Mapping[str, PlanConfigs] = PlanConfigs(),  # noqa: B008
-) -> dict[str, float]:
-    """{method: median ms of one planning call for one robot} (``evaluation.planning_latency``
-    on ``config``) of the checkpoints ``train_results`` (one per method, e.g. run 0) with
-    ``plans`` (one for all, or one per method), on one torch thread as in the evaluation
-    jobs."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        out = {}
-        for r in train_results:
-            path = layout.gfae(r["run"]) if r["crowd"] == "gfae" else None
-            gfae = load_gfae(path)[0] if path is not None else None
-            plan = plans if isinstance(plans, PlanConfigs) else plans[r["method"]]
-            policy = make_policy(r["artefact"], gfae, plan)
-            out[r["method"]] = planning_latency(policy, world, config, n_calls=n_calls)
-        return out
-    finally:
-        torch.set_num_threads(threads)
-
-
-def shown_episodes(records: Sequence[EpisodeRecord], n_peds: int) -> dict[int, EpisodeRecord]:
-    """One episode per scenario for figures: of those with ``n_peds`` pedestrians (else the
-    largest N of that scenario), the first successful one, else the first."""
-    out = {}
-    for s in sorted({int(r.scenario) for r in records}):
-        in_s = [r for r in records if r.scenario == s]
-        n = n_peds if any(r.n_peds == n_peds for r in in_s) else max(r.n_peds for r in in_s)
-        candidates = [r for r in in_s if r.n_peds == n]
-        out[s] = next((r for r in candidates if success(r)), candidates[0])
-    return out
-
-
-def straight_line_eval(
-    layout: Layout,
-    eval_cfg: EvalConfig,
-    world: WorldConfig,
-    demonstrator: DemonstratorConfig,
-    force: Force = False,
-    progress: bool = True,
-) -> dict:
-    """Roll out Table I's Straight line (``reference_policies.StraightLine`` at the speed the
-    demonstrator ``demonstrator`` would drive each configuration,
-    ``reference_policies.demonstrator_speeds``) on ``eval_configs(eval_cfg, world)`` into its
-    artefact, or reuse it -> the :func:`eval_job` result of run 0 (the policy is
-    deterministic: one evaluation serves every run)."""
-    configs = eval_configs(eval_cfg, world)
-    computed = []
-
-    def compute(tmp: Path) -> None:
-        policy = StraightLine(demonstrator_speeds(configs, demonstrator), name=STRAIGHT_LINE)
-        start, cpu = time.perf_counter(), time.process_time()
-        records = evaluate(
-            policy, world, configs, time_limit=eval_cfg.time_limit, progress=progress
-        )
-        seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
-        save_records(tmp / RECORDS_FILE, records)
-        times = {"seconds": round(seconds, 2), "cpu_seconds": round(cpu, 2)}
-        (tmp / TIMES_FILE).write_text(json.dumps(times))
-        computed.append(True)
-
-    config = {
-        "method": STRAIGHT_LINE,
-        "eval": eval_cfg.key_config,
-        "world": world,
-        "demonstrator": demonstrator,
-    }
-    entry = ArtefactStore(layout.cache).load_or_compute(EVAL_STAGE, config, [], compute, force)
-    info = json.loads((entry / TIMES_FILE).read_text())
-    return {
-        "method": STRAIGHT_LINE,
-        "run": 0,
-        "artefact": str(entry),
-        "seconds": info["seconds"],
-        "cpu_seconds": info.get("cpu_seconds"),
-        "cached": not computed,
-    }

@@ -654,7 +654,7 @@ def plot_crowd_scaling(
 ) -> Path:
     """Each metric of :data:`CROWD_PANELS` against crowd size N, one line per method (mean over
     runs, band from the lowest to the highest run) and the demonstrator dashed, from the
-    ``crowd_scaling.json`` contents ``results`` (``crowd_scaling.summarise``). Table I's crowd
+    ``crowd_scaling.json`` contents ``results`` (``crowd_scaling.crowd_summary``). Table I's crowd
     sizes (``results["paper_ns"]``) are shaded, the legend saying which sizes the models were
     ``trained`` on (default: those). The success axis spans 0..100 %. Saved atomically; returns
     ``path``."""

@@ -1,6 +1,6 @@
 """From a trained checkpoint to a closed-loop policy, through the family it records.
 
-A training artefact (``training.train_job``, ``real_world_experiment``) is a folder with the
+A training artefact (``training.train_job``, ``experiments.real_world``) is a folder with the
 model's checkpoint (:data:`MODEL_FILE`, ``checkpoints``), whose info names the method, its
 family and crowd state, and the sizes and frame the model was trained in.
 :func:`load_model` rebuilds the model through its family (``Family.build``) and
@@ -20,14 +20,12 @@ import torch
 
 from socialnav_lib.core.checkpoints import load_checkpoint
 from socialnav_lib.core.checkpoints import read_info as read_checkpoint_info
+from socialnav_lib.methods.bc.policy import BCPlanConfig
+from socialnav_lib.methods.cnmp.policy import CNMPPlanConfig
+from socialnav_lib.methods.diffusion.policy import DiffusionPlanConfig
+from socialnav_lib.methods.encoder import CrowdEncoder
 from socialnav_lib.methods.gfae.model import GFAE
 from socialnav_lib.methods.kernel.model import KernelPlanConfig
-from socialnav_lib.methods.policies import (
-    BCPlanConfig,
-    CNMPPlanConfig,
-    CrowdEncoder,
-    DiffusionPlanConfig,
-)
 from socialnav_lib.methods.registry import family
 from socialnav_lib.world.rollout import Policy
 
@@ -67,7 +65,7 @@ def load_model(entry: str | Path) -> tuple[torch.nn.Module, dict]:
 
 @dataclass(frozen=True)
 class PlanConfigs:
-    """How the wrappers plan (``policies``); part of every evaluation key."""
+    """How the wrappers plan (each family's ``policy`` module); part of every evaluation key."""
 
     cnmp: CNMPPlanConfig = CNMPPlanConfig()
     """GE+CNMP and its ablations."""

@@ -11,17 +11,18 @@ trajectories, how to rebuild it from a checkpoint's info and how to wrap it as a
 - ``kernel`` (:mod:`socialnav_lib.methods.kernel.family`): Kernel regression, a non-parametric
   reference row (not a method of the paper).
 
-The methods (Table I's rows and our ablations) are data: ``families.methods.METHODS`` names a
-family and a crowd state per method (:mod:`socialnav_lib.methods.table`), and
+The methods (Table I's rows and our ablations) are data: ``table.METHODS`` names a family and
+a crowd state per method (:mod:`socialnav_lib.methods.table`, a module of its own because each
+row checks on construction that its family is registered), and
 :mod:`socialnav_lib.methods.policy` turns a checkpoint back into a model and a policy through
 the family it records. A new family is one module that calls :func:`register`; no other module
 compares family names. Jobs carry a family's name, never the object, and worker
 processes look it up in their own registry: a family must be registered on import of a module
 the workers import too (as the built-in ones are on import of this package).
 
-The package sits below the jobs layer (docs/architecture.md): it imports models, policies and
-the world, never ``training``, ``embeddings``, ``evaluation`` or another jobs-layer module, a
-stage or the report layer (``tests/test_method_registry.py`` checks it).
+The package sits below the experiments layer (docs/architecture.md): it imports models,
+policies and the world, never an experiment, a stage or the report layer
+(``tests/test_method_registry.py`` checks it).
 """
 
 from __future__ import annotations
@@ -32,8 +33,8 @@ from typing import Any
 
 from torch import nn
 
+from socialnav_lib.methods.encoder import CrowdEncoder
 from socialnav_lib.methods.learning import TrainHistory, Trajectories
-from socialnav_lib.methods.policies import CrowdEncoder
 from socialnav_lib.world.rollout import Policy
 
 Trainer = Callable[

@@ -24,7 +24,7 @@ class MethodSpec:
     name: str
     """Method name (Table I row; written into every episode record)."""
     family: str
-    """Model family: a name of ``families.FAMILIES`` ("cnmp", "bc", "diffusion", "kernel")."""
+    """Model family: a name of ``registry.FAMILIES`` ("cnmp", "bc", "diffusion", "kernel")."""
     crowd: str
     """Crowd state z: "gfae" (the run's GFAE embedding) or "raw" (padded raw positions)."""
     lambda_state: float | None = None

@@ -26,7 +26,8 @@ from pathlib import Path
 
 from socialnav_lib.core.artefacts import read_json_object, write_text
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.core.results import Environment, check_known_fields, check_values
+from socialnav_lib.core.result_checks import check_known_fields, check_values
+from socialnav_lib.core.results import Environment
 from socialnav_lib.core.stats import PAPER_REFERENCE, load_paper_reference
 from socialnav_lib.experiments.folder_profile import mismatches
 from socialnav_lib.report.claims import (

@@ -16,12 +16,12 @@ import time
 from socialnav_lib.core.artefacts import Force
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Choices
-from socialnav_lib.experiments import choices, training
+from socialnav_lib.experiments import choice_study, choices, training
 from socialnav_lib.experiments.profiles import Profile
 
 
 def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> Choices:
-    """Run the validation study of ``profile.choices`` (``choices.run_study``); writes and
+    """Run the validation study of ``profile.choices`` (``choice_study.run_study``); writes and
     returns ``choices.json``."""
     study = profile.choices
     n_candidates = sum(len(choices.candidates(m, study.hold_times)) for m in choices.STUDIED)
@@ -30,7 +30,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
         f"{study.runs} on {study.eval.episodes_per_run} validation episodes each"
     )
     start = time.perf_counter()
-    summary, jobs = choices.run_study(
+    summary, jobs = choice_study.run_study(
         layout, study, profile.models, profile.world, seed, profile.workers, force
     )
     path = layout.results(Choices.FILE)

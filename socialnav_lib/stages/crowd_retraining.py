@@ -20,7 +20,7 @@ from socialnav_lib.core.artefacts import ArtefactStore, Force, digest
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import CrowdRetraining
 from socialnav_lib.demos.dataset import SPLITS, load_dataset, quality
-from socialnav_lib.experiments import choices, crowd_scaling, training
+from socialnav_lib.experiments import choices, crowd_scaling, sim_eval, training
 from socialnav_lib.experiments import gfae_study as embeddings
 from socialnav_lib.experiments.profiles import Profile
 from socialnav_lib.figures import plots
@@ -90,11 +90,11 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     jobs = choices.picked_jobs(root, picks, runs, profile.models, seed, methods, force)
     trained = training.run_training(jobs, workers=profile.workers)
     plans = {m: choices.plan_configs(picks[m]) for m in methods}
-    table_i_jobs = training.eval_jobs(trained, root, profile.eval, profile.world, plans, force)
+    table_i_jobs = sim_eval.eval_jobs(trained, root, profile.eval, profile.world, plans, force)
     crowd_jobs = [
         job
         for n in crowd_scaling.UNSEEN_NS
-        for job in training.eval_jobs(
+        for job in sim_eval.eval_jobs(
             trained, root, *study.protocol(n, profile.eval, nearest=False), plans, force
         )
     ]
@@ -102,11 +102,11 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
         crowd_scaling.demonstrator_jobs(study, profile.eval, profile.world, profile.demos, layout),
         profile.workers,
     )
-    evals = training.run_evaluations(table_i_jobs + crowd_jobs, workers=profile.workers)
+    evals = sim_eval.run_evaluations(table_i_jobs + crowd_jobs, workers=profile.workers)
 
     done = [*recorded, *gfae_results, *trained, *demonstrator, *evals]
     path = layout.results(CrowdRetraining.FILE)
-    summary = crowd_scaling.summarise_jobs(
+    summary = crowd_scaling.crowd_summary_from_jobs(
         evals, len(table_i_jobs), demonstrator, profile.demos.ending, crowd_scaling.VIEW_EVERYONE
     )
     results = CrowdRetraining(

@@ -15,7 +15,7 @@ import time
 from socialnav_lib.core.artefacts import Force
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import CrowdScaling
-from socialnav_lib.experiments import choices, crowd_scaling, training
+from socialnav_lib.experiments import choices, crowd_scaling, sim_eval, training
 from socialnav_lib.experiments.profiles import Profile
 from socialnav_lib.figures import plots
 
@@ -37,11 +37,11 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     jobs = choices.picked_jobs(layout, picks, profile.n_runs, profile.models, seed, study.methods)
     trained = training.load_trained(jobs)
     plans = {m: choices.plan_configs(picks[m]) for m in study.methods}
-    table_i = training.eval_jobs(trained, layout, table_i_cfg, world, plans)
+    table_i = sim_eval.eval_jobs(trained, layout, table_i_cfg, world, plans)
     crowds = [
         job
         for n in crowd_scaling.UNSEEN_NS
-        for job in training.eval_jobs(
+        for job in sim_eval.eval_jobs(
             trained, layout, *study.protocol(n, table_i_cfg), plans, force
         )
     ]
@@ -49,13 +49,13 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
         study, table_i_cfg, world, profile.demos, layout, force
     )
     demos = crowd_scaling.run_demonstrator(demo_jobs, profile.workers)
-    evals = training.run_evaluations(table_i + crowds, workers=profile.workers)
+    evals = sim_eval.run_evaluations(table_i + crowds, workers=profile.workers)
     done = [*demos, *evals]
     print(f"{sum(not r['cached'] for r in done)} of {len(done)} rollouts run")
 
     path = layout.results(CrowdScaling.FILE)
     results = CrowdScaling(
-        **crowd_scaling.summarise_jobs(evals, len(table_i), demos, profile.demos.ending),
+        **crowd_scaling.crowd_summary_from_jobs(evals, len(table_i), demos, profile.demos.ending),
         **training.stage_seconds(path, done, time.perf_counter() - start),
     )
     results.write(layout)

@@ -22,10 +22,17 @@ from socialnav_lib.core.artefacts import Force
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Fit, OpenLoop, SimEval
 from socialnav_lib.demos.dataset import load_dataset
+from socialnav_lib.demos.reference_policies import STRAIGHT_LINE
 from socialnav_lib.experiments import choices, fit, open_loop, training
-from socialnav_lib.experiments.evaluation import eval_configs, records_path, summarise_runs
+from socialnav_lib.experiments.evaluation import eval_configs, records_path, sim_eval_summary
 from socialnav_lib.experiments.metric_validity import compare
 from socialnav_lib.experiments.profiles import Profile
+from socialnav_lib.experiments.sim_eval import (
+    planning_latencies,
+    run_evaluations,
+    shown_episodes,
+    straight_line_eval,
+)
 from socialnav_lib.figures import plots
 from socialnav_lib.methods.table import METHODS
 from socialnav_lib.real_world.replay import window_values
@@ -83,7 +90,7 @@ def run(
     configurations, time one planning call of run 0's checkpoints, check GE+CNMP open loop,
     measure every method's fit to the held-out demonstrations, and draw one episode per
     scenario of ``shown_method``'s run ``shown_run`` with ``shown_n_peds`` pedestrians
-    (``training.shown_episodes``); writes ``sim_eval.json``, ``open_loop.json``, ``fit.json``,
+    (``sim_eval.shown_episodes``); writes ``sim_eval.json``, ``open_loop.json``, ``fit.json``,
     the episodes and the figures, and returns the three results."""
     world = profile.world
     configs = eval_configs(profile.eval, world)
@@ -95,17 +102,17 @@ def run(
     picks = choices.load_picks(layout)
     jobs = choices.picked_jobs(layout, picks, profile.n_runs, profile.models, seed)
     trained = training.load_trained(jobs)
-    evals = training.run_evaluations(
+    evals = run_evaluations(
         choices.table_i_eval_jobs(trained, picks, layout, profile.eval, world, force),
         workers=profile.workers,
     )
-    straight = training.straight_line_eval(
+    straight = straight_line_eval(
         layout, profile.eval, world, profile.demos.demonstrator, force=force
     )
     records = records_by_method_run(evals)
     # deterministic: its one evaluation stands for every run (std 0 over runs)
-    records[training.STRAIGHT_LINE] = records_by_method_run([straight])[training.STRAIGHT_LINE]
-    records[training.STRAIGHT_LINE] *= profile.n_runs
+    records[STRAIGHT_LINE] = records_by_method_run([straight])[STRAIGHT_LINE]
+    records[STRAIGHT_LINE] *= profile.n_runs
     for name, runs in records.items():
         for r, recs in enumerate(runs):
             save_records(records_path(layout.episodes, name, r), recs)
@@ -115,19 +122,17 @@ def run(
     param_counts = {r["method"]: r["parameter_count"] for r in run0}
     latency_config = next(c for c in configs if c.n_peds == max(x.n_peds for x in configs))
     plans = {m: choices.plan_configs(picks[m]) for m in param_counts}
-    latency_ms = training.planning_latencies(
+    latency_ms = planning_latencies(
         run0, layout, world, latency_config, profile.eval.latency_calls, plans
     )
     dataset = load_dataset(layout.demonstrations)
     path = layout.results(SimEval.FILE)
     evals.append(straight)
     sim_eval = SimEval(
-        **summarise_runs(records, param_counts, latency_ms),
+        **sim_eval_summary(records, param_counts, latency_ms),
         **training.stage_seconds(path, evals, time.perf_counter() - start),
         rollout_seconds={m: [e["seconds"] for e in evals if e["method"] == m] for m in records},
-        metric_validity=demonstrations_vs_straight_line(
-            dataset.records, records[training.STRAIGHT_LINE][0]
-        ),
+        metric_validity=demonstrations_vs_straight_line(dataset.records, records[STRAIGHT_LINE][0]),
     )
     sim_eval.write(layout)
     print(f"wrote {path.resolve()} (stage: {sim_eval.seconds / 60:.1f} min)")
@@ -138,7 +143,7 @@ def run(
     fitted = Fit(**fit.fit_checkpoints(trained, layout, dataset, plans))
     print(f"wrote {fitted.write(layout).resolve()} (fit measured in {fitted.seconds:.0f} s)")
 
-    shown = training.shown_episodes(records[shown_method][shown_run], shown_n_peds)
+    shown = shown_episodes(records[shown_method][shown_run], shown_n_peds)
     for s, rec in shown.items():
         print(f"scenario {s}: seed {rec.seed}, N = {rec.n_peds}, success {success(rec)}")
     written = plots.plot_snapshots(world, shown, layout.figure(SNAPSHOTS_FIGURE))

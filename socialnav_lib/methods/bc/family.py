@@ -1,10 +1,9 @@
-"""The BC family: BC and GE+BC (``socialnav_lib.methods.bc.model``, ``policies.BCPolicy``)."""
+"""The BC family: BC and GE+BC (``bc.model.BC``, ``bc.policy.BCPolicy``)."""
 
 from __future__ import annotations
 
 from socialnav_lib.methods.bc.model import BC, BCConfig, bc_pairs, train_bc
-from socialnav_lib.methods.forecast import bc_forecast
-from socialnav_lib.methods.policies import BCPlanConfig, BCPolicy
+from socialnav_lib.methods.bc.policy import BCPlanConfig, BCPolicy, bc_forecast
 from socialnav_lib.methods.registry import Family, register
 
 
@@ -37,4 +36,4 @@ FAMILY = register(
 )
 """The BC family: a state -> next-step displacement MLP; its policy rolls it out open loop
 over a horizon against constant-velocity pedestrians (``BCPlanConfig``); its forecast rolls it
-against the recorded crowd (``forecast.bc_forecast``)."""
+against the recorded crowd (``bc.policy.bc_forecast``)."""

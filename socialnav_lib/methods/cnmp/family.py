@@ -1,10 +1,9 @@
-"""The CNMP family: GE+CNMP and its ablations (``socialnav_lib.methods.cnmp.model``, ``policies.CNMPPolicy``)."""
+"""The CNMP family: GE+CNMP and its ablations (``cnmp.model.CNMP``, ``cnmp.policy.CNMPPolicy``)."""
 
 from __future__ import annotations
 
 from socialnav_lib.methods.cnmp.model import CNMP, CNMPConfig, train_cnmp
-from socialnav_lib.methods.forecast import cnmp_forecast
-from socialnav_lib.methods.policies import CNMPPlanConfig, CNMPPolicy
+from socialnav_lib.methods.cnmp.policy import CNMPPlanConfig, CNMPPolicy, cnmp_forecast
 from socialnav_lib.methods.registry import Family, register
 
 
@@ -29,4 +28,4 @@ FAMILY = register(
 )
 """The CNMP family: conditions on (t, p, z, g) observations, predicts (p, z) at target times;
 its policy hands the mean path to the controller (``CNMPPlanConfig``); its forecast is the plain
-mean conditioned as the policy would be (``forecast.cnmp_forecast``)."""
+mean conditioned as the policy would be (``cnmp.policy.cnmp_forecast``)."""

@@ -1,4 +1,5 @@
-"""The Diffusion Policy family (``socialnav_lib.methods.diffusion.model``, ``policies.DiffusionPolicyWrapper``)."""
+"""The Diffusion Policy family (``diffusion.model.DiffusionPolicy``,
+``diffusion.policy.DiffusionPolicyWrapper``)."""
 
 from __future__ import annotations
 
@@ -6,8 +7,11 @@ from dataclasses import replace
 
 from socialnav_lib.methods.bc.model import bc_episodes
 from socialnav_lib.methods.diffusion.model import DiffusionConfig, DiffusionPolicy, train_diffusion
-from socialnav_lib.methods.forecast import diffusion_forecast
-from socialnav_lib.methods.policies import DiffusionPlanConfig, DiffusionPolicyWrapper
+from socialnav_lib.methods.diffusion.policy import (
+    DiffusionPlanConfig,
+    DiffusionPolicyWrapper,
+    diffusion_forecast,
+)
 from socialnav_lib.methods.registry import Family, register
 
 
@@ -43,4 +47,4 @@ FAMILY = register(
 )
 """The Diffusion Policy family: Chi et al.'s U-Net over BC's observations and actions; its
 policy samples the run's seed stream (``DiffusionPlanConfig``); its forecast executes its own
-samples against the recorded crowd (``forecast.diffusion_forecast``)."""
+samples against the recorded crowd (``diffusion.policy.diffusion_forecast``)."""

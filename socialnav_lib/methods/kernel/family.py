@@ -1,17 +1,12 @@
-"""The kernel family: Kernel regression, a non-parametric reference row (``socialnav_lib.methods.kernel.model``,
-``kernel.KernelPolicy``; not a method of the paper)."""
+"""The kernel family: Kernel regression, a non-parametric reference row (``kernel.model``,
+``kernel.policy.KernelPolicy``; not a method of the paper)."""
 
 from __future__ import annotations
 
 import math
 
-from socialnav_lib.methods.kernel.model import (
-    KernelConfig,
-    KernelPlanConfig,
-    KernelPolicy,
-    KernelRegression,
-    kernel_forecast,
-)
+from socialnav_lib.methods.kernel.model import KernelConfig, KernelPlanConfig, KernelRegression
+from socialnav_lib.methods.kernel.policy import KernelPolicy, kernel_forecast
 from socialnav_lib.methods.learning import TrainHistory
 from socialnav_lib.methods.registry import Family, register
 

@@ -1,0 +1,92 @@
+"""The checks of a results file's JSON before the report renders it.
+
+``results.Results.read`` checks the top-level fields of a file a stage reads; the report reads
+the files as JSON to render a partial run, so it checks them here first: no top-level key that
+the file's class (``results.kind_of``) does not know (:func:`check_known_fields`), and no value
+it cannot render (:func:`check_values`: mixed lists, run counts, percentages, per-run lists of
+the wrong length).
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from typing import Any
+
+from socialnav_lib.core.results import kind_of
+
+REPORTED = ("deviations",)
+"""Top-level keys any results file may carry for the report beside its fields (a stage's own
+deviations from the paper, listed in the report's Deviations section)."""
+
+
+def check_known_fields(name: str, obj: dict) -> None:
+    """ValueError naming the file and the key when the results file ``name`` holds a top-level
+    key that its class does not know (a misspelt key would otherwise be read by nobody). Fields
+    may be missing: the report renders a partial run and names a missing field where it uses
+    it."""
+    cls = kind_of(name)
+    if cls is None:
+        return
+    unknown = sorted(set(obj) - {f.name for f in fields(cls)} - set(REPORTED))
+    if unknown:
+        raise ValueError(
+            f"{name}: unknown field(s) {', '.join(map(repr, unknown))} (results.{cls.__name__})"
+        )
+
+
+PER_RUN_FIELDS = ("methods", "candidates", "runs")
+"""Top-level fields whose numeric lists (below the field's own level) hold one value per run:
+as many as the file's ``n_runs``, or as each other where the file records no ``n_runs``."""
+PERCENT_KEYS = ("success",)
+"""Keys whose numbers are percentages (0..100)."""
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def check_values(name: str, obj: dict) -> None:
+    """ValueError naming the file ``name`` and the field (a dotted path) of a value the report
+    cannot render: a list that mixes numbers with anything but null, an ``n_runs`` that is not
+    an integer >= 1, a success rate outside 0..100 %, or per-run lists (:data:`PER_RUN_FIELDS`)
+    of another length than ``n_runs`` (or than each other). A list of one value is a value that
+    does not depend on the run (a reference that needs no model, such as fit.json's blind mean
+    path) and is not held to ``n_runs``."""
+    lengths: dict[str, int] = {}
+
+    def walk(value: Any, path: str, key: str) -> None:
+        where = f"{name}: field {path!r}"
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(v, f"{path}.{k}" if path else str(k), str(k))
+            return
+        if key == "n_runs" and not (type(value) is int and value >= 1):
+            raise ValueError(f"{where}: expected an integer >= 1 (runs), got {value!r}")
+        numbers = [value] if _is_number(value) else []
+        if isinstance(value, list):
+            numbers = [v for v in value if _is_number(v)]
+            others = [(i, v) for i, v in enumerate(value) if v is not None and not _is_number(v)]
+            if numbers and others:
+                i, v = others[0]
+                raise ValueError(f"{where}: expected numbers (or null), got {v!r} at index {i}")
+            if numbers and "." in path and path.split(".")[0].split("[")[0] in PER_RUN_FIELDS:
+                lengths[path] = len(value)
+            for i, v in others:
+                walk(v, f"{path}[{i}]", key)
+        if key in PERCENT_KEYS and any(v < 0 or v > 100 for v in numbers):
+            raise ValueError(f"{where}: expected percentages in 0..100, got {value!r}")
+
+    walk(obj, "", "")
+    n_runs = obj.get("n_runs")
+    varying = {path: n for path, n in lengths.items() if n != 1}  # 1: the same for every run
+    for path, n in varying.items():
+        if isinstance(n_runs, int) and n != n_runs:
+            raise ValueError(
+                f"{name}: field {path!r}: {n} values, expected one per run (n_runs = {n_runs})"
+            )
+        first, m = next(iter(varying.items()))
+        if n != m:
+            raise ValueError(
+                f"{name}: field {path!r}: {n} values, but field {first!r} has {m} (one value "
+                "per run each)"
+            )
