@@ -35,8 +35,8 @@ the pooling itself is tested at size.
   ending (:func:`crowd_demo_jobs`; seeds from ``CROWD_DEMO_SEED_BASE``, disjoint from the crowds
   evaluated here), split per sub-scenario as Table I's (7 / 1 / 2). It lives in a project root of
   its own, ``Layout.crowd_retraining`` (a :class:`~socialnav_lib.core.layout.Layout` of its own),
-  so that every stage function of the paper's pipeline (graphs, GFAE trainings, embeddings, policy trainings, evaluations) runs on it
-  unchanged, with its own cache.
+  so that every stage function of the paper's pipeline (graphs, GFAE trainings, embeddings,
+  policy trainings, evaluations) runs on it unchanged, with its own cache.
 - **GFAE**: TransformerConv with each pooling (mean, max, attention), :attr:`CrowdScalingConfig.
   retrain_runs` runs, on every ``retrain_gfae_stride``-th step; the max-pooled one is the GFAE of
   the retrained GE methods (the paper's choice). Its reconstruction MSE on the test

@@ -234,7 +234,7 @@ def run_ablation(
     return run_jobs(jobs, fn, workers, address, "GFAE ablation", progress)
 
 
-def ablation_runs(results: Sequence[dict]) -> dict[str, list[float]]:
+def test_mse_per_cell(results: Sequence[dict]) -> dict[str, list[float]]:
     """{"<layer>/<pooling>": [test MSE of run 0, 1, ...]} of ablation results (any order)."""
     cells: dict[str, dict[int, float]] = {}
     for r in results:
@@ -274,7 +274,7 @@ def ablation_summary(
     jobs = [{k: v for k, v in r.items() if k != "artefact"} for r in results]
     cpu = [r.get("cpu_seconds") for r in results]
     return {
-        "runs": ablation_runs(results),
+        "runs": test_mse_per_cell(results),
         "seconds": round(reported, 1),
         "seconds_this_call": round(this_call, 1),
         "jobs_trained": sum(not r["cached"] for r in results),
@@ -343,7 +343,8 @@ def embed_dataset(
 ) -> tuple[Path, bool]:
     """Embeddings of every state of every demonstration with run ``run``'s GFAE, saved with
     ``embedding_store.save_embeddings``; reused when the stored manifest names the same GFAE
-    (:func:`model_digest`) and dataset digest. Returns (the ``.npz`` path, whether it was reused)."""
+    (:func:`model_digest`) and dataset digest. Returns (the ``.npz`` path, whether it was
+    reused)."""
     model_path = layout.gfae(run)
     if not model_path.is_file():
         raise FileNotFoundError(f"{model_path}: no GFAE of run {run} (run gfae_ablation first)")

@@ -2,11 +2,12 @@
 
 Results (:func:`results_json`, the file ``results.RealWorld.file_of(dataset)``): per row and
 metric the mean over each run's windows, the bootstrap 95 % interval of their mean over runs
-(each run's windows resampled within the run, ``stats.bootstrap_mean_over_runs``), the folds, the scenes' window counts, the robots' limits, the
-rules, and for NavWareSet the check the paper cannot make: does the compliant Ground Truth score
-better than the non-compliant one (MDTP, PZIC)? Fig. 6's windows are chosen by a rule
+(each run's windows resampled within the run, ``stats.bootstrap_mean_over_runs``), the folds,
+the scenes' window counts, the robots' limits, the rules, and for NavWareSet the check the
+paper cannot make: does the compliant Ground Truth score better than the non-compliant one
+(MDTP, PZIC; :func:`ground_truth_difference`)? Fig. 6's windows are chosen by a rule
 (:func:`samples`). The tables themselves are formatted by the report
-(``report_tables.table_iii_dataset``).
+(``report.tables.table_iii_dataset``).
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ GROUND_TRUTH_CHECK = {"mdtp": True, "pzic": False}
 """The metrics of the compliant-vs-non-compliant check -> whether higher is better."""
 
 
-def ground_truth_check(outcome: DatasetOutcome) -> dict | None:
+def ground_truth_difference(outcome: DatasetOutcome) -> dict | None:
     """Does the compliant Ground Truth score better than the reference (non-compliant) one?
     Per metric of :data:`GROUND_TRUTH_CHECK`: both means over the windows of all runs, their
     difference (compliant - non-compliant) with its bootstrap 95 % interval
@@ -149,11 +150,12 @@ def results_json(outcome: DatasetOutcome, seconds: float | None = None) -> dict:
     ``rows``; ``methods`` {row: {metric: [mean over run r's windows, per run]}} (success in %,
     nan -> null); ``intervals`` {row: {metric: [lo, hi]}} (bootstrap 95 % of the mean over runs,
     each run's windows resampled within the run: ``stats.bootstrap_mean_over_runs``) and
-    ``interval_of`` (:data:`INTERVAL_OF`); ``n_windows`` {row: [per run]}; ``folds`` (scenes and window counts per
-    run); ``scenes`` (kept and interaction windows per scene); ``robots`` (limits); ``rules``;
-    ``ground_truth_check`` (sources with a reference row); ``n_runs``, ``n_test_windows`` (all
-    runs), ``time_limit``, ``parameter_count``, ``train_seconds`` / ``eval_seconds`` {method:
-    [per run]}, ``seconds`` (the stage's wall time, if given), ``frame`` and ``keys``.
+    ``interval_of`` (:data:`INTERVAL_OF`); ``n_windows`` {row: [per run]}; ``folds`` (scenes and
+    window counts per run); ``scenes`` (kept and interaction windows per scene); ``robots``
+    (limits); ``rules``; ``ground_truth_check`` (:func:`ground_truth_difference`, sources with a
+    reference row); ``n_runs``, ``n_test_windows`` (all runs), ``time_limit``,
+    ``parameter_count``, ``train_seconds`` / ``eval_seconds`` {method: [per run]}, ``seconds``
+    (the stage's wall time, if given), ``frame`` and ``keys``.
     """
     source = outcome.source
     methods, intervals = {}, {}
@@ -203,7 +205,7 @@ def results_json(outcome: DatasetOutcome, seconds: float | None = None) -> dict:
             Path(j[k]).name for j in outcome.jobs for k in ("train_artefact", "eval_artefact")
         ),
     }
-    check = ground_truth_check(outcome)
+    check = ground_truth_difference(outcome)
     if check is not None:
         out["ground_truth_check"] = check
         out["metric_validity"] = metric_validity(outcome)
@@ -266,7 +268,7 @@ __all__ = [
     "RESULTS_FORMAT",
     "SAMPLE_ROWS",
     "SAMPLE_RULE",
-    "ground_truth_check",
+    "ground_truth_difference",
     "path_spread",
     "results_json",
     "samples",

@@ -1,4 +1,5 @@
-"""Evaluating the trained policies in simulation: one cached closed-loop evaluation per (method, run).
+"""Evaluating the trained policies in simulation: one cached closed-loop evaluation per
+(method, run).
 
 Stage ``simulation_eval`` (Table I): each (method, run) is rolled out on the same evaluation
 configurations (:class:`EvalJob`, :func:`eval_job`), its episode records cached as an artefact

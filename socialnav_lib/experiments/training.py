@@ -65,8 +65,8 @@ def normalise(xy: np.ndarray, centre: Sequence[float] = SIM_CENTRE, scale: float
 
 
 def demo_trajectories(records: Sequence[EpisodeRecord], zs: Sequence[np.ndarray]) -> Trajectories:
-    """:class:`~socialnav_lib.methods.learning.Trajectories` of ``records``: t, normalised p_t and g,
-    and crowd states ``zs`` (one (T_i, d) array per record, e.g. z_t or raw states)."""
+    """:class:`~socialnav_lib.methods.learning.Trajectories` of ``records``: t, normalised p_t
+    and g, and crowd states ``zs`` (one (T_i, d) array per record, e.g. z_t or raw states)."""
     if len(zs) != len(records):
         raise ValueError(f"zs: expected one array per record ({len(records)}), got {len(zs)}")
     return Trajectories(

@@ -1,4 +1,5 @@
-"""The crowd encoder every policy and forecast sees a crowd through, and the steps all wrappers share.
+"""The crowd encoder every policy and forecast sees a crowd through, and the steps all
+wrappers share.
 
 A :class:`CrowdEncoder` turns an observation's crowd into the state z every model was trained
 on: the GFAE embedding of the crowd graph (``graphs.crowd_graphs`` with the training

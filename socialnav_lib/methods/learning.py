@@ -34,7 +34,8 @@ class Trajectories:
     t: tuple[np.ndarray, ...]
     """M arrays (T_i,): time since the demonstration's start [s], strictly increasing."""
     p: tuple[np.ndarray, ...]
-    """M arrays (T_i, 2): robot positions p_t, normalised by the caller (e.g. hall frame / scale)."""
+    """M arrays (T_i, 2): robot positions p_t, normalised by the caller (e.g. hall frame /
+    scale)."""
     z: tuple[np.ndarray, ...]
     """M arrays (T_i, d): crowd state per step, GFAE embedding z_t or the raw padded state
     (2 (N_max + 1) positions, robot first, absent pedestrians masked) for the raw-state variants."""
@@ -91,7 +92,8 @@ class Trajectories:
         )
 
     def padded(self) -> dict[str, torch.Tensor]:
-        """float32 tensors padded to T_max: t (M, T), p (M, T, 2), z (M, T, d), g (M, 2), length (M,)."""
+        """float32 tensors padded to T_max: t (M, T), p (M, T, 2), z (M, T, d), g (M, 2),
+        length (M,)."""
         m, T = len(self), max(a.shape[0] for a in self.t)
         t = np.zeros((m, T))
         p = np.zeros((m, T, 2))
@@ -223,9 +225,9 @@ def fit(
 ) -> TrainHistory:
     """The training loop the models share, with validation-based model selection.
 
-    For each of the ``n_rounds`` rounds (an epoch, or ``eval_every`` sampled batches), for each batch key in it:
-    ``loss_fn(key).backward()``, an optimiser step, then ``after_step()`` (a learning-rate
-    schedule, an EMA update). After each round ``val_fn()`` scores ``selected`` (the model, or its
+    For each of the ``n_rounds`` rounds (an epoch, or ``eval_every`` sampled batches), for each
+    batch key in it: ``loss_fn(key).backward()``, an optimiser step, then ``after_step()`` (a
+    learning-rate schedule, an EMA update). After each round ``val_fn()`` scores ``selected`` (the model, or its
     EMA); the weights of lowest validation loss are loaded into ``selected`` at the end (the last
     weights without ``val_fn``). With ``patience`` > 0 and ``val_fn``, training stops early
     after ``patience`` rounds in a row without a new lowest validation loss (the rounds are

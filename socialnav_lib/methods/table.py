@@ -64,8 +64,8 @@ METHODS: dict[str, MethodSpec] = {
     )
 }
 """Table I's four methods (paper order), our two GE+CNMP ablations and the Kernel regression
-reference (not a method of the paper: a reference row, ``socialnav_lib.methods.kernel.model``): a new variant
-is one entry here, a new family one module of ``socialnav_lib.methods.registry``."""
+reference (not a method of the paper: a reference row, ``socialnav_lib.methods.kernel.model``):
+a new variant is one entry here, a new family one module that calls ``registry.register``."""
 
 
 def model_config(spec: MethodSpec, models: Mapping[str, Any]):

@@ -69,7 +69,8 @@ class BCConfig:
 
 def bc_state(z: np.ndarray, p: np.ndarray, g: np.ndarray, include_p: bool) -> np.ndarray:
     """The state vector s = [z, p, g] (GE+BC, ``include_p``) or [z, g] (BC: z is the raw padded
-    state, which already holds p). Broadcasts over leading axes: z (..., d), p (..., 2), g (..., 2)."""
+    state, which already holds p). Broadcasts over leading axes: z (..., d), p (..., 2),
+    g (..., 2)."""
     z, p, g = (np.asarray(a, dtype=np.float64) for a in (z, p, g))
     lead = np.broadcast_shapes(z.shape[:-1], p.shape[:-1], g.shape[:-1])
     parts = [z, p, g] if include_p else [z, g]

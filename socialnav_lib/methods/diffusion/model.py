@@ -1,8 +1,8 @@
 """Diffusion Policy baseline (Chi et al. 2023, "Diffusion Policy: Visuomotor Policy Learning via
 Action Diffusion"; paper Sec. IV-B), state-based with a conditional 1D temporal U-Net (CNN variant).
 
-Observations o_t are the BC state vectors (:func:`socialnav_lib.methods.bc.model.bc_state`), actions the BC
-displacements. Given the last T_o = obs_horizon observations, the model denoises a sequence of
+Observations o_t are the BC state vectors (:func:`socialnav_lib.methods.bc.model.bc_state`),
+actions the BC displacements. Given the last T_o = obs_horizon observations, the model denoises a sequence of
 T_p = pred_horizon actions starting at the first observed step; the policy executes
 T_a = action_horizon of them from the current step on (:attr:`DiffusionConfig.action_slice`).
 
@@ -332,7 +332,8 @@ def train_diffusion(
     of lowest validation denoising loss (scored after each epoch with fixed noise and steps).
 
     ``episodes``: per demonstration (states (L, D), actions (L, A)), e.g. from
-    :func:`socialnav_lib.methods.bc.model.bc_episodes`. Randomness: streams ``seed / 'diffusion' / ...``.
+    :func:`socialnav_lib.methods.bc.model.bc_episodes`. Randomness: streams
+    ``seed / 'diffusion' / ...``.
     """
     obs_np, act_np = diffusion_windows(episodes, cfg.obs_horizon, cfg.pred_horizon)
     obs_norm, act_norm = Affine.range(obs_np), Affine.range(act_np)
