@@ -24,7 +24,7 @@ class MethodSpec:
     name: str
     """Method name (Table I row; written into every episode record)."""
     family: str
-    """Model family: a name of ``families.FAMILIES`` ("cnmp", "bc", "diffusion", "kernel")."""
+    """Model family: a name of ``registry.FAMILIES`` ("cnmp", "bc", "diffusion", "kernel")."""
     crowd: str
     """Crowd state z: "gfae" (the run's GFAE embedding) or "raw" (padded raw positions)."""
     lambda_state: float | None = None
@@ -64,8 +64,8 @@ METHODS: dict[str, MethodSpec] = {
     )
 }
 """Table I's four methods (paper order), our two GE+CNMP ablations and the Kernel regression
-reference (not a method of the paper: a reference row, ``socialnav_lib.methods.kernel.model``): a new variant
-is one entry here, a new family one module of ``socialnav_lib.methods.registry``."""
+reference (not a method of the paper: a reference row, ``socialnav_lib.methods.kernel.model``):
+a new variant is one entry here, a new family one module that calls ``registry.register``."""
 
 
 def model_config(spec: MethodSpec, models: Mapping[str, Any]):
