@@ -120,11 +120,11 @@ def _calls_safetensors(tree: ast.AST) -> list[str]:
 
 
 def test_every_model_file_of_the_project_goes_through_checkpoints():
-    allowed = {"checkpoints.py"}  # and embeddings.model_digest, a content digest (below)
+    allowed = {"checkpoints.py"}  # and gfae_study.model_digest, a content digest (below)
     offenders = {}
     for path in sorted(PACKAGE.rglob("*.py")):
         tree = ast.parse(path.read_text())
-        if path.name == "embeddings.py":  # only model_digest may read a safetensors file
+        if path.name == "gfae_study.py":  # only model_digest may read a safetensors file
             for node in ast.walk(tree):
                 if isinstance(node, ast.FunctionDef) and node.name != "model_digest":
                     if _calls_safetensors(node):

@@ -7,6 +7,7 @@ import."""
 from __future__ import annotations
 
 import ast
+import re
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -153,3 +154,30 @@ def test_the_import_parser_sees_every_spelling():
     assert imported("from . import x\n", "socialnav_lib.world", True, set()) == {
         "socialnav_lib.world"
     }
+
+
+# --- the README's layout table and the docs name the tree as it is ------------------------------
+
+ROOT = PACKAGE.parent
+PATH_IN_TEXT = re.compile(r"socialnav_lib/[\w/]*\w(?:\.py|\.json|/)?")
+
+
+def test_the_readme_layout_table_has_a_row_per_layer_and_names_only_paths_that_exist():
+    text = (ROOT / "README.md").read_text()
+    table = text[text.index("## Layout") :].split("\n## ", 1)[0]
+    rows = {m.group(1) for m in re.finditer(r"^\| `socialnav_lib/(\w+)[/.`]", table, re.M)}
+    assert set(LAYERS) - {"__init__"} <= rows | {"notebook_runner", "notebook", "score_clips"}
+    subpackages = {p.parent.name for p in PACKAGE.glob("*/__init__.py")}
+    assert subpackages <= rows, f"subpackages without a row in the README: {subpackages - rows}"
+    assert subpackages == {k for k in LAYERS if (PACKAGE / k).is_dir()}, "a subpackage has no rank"
+
+
+def test_every_package_path_the_docs_name_exists():
+    texts = [ROOT / "README.md", *(ROOT / "docs").glob("*.md"), *(ROOT / "notebooks").glob("*.py")]
+    missing = sorted(
+        f"{t.relative_to(ROOT)}: {m}"
+        for t in texts
+        for m in PATH_IN_TEXT.findall(t.read_text())
+        if not (ROOT / m).exists()
+    )
+    assert not missing, f"paths that do not exist: {missing}"

@@ -5,17 +5,14 @@ from the module it moved out of (the layer rules: tests/test_layers.py)."""
 
 from __future__ import annotations
 
-import ast
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 from torch import nn
 
-import socialnav_lib
 from socialnav_lib.demos.reference_policies import StraightLine
 from socialnav_lib.experiments import sim_eval, training
 from socialnav_lib.experiments.evaluation import EvalConfig
@@ -128,64 +125,3 @@ def test_a_toy_family_trains_loads_and_drives_through_the_registry(project, toy)
         np.linalg.norm(r.robot_pose[-1, :2] - r.robot_pose[0, :2]) / r.duration for r in records
     ]
     assert np.median(moved) == pytest.approx(min(speed, 0.8), rel=0.25)  # the learnt speed
-
-
-# --- names that moved ----------------------------------------------------------------------
-
-PACKAGE = Path(socialnav_lib.__file__).parent
-MOVED = {
-    "training": (
-        "MethodSpec", "METHODS", "model_config", "PlanConfigs", "make_policy", "load_model",
-        "read_info", "_config_from_json", "MODEL_FILE", "INFO_FILE", "crowd_states",
-        "raw_crowd_states",
-    ),
-    "embeddings": (
-        "RUN_STRIDE", "run_seed", "dataset_n_max", "save_embeddings", "load_embeddings",
-        "read_embeddings_manifest",
-    ),
-}  # fmt: skip
-"""Names that moved out of a jobs-layer module (to ``families`` and ``embedding_store``)."""
-
-
-def _moved_uses(tree: ast.AST) -> list[str]:
-    """``module.name`` of every name of :data:`MOVED` taken from its old module, by an import
-    or an attribute of the module (under any alias)."""
-    aliases = {}  # local name -> old module
-    out = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.module:
-            old = node.module.removeprefix("socialnav_lib.")
-            if node.module == "socialnav_lib":
-                for a in node.names:
-                    if a.name in MOVED:
-                        aliases[a.asname or a.name] = a.name
-            elif old in MOVED:
-                out += [f"{old}.{a.name}" for a in node.names if a.name in MOVED[old]]
-        elif isinstance(node, ast.Import):
-            for a in node.names:
-                old = a.name.removeprefix("socialnav_lib.")
-                if a.asname and old in MOVED:
-                    aliases[a.asname] = old
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name):
-            old = aliases.get(node.value.id)
-            if old is not None and node.attr in MOVED[old]:
-                out.append(f"{old}.{node.attr}")
-    return out
-
-
-def test_no_module_takes_a_moved_name_from_its_old_module():
-    root = PACKAGE.parent
-    files = [
-        *PACKAGE.rglob("*.py"),
-        *(root / "notebooks").glob("*.py"),
-        *(root / "tests").glob("*.py"),
-    ]
-    found = {
-        str(f.relative_to(root)): uses
-        for f in files
-        if (uses := _moved_uses(ast.parse(f.read_text(), str(f))))
-    }
-    assert not found, f"import these from families / embedding_store instead: {found}"
-    example = "from socialnav_lib import training as t\nt.METHODS\n"
-    assert _moved_uses(ast.parse(example)) == ["training.METHODS"]

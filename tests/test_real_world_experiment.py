@@ -1,7 +1,7 @@
-"""The real-world experiment (Table III): window frame and files (``real_world_windows``),
+"""The real-world experiment (Table III): window frame and files (``real_world.store``),
 replay evaluation with each robot's limits and the rows that learn nothing
-(``real_world_replay``), results format 2 and Fig. 6's rule (``real_world_results``), cached
-jobs (``real_world_experiment``), the stage (``stages.real_world``). Tiny hand-made windows and a
+(``real_world.replay``), results format 2 and Fig. 6's rule (``experiments.real_world_results``), cached
+jobs (``experiments.real_world``), the stage (``stages.real_world``). Tiny hand-made windows and a
 toy window source; the real data only where fetched."""
 
 from __future__ import annotations

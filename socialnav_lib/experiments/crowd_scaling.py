@@ -23,7 +23,7 @@ protocol keeps the nearest 10); the metrics count every pedestrian of the crowd.
   one run.
 
 Results (:func:`crowd_summary`, ``results.CrowdScaling``): per method per N per metric the
-value of every run; the report (``report_claims.crowd_scaling_section``) tests every method
+value of every run; the report (``report.crowd.crowd_scaling_section``) tests every method
 against GE+CNMP per N and says by a rule written there whether GE+CNMP's advantage changes with N.
 
 **Way (b)**, stage ``crowd_retraining``: GFAE, GE+CNMP, GE+BC and BC retrained with N_max = 30

@@ -13,7 +13,7 @@ Typical use (one method, one run)::
     ...
     results = sim_eval_summary({name: [records_run0, ...]}, param_counts, latency_ms)
 
-``sim_eval_summary`` gives the ``sim_eval.json`` structure read by ``report_tables``.
+``sim_eval_summary`` gives the ``sim_eval.json`` structure read by the report.
 """
 
 from __future__ import annotations

@@ -250,7 +250,7 @@ def ablation_summary(
     results: Sequence[dict], seconds: float, path: str | Path, provenance: dict | None = None
 ) -> dict:
     """``gfae_ablation.json`` (to be written at ``path``, ``results.GFAEAblation``):
-    ``runs`` ({"<layer>/<pooling>": per-run test MSE}, read by ``report_tables``), ``seconds``
+    ``runs`` ({"<layer>/<pooling>": per-run test MSE}, read by the report), ``seconds``
     (wall time of the stage), ``jobs`` (each job's result without its local path) and
     ``keys`` (the jobs' artefact keys), ``cpu_seconds`` (the jobs' total CPU time; divided by
     the workers it is what the stage takes on otherwise idle cores) and ``provenance`` (e.g. the
@@ -462,7 +462,7 @@ def tsne_analysis(states: TSNEStates, seed: int, cfg: TSNEConfig = TSNEConfig())
     made numbers) -> {"scores": JSON for ``tsne.json``, "raw_2d": (P, 2), "gfae_2d": (P, 2)}.
 
     ``scores`` holds ``raw`` and ``gfae`` (``stats.clustering_scores`` on the full-dimensional
-    spaces: raw padded states and z; what ``report_tables`` prints), ``raw_tsne2d`` and
+    spaces: raw padded states and z; what the report prints), ``raw_tsne2d`` and
     ``gfae_tsne2d`` (the same scores on the 2-D t-SNE coordinates), and the settings. Each
     space also has ``knn_accuracy_by_demo`` (:func:`knn_accuracy_by_demo`)."""
     labels = states.scenario

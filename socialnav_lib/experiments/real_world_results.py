@@ -7,7 +7,7 @@ the scenes' window counts, the robots' limits, the rules, and for NavWareSet the
 paper cannot make: does the compliant Ground Truth score better than the non-compliant one
 (MDTP, PZIC; :func:`ground_truth_difference`)? Fig. 6's windows are chosen by a rule
 (:func:`samples`). The tables themselves are formatted by the report
-(``report.tables.table_iii_dataset``).
+(``report.table3.table_iii_dataset``).
 """
 
 from __future__ import annotations

@@ -2,9 +2,9 @@
 
 BC and GE+CNMP learn from 5 s windows of real data and are tested by replay on scenes they
 never saw, beside the Straight line, Stand still and the recorded robots
-(``real_world_experiment.run_experiment``: every fold of every dataset, jobs cached under the
+(``experiments.real_world.run_experiment``: every fold of every dataset, jobs cached under the
 layout's cache). The windows are read from the project's fetched data,
-``real_world.DEFAULT_DEST`` relative to the working directory (the pipeline runs every notebook
+``real_world.fetch.DEFAULT_DEST`` relative to the working directory (the pipeline runs every notebook
 in the project root; ``python -m socialnav_lib.real_world fetch`` fills it), not from the output
 folder, so that a run into another folder (the smoke runs of ``nox -s reproduce``) reads the same
 data; without them the stage stops before writing anything, naming the fetch command. Writes one results file per

@@ -86,7 +86,7 @@ def run(
     shown_run: int = 0,
     shown_n_peds: int = 7,
 ) -> SimulationEval:
-    """Evaluate every (method, run) of ``families.methods.METHODS`` on ``profile.eval``'s
+    """Evaluate every (method, run) of ``methods.table.METHODS`` on ``profile.eval``'s
     configurations, time one planning call of run 0's checkpoints, check GE+CNMP open loop,
     measure every method's fit to the held-out demonstrations, and draw one episode per
     scenario of ``shown_method``'s run ``shown_run`` with ``shown_n_peds`` pedestrians

@@ -19,7 +19,7 @@ from socialnav_lib.methods.table import METHODS
 
 
 def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> Training:
-    """Train every method of ``families.methods.METHODS`` for ``profile.n_runs`` runs; writes and
+    """Train every method of ``methods.table.METHODS`` for ``profile.n_runs`` runs; writes and
     returns ``training.json``."""
     picks = choices.load_picks(layout)
     print(f"{profile.n_runs} runs x {len(METHODS)} methods, {profile.workers} workers")
