@@ -15,7 +15,8 @@ from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Choices
 from socialnav_lib.core.seeding import VALIDATION_SEED_BASE
 from socialnav_lib.demos.dataset import DemoConfig, load_dataset
-from socialnav_lib.experiments import choice_study, choices, training
+from socialnav_lib.demos.reference_policies import STRAIGHT_LINE
+from socialnav_lib.experiments import choice_study, choices
 from socialnav_lib.experiments.crowd_scaling import VIEW_EVERYONE, VIEW_NEAREST, CrowdScalingConfig
 from socialnav_lib.experiments.evaluation import EvalConfig, records_path
 from socialnav_lib.experiments.fit import REFERENCES
@@ -120,7 +121,7 @@ def test_simulation_eval_writes_its_results_the_episodes_and_the_figures(root, e
     sim = evaluated.sim_eval
     ablation, _ = choices.ablation_of_anchoring(choices.load_picks(root)["GE+CNMP"])
     # the ablation: eval only; the Straight line: a reference that learns nothing
-    assert set(sim.methods) == set(METHODS) | {ablation, training.STRAIGHT_LINE}
+    assert set(sim.methods) == set(METHODS) | {ablation, STRAIGHT_LINE}
     assert sim.metric_validity["n_straight_line"] == sim.episodes_per_run
     assert set(sim.rollout_seconds) == set(sim.methods)
     assert sim.n_runs == 1 and sim.episodes_per_run == TINY.eval.episodes_per_run
