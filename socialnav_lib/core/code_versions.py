@@ -65,7 +65,7 @@ CODE_VERSIONS: dict[str, tuple[int, tuple[str, ...]]] = {
     ),
 }
 """{artefact stage: (code version, the modules that compute its artefacts)}. The stage names
-are those of ``experiments.training.TRAIN_STAGE`` / ``EVAL_STAGE``,
+are those of ``experiments.training.TRAIN_STAGE``, ``experiments.sim_eval.EVAL_STAGE``,
 ``experiments.gfae_study.GRAPHS_STAGE`` / ``ABLATION_STAGE``, ``experiments.crowd_scaling.STAGE``,
 ``real_world.store.WINDOWS_STAGE`` and ``experiments.real_world.*_STAGE``."""
 

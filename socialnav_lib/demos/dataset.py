@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from socialnav_lib import __version__
-from socialnav_lib.core.artefacts import canonical, read_json_object, sha256_file
+from socialnav_lib.core.artefacts import canonical, digest, read_json_object, sha256_file
 from socialnav_lib.core.atomic import write_json
 from socialnav_lib.core.seeding import DEMO_SEED_BASE
 from socialnav_lib.demos.demonstrator import Demonstrator, DemonstratorConfig
@@ -265,6 +265,13 @@ def read_manifest(directory: str | Path) -> dict | None:
         return json.loads(path.read_text())
     except (OSError, ValueError):
         return None
+
+
+def content_digest(directory: str | Path) -> str:
+    """The digest of the dataset in ``directory`` as an input of other artefacts: of its records
+    file only, not of its manifest, which holds the collection time and date, so that
+    demonstrations collected again, equal record for record, keep every downstream key."""
+    return digest(Path(directory) / RECORDS_FILE)
 
 
 def load_dataset(directory: str | Path) -> Dataset:

@@ -44,7 +44,7 @@ from socialnav_lib.core.checkpoints import save_checkpoint
 from socialnav_lib.core.executor import run_jobs
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.seeding import run_seed
-from socialnav_lib.demos.dataset import Dataset, load_dataset
+from socialnav_lib.demos.dataset import Dataset, content_digest, load_dataset
 from socialnav_lib.demos.embedding_store import crowd_states, dataset_n_max
 from socialnav_lib.demos.graphs import SIM_CENTRE, SIM_SCALE
 from socialnav_lib.methods.learning import Trajectories, parameter_count
@@ -173,7 +173,7 @@ def training_jobs(
         raise ValueError(f"methods: unknown {unknown}; expected names of {list(METHODS)}")
     holds, training = holds or {}, training or {}
     data_dir = layout.demonstrations
-    dataset_digest = digest(data_dir)
+    dataset_digest = content_digest(data_dir)
     n_max = dataset_n_max(load_dataset(data_dir))
     jobs = []
     for run in range(n_runs) if isinstance(n_runs, int) else n_runs:

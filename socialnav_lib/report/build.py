@@ -114,7 +114,7 @@ def load_deviations(path: str | Path = PROTOCOL) -> tuple[tuple[str, str, str], 
 def load_results(out_dir: str | Path) -> dict[str, dict]:
     """Every ``out_dir/data/results/*.json`` as {file name: parsed object}, sorted by name;
     ValueError naming the file (and the field) when one is not a JSON object, holds a key its
-    class does not know or a value the report cannot render (``results.check_values``)."""
+    class does not know or a value the report cannot render (``result_checks.check_values``)."""
     folder = Layout(out_dir).results_dir
     results = {}
     for path in sorted(folder.glob("*.json")):

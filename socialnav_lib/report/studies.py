@@ -38,7 +38,7 @@ def _candidate_label(candidate: Mapping) -> str:
 
 
 def choices_table(study: Mapping) -> str:
-    """The validation study (``choices.run_study``): the picked setting of every method, then
+    """The validation study (``choice_study.run_study``): the picked setting of every method, then
     every candidate's validation metrics (mean over the study's runs), the picked in bold."""
     where = Choices.FILE
     picked = field(study, "picked", where)

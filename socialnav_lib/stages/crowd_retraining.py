@@ -16,10 +16,10 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from socialnav_lib.core.artefacts import ArtefactStore, Force, digest
+from socialnav_lib.core.artefacts import ArtefactStore, Force
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import CrowdRetraining
-from socialnav_lib.demos.dataset import SPLITS, load_dataset, quality
+from socialnav_lib.demos.dataset import SPLITS, content_digest, load_dataset, quality
 from socialnav_lib.experiments import choices, crowd_scaling, sim_eval, training
 from socialnav_lib.experiments import gfae_study as embeddings
 from socialnav_lib.experiments.profiles import Profile
@@ -57,10 +57,10 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     )
     crowd = [r for records in crowd_scaling.load_job_records(recorded) for r in records]
     joined = crowd_scaling.crowd_dataset(
-        table_i_data, digest(layout.demonstrations), crowd, profile.demos
+        table_i_data, content_digest(layout.demonstrations), crowd, profile.demos
     )
     dataset = crowd_scaling.store_dataset(root.demonstrations, joined)
-    dataset_digest = digest(root.demonstrations)
+    dataset_digest = content_digest(root.demonstrations)
     n_demos = {name: len(getattr(dataset, name)) for name in SPLITS}
     print(n_demos, "demonstrations")
 

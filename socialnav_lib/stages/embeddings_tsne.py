@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 
-from socialnav_lib.core.artefacts import Force, digest
+from socialnav_lib.core.artefacts import Force
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import TSNE
 from socialnav_lib.demos import dataset as demo_data
@@ -33,7 +33,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     under root ``seed`` (the t-SNE's and the k-NN folds'); writes and returns ``tsne.json``."""
     tsne_cfg = embeddings.TSNEConfig(n_points=profile.tsne_points)
     print(f"profile {profile.name}: {profile.n_runs} runs; {tsne_cfg}")
-    dataset_digest = digest(layout.demonstrations)
+    dataset_digest = demo_data.content_digest(layout.demonstrations)
     dataset = demo_data.load_dataset(layout.demonstrations)
     for r in range(profile.n_runs):
         path, reused = embeddings.embed_dataset(layout, dataset, dataset_digest, r, force)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 
-from socialnav_lib.core.artefacts import ArtefactStore, Force, digest
+from socialnav_lib.core.artefacts import ArtefactStore, Force
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import GFAEAblation
 from socialnav_lib.demos import dataset as demo_data
@@ -33,7 +33,7 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
     )
     print(profile.gfae)
     start = time.perf_counter()
-    dataset_digest = digest(layout.demonstrations)
+    dataset_digest = demo_data.content_digest(layout.demonstrations)
     dataset = demo_data.load_dataset(layout.demonstrations)
     graphs_path = embeddings.cached_graph_splits(
         store, dataset, dataset_digest, profile.gfae_stride, force=force
