@@ -38,7 +38,7 @@ from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import RealWorld
 from socialnav_lib.core.stats import bootstrap_interval
 from socialnav_lib.experiments.evaluation import json_float
-from socialnav_lib.experiments.real_world import GFAE_FILE, GFAE_STAGE, TRAIN_STAGE
+from socialnav_lib.experiments.real_world import GFAE_FILE, GFAE_KIND, TRAIN_KIND
 from socialnav_lib.experiments.real_world_setup import RealWorldConfig
 from socialnav_lib.methods.gfae.model import load_gfae
 from socialnav_lib.methods.policy import MODEL_FILE, make_policy, read_info
@@ -61,7 +61,7 @@ COLUMNS = ("mdtp", "collisions", "success", "pzic", "izic", "navigation_time", "
 
 CLIPS_DATASET = "navwareset"
 """The dataset whose clip format ``--clips`` reads."""
-PASS = f"pass a {TRAIN_STAGE}/<key> folder of a project's cache (list them: --list PROJECT)"
+PASS = f"pass a {TRAIN_KIND}/<key> folder of a project's cache (list them: --list PROJECT)"
 """What every refusal of ``--checkpoint`` says to do."""
 
 
@@ -78,7 +78,7 @@ def read_checkpoint(path: str | Path) -> tuple[Path, dict]:
         raise ValueError(f"--checkpoint {path}: a file, not a policy artefact; {PASS}")
     if (folder / GFAE_FILE).is_file():
         raise ValueError(
-            f"--checkpoint {path}: a GFAE ({GFAE_STAGE} artefact), not a policy; give it as "
+            f"--checkpoint {path}: a GFAE ({GFAE_KIND} artefact), not a policy; give it as "
             f"--gfae if the policy's own is not found, and {PASS}"
         )
     if not (folder / MODEL_FILE).is_file():
@@ -139,7 +139,7 @@ def warnings(info: dict, scenes: list[str] | None, clips: str | Path) -> list[st
 def list_checkpoints(project: str | Path) -> list[str]:
     """One line per real-world policy artefact of ``project``'s cache: key, method, dataset,
     fold and the scenes it learnt from (sorted by dataset, fold, method)."""
-    root = Layout(project).cache / TRAIN_STAGE
+    root = Layout(project).cache / TRAIN_KIND
     rows = []
     for model in sorted(root.glob(f"*/{MODEL_FILE}")):
         folder, info = read_checkpoint(model.parent)
@@ -200,7 +200,7 @@ def gfae_path(checkpoint: Path, info: dict, gfae: str | Path | None) -> Path | N
     if not path.is_file():
         raise FileNotFoundError(
             f"{path}: the GFAE of {info['method']} (checkpoint {checkpoint}) not found; "
-            f"pass --gfae <its {GFAE_STAGE} artefact>"
+            f"pass --gfae <its {GFAE_KIND} artefact>"
         )
     return path
 
@@ -250,7 +250,7 @@ def markdown(scores: dict) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line (module doc)."""
     p = argparse.ArgumentParser(prog="python -m socialnav_lib.score_clips", description=__doc__)
-    p.add_argument("--checkpoint", help=f"a {TRAIN_STAGE} artefact folder (see --list)")
+    p.add_argument("--checkpoint", help=f"a {TRAIN_KIND} artefact folder (see --list)")
     p.add_argument("--clips", help="a folder of NavWareSet-format *.csv clips")
     p.add_argument("--robot", choices=ROBOTS, help="the robot that drove them")
     p.add_argument("--gfae", help="the GFAE artefact of a GE+CNMP checkpoint (default: found)")
@@ -268,7 +268,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     a = p.parse_args(argv)
     if a.list is not None:
         lines = list_checkpoints(a.list)
-        print("\n".join(lines) if lines else f"no {TRAIN_STAGE} artefact under {a.list}")
+        print("\n".join(lines) if lines else f"no {TRAIN_KIND} artefact under {a.list}")
         return 0
     missing = [f"--{n}" for n in ("checkpoint", "clips", "robot") if getattr(a, n) is None]
     if missing:

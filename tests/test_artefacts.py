@@ -182,9 +182,9 @@ def test_the_key_hashes_the_stage_code_version_and_unknown_stages_are_refused(tm
     first = old.load_or_compute("demo", {"seed": 3}, [], _writer(calls))
     second = new.load_or_compute("demo", {"seed": 3}, [], _writer(calls))
     assert first != second and len(calls) == 2  # a new version never reuses the old artefact
-    with pytest.raises(ValueError, match="stage 'other': no code version"):
+    with pytest.raises(ValueError, match="artefact kind 'other': no code version"):
         old.entry("other", {"seed": 3})
-    with pytest.raises(ValueError, match="stage 'nonsense': no code version"):
+    with pytest.raises(ValueError, match="artefact kind 'nonsense': no code version"):
         ArtefactStore(tmp_path).load_or_compute("nonsense", {}, [], _writer(calls))
     with pytest.raises(TypeError, match="code_version"):
         key({}, code_version="1")

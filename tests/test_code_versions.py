@@ -1,4 +1,4 @@
-"""code_versions: a version per artefact stage, and the fingerprint that says when to bump it."""
+"""code_versions: a version per artefact kind, and the fingerprint that says when to bump it."""
 
 from __future__ import annotations
 
@@ -14,15 +14,15 @@ from socialnav_lib.real_world import store as real_world_windows
 
 def test_every_artefact_stage_has_a_version_and_nothing_else_does():
     stages = {
-        training.TRAIN_STAGE,
-        sim_eval.EVAL_STAGE,
-        embeddings.GRAPHS_STAGE,
-        embeddings.ABLATION_STAGE,
-        crowd_scaling.STAGE,
-        real_world_windows.WINDOWS_STAGE,
-        real_world_experiment.GFAE_STAGE,
-        real_world_experiment.TRAIN_STAGE,
-        real_world_experiment.EVAL_STAGE,
+        training.TRAIN_KIND,
+        sim_eval.EVAL_KIND,
+        embeddings.GRAPHS_KIND,
+        embeddings.ABLATION_KIND,
+        crowd_scaling.KIND,
+        real_world_windows.WINDOWS_KIND,
+        real_world_experiment.GFAE_KIND,
+        real_world_experiment.TRAIN_KIND,
+        real_world_experiment.EVAL_KIND,
     }
     assert set(cv.CODE_VERSIONS) == stages
     assert all(isinstance(v, int) and v >= 1 for v, _ in cv.CODE_VERSIONS.values())
@@ -33,9 +33,9 @@ def test_the_recorded_fingerprints_match_the_code():
         pytest.skip(f"{cv.FILE.name} was taken with Python {cv.recorded_python()}")
     stale = cv.stale(cv.read_recorded(), cv.current())
     assert not stale, (
-        "the code of these artefact stages changed since code_versions.json was written:\n  "
+        "the code of these artefact kinds changed since code_versions.json was written:\n  "
         + "\n  ".join(stale)
-        + "\nBump the stage's version in socialnav_lib/core/code_versions.py if what it computes "
+        + "\nBump the artefact kind's version in socialnav_lib/core/code_versions.py if what it computes "
         "changed, then run `python -m socialnav_lib.core.code_versions --update` (if it computes "
         'the same: `... --update --same-results "reason"`).'
     )
@@ -43,11 +43,11 @@ def test_the_recorded_fingerprints_match_the_code():
 
 def test_the_store_keys_with_the_stage_version(tmp_path, monkeypatch):
     store = ArtefactStore(tmp_path)
-    before = store.key(training.TRAIN_STAGE, {"a": 1})
-    version, modules = cv.CODE_VERSIONS[training.TRAIN_STAGE]
-    monkeypatch.setitem(cv.CODE_VERSIONS, training.TRAIN_STAGE, (version + 1, modules))
-    assert store.key(training.TRAIN_STAGE, {"a": 1}) != before
-    with pytest.raises(ValueError, match="stage 'no_such_stage': no code version"):
+    before = store.key(training.TRAIN_KIND, {"a": 1})
+    version, modules = cv.CODE_VERSIONS[training.TRAIN_KIND]
+    monkeypatch.setitem(cv.CODE_VERSIONS, training.TRAIN_KIND, (version + 1, modules))
+    assert store.key(training.TRAIN_KIND, {"a": 1}) != before
+    with pytest.raises(ValueError, match="artefact kind 'no_such_stage': no code version"):
         store.entry("no_such_stage", {"a": 1})
 
 

@@ -124,7 +124,7 @@ def test_ablation_jobs_are_cached(tmp_path, graphs_path) -> None:
     assert len(CALLS) == 18 and not any(r["cached"] for r in first)
     for r in first:
         entry = Path(r["artefact"])
-        assert entry.parent == tmp_path / "cache" / emb.ABLATION_STAGE
+        assert entry.parent == tmp_path / "cache" / emb.ABLATION_KIND
         assert {p.name for p in entry.iterdir()} == {
             "model.safetensors",
             "model.json",

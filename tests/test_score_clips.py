@@ -11,7 +11,7 @@ import torch
 from socialnav_lib import score_clips
 from socialnav_lib.core.checkpoints import save_checkpoint
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.experiments.real_world import GFAE_FILE, GFAE_STAGE, TRAIN_STAGE
+from socialnav_lib.experiments.real_world import GFAE_FILE, GFAE_KIND, TRAIN_KIND
 from socialnav_lib.methods.policy import MODEL_FILE
 
 NAVWARESET_FOLD_1 = {
@@ -37,7 +37,7 @@ def project(tmp_path) -> Path:
     """A project folder whose cache holds two real-world policies and whose results give the
     NavWareSet folds (not the ETH/UCY ones)."""
     root = tmp_path / "project"
-    policies = Layout(root).cache / TRAIN_STAGE
+    policies = Layout(root).cache / TRAIN_KIND
     checkpoint(policies / "k_navware", **real_world_info("GE+CNMP", crowd="gfae"))
     checkpoint(policies / "k_eth", **real_world_info("BC", "eth_ucy", 0))
     results = Layout(root).results("real_world_navwareset.json")
@@ -61,15 +61,15 @@ def test_a_wrong_checkpoint_is_refused_saying_what_it_is_before_windows_are_cut(
     project, tmp_path, capsys
 ):
     sim = checkpoint(tmp_path / "policies" / "k_sim", method="GE+CNMP", crowd="gfae", run=0)
-    gfae = tmp_path / GFAE_STAGE / "k_gfae"
+    gfae = tmp_path / GFAE_KIND / "k_gfae"
     gfae.mkdir(parents=True)
     (gfae / GFAE_FILE).write_bytes(b"tensors")
     (tmp_path / "empty").mkdir()
-    policies = Layout(project).cache / TRAIN_STAGE
+    policies = Layout(project).cache / TRAIN_KIND
     cases = {
         tmp_path / "none": "does not exist",
-        gfae: f"a GFAE ({GFAE_STAGE} artefact), not a policy",
-        gfae / GFAE_FILE: f"a GFAE ({GFAE_STAGE} artefact), not a policy",
+        gfae: f"a GFAE ({GFAE_KIND} artefact), not a policy",
+        gfae / GFAE_FILE: f"a GFAE ({GFAE_KIND} artefact), not a policy",
         tmp_path / "empty": f"no {MODEL_FILE} in it",
         sim: "a simulation checkpoint (GE+CNMP trained on the simulated warehouse",
         policies / "k_navware": f"the GFAE of GE+CNMP (checkpoint {policies / 'k_navware'})",
@@ -88,7 +88,7 @@ def test_a_wrong_checkpoint_is_refused_saying_what_it_is_before_windows_are_cut(
 
 
 def test_warnings_for_another_dataset_and_for_clips_of_a_learnt_scene(project, tmp_path):
-    folder, info = score_clips.read_checkpoint(Layout(project).cache / TRAIN_STAGE / "k_navware")
+    folder, info = score_clips.read_checkpoint(Layout(project).cache / TRAIN_KIND / "k_navware")
     scenes = score_clips.learnt_scenes(folder, info)
     assert scenes == ["scene_03", "scene_05", "scene_02"]
     assert score_clips.clip_scene(tmp_path / "03_poses") == "scene_03"

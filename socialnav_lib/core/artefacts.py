@@ -1,14 +1,14 @@
 """Hashed, atomic, resumable artefact cache (docs/protocol.md, Pipeline and artefacts).
 
 An artefact (demonstrations, a checkpoint, embeddings, episode records) is a directory
-``<root>/<stage>/<key>/`` where ``key`` hashes the config that produced it and the digests of its
+``<root>/<kind>/<key>/`` where ``key`` hashes the config that produced it and the digests of its
 inputs. :meth:`ArtefactStore.load_or_compute` reuses a verified entry or computes it into a
 temporary directory that is renamed into place, with a ``meta.json``, in one atomic step: an
 interrupted replication resumes where it stopped, and a corrupted or incomplete entry is
 detected by its checksums, deleted and recomputed, never used.
 
-The key also hashes the stage's code version (``code_versions.CODE_VERSIONS``; a stage without
-one is refused), so a stage whose computation changed gets new keys and never reuses the
+The key also hashes the code version of its kind (``code_versions.CODE_VERSIONS``; a kind
+without one is refused), so a kind of artefact whose computation changed gets new keys and never reuses the
 artefacts of the old code. ``meta.json`` records the config, the inputs, the code version, the
 seed (if the config has one), library versions, wall time, creation time and the SHA-256 of
 every file.
@@ -104,7 +104,7 @@ def key(
     config: Any, inputs: list[str] | tuple[str, ...] = (), code_version: int | None = None
 ) -> str:
     """Key of the artefact made by ``config`` (dict or dataclass) from ``inputs`` (strings, e.g.
-    :func:`digest` of other artefacts) by the code of version ``code_version`` (the stage's, see
+    :func:`digest` of other artefacts) by the code of version ``code_version`` (its kind's, see
     :meth:`ArtefactStore.key`): the first 16 hex digits of a SHA-256 over canonical JSON. Equal
     configs give equal keys whatever the dict order or container type."""
     if not all(isinstance(i, str) for i in inputs):
@@ -258,38 +258,40 @@ def reusable(entry: str | Path, force: Force = False) -> bool:
 
 
 class ArtefactStore:
-    """Artefacts under ``root``: ``root/<stage>/<key>/`` with a ``meta.json`` each.
+    """Artefacts under ``root``: ``root/<kind>/<key>/`` with a ``meta.json`` each.
 
-    ``versions`` ({stage: code version}) defaults to ``code_versions.CODE_VERSIONS``; every key
-    is computed here (:meth:`key`) with the stage's version."""
+    ``versions`` ({kind: code version}) defaults to ``code_versions.CODE_VERSIONS``; every key
+    is computed here (:meth:`key`) with the kind's version."""
 
     def __init__(self, root: str | Path, versions: Mapping[str, int] | None = None):
         self.root = Path(root)
         self.versions = None if versions is None else dict(versions)
 
-    def code_version(self, stage: str) -> int:
-        """The code version of ``stage``; ValueError naming a stage that has none."""
+    def code_version(self, kind: str) -> int:
+        """The code version of ``kind``; ValueError naming a kind that has none."""
         if self.versions is None:
-            return version(stage)
-        if stage not in self.versions:
-            raise ValueError(f"stage {stage!r}: no code version (known: {sorted(self.versions)})")
-        return self.versions[stage]
+            return version(kind)
+        if kind not in self.versions:
+            raise ValueError(
+                f"artefact kind {kind!r}: no code version (known: {sorted(self.versions)})"
+            )
+        return self.versions[kind]
 
-    def key(self, stage: str, config: Any, inputs: list[str] | tuple[str, ...] = ()) -> str:
-        """The key of (``config``, ``inputs``) in ``stage``: :func:`key` with the stage's code
+    def key(self, kind: str, config: Any, inputs: list[str] | tuple[str, ...] = ()) -> str:
+        """The key of (``config``, ``inputs``) in ``kind``: :func:`key` with the kind's code
         version (:meth:`code_version`)."""
-        return key(config, inputs, self.code_version(stage))
+        return key(config, inputs, self.code_version(kind))
 
-    def entry(self, stage: str, config: Any, inputs: list[str] | tuple[str, ...] = ()) -> Path:
-        """Directory of the artefact of (``config``, ``inputs``) in ``stage`` (it may not exist
+    def entry(self, kind: str, config: Any, inputs: list[str] | tuple[str, ...] = ()) -> Path:
+        """Directory of the artefact of (``config``, ``inputs``) in ``kind`` (it may not exist
         yet): what :meth:`load_or_compute` returns for them."""
-        if not stage or "/" in stage or stage.startswith("."):
-            raise ValueError(f"stage must be a plain directory name, got {stage!r}")
-        return self.root / stage / self.key(stage, config, inputs)
+        if not kind or "/" in kind or kind.startswith("."):
+            raise ValueError(f"artefact kind must be a plain directory name, got {kind!r}")
+        return self.root / kind / self.key(kind, config, inputs)
 
     def load_or_compute(
         self,
-        stage: str,
+        kind: str,
         config: Any,
         inputs: list[str] | tuple[str, ...],
         compute: Callable[[Path], None],
@@ -304,7 +306,7 @@ class ArtefactStore:
         ``force=True`` recomputes and replaces an existing entry; ``force`` a Unix time (the
         start of a pipeline call) does so only for an entry created before that time.
         """
-        final = self.entry(stage, config, inputs)
+        final = self.entry(kind, config, inputs)
         k = final.name
         if final.exists() and force is not True:
             if reusable(final, force):
@@ -321,14 +323,16 @@ class ArtefactStore:
             start, created = time.perf_counter(), datetime.now(timezone.utc).isoformat()
             compute(tmp)
             if (tmp / META).exists():
-                raise ValueError(f"stage {stage!r}: compute must not write {META} (reserved)")
+                raise ValueError(
+                    f"artefact kind {kind!r}: compute must not write {META} (reserved)"
+                )
             conf = canonical(config)
             meta = {
-                "stage": stage,
+                "kind": kind,
                 "key": k,
                 "config": conf,
                 "inputs": list(inputs),
-                "code_version": self.code_version(stage),
+                "code_version": self.code_version(kind),
                 "seed": conf.get("seed") if isinstance(conf, dict) else None,
                 "versions": library_versions(),
                 "created_at": created,

@@ -1,17 +1,17 @@
-"""The code version of every artefact stage, and the fingerprint that says when to bump it.
+"""The code version of every artefact kind, and the fingerprint that says when to bump it.
 
-Every artefact key (``artefacts.ArtefactStore.key``) hashes its stage's version from
-:data:`CODE_VERSIONS`, so a stage whose computation changed never reuses the artefacts of the
-old code: bump its version and every artefact of that stage gets a new key.
+Every artefact key (``artefacts.ArtefactStore.key``) hashes its kind's version from
+:data:`CODE_VERSIONS`, so a kind whose computation changed never reuses the artefacts of the
+old code: bump its version and every artefact of that kind gets a new key.
 
-To make a forgotten bump visible, ``code_versions.json`` records per stage its version and a
+To make a forgotten bump visible, ``code_versions.json`` records per kind its version and a
 fingerprint of the code it runs (:func:`fingerprint`): the source of its entry modules and of
 every module of ``socialnav_lib`` they import, transitively (imports found with ``ast``,
 lazy ones inside functions included), each parsed and dumped without docstrings or other
 string statements, so comments, docstrings and formatting do not count.
 ``tests/test_code_versions.py`` fails when a fingerprint differs from the recorded one. Then:
 
-- if what the stage computes changed, bump its version here and run
+- if what the kind computes changed, bump its version here and run
   ``python -m socialnav_lib.core.code_versions --update``;
 - if it did not (a refactor, a faster equal computation), run
   ``python -m socialnav_lib.core.code_versions --update --same-results "why"``: the reason is
@@ -64,19 +64,19 @@ CODE_VERSIONS: dict[str, tuple[int, tuple[str, ...]]] = {
         ("socialnav_lib.experiments.real_world", "socialnav_lib.experiments.real_world_setup"),
     ),
 }
-"""{artefact stage: (code version, the modules that compute its artefacts)}. The stage names
-are those of ``experiments.training.TRAIN_STAGE``, ``experiments.sim_eval.EVAL_STAGE``,
-``experiments.gfae_study.GRAPHS_STAGE`` / ``ABLATION_STAGE``, ``experiments.crowd_scaling.STAGE``,
-``real_world.store.WINDOWS_STAGE`` and ``experiments.real_world.*_STAGE``."""
+"""{artefact kind: (code version, the modules that compute its artefacts)}. The kind names
+are those of ``experiments.training.TRAIN_KIND``, ``experiments.sim_eval.EVAL_KIND``,
+``experiments.gfae_study.GRAPHS_KIND`` / ``ABLATION_KIND``, ``experiments.crowd_scaling.KIND``,
+``real_world.store.WINDOWS_KIND`` and ``experiments.real_world.*_KIND``."""
 
 
-def version(stage: str) -> int:
-    """The code version of ``stage``; ValueError naming it when it has none."""
+def version(kind: str) -> int:
+    """The code version of ``kind``; ValueError naming it when it has none."""
     try:
-        return CODE_VERSIONS[stage][0]
+        return CODE_VERSIONS[kind][0]
     except KeyError:
         raise ValueError(
-            f"stage {stage!r}: no code version (add it to CODE_VERSIONS in "
+            f"artefact kind {kind!r}: no code version (add it to CODE_VERSIONS in "
             f"{PACKAGE}/code_versions.py; known: {sorted(CODE_VERSIONS)})"
         ) from None
 
@@ -135,7 +135,7 @@ def normalised(source: str, where: str = "<source>") -> str:
 
 def closure(modules: tuple[str, ...] | list[str], package_dir: Path = PACKAGE_DIR) -> list[str]:
     """``modules`` and every module of the package they import, transitively, sorted; never
-    this module (which ``artefacts`` imports for the versions: bumping one stage's version must
+    this module (which ``artefacts`` imports for the versions: bumping one kind's version must
     not change the fingerprint of the others)."""
     seen: set[str] = {SELF}
     todo = list(modules)
@@ -172,38 +172,38 @@ def current(
     versions: Mapping[str, tuple[int, tuple[str, ...]]] = CODE_VERSIONS,
     package_dir: Path = PACKAGE_DIR,
 ) -> dict[str, dict]:
-    """{stage: {"version", "modules", "fingerprint"}} of the code as it is now."""
+    """{kind: {"version", "modules", "fingerprint"}} of the code as it is now."""
     memo: dict[str, str] = {}
     return {
-        stage: {
+        kind: {
             "version": v,
             "modules": list(mods),
             "fingerprint": fingerprint(mods, package_dir, memo),
         }
-        for stage, (v, mods) in sorted(versions.items())
+        for kind, (v, mods) in sorted(versions.items())
     }
 
 
 def read_recorded(path: Path = FILE) -> dict[str, dict]:
-    """The recorded stages of ``code_versions.json`` ({} when the file does not exist)."""
+    """The recorded kinds of ``code_versions.json`` ({} when the file does not exist)."""
     if not path.is_file():
         return {}
     try:
-        return json.loads(path.read_text())["stages"]
+        return json.loads(path.read_text())["kinds"]
     except (ValueError, KeyError, TypeError) as exc:
-        raise ValueError(f"{path}: expected a field 'stages' ({exc})") from None
+        raise ValueError(f"{path}: expected a field 'kinds' ({exc})") from None
 
 
 def stale(recorded: Mapping[str, dict], now: Mapping[str, dict]) -> list[str]:
-    """What differs between the recorded and the current fingerprints, one line per stage."""
+    """What differs between the recorded and the current fingerprints, one line per kind."""
     out = []
-    for stage in sorted(set(recorded) | set(now)):
-        r, n = recorded.get(stage), now.get(stage)
+    for kind in sorted(set(recorded) | set(now)):
+        r, n = recorded.get(kind), now.get(kind)
         if r is None or n is None:
-            out.append(f"{stage}: {'not recorded' if r is None else 'no longer a stage'}")
+            out.append(f"{kind}: {'not recorded' if r is None else 'no longer a kind'}")
         elif (r.get("version"), r.get("fingerprint")) != (n["version"], n["fingerprint"]):
             out.append(
-                f"{stage}: recorded version {r.get('version')} {str(r.get('fingerprint'))[:19]}, "
+                f"{kind}: recorded version {r.get('version')} {str(r.get('fingerprint'))[:19]}, "
                 f"now version {n['version']} {n['fingerprint'][:19]}"
             )
     return out
@@ -212,20 +212,20 @@ def stale(recorded: Mapping[str, dict], now: Mapping[str, dict]) -> list[str]:
 def updated(
     recorded: Mapping[str, dict], now: Mapping[str, dict], same_results: str | None = None
 ) -> dict[str, dict]:
-    """The stages to record: ``now``, where a stage whose fingerprint changed under the same
-    version keeps the reasons given so far plus ``same_results``. ValueError names the stages
+    """The kinds to record: ``now``, where a kind whose fingerprint changed under the same
+    version keeps the reasons given so far plus ``same_results``. ValueError names the kinds
     whose code changed under an unchanged version when no ``same_results`` reason is given."""
     out, refused = {}, []
-    for stage, n in now.items():
-        r = recorded.get(stage)
+    for kind, n in now.items():
+        r = recorded.get(kind)
         entry = dict(n, same_results=[])
         if r is not None and r.get("version") == n["version"]:
             entry["same_results"] = list(r.get("same_results", []))
             if r.get("fingerprint") != n["fingerprint"]:
                 if not same_results:
-                    refused.append(stage)
+                    refused.append(kind)
                 entry["same_results"].append(same_results)
-        out[stage] = entry
+        out[kind] = entry
     if refused:
         raise ValueError(
             f"code changed under an unchanged version for {refused}: bump their versions in "
@@ -249,13 +249,13 @@ def recorded_python(path: Path = FILE) -> str | None:
         return None
 
 
-def write(stages: Mapping[str, dict], path: Path = FILE) -> None:
+def write(kinds: Mapping[str, dict], path: Path = FILE) -> None:
     """Write ``code_versions.json`` atomically (with :func:`python_version`)."""
-    write_json(path, {"python": python_version(), "stages": dict(sorted(stages.items()))})
+    write_json(path, {"python": python_version(), "kinds": dict(sorted(kinds.items()))})
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``--check`` (default): exit 1 listing the stale stages; ``--update``: record them."""
+    """``--check`` (default): exit 1 listing the stale kinds; ``--update``: record them."""
     parser = argparse.ArgumentParser(prog=f"python -m {PACKAGE}.code_versions")
     parser.add_argument("--update", action="store_true", help="record the current fingerprints")
     parser.add_argument(
@@ -277,12 +277,12 @@ def main(argv: list[str] | None = None) -> int:
         print("\n".join(diff) if diff else f"{FILE.name}: up to date")
         return 1 if diff else 0
     try:
-        stages = updated(recorded, now, args.same_results)
+        kinds = updated(recorded, now, args.same_results)
     except ValueError as exc:
         print(f"refused: {exc}", file=sys.stderr)
         return 2
-    write(stages, FILE)
-    print(f"wrote {FILE} ({len(diff)} stage(s) changed)")
+    write(kinds, FILE)
+    print(f"wrote {FILE} ({len(diff)} kind(s) changed)")
     return 0
 
 

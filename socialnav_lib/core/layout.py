@@ -8,7 +8,7 @@ one path they need from it.
 ```
 <root>/
   data/demonstrations/            demonstrations (stage demonstrations)
-  data/cache/<stage>/<key>/       cached artefacts (artefacts.ArtefactStore)
+  data/cache/<kind>/<key>/        cached artefacts (artefacts.ArtefactStore)
   data/models/gfae_run<r>.*       the GFAE of run r, exported by stage gfae_ablation
   data/embeddings/run<r>.*        z_t of every demonstration under run r's GFAE
   data/episodes/simulation/       episode records of Table I's methods (stage simulation_eval)
@@ -52,7 +52,7 @@ class Layout:
 
     @classmethod
     def of_cache(cls, cache: str | Path) -> Layout | None:
-        """The layout whose artefact store is ``cache`` (how an artefact ``<cache>/<stage>/<key>``
+        """The layout whose artefact store is ``cache`` (how an artefact ``<cache>/<kind>/<key>``
         finds its project's results), or None when no layout keeps its store there."""
         cache = Path(cache)
         layout = cls(cache.parent.parent)

@@ -100,10 +100,10 @@ VIEW_NEAREST = "the nearest N_max = 7 pedestrians to the robot (CrowdEncoder(nea
 """How way (a)'s models see a crowd (the ``view`` of its results)."""
 VIEW_EVERYONE = f"every pedestrian (N_max = {scenarios.CROWD_N_MAX} slots, retrained)"
 """How way (b)'s models see a crowd (the ``view`` of its results)."""
-STAGE = "crowd_demonstrator"
+KIND = "crowd_demonstrator"
 """Artefact stage of one demonstrator rollout."""
 FORMAT = 1
-"""``format`` of the results file (the artefacts' keys carry the stage's code version,
+"""``format`` of the results file (the artefacts' keys carry their kind's code version,
 ``code_versions``)."""
 RETRAIN_METHODS = ("BC", "GE+BC", "GE+CNMP")
 """The methods retrained with N_max = 30 (way b; Diffusion Policy is left out, as the issue
@@ -205,7 +205,7 @@ class DemonstratorJob:
     @property
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
-        return ArtefactStore(Layout(self.out_dir).cache).entry(STAGE, self.config)
+        return ArtefactStore(Layout(self.out_dir).cache).entry(KIND, self.config)
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
@@ -237,7 +237,7 @@ def demonstrator_job(job: DemonstratorJob, progress: bool = False) -> dict:
             computed.append(True)
 
         store = ArtefactStore(Layout(job.out_dir).cache)
-        entry = store.load_or_compute(STAGE, job.config, [], compute, job.force)
+        entry = store.load_or_compute(KIND, job.config, [], compute, job.force)
     finally:
         torch.set_num_threads(threads)
     info = json.loads((entry / "info.json").read_text())

@@ -78,9 +78,9 @@ from socialnav_lib.methods.gfae.model import (
 )
 from socialnav_lib.world.records import EpisodeRecord
 
-GRAPHS_STAGE = "gfae_graphs"
+GRAPHS_KIND = "gfae_graphs"
 """Artefact stage of the crowd-graph splits."""
-ABLATION_STAGE = "gfae_ablation"
+ABLATION_KIND = "gfae_ablation"
 """Artefact stage of one ablation job (``result.json`` + ``model.safetensors``)."""
 GRAPHS_FILE = "graphs.npz"
 """File of the graph splits inside their artefact directory."""
@@ -126,7 +126,7 @@ def cached_graph_splits(
     def compute(tmp: Path) -> None:
         save_graph_splits(tmp / GRAPHS_FILE, graph_splits(dataset, stride))
 
-    entry = store.load_or_compute(GRAPHS_STAGE, config, [dataset_digest], compute, force)
+    entry = store.load_or_compute(GRAPHS_KIND, config, [dataset_digest], compute, force)
     return entry / GRAPHS_FILE
 
 
@@ -163,7 +163,7 @@ class CachedJob:
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
         return ArtefactStore(self.store_root).entry(
-            ABLATION_STAGE, self.config, [self.graphs_digest]
+            ABLATION_KIND, self.config, [self.graphs_digest]
         )
 
     def cached(self) -> bool:
@@ -191,7 +191,7 @@ def run_cached_job(cj: CachedJob, job_fn: Callable[[AblationJob], dict] = run_ab
         computed.append(True)
 
     store = ArtefactStore(cj.store_root)
-    entry = store.load_or_compute(ABLATION_STAGE, cj.config, [cj.graphs_digest], compute, cj.force)
+    entry = store.load_or_compute(ABLATION_KIND, cj.config, [cj.graphs_digest], compute, cj.force)
     return _read_result(cj, entry, cached=not computed)
 
 

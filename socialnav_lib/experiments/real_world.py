@@ -68,13 +68,13 @@ from socialnav_lib.world.sim.world import WorldConfig
 
 LEARNT_METHODS = ("BC", "GE+CNMP")
 """The learnt methods of Table III (paper order); their specs are in ``methods.table``."""
-GFAE_STAGE = "real_world_gfae"
+GFAE_KIND = "real_world_gfae"
 """Artefact stage of one run's GFAE on one dataset (checkpoint ``gfae.safetensors`` +
 ``gfae.json``, and :data:`INFO_FILE` with how its training went)."""
-TRAIN_STAGE = "real_world_policies"
+TRAIN_KIND = "real_world_policies"
 """Artefact stage of one trained model (checkpoint ``methods.policy.MODEL_FILE``, its info
 what ``methods.policy.make_policy`` reads)."""
-EVAL_STAGE = "real_world_eval"
+EVAL_KIND = "real_world_eval"
 """Artefact stage of one replay evaluation (``records.npz`` + :data:`INFO_FILE`)."""
 GFAE_FILE = "gfae.safetensors"
 """The GFAE inside its artefact (``gfae.save_gfae``: a checkpoint)."""
@@ -124,14 +124,14 @@ class RealWorldJob:
         try:
             inputs = [digest(Path(self.windows_path).parent)]
             if METHOD_SPECS[self.method].crowd == "gfae":
-                g = store.entry(GFAE_STAGE, self.gfae_config, inputs)
+                g = store.entry(GFAE_KIND, self.gfae_config, inputs)
                 if not reusable(g, self.force):
                     return False
                 inputs.append(digest(g))
-            t = store.entry(TRAIN_STAGE, self.train_config, inputs)
+            t = store.entry(TRAIN_KIND, self.train_config, inputs)
             if not reusable(t, self.force):
                 return False
-            e = store.entry(EVAL_STAGE, self.eval_config, [digest(t)] + inputs[1:])
+            e = store.entry(EVAL_KIND, self.eval_config, [digest(t)] + inputs[1:])
             return reusable(e, self.force)
         except (FileNotFoundError, ValueError):
             return False
@@ -237,7 +237,7 @@ def _train_model(
         "best_val_loss": hist.best_val_loss,
         "best_step": hist.best_step,
         "history": dataclasses.asdict(hist),
-        "gfae_artefact": None if gfae_entry is None else f"{GFAE_STAGE}/{Path(gfae_entry).name}",
+        "gfae_artefact": None if gfae_entry is None else f"{GFAE_KIND}/{Path(gfae_entry).name}",
     } | extra
     save_checkpoint(tmp / MODEL_FILE, model.state_dict(), info)
 
@@ -281,7 +281,7 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
                 computed.append("gfae")
 
             gfae_entry = store.load_or_compute(
-                GFAE_STAGE, job.gfae_config, inputs, compute_gfae, job.force
+                GFAE_KIND, job.gfae_config, inputs, compute_gfae, job.force
             )
             gfae = load_gfae(gfae_entry / GFAE_FILE)[0]
             inputs = inputs + [digest(gfae_entry)]
@@ -291,7 +291,7 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
             computed.append("train")
 
         train_entry = store.load_or_compute(
-            TRAIN_STAGE, job.train_config, inputs, compute_model, job.force
+            TRAIN_KIND, job.train_config, inputs, compute_model, job.force
         )
         eval_inputs = [digest(train_entry)] + inputs[1:]
 
@@ -300,7 +300,7 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
             computed.append("eval")
 
         eval_entry = store.load_or_compute(
-            EVAL_STAGE, job.eval_config, eval_inputs, compute_eval, job.force
+            EVAL_KIND, job.eval_config, eval_inputs, compute_eval, job.force
         )
     finally:
         torch.set_num_threads(threads)

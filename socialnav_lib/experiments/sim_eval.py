@@ -42,7 +42,7 @@ from socialnav_lib.world.rollout import Policy
 from socialnav_lib.world.sim.state import ScenarioConfig
 from socialnav_lib.world.sim.world import WorldConfig
 
-EVAL_STAGE = "sim_eval"
+EVAL_KIND = "sim_eval"
 """Artefact stage of one (method, run) evaluation."""
 TIMES_FILE = "times.json"
 """Wall and CPU seconds of an evaluation, inside its artefact."""
@@ -132,7 +132,7 @@ class EvalJob:
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
         store = ArtefactStore(Layout(self.out_dir).cache)
-        return store.entry(EVAL_STAGE, self.config, self.inputs)
+        return store.entry(EVAL_KIND, self.config, self.inputs)
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this evaluation exists."""
@@ -206,7 +206,7 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
             computed.append(True)
 
         store = ArtefactStore(Layout(job.out_dir).cache)
-        entry = store.load_or_compute(EVAL_STAGE, job.config, job.inputs, compute, job.force)
+        entry = store.load_or_compute(EVAL_KIND, job.config, job.inputs, compute, job.force)
     finally:
         torch.set_num_threads(threads)
     return _eval_result(job.method, job.run, entry, bool(computed))
@@ -285,5 +285,5 @@ def straight_line_eval(
         "world": world,
         "demonstrator": demonstrator,
     }
-    entry = ArtefactStore(layout.cache).load_or_compute(EVAL_STAGE, config, [], compute, force)
+    entry = ArtefactStore(layout.cache).load_or_compute(EVAL_KIND, config, [], compute, force)
     return _eval_result(STRAIGHT_LINE, 0, entry, bool(computed))

@@ -53,7 +53,7 @@ from socialnav_lib.methods.registry import family
 from socialnav_lib.methods.table import METHODS, MethodSpec, model_config
 from socialnav_lib.world.records import EpisodeRecord
 
-TRAIN_STAGE = "policies"
+TRAIN_KIND = "policies"
 """Artefact stage of one training job."""
 
 
@@ -145,7 +145,7 @@ class TrainJob:
     def entry(self) -> Path:
         """The artefact directory (it may not exist yet)."""
         store = ArtefactStore(Layout(self.out_dir).cache)
-        return store.entry(TRAIN_STAGE, self.config, list(self.inputs))
+        return store.entry(TRAIN_KIND, self.config, list(self.inputs))
 
     def cached(self) -> bool:
         """Whether a complete, verified artefact of this job exists."""
@@ -258,7 +258,7 @@ def train_job(job: TrainJob, progress: bool = False) -> dict:
             computed.append(True)
 
         store = ArtefactStore(Layout(job.out_dir).cache)
-        entry = store.load_or_compute(TRAIN_STAGE, job.config, list(job.inputs), compute, job.force)
+        entry = store.load_or_compute(TRAIN_KIND, job.config, list(job.inputs), compute, job.force)
     finally:
         torch.set_num_threads(threads)
     return read_info(entry) | {"artefact": str(entry), "cached": not computed}

@@ -44,7 +44,7 @@ from socialnav_lib.world.records import save_npz
 
 REFERENCE_SPLIT = "reference"
 """The split of a source's reference windows (its ``reference`` row: a second recorded robot)."""
-WINDOWS_STAGE = "real_world_windows"
+WINDOWS_KIND = "real_world_windows"
 """Artefact stage of one dataset's windows (``windows.npz``)."""
 WINDOWS_FILE = "windows.npz"
 """The windows inside their artefact (:func:`save_windows`)."""
@@ -207,14 +207,14 @@ def cached_windows(
             tmp / WINDOWS_FILE, {p: [to_window_frame(w) for w in ws] for p, ws in parts.items()}
         )
 
-    return store.load_or_compute(WINDOWS_STAGE, config, inputs, compute, force) / WINDOWS_FILE
+    return store.load_or_compute(WINDOWS_KIND, config, inputs, compute, force) / WINDOWS_FILE
 
 
 __all__ = [
     "REFERENCE_SPLIT",
     "SOURCES",
     "WINDOWS_FILE",
-    "WINDOWS_STAGE",
+    "WINDOWS_KIND",
     "WINDOW_RATE",
     "WindowSource",
     "cached_windows",
