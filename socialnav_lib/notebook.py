@@ -11,18 +11,14 @@ so a notebook writes to the same folder whether the pipeline runs it or Jupyter 
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 from socialnav_lib.core.artefacts import Force, force_once
+from socialnav_lib.core.layout import REPOSITORY as ROOT
 from socialnav_lib.core.layout import Layout
 
 if TYPE_CHECKING:
     from socialnav_lib.experiments.profiles import Profile
-
-ROOT = Path(__file__).resolve().parent.parent
-"""The repository root: the folder holding ``socialnav_lib/`` and ``notebooks/`` (of the source
-checkout this package is imported from)."""
 
 
 class StageArgs(NamedTuple):

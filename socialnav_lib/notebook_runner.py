@@ -41,7 +41,7 @@ from jupyter_client.kernelspec import KernelSpec
 from jupyter_client.manager import KernelManager
 from papermill.exceptions import PapermillExecutionError
 
-from socialnav_lib.notebook import ROOT
+from socialnav_lib.core.layout import REPOSITORY as ROOT
 
 #: Tags papermill adds to cells that are not part of the source notebook.
 _ADDED_TAGS = {"injected-parameters", "papermill-error-cell-tag"}

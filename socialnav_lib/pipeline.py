@@ -23,11 +23,11 @@ import time
 from pathlib import Path
 
 from socialnav_lib.core.atomic import write_json
+from socialnav_lib.core.layout import REPOSITORY as ROOT
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Environment
 from socialnav_lib.experiments.folder_profile import check_folder
 from socialnav_lib.experiments.profiles import PROFILE_NAMES, get_profile
-from socialnav_lib.notebook import ROOT
 from socialnav_lib.stages import STAGES
 from socialnav_lib.stages import stage as stage_named
 

@@ -26,6 +26,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+REPOSITORY = Path(__file__).resolve().parents[2]
+"""The repository root: the folder holding ``socialnav_lib/``, ``notebooks/`` and ``docs/`` (of
+the source checkout this package is imported from); the default output folder."""
+
 
 @dataclass(frozen=True)
 class Layout:

@@ -101,7 +101,7 @@ VIEW_NEAREST = "the nearest N_max = 7 pedestrians to the robot (CrowdEncoder(nea
 VIEW_EVERYONE = f"every pedestrian (N_max = {scenarios.CROWD_N_MAX} slots, retrained)"
 """How way (b)'s models see a crowd (the ``view`` of its results)."""
 KIND = "crowd_demonstrator"
-"""Artefact stage of one demonstrator rollout."""
+"""Artefact kind of one demonstrator rollout."""
 FORMAT = 1
 """``format`` of the results file (the artefacts' keys carry their kind's code version,
 ``code_versions``)."""

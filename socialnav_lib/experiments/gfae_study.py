@@ -79,9 +79,9 @@ from socialnav_lib.methods.gfae.model import (
 from socialnav_lib.world.records import EpisodeRecord
 
 GRAPHS_KIND = "gfae_graphs"
-"""Artefact stage of the crowd-graph splits."""
+"""Artefact kind of the crowd-graph splits."""
 ABLATION_KIND = "gfae_ablation"
-"""Artefact stage of one ablation job (``result.json`` + ``model.safetensors``)."""
+"""Artefact kind of one ablation job (``result.json`` + ``model.safetensors``)."""
 GRAPHS_FILE = "graphs.npz"
 """File of the graph splits inside their artefact directory."""
 RESULT_FILE = "result.json"

@@ -69,13 +69,13 @@ from socialnav_lib.world.sim.world import WorldConfig
 LEARNT_METHODS = ("BC", "GE+CNMP")
 """The learnt methods of Table III (paper order); their specs are in ``methods.table``."""
 GFAE_KIND = "real_world_gfae"
-"""Artefact stage of one run's GFAE on one dataset (checkpoint ``gfae.safetensors`` +
+"""Artefact kind of one run's GFAE on one dataset (checkpoint ``gfae.safetensors`` +
 ``gfae.json``, and :data:`INFO_FILE` with how its training went)."""
 TRAIN_KIND = "real_world_policies"
-"""Artefact stage of one trained model (checkpoint ``methods.policy.MODEL_FILE``, its info
+"""Artefact kind of one trained model (checkpoint ``methods.policy.MODEL_FILE``, its info
 what ``methods.policy.make_policy`` reads)."""
 EVAL_KIND = "real_world_eval"
-"""Artefact stage of one replay evaluation (``records.npz`` + :data:`INFO_FILE`)."""
+"""Artefact kind of one replay evaluation (``records.npz`` + :data:`INFO_FILE`)."""
 GFAE_FILE = "gfae.safetensors"
 """The GFAE inside its artefact (``gfae.save_gfae``: a checkpoint)."""
 INFO_FILE = "info.json"

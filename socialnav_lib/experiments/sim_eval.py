@@ -43,7 +43,7 @@ from socialnav_lib.world.sim.state import ScenarioConfig
 from socialnav_lib.world.sim.world import WorldConfig
 
 EVAL_KIND = "sim_eval"
-"""Artefact stage of one (method, run) evaluation."""
+"""Artefact kind of one (method, run) evaluation."""
 TIMES_FILE = "times.json"
 """Wall and CPU seconds of an evaluation, inside its artefact."""
 

@@ -54,7 +54,7 @@ from socialnav_lib.methods.table import METHODS, MethodSpec, model_config
 from socialnav_lib.world.records import EpisodeRecord
 
 TRAIN_KIND = "policies"
-"""Artefact stage of one training job."""
+"""Artefact kind of one training job."""
 
 
 # --- training data -----------------------------------------------------------------------------

@@ -345,7 +345,7 @@ class SceneSpec:
     scene: str
     """Scene name."""
     path: str
-    """File path relative to the data root (the same layout as ``../shared/data``)."""
+    """File path relative to the data root (the layout of the fetched ``data/real_world``)."""
     reader: str
     """``eth_ucy`` (4 columns, :func:`read_eth_ucy`) or ``obsmat`` (:func:`read_obsmat`)."""
     frames_per_step: int = 10

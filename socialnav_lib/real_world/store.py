@@ -45,7 +45,7 @@ from socialnav_lib.world.records import save_npz
 REFERENCE_SPLIT = "reference"
 """The split of a source's reference windows (its ``reference`` row: a second recorded robot)."""
 WINDOWS_KIND = "real_world_windows"
-"""Artefact stage of one dataset's windows (``windows.npz``)."""
+"""Artefact kind of one dataset's windows (``windows.npz``)."""
 WINDOWS_FILE = "windows.npz"
 """The windows inside their artefact (:func:`save_windows`)."""
 WINDOW_RATE = 20.0

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from socialnav_lib.core.artefacts import read_json_object
 from socialnav_lib.core.atomic import write_text
-from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.layout import REPOSITORY, Layout
 from socialnav_lib.core.result_checks import check_known_fields, check_values
 from socialnav_lib.core.results import Environment
 from socialnav_lib.experiments.folder_profile import mismatches
@@ -86,7 +86,7 @@ ANIMATIONS = (
     ("ge_cnmp_scenario", "a GE+CNMP episode of scenario {s} (the episode of Fig. 3)"),
 )
 """Animated figures (``<prefix><scenario>.gif``) -> what each shows; linked under Figures."""
-PROTOCOL = Path(__file__).resolve().parents[2] / "docs" / "protocol.md"
+PROTOCOL = REPOSITORY / "docs" / "protocol.md"
 """The protocol, whose section :data:`DEVIATIONS_HEADING` holds the deviations table."""
 DEVIATIONS_HEADING = "## Deviations from the paper"
 """The heading of the protocol's section whose table (paper | here | why) is every deviation."""
