@@ -149,6 +149,11 @@ def test_sim_eval_summary_gives_the_sim_eval_structure(configs, straight, still)
     assert out["failures"]["straight"]["n_failures"] == n_failed
     with pytest.raises(ValueError, match="stand still"):  # unpaired episodes
         evaluation.sim_eval_summary({"straight": [straight], "stand still": [still[::-1]]}, {}, {})
+    # an ablation with fewer runs (Profile.runs_of): its own runs, n_runs the most
+    fewer = evaluation.sim_eval_summary({"straight": [straight, slow], "ablation": [still]}, {}, {})
+    assert fewer["n_runs"] == 2 and fewer["methods"]["ablation"]["success"] == [0.0]
+    with pytest.raises(ValueError, match="ablation"):
+        evaluation.sim_eval_summary({"straight": [straight], "ablation": []}, {}, {})
 
 
 def test_records_path_names_method_and_run_and_records_round_trip(tmp_path, still):

@@ -16,9 +16,11 @@ from socialnav_lib.core.executor import JobError
 from socialnav_lib.core.seeding import DEMO_SEED_BASE
 from socialnav_lib.demos.embedding_store import crowd_states, raw_crowd_states
 from socialnav_lib.demos.graphs import SIM_CENTRE, SIM_SCALE, graphs_from_records, raw_states
-from socialnav_lib.experiments import sim_eval, training
+from socialnav_lib.experiments import choices, sim_eval, training
+from socialnav_lib.experiments.choices import Choice
 from socialnav_lib.experiments.crowd_scaling import CrowdScalingConfig
 from socialnav_lib.experiments.evaluation import EvalConfig
+from socialnav_lib.experiments.profiles import get_profile
 from socialnav_lib.methods.bc.model import BCConfig
 from socialnav_lib.methods.cnmp.model import CNMPConfig
 from socialnav_lib.methods.diffusion.model import DiffusionConfig
@@ -188,3 +190,21 @@ def test_table_i_keys_do_not_depend_on_the_crowd_options():
     assert set(EvalConfig().key_config) == fields  # the fields Table I's keys were made of
     crowd = CrowdScalingConfig().protocol(20, EvalConfig())[0]
     assert crowd.key_config["crowd_size"] == 20 and crowd.key_config["nearest"] is True
+
+
+def test_picked_jobs_train_each_method_on_its_own_runs(project):
+    out, _ = project
+    picks = {m: Choice(m, 0.0, None) for m in METHODS}
+    every = choices.picked_jobs(out, picks, 1, MODELS)
+    assert [j.method for j in every] == list(METHODS)
+    runs = {m: 0 if METHODS[m].ablation else 1 for m in METHODS}  # as Profile.runs_of gives
+    kept = choices.picked_jobs(out, picks, runs, MODELS)
+    assert [j.method for j in kept] == [m for m in METHODS if not METHODS[m].ablation]
+    assert [j.entry for j in kept] == [j.entry for j in every if not METHODS[j.method].ablation]
+    default, smoke = get_profile("default"), get_profile("smoke")
+    assert [default.runs_of(m) for m in ("GE+CNMP", "GE+CNMP (lambda=0)", "CNMP (raw states)")] == [
+        5, 3, 3
+    ]  # fmt: skip
+    assert {smoke.runs_of(m) for m in METHODS} == {smoke.n_runs}  # never more than n_runs
+    with pytest.raises(ValueError, match="ablation_runs"):
+        replace(default, ablation_runs=0)

@@ -328,17 +328,19 @@ def load_picks(layout: Layout) -> dict[str, Choice]:
 def picked_jobs(
     layout: Layout,
     picks: Mapping[str, Choice],
-    n_runs: int | Sequence[int],
+    n_runs: int | Mapping[str, int],
     models: Mapping[str, Any],
     seed: int = 0,
     methods: Sequence[str] = tuple(METHODS),
     force: Force = False,
 ) -> list[training.TrainJob]:
     """The training jobs (``training.training_jobs``) of ``methods`` with each one's picked
-    hold time and training choices: what trains (or finds) the picked checkpoints."""
-    return training.training_jobs(
+    hold time and training choices, on runs 0..n-1 with n ``n_runs`` for every method or
+    ``n_runs[method]`` (``Profile.runs_of``): what trains (or finds) the picked checkpoints."""
+    runs = {m: n_runs if isinstance(n_runs, int) else n_runs[m] for m in methods}
+    jobs = training.training_jobs(
         layout,
-        n_runs,
+        max(runs.values(), default=0),
         models,
         seed,
         methods,
@@ -346,6 +348,7 @@ def picked_jobs(
         holds={m: (picks[m].hold,) for m in methods},
         training={m: picks[m].overrides for m in methods},
     )
+    return [j for j in jobs if j.run < runs[j.method]]
 
 
 def ablation_of_anchoring(pick_: Choice) -> tuple[str, PlanConfigs]:

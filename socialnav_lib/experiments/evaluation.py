@@ -246,21 +246,18 @@ def _mean_over_runs(values: Sequence[float]) -> float | None:
 
 
 def _check_paired(records_by_method_run: Mapping[str, Sequence[Sequence[EpisodeRecord]]]):
-    """(n_runs, episodes_per_run); ValueError unless every run of every method holds the same
-    episodes in the same order and every method has the same number of runs."""
+    """(the most runs of a method, episodes_per_run); ValueError unless every run of every
+    method holds the same episodes in the same order (methods may have different numbers of
+    runs, 0..k-1 each: an ablation has fewer, ``Profile.runs_of``; paired tests pair runs by
+    index)."""
     if not records_by_method_run:
         raise ValueError("records_by_method_run: expected at least one method, got none")
     first = next(iter(records_by_method_run))
-    runs0 = records_by_method_run[first]
-    if len(runs0) == 0:
-        raise ValueError(f"records_by_method_run[{first!r}]: expected >= 1 run, got none")
-    keys0 = _episode_keys(runs0[0])
+    keys0 = None
     for name, runs in records_by_method_run.items():
-        if len(runs) != len(runs0):
-            raise ValueError(
-                f"records_by_method_run[{name!r}]: expected {len(runs0)} runs as "
-                f"{first!r} has, got {len(runs)}"
-            )
+        if len(runs) == 0:
+            raise ValueError(f"records_by_method_run[{name!r}]: expected >= 1 run, got none")
+        keys0 = _episode_keys(runs[0]) if keys0 is None else keys0
         for r, records in enumerate(runs):
             if _episode_keys(records) != keys0:
                 raise ValueError(
@@ -268,7 +265,7 @@ def _check_paired(records_by_method_run: Mapping[str, Sequence[Sequence[EpisodeR
                     f"(scenario, N, seed, in order) of {first!r} run 0, got {len(records)} "
                     "that differ"
                 )
-    return len(runs0), len(keys0)
+    return max(len(runs) for runs in records_by_method_run.values()), len(keys0)
 
 
 def failure_analysis(runs: Sequence[Sequence[EpisodeRecord]]) -> dict:
@@ -297,13 +294,14 @@ def sim_eval_summary(
 
     Returns ``{"methods": {name: {metric: [value per run]}}, "param_counts": {name: int},
     "latency_ms": {name: float}, "per_scenario": {name: {"1": {metric: mean over runs}}},
-    "failures": {name: failure_analysis(runs)}, "n_runs": int, "episodes_per_run": int}``,
+    "failures": {name: failure_analysis(runs)}, "n_runs": int (the most runs of a method),
+    "episodes_per_run": int}``,
     JSON-serialisable (nan and inf -> None). Metric
     values are :func:`run_metrics` over ``metrics.METRIC_KEYS`` (``n_episodes`` goes into
     ``episodes_per_run``); a per-scenario mean over runs skips nan runs (e.g. the navigation
     time of a run without a success in that scenario). Every run of every method must hold the
-    same episodes (scenario, N, seed, in order), as paired tests need; ValueError naming the
-    method and run otherwise. ``param_counts`` / ``latency_ms`` are copied as given.
+    same episodes (scenario, N, seed, in order), as paired tests need (a method may have fewer
+    runs); ValueError naming the method and run otherwise. ``param_counts`` / ``latency_ms`` are copied as given.
     """
     n_runs, n_episodes = _check_paired(records_by_method_run)
     methods, per_scenario = {}, {}

@@ -25,6 +25,7 @@ from socialnav_lib.methods.cnmp.model import CNMPConfig
 from socialnav_lib.methods.diffusion.model import DiffusionConfig
 from socialnav_lib.methods.gfae.model import GFAEConfig
 from socialnav_lib.methods.kernel.model import KernelConfig
+from socialnav_lib.methods.table import METHODS
 from socialnav_lib.world.sim.world import WorldConfig
 
 PROFILE_NAMES = ("smoke", "default", "paper")
@@ -38,6 +39,10 @@ class Profile:
     """Profile name, one of :data:`PROFILE_NAMES`."""
     n_runs: int = 5
     """Independent runs (seeds 0..n_runs-1) of every trained thing; the paper uses 5."""
+    ablation_runs: int = 3
+    """Runs 0..ablation_runs-1 of the GE+CNMP ablations of Table I (``MethodSpec.ablation``;
+    at most ``n_runs``): rows beyond the paper, sized to the hour the whole replication may
+    take, as the crowd retraining's 3 runs (``CrowdScalingConfig.retrain_runs``)."""
     workers: int = 2
     """Local worker processes for independent jobs (runs x methods)."""
     world: WorldConfig = field(default_factory=WorldConfig)
@@ -85,12 +90,18 @@ class Profile:
     """The validation study of the choices the paper leaves open: runs 0 and 1 of each
     candidate on 10 validation configurations per sub-scenario (``choices``)."""
     crowd_scaling: CrowdScalingConfig = field(default_factory=CrowdScalingConfig)
-    """Navigation against crowd size (issue 14): Table I's models on 10 configurations per
+    """Navigation against crowd size (issue 14): Table I's models on 5 configurations per
     crowd sub-scenario (N = 8, 10, 12, 20, 30; ``crowd_scaling``), and way (b): 3 runs of the
     GFAEs and policies retrained with N_max = 30 (``crowd_retraining``)."""
     real_world: RealWorldConfig = field(default_factory=RealWorldConfig)
     """Real-world stage (Table III, Fig. 6): windows, GFAE / GE+CNMP / BC sizes, replay limit
     (sized so both datasets x 5 runs take at most 8 min on 2 cores)."""
+
+    def __post_init__(self) -> None:
+        for name in ("n_runs", "ablation_runs"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"Profile.{name}: expected an integer >= 1, got {value!r}")
 
     def seeded(self, root: int) -> Profile:
         """This profile under root seed ``root``: the seed ranges of the demonstrations, Table
@@ -107,6 +118,11 @@ class Profile:
             eval=replace(self.eval, seed_base=seed_range(self.eval.seed_base, root)),
             choices=replace(self.choices, eval=choices_eval),
         )
+
+    def runs_of(self, method: str) -> int:
+        """How many runs (0..k-1) of ``method`` (a key of ``table.METHODS``) are trained and
+        evaluated: ``ablation_runs`` (at most ``n_runs``) for an ablation, else ``n_runs``."""
+        return min(self.n_runs, self.ablation_runs) if METHODS[method].ablation else self.n_runs
 
     @property
     def models(self) -> dict[str, Any]:

@@ -30,6 +30,9 @@ class MethodSpec:
     lambda_state: float | None = None
     """lambda of L_state for this method, for a family whose config has that field (CNMP);
     None: the profile's config as it is."""
+    ablation: bool = False
+    """One of our ablations of GE+CNMP (not a row of the paper): trained and evaluated on
+    ``Profile.ablation_runs`` runs instead of ``Profile.n_runs``."""
 
     def __post_init__(self) -> None:
         try:
@@ -58,8 +61,8 @@ METHODS: dict[str, MethodSpec] = {
         MethodSpec("Diffusion Policy", "diffusion", "raw"),
         MethodSpec("GE+BC", "bc", "gfae"),
         MethodSpec("GE+CNMP", "cnmp", "gfae"),
-        MethodSpec("GE+CNMP (lambda=0)", "cnmp", "gfae", lambda_state=0.0),
-        MethodSpec("CNMP (raw states)", "cnmp", "raw"),
+        MethodSpec("GE+CNMP (lambda=0)", "cnmp", "gfae", lambda_state=0.0, ablation=True),
+        MethodSpec("CNMP (raw states)", "cnmp", "raw", ablation=True),
         MethodSpec("Kernel regression", "kernel", "raw"),
     )
 }

@@ -167,6 +167,17 @@ def _per_scenario(sim: Mapping, demo_q: Mapping | None, paper: PaperTable) -> st
     )
 
 
+def _fewer_runs(runs: Mapping[str, Mapping[str, np.ndarray]]) -> str:
+    """ " (k for A, B)": the methods evaluated on fewer runs than the most (the ablations,
+    ``Profile.ablation_runs``), grouped by their number of runs; "" when every method has as
+    many."""
+    counts = {m: max(len(v) for v in metrics.values()) for m, metrics in runs.items()}
+    most = max(counts.values(), default=0)
+    fewer = sorted({n for n in counts.values() if n < most})
+    parts = [f"{n} for {', '.join(m for m, k in counts.items() if k == n)}" for n in fewer]
+    return f" ({'; '.join(parts)})" if parts else ""
+
+
 def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_params) -> str:
     """Table I: ours as the paper formats it, side by side, parameters, extra rows, scenarios."""
     t = paper["table_I"]
@@ -180,7 +191,8 @@ def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_par
     n_runs, n_eps = sim.get("n_runs", "?"), sim.get("episodes_per_run", "?")
     out = [
         head,
-        f"Ours: mean ± sample std over {n_runs} runs of {n_eps} closed-loop episodes each. "
+        f"Ours: mean ± sample std over {n_runs} runs{_fewer_runs(runs)} of {n_eps} closed-loop "
+        "episodes each. "
         "Bold per column: the best of the four methods and every method whose paired t-test "
         "against it has p > 0.05 (`stats.bold_set`), as in the paper.\n\n",
         ours,

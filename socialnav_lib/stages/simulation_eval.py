@@ -94,13 +94,11 @@ def run(
     the episodes and the figures, and returns the three results."""
     world = profile.world
     configs = eval_configs(profile.eval, world)
-    print(
-        f"profile {profile.name}: {profile.n_runs} runs x {len(METHODS)} methods x "
-        f"{len(configs)} episodes"
-    )
+    runs = {m: profile.runs_of(m) for m in METHODS}
+    print(f"profile {profile.name}: {len(configs)} episodes x the runs of each method {runs}")
     start = time.perf_counter()
     picks = choices.load_picks(layout)
-    jobs = choices.picked_jobs(layout, picks, profile.n_runs, profile.models, seed)
+    jobs = choices.picked_jobs(layout, picks, runs, profile.models, seed)
     trained = training.load_trained(jobs)
     evals = run_evaluations(
         choices.table_i_eval_jobs(trained, picks, layout, profile.eval, world, force),
@@ -113,8 +111,8 @@ def run(
     # deterministic: its one evaluation stands for every run (std 0 over runs)
     records[STRAIGHT_LINE] = records_by_method_run([straight])[STRAIGHT_LINE]
     records[STRAIGHT_LINE] *= profile.n_runs
-    for name, runs in records.items():
-        for r, recs in enumerate(runs):
+    for name, by_run in records.items():
+        for r, recs in enumerate(by_run):
             save_records(records_path(layout.episodes, name, r), recs)
     print(f"{sum(not e['cached'] for e in evals)} rollouts run; episodes in {layout.episodes}")
 

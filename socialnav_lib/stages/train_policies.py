@@ -19,14 +19,15 @@ from socialnav_lib.methods.table import METHODS
 
 
 def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> Training:
-    """Train every method of ``methods.table.METHODS`` for ``profile.n_runs`` runs; writes and
-    returns ``training.json``."""
+    """Train every method of ``methods.table.METHODS`` for its runs (``Profile.runs_of``: the
+    ablations fewer); writes and returns ``training.json``."""
     picks = choices.load_picks(layout)
-    print(f"{profile.n_runs} runs x {len(METHODS)} methods, {profile.workers} workers")
+    runs = {m: profile.runs_of(m) for m in METHODS}
+    print(f"{len(METHODS)} methods, {profile.workers} workers")
     for m in METHODS:
-        print(f"{m}: {picks[m].label}")
+        print(f"{m}: {runs[m]} runs, {picks[m].label}")
     start = time.perf_counter()
-    jobs = choices.picked_jobs(layout, picks, profile.n_runs, profile.models, seed, force=force)
+    jobs = choices.picked_jobs(layout, picks, runs, profile.models, seed, force=force)
     print(f"{len(jobs)} jobs, {sum(j.cached() for j in jobs)} cached")
     trained = training.run_training(jobs, workers=profile.workers)
     path = layout.results(Training.FILE)

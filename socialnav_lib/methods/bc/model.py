@@ -158,9 +158,7 @@ def train_bc(
         )
     model = BC(cfg, states.shape[1], Affine.standard(states), Affine.standard(actions))
     init_weights_(model, torch_generator(seed, "bc", "init"))
-    opt = torch.optim.Adam(
-        model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, foreach=True
-    )
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True)
     gen = torch_generator(seed, "bc", "batches")
     x = torch.as_tensor(states, dtype=torch.float32)
     y_n = model.action_norm(torch.as_tensor(actions, dtype=torch.float32))  # standardised a

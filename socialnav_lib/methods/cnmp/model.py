@@ -119,6 +119,15 @@ class CNMPConfig:
             raise ValueError("CNMPConfig: expected beta >= 0, target_window > 0, patience >= 0")
 
 
+def _head(head: nn.Sequential, r: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    """``head`` (an :func:`mlp` on [r, t]) at every query: r (B, h), t (B, m, 1) -> (B, m, out).
+    Its first layer W [r, t] + b is taken as W_r r + W_t t + b, W_r r once per sample instead of
+    once per query (the same function; about a tenth less training time at width 256)."""
+    first, h = head[0], r.shape[-1]
+    x = (r @ first.weight[:, :h].T)[:, None, :] + t * first.weight[:, h:].T + first.bias
+    return head[1:](x)
+
+
 class CNMP(nn.Module):
     """Enc_psi, mean aggregation, Dec^traj_phi and Dec^state_omega (paper Fig. 3)."""
 
@@ -168,23 +177,23 @@ class CNMP(nn.Module):
         w = obs_mask.to(e.dtype)[..., None]  # (B, n, 1)
         return (e * w).sum(1) / w.sum(1).clamp_min(1.0)
 
-    def decode(self, r: torch.Tensor, query_t: torch.Tensor, t0=None, p0=None):
-        """mu (B, m, 2), sigma (B, m, 2) and standardised z_hat (B, m, d) at query times (B, m)
-        [s], in the frame (t0, p0) (default: absolute)."""
+    def decode(self, r: torch.Tensor, query_t: torch.Tensor, t0=None, p0=None, state=True):
+        """mu (B, m, 2), sigma (B, m, 2) and standardised z_hat (B, m, d; None unless ``state``)
+        at query times (B, m) [s], in the frame (t0, p0) (default: absolute)."""
         B, m = query_t.shape
         t0 = query_t.new_zeros(B) if t0 is None else t0
-        x = torch.cat([r[:, None, :].expand(-1, m, -1), self.time_input(query_t - t0[:, None])], -1)
-        out = self.traj_head(x)  # (B, m, 4)
+        t = self.time_input(query_t - t0[:, None])  # (B, m, 1)
+        out = _head(self.traj_head, r, t)  # (B, m, 4)
         mean, std = out[..., :2], F.softplus(out[..., 2:]) + self.cfg.std_floor
         if p0 is not None:
             mean = mean + p0[:, None]
-        return mean, std, self.state_head(x)
+        return mean, std, _head(self.state_head, r, t) if state else None
 
-    def forward(self, obs_t, obs_p, obs_z, obs_g, obs_mask, query_t):
-        """(mu, sigma, z_hat standardised) for a batch; times in seconds."""
+    def forward(self, obs_t, obs_p, obs_z, obs_g, obs_mask, query_t, state=True):
+        """(mu, sigma, z_hat standardised or None unless ``state``) for a batch; times in s."""
         t0, p0 = self.origin(obs_t, obs_p, obs_mask)
         r = self.encode(obs_t, obs_p, obs_z, obs_g, obs_mask, t0, p0)
-        return self.decode(r, query_t, t0, p0)
+        return self.decode(r, query_t, t0, p0, state)
 
     @torch.no_grad()
     def predict(self, obs_t, obs_p, obs_z, obs_g, query_t, obs_mask=None):
@@ -193,7 +202,7 @@ class CNMP(nn.Module):
         obs_t (B, n) s, obs_p (B, n, 2), obs_z (B, n, d), obs_g (B, 2), query_t (B, m) s,
         obs_mask (B, n) bool (default all True); numpy or torch inputs.
         """
-        mean, std, _ = self._run(obs_t, obs_p, obs_z, obs_g, query_t, obs_mask)
+        mean, std, _ = self._run(obs_t, obs_p, obs_z, obs_g, query_t, obs_mask, state=False)
         return mean, std
 
     @torch.no_grad()
@@ -201,7 +210,7 @@ class CNMP(nn.Module):
         """Predicted crowd state z_hat (B, m, d) at ``query_t``, in the units of z."""
         return self.z_norm.inverse(self._run(obs_t, obs_p, obs_z, obs_g, query_t, obs_mask)[2])
 
-    def _run(self, obs_t, obs_p, obs_z, obs_g, query_t, obs_mask):
+    def _run(self, obs_t, obs_p, obs_z, obs_g, query_t, obs_mask, state=True):
         where = "CNMP.predict"
         obs_t = as_float32(obs_t, "obs_t", (None, None), where)
         B, n = obs_t.shape
@@ -212,7 +221,7 @@ class CNMP(nn.Module):
         mask = torch.ones(B, n, dtype=torch.bool) if obs_mask is None else torch.as_tensor(obs_mask)
         if tuple(mask.shape) != (B, n) or not bool(mask.bool().any(1).all()):
             raise ValueError(f"{where}: obs_mask expected ({B}, {n}) with >= 1 True per row")
-        return self(obs_t, obs_p, obs_z, obs_g, mask.bool(), query_t)
+        return self(obs_t, obs_p, obs_z, obs_g, mask.bool(), query_t, state)
 
 
 def sample_tasks(
@@ -271,17 +280,20 @@ def cnmp_loss(
     """(L_total, L_traj, L_state) of Alg. 1 lines 13-15, averaged over samples and targets.
 
     L_traj is the Gaussian NLL of the 2-vector p_tar (summed over x, y); L_state the MSE between
-    standardised z_tar and z_hat (mean over features).
+    standardised z_tar and z_hat (mean over features). With lambda = 0 the state head is not
+    run (L_state is nan and takes no part), which gives the same gradients at less cost.
     """
     keys = ("obs_t", "obs_p", "obs_z", "obs_g", "obs_mask", "query_t")
-    mean, std, z_hat = model(*(batch[k] for k in keys))
+    lam = model.cfg.lambda_state
+    mean, std, z_hat = model(*(batch[k] for k in keys), state=lam != 0)
     nll = torch.log(std) + 0.5 * ((batch["p_tar"] - mean) / std) ** 2 + 0.5 * math.log(2 * math.pi)
     if model.cfg.beta > 0:  # beta-NLL: weight by the stop-gradient variance ** beta
         nll = nll * std.detach() ** (2 * model.cfg.beta)
-    nll = nll.sum(-1)
-    mse = ((model.z_norm(batch["z_tar"]) - z_hat) ** 2).mean(-1)
-    l_traj, l_state = nll.mean(), mse.mean()
-    return l_traj + model.cfg.lambda_state * l_state, l_traj, l_state
+    l_traj = nll.sum(-1).mean()
+    if z_hat is None:
+        return l_traj, l_traj, torch.full_like(l_traj, math.nan)
+    l_state = ((model.z_norm(batch["z_tar"]) - z_hat) ** 2).mean(-1).mean()
+    return l_traj + lam * l_state, l_traj, l_state
 
 
 def train_cnmp(
@@ -302,7 +314,7 @@ def train_cnmp(
     z_norm = Affine.standard(np.concatenate(train.z)) if cfg.standardize_z else None
     model = CNMP(cfg, train.z_dim, z_norm)
     init_weights_(model, torch_generator(seed, "cnmp", "init"))
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, foreach=True)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, fused=True)
     gen = torch_generator(seed, "cnmp", "tasks")
     data = train.padded()
     val_fn = None
@@ -354,6 +366,6 @@ def validation_mse(model: CNMP, tasks: dict[str, torch.Tensor]) -> float:
     keys = ("obs_t", "obs_p", "obs_z", "obs_g", "obs_mask", "query_t")
     total = 0.0
     for b in _chunks(tasks):
-        mean = model(*(b[k] for k in keys))[0]
+        mean = model(*(b[k] for k in keys), state=False)[0]
         total += float(((mean - b["p_tar"]) ** 2).sum(-1).mean()) * len(b["obs_t"])
     return total / len(tasks["obs_t"])

@@ -190,7 +190,7 @@ def train_gfae(
     if train.n_slots != val.n_slots:
         raise ValueError(f"val: expected {train.n_slots} node slots like train, got {val.n_slots}")
     model = GFAE(cfg, train.n_slots, generator=torch_generator(seed, "gfae", "init")).to(device)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, foreach=True)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, fused=True)
     order = torch_generator(seed, "gfae")
     x_tr, m_tr = _tensors(train, device)
     x_va, m_va = _tensors(val, device)
