@@ -33,10 +33,11 @@
 # interval over the test windows. Choices are documented in
 # `socialnav_lib/experiments/real_world.py` and in `socialnav_lib/real_world/` (windows, replay).
 #
-# Reads the project's `data/real_world/` (relative to the working directory, the project root
-# when the pipeline runs it; not `out_dir`), filled by `python -m socialnav_lib.real_world fetch`
-# (`socialnav_lib/real_world/`); without it the stage stops before writing anything. Every job is
-# cached under `out_dir/data/cache/`.
+# Reads the repository's `data/real_world/` (`socialnav_lib.real_world.fetch.DEFAULT_DEST`,
+# whatever the working directory; not `out_dir`, so that a run into another folder reads the same
+# data), filled by `python -m socialnav_lib.real_world fetch` (`socialnav_lib/real_world/`);
+# without it the stage stops before writing anything, naming the folder and the fetch command.
+# Every job is cached under `out_dir/data/cache/`.
 # `socialnav_lib/stages/real_world.py` runs the stage. Writes
 # `data/results/real_world_{navwareset,eth_ucy}.json` and
 # `figures/real_world_samples_{navwareset,eth_ucy}.png`.

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from socialnav_lib.core.layout import REPOSITORY, Layout
 from socialnav_lib.real_world import fetch as rf
 from socialnav_lib.real_world import readers as rw
 from socialnav_lib.real_world import windows as W
@@ -338,6 +339,18 @@ def test_fetch_cli_copies(tiny_sources, tmp_path):
     src, files = tiny_sources
     assert rf.main(["fetch", "--from", str(src), "--dest", str(tmp_path / "d")]) == 0
     assert rf.main(["verify", "--dest", str(tmp_path / "d")]) == 0
+
+
+def test_the_default_data_folder_is_the_repositorys_whatever_the_working_directory(
+    tiny_sources, tmp_path, capsys, monkeypatch
+):
+    assert rf.DEFAULT_DEST == Layout(REPOSITORY).real_world_data and rf.DEFAULT_DEST.is_absolute()
+    monkeypatch.chdir(tmp_path)  # elsewhere than the repository
+    assert rf.main(["verify"]) == 1  # the tiny pinned files are not in the repository's folder
+    err = capsys.readouterr().err
+    assert str(rf.DEFAULT_DEST / "navwareset" / "a.csv") in err
+    assert f"{rf.FETCH_COMMAND} --dest {rf.DEFAULT_DEST}" in err
+    assert not (tmp_path / "data").exists()
 
 
 def test_sources_table_pins_every_scene_file():

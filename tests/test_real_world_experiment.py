@@ -285,13 +285,12 @@ def test_the_stage_runs_folds_and_writes_format_2_results(tmp_path):
 
 def test_the_stage_writes_what_it_returns_and_its_figure(tmp_path, capsys, monkeypatch):
     layout = toy_layout(tmp_path)
-    monkeypatch.chdir(tmp_path)  # the stage reads the fetched data of the working directory
     profile = replace(get_profile("smoke"), real_world=tiny_cfg(), n_runs=2, workers=1)
     figures, save = [], common.save_figure
     monkeypatch.setattr(
         common, "save_figure", lambda fig, path: figures.append(fig) or save(fig, path)
     )
-    results = real_world_stage.run(profile, layout, seed=1)
+    results = real_world_stage.run(profile, layout, seed=1, data_dir=layout.real_world_data)
     (fig,) = figures  # Fig. 6: its words are the tables', its fold count the data's
     assert fig.get_suptitle().endswith("(2 folds by scene)") and "5 folds" not in fig.get_suptitle()
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
@@ -308,8 +307,8 @@ def test_the_stage_writes_what_it_returns_and_its_figure(tmp_path, capsys, monke
     assert r.methods["Ground Truth"]["success"] == [100.0, 100.0]
     assert real_world_stage.figure_path(layout, "toy").stat().st_size > 0
     assert f"wrote {path}" in capsys.readouterr().out
-    again = real_world_stage.run(profile, layout, seed=1)  # every job cached: the same results
-    assert replace(again.datasets["toy"], seconds=r.seconds) == r
+    again = real_world_stage.run(profile, layout, seed=1, data_dir=layout.real_world_data)
+    assert replace(again.datasets["toy"], seconds=r.seconds) == r  # every job cached
 
 
 def test_samples_follow_the_rule_widest_spread_of_the_paths_first_then_by_time():

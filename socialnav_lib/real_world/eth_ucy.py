@@ -46,7 +46,6 @@ from typing import ClassVar
 
 import numpy as np
 
-from socialnav_lib.real_world.fetch import DEFAULT_DEST
 from socialnav_lib.real_world.navwareset import (
     ClipWindowConfig,
     is_interaction,
@@ -199,13 +198,14 @@ class EthUcySource:
         """Episode time limit [s] (7.5 s)."""
         return self.config.time_limit
 
-    def input_files(self, root: str | Path = DEFAULT_DEST) -> list[Path]:
-        """The scene files under ``root`` that the windows are cut from."""
+    def input_files(self, root: str | Path) -> list[Path]:
+        """The scene files under the data folder ``root`` that the windows are cut from."""
         return [Path(root) / SCENES[s].path for scenes in GROUPS.values() for s in scenes]
 
-    def parts(self, root: str | Path = DEFAULT_DEST, progress: bool = True) -> dict:
-        """``{group: its kept windows}`` (:func:`pedestrian_windows` of each of its scenes, at most
-        ``max_kept_per_group`` evenly spread), every group of :data:`GROUPS`."""
+    def parts(self, root: str | Path, progress: bool = True) -> dict:
+        """``{group: its kept windows}`` (:func:`pedestrian_windows` of each of its scenes, read
+        from the data folder ``root``, at most ``max_kept_per_group`` evenly spread), every group
+        of :data:`GROUPS`."""
         return {
             group: evenly_spaced(
                 _in_order(

@@ -1,6 +1,7 @@
 """The real-world data's pinned sources, the fetch that fills ``data/real_world/``, its checks.
 
-The data live in ``data/real_world/`` (never committed), filled by::
+The data live in the repository's ``data/real_world/`` (:data:`DEFAULT_DEST`, never committed),
+filled by::
 
     python -m socialnav_lib.real_world fetch --from ../shared/data   # copy from a local folder
     python -m socialnav_lib.real_world fetch --download              # from GitHub, pinned commits
@@ -8,6 +9,7 @@ The data live in ``data/real_world/`` (never committed), filled by::
 Either way each file's SHA-256 is checked against ``sources.json`` (repository, commit, path and
 checksum of every file, taken from the sources' READMEs) before it is written; the readers
 (``readers``, ``navwareset_scenes``) check a file again before reading it (:func:`check_pinned`).
+Every reader takes its data folder as an argument; only the fetch command has a default one.
 """
 
 from __future__ import annotations
@@ -25,13 +27,15 @@ from tqdm import tqdm
 
 from socialnav_lib.core.artefacts import sha256_bytes, sha256_file
 from socialnav_lib.core.atomic import write_bytes
-from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.layout import REPOSITORY, Layout
 
-DEFAULT_DEST = str(Layout(Path()).real_world_data)
-"""Where the fetched files go, relative to the project root (``Layout.real_world_data``;
-ignored by git)."""
+DEFAULT_DEST = Layout(REPOSITORY).real_world_data
+"""The repository's real-world data folder, ``data/real_world`` under ``core.layout.REPOSITORY``
+(an absolute path, whatever the working directory; ignored by git): where the fetch command writes
+unless ``--dest`` says otherwise, and the folder the real-world stage reads."""
 DEFAULT_SOURCE_DIR = "../shared/data"
-"""Default local folder for ``fetch --from`` (relative to the project root)."""
+"""Default local folder for ``fetch --from`` (relative to the working directory, as every path
+given on the command line; the project root is where the command is documented to run)."""
 FETCH_COMMAND = f"python -m socialnav_lib.real_world fetch --from {DEFAULT_SOURCE_DIR}"
 """The command named by every error about missing real-world data."""
 SOURCES_FILE = Path(__file__).with_name("sources.json")
@@ -42,12 +46,12 @@ class FetchError(RuntimeError):
     """A real-world file could not be obtained (no local folder and no network)."""
 
 
-def missing_error(path: Path, what: str) -> FileNotFoundError:
+def missing_error(path: str | Path, what: str, root: str | Path) -> FileNotFoundError:
     """The error of a real-world file ``path`` (``what`` it is) that is not there: it names
-    the fetch command that fills the data folder."""
+    the data folder ``root`` it belongs to and the fetch command that fills that folder."""
     return FileNotFoundError(
-        f"{path}: {what} not found; fill {DEFAULT_DEST}/ first with: {FETCH_COMMAND} "
-        "(or: python -m socialnav_lib.real_world fetch --download)"
+        f"{path}: {what} not found; fill {root}/ first with: {FETCH_COMMAND} --dest {root} "
+        "(or --download instead of --from, from the public sources)"
     )
 
 
@@ -107,7 +111,7 @@ def _download(url: str, timeout: float = 30.0) -> bytes:
 
 
 def fetch(
-    dest: str | Path = DEFAULT_DEST,
+    dest: str | Path,
     source_dir: str | Path | None = None,
     *,
     progress: bool = True,
@@ -152,12 +156,12 @@ def fetch(
     return written
 
 
-def verify(root: str | Path = DEFAULT_DEST) -> None:
+def verify(root: str | Path) -> None:
     """Check that every pinned file is under ``root`` with its checksum (raise otherwise)."""
     for src in load_sources():
         path = Path(root) / src.path
         if not path.is_file():
-            raise missing_error(path, "real-world data file")
+            raise missing_error(path, "real-world data file", root)
         _check_digest(path, path.read_bytes(), src)
 
 

@@ -37,7 +37,6 @@ from typing import ClassVar
 import numpy as np
 from tqdm import tqdm
 
-from socialnav_lib.real_world.fetch import DEFAULT_DEST
 from socialnav_lib.real_world.navwareset_scenes import (
     ROBOTS,
     SCENE_LABELS,
@@ -212,22 +211,23 @@ def clip_windows(tracks: Tracks, config: ClipWindowConfig = ClipWindowConfig()) 
 
 def load_scene_windows(
     scene: int,
-    root: str | Path = DEFAULT_DEST,
+    root: str | Path,
     config: ClipWindowConfig = ClipWindowConfig(),
 ) -> list[Window]:
-    """The kept windows of every clip of NavWareSet scene ``scene`` (its number), read from
-    ``root``, clip by clip."""
+    """The kept windows of every clip of NavWareSet scene ``scene`` (its number), read from the
+    data folder ``root``, clip by clip."""
     return [w for clip in load_clips(scene, root) for w in clip_windows(clip, config)]
 
 
 def scene_window_counts(
-    scenes: Iterable[int] | None = None,
-    root: str | Path = DEFAULT_DEST,
+    scenes: Iterable[int] | None,
+    root: str | Path,
     config: ClipWindowConfig = ClipWindowConfig(),
     progress: bool = True,
 ) -> dict[int, dict]:
-    """Per scene (default: all 34): its label's robot, scenario and behaviour, and the numbers
-    of its clips, kept windows and interaction windows among them."""
+    """Per scene of ``scenes`` (None: all 34), read from the data folder ``root``: its label's
+    robot, scenario and behaviour, and the numbers of its clips, kept windows and interaction
+    windows among them."""
     out = {}
     todo = list(SCENE_LABELS if scenes is None else scenes)
     for n in tqdm(todo, desc="clip windows", disable=not progress):
@@ -291,12 +291,13 @@ class NavWareSetSource:
         """Episode time limit [s] (7.5 s)."""
         return self.config.time_limit
 
-    def input_files(self, root: str | Path = DEFAULT_DEST) -> list[Path]:
-        """Every clip file of the 34 scenes under ``root``."""
+    def input_files(self, root: str | Path) -> list[Path]:
+        """Every clip file of the 34 scenes under the data folder ``root``."""
         return [p for n in SCENE_LABELS for p in scene_clips(n, root)]
 
-    def parts(self, root: str | Path = DEFAULT_DEST, progress: bool = True) -> dict:
-        """{scene name: its kept windows} for every scene with one; each window's info adds
+    def parts(self, root: str | Path, progress: bool = True) -> dict:
+        """{scene name: its kept windows} for every scene with one, read from the data folder
+        ``root``; each window's info adds
         ``scene``, ``part``, ``robot``, ``scenario``, ``compliant`` and its robot's ``v_max``
         and ``a_max`` (:func:`robot_limits` over that robot's clips)."""
         clips = {

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from socialnav_lib.real_world.fetch import DEFAULT_DEST, FETCH_COMMAND, check_pinned, load_sources
+from socialnav_lib.real_world.fetch import check_pinned, load_sources, missing_error
 from socialnav_lib.real_world.readers import TRACKS_DIR, Tracks, read_navwareset_clip
 
 ROBOTS = ("HSR", "Jackal")
@@ -101,21 +101,20 @@ def compliant_scenes(robot: str | None = None) -> tuple[int, ...]:
     )
 
 
-def scene_clips(scene: int, root: str | Path = DEFAULT_DEST) -> list[Path]:
-    """The clip files of ``scene`` under the data root (``navwareset_tracks/NN_poses/*.csv``),
-    sorted by name; FileNotFoundError naming the folder and the fetch command if there are none."""
+def scene_clips(scene: int, root: str | Path) -> list[Path]:
+    """The clip files of ``scene`` under the data folder ``root``
+    (``navwareset_tracks/NN_poses/*.csv``), sorted by name; FileNotFoundError naming the folder
+    and the fetch command if there are none."""
     folder = Path(root) / scene_label(scene).folder
     clips = sorted(folder.glob("*.csv")) if folder.is_dir() else []
     if not clips:
-        raise FileNotFoundError(
-            f"{folder}: no clip (*.csv) of NavWareSet scene {scene}; fill {root}/ first with: "
-            f"{FETCH_COMMAND}"
-        )
+        raise missing_error(folder, f"clips (*.csv) of NavWareSet scene {scene}", root)
     return clips
 
 
-def load_clips(scene: int, root: str | Path = DEFAULT_DEST, verify: bool = True) -> list[Tracks]:
-    """Every clip of ``scene`` read (``readers.read_navwareset_clip``), named ``scene_NN``.
+def load_clips(scene: int, root: str | Path, verify: bool = True) -> list[Tracks]:
+    """Every clip of ``scene`` under the data folder ``root`` read
+    (``readers.read_navwareset_clip``), named ``scene_NN``.
 
     With ``verify`` each file's SHA-256 is checked against the pinned sources first.
     """

@@ -101,10 +101,11 @@ def _number(path: Path, row: int, column: str, text: str) -> float:
 
 
 def _read_text(path: Path) -> str:
-    """The UTF-8 text of data file ``path``; FileNotFoundError naming the fetch command if it is
-    missing, ValueError naming the file and the row of the first byte that is not UTF-8."""
+    """The UTF-8 text of data file ``path``; FileNotFoundError naming the fetch command (into
+    the repository's data folder, ``fetch.DEFAULT_DEST``) if it is missing, ValueError naming the
+    file and the row of the first byte that is not UTF-8."""
     if not path.is_file():
-        raise missing_error(path, "real-world data file")
+        raise missing_error(path, "real-world data file", DEFAULT_DEST)
     data = path.read_bytes()
     try:
         return data.decode("utf-8")
@@ -384,8 +385,8 @@ SCENES: dict[str, SceneSpec] = {
 originals (``seq_eth``, ``seq_hotel``) carry the right timing."""
 
 
-def load_scene(name: str, root: str | Path = DEFAULT_DEST, verify: bool = True) -> Tracks:
-    """Read scene ``name`` (a key of :data:`SCENES`) from the fetched data under ``root``.
+def load_scene(name: str, root: str | Path, verify: bool = True) -> Tracks:
+    """Read scene ``name`` (a key of :data:`SCENES`) from the fetched data folder ``root``.
 
     With ``verify`` the file's SHA-256 is checked against the pinned sources first.
     """
@@ -394,7 +395,7 @@ def load_scene(name: str, root: str | Path = DEFAULT_DEST, verify: bool = True) 
     spec = SCENES[name]
     path = Path(root) / spec.path
     if not path.is_file():
-        raise missing_error(path, f"data file of scene {name!r}")
+        raise missing_error(path, f"data file of scene {name!r}", root)
     if verify:
         check_pinned(root, spec.path)
     if spec.reader == "obsmat":

@@ -20,9 +20,9 @@ starts at the origin heading along +x (its initial heading from its first 0.2 m 
 Every distance, hence every metric, is unchanged; training and inference see the same frame, as
 the robot knows its start pose.
 
-The data are read from the fetched folder (``Layout.real_world_data``, filled by
-``python -m socialnav_lib.real_world fetch``); :func:`require_data` names the fetch command when
-a file is missing.
+The data are read from a fetched data folder given explicitly (the stage's: the repository's,
+``fetch.DEFAULT_DEST``, filled by ``python -m socialnav_lib.real_world fetch``);
+:func:`require_data` names that folder and the fetch command when a file is missing.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ import numpy as np
 
 from socialnav_lib.core.artefacts import ArtefactStore, Force, sha256_file
 from socialnav_lib.real_world.eth_ucy import EthUcySource
-from socialnav_lib.real_world.fetch import FETCH_COMMAND
+from socialnav_lib.real_world.fetch import missing_error
 from socialnav_lib.real_world.navwareset import NavWareSetSource
 from socialnav_lib.real_world.windows import Window
 from socialnav_lib.world.records import save_npz
@@ -99,11 +99,7 @@ def require_data(data_dir: str | Path, sources: Sequence = ()) -> None:
     for source in sources or [cls() for cls in SOURCES.values()]:
         for path in source.input_files(data_dir):
             if not Path(path).is_file():
-                raise FileNotFoundError(
-                    f"{path}: real-world data of {source.name!r} not found; the real-world "
-                    f"stage needs {data_dir}/ filled first with: {FETCH_COMMAND} --dest "
-                    f"{data_dir} (or --download instead of --from, from the public sources)"
-                )
+                raise missing_error(path, f"real-world data of {source.name!r}", data_dir)
 
 
 def to_window_frame(window: Window) -> Window:

@@ -3,12 +3,13 @@
 BC and GE+CNMP learn from 5 s windows of real data and are tested by replay on scenes they
 never saw, beside the Straight line, Stand still and the recorded robots
 (``experiments.real_world.run_experiment``: every fold of every dataset, jobs cached under the
-layout's cache). The windows are read from the project's fetched data,
-``real_world.fetch.DEFAULT_DEST`` relative to the working directory (the pipeline runs every notebook
-in the project root; ``python -m socialnav_lib.real_world fetch`` fills it), not from the output
+layout's cache). The windows are read from the repository's fetched data,
+``real_world.fetch.DEFAULT_DEST`` (``data/real_world`` under ``core.layout.REPOSITORY``, whatever
+the working directory; ``python -m socialnav_lib.real_world fetch`` fills it), not from the output
 folder, so that a run into another folder (the smoke runs of ``nox -s reproduce``) reads the same
-data; without them the stage stops before writing anything, naming the fetch command. Writes one results file per
-dataset (``results.RealWorld.file_of(dataset)``) and its Fig. 6 (:func:`figure_path`).
+data; without them the stage stops before writing anything, naming the folder and the fetch
+command. Writes one results file per dataset (``results.RealWorld.file_of(dataset)``) and its
+Fig. 6 (:func:`figure_path`).
 """
 
 from __future__ import annotations
@@ -43,20 +44,28 @@ def figure_path(layout: Layout, dataset: str) -> Path:
     return layout.figure(FIGURE.format(dataset=dataset))
 
 
-def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -> RealWorldResults:
-    """Run ``profile.real_world`` for ``profile.n_runs`` folds; writes and returns each dataset's
-    results and draws its Fig. 6 by ``real_world_results.SAMPLE_RULE``."""
+def run(
+    profile: Profile,
+    layout: Layout,
+    seed: int = 0,
+    force: Force = False,
+    *,
+    data_dir: str | Path = DEFAULT_DEST,
+) -> RealWorldResults:
+    """Run ``profile.real_world`` for ``profile.n_runs`` folds on the fetched data in ``data_dir``
+    (default: the repository's, module doc); writes and returns each dataset's results and draws its
+    Fig. 6 by ``real_world_results.SAMPLE_RULE``."""
     cfg = profile.real_world
     print(
         f"profile {profile.name}: {profile.n_runs} folds x {len(LEARNT_METHODS)} learnt methods x "
         f"{len(cfg.datasets)} datasets, {profile.workers} workers; data from "
-        f"{Path(DEFAULT_DEST).resolve()}"
+        f"{data_dir}"
     )
     start = time.perf_counter()
     outcomes = run_experiment(
         cfg,
         layout,
-        DEFAULT_DEST,
+        data_dir,
         n_runs=profile.n_runs,
         seed=seed,
         workers=profile.workers,
