@@ -2,19 +2,20 @@
 
 A stage returns its :class:`Results` and writes it with :meth:`Results.write`; a later stage
 reads it with :meth:`Results.read`, which checks every top-level field, naming the file and the
-field, before anything uses it. (The report reads the files as JSON and checks each field where
-it uses it, so that it can render a partial run; ``result_checks`` checks their keys and values
-first.) The JSON written is exactly the dataclass's fields (sorted keys, as
-``artefacts.write_json``), so a results file written before these classes existed reads
-unchanged. The nested values stay JSON (dicts and
-lists); their layout is documented by the stage that writes them.
+field, before anything uses it. The report reads them with :meth:`Results.partial`, which
+checks them the same way except that a missing field is an error (naming the file and the
+field) only where it is read, so that it can render a partial run (``result_checks`` checks
+their keys and values first). The JSON written is exactly the dataclass's fields (sorted keys,
+as ``artefacts.write_json``), so a results file written before these classes existed reads
+unchanged. The nested values stay JSON (dicts and lists); their layout is documented by the
+stage that writes them.
 """
 
 from __future__ import annotations
 
 import types
 import typing
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
@@ -55,6 +56,9 @@ class Results:
 
     FILE: ClassVar[str]
     STAGE: ClassVar[str]
+    deviations: list | None = field(default=None, kw_only=True)
+    """A stage's own deviations from the paper, in words (the report lists them); absent in
+    the files of a stage that reports none."""
 
     def to_json(self) -> dict[str, Any]:
         """The JSON object of the file (fields that may be absent are left out when None)."""
@@ -70,7 +74,27 @@ class Results:
     def from_json(cls: type[R], obj: Any, source: str | None = None) -> R:
         """Check and wrap ``obj`` (the parsed file): ValueError naming ``source`` (default the
         file name) and the field when a field is missing, unknown or of the wrong type."""
+        return cls(**cls._checked(obj, source or cls.FILE, partial=False))
+
+    @classmethod
+    def partial(cls: type[R], obj: Any, source: str | None = None) -> R:
+        """``obj`` itself if it is a ``cls``; else ``obj`` (the parsed file) checked as
+        :meth:`from_json` checks it, except that a field may be missing: reading a missing
+        field raises ValueError naming ``source`` (default the file name) and the field. The
+        result is for reading only (a missing field makes :meth:`to_json` raise too)."""
+        if isinstance(obj, cls):
+            return obj
         where = source or cls.FILE
+        out = object.__new__(cls)
+        for name, value in cls._checked(obj, where, partial=True).items():
+            object.__setattr__(out, name, value)
+        object.__setattr__(out, "_source", where)
+        return out
+
+    @classmethod
+    def _checked(cls, obj: Any, where: str, partial: bool) -> dict[str, Any]:
+        """{field: value} of ``obj`` with every value checked against the field's type;
+        ValueError naming ``where`` and the field (a missing field only unless ``partial``)."""
         if not isinstance(obj, dict):
             raise ValueError(f"{where}: expected a JSON object, got {type(obj).__name__}")
         hints = typing.get_type_hints(cls)
@@ -81,9 +105,9 @@ class Results:
         values = {}
         for name, f in known.items():
             if name not in obj:
-                if f.default is None:
+                if f.default is None or partial:
                     continue
-                raise ValueError(f"{where}: missing field {name!r} (written by stage {cls.STAGE})")
+                raise cls._missing(where, name)
             kinds, nullable = _allowed(hints[name])
             value = obj[name]
             ok = (value is None and nullable) or (
@@ -95,7 +119,35 @@ class Results:
                     f"{where}: field {name!r}: expected {expected}, got {type(value).__name__}"
                 )
             values[name] = value
-        return cls(**values)
+        return values
+
+    @classmethod
+    def _missing(cls, where: str, name: str) -> ValueError:
+        """The error of a missing field ``name`` of the file ``where``."""
+        return ValueError(f"{where}: missing field {name!r} (written by stage {cls.STAGE})")
+
+    def __getattr__(self, name: str) -> Any:
+        """Called only for an attribute the instance lacks: a field that the file read by
+        :meth:`partial` lacks (ValueError naming the file and the field)."""
+        if name.startswith("_") or name not in {f.name for f in fields(self)}:
+            raise AttributeError(f"{type(self).__name__} has no attribute {name!r}")
+        raise self._missing(self.__dict__.get("_source", self.FILE), name)
+
+    def require(self, name: str) -> Any:
+        """The field ``name``; ValueError naming the file and the field where it is absent or
+        null (a field that may be absent from the class but not from what reads it)."""
+        value = self.get(name)
+        if value is None:
+            raise self._missing(self.__dict__.get("_source", self.FILE), name)
+        return value
+
+    def get(self, name: str, default: Any = None) -> Any:
+        """The field ``name``, or ``default`` where the file read by :meth:`partial` lacks it
+        or it is null; AttributeError for a name that is no field."""
+        if name not in {f.name for f in fields(self)}:
+            raise AttributeError(f"{type(self).__name__} has no field {name!r}")
+        value = self.__dict__.get(name)
+        return default if value is None else value
 
     @classmethod
     def read_path(cls: type[R], path: str | Path) -> R:

@@ -34,7 +34,7 @@ from socialnav_lib.core.artefacts import read_json_object
 from socialnav_lib.core.atomic import write_text
 from socialnav_lib.core.layout import REPOSITORY, Layout
 from socialnav_lib.core.result_checks import check_known_fields, check_values
-from socialnav_lib.core.results import Environment
+from socialnav_lib.core.results import Environment, Results, kind_of
 from socialnav_lib.experiments.folder_profile import mismatches
 from socialnav_lib.report.claims import (
     VERDICTS_BEFORE,
@@ -43,7 +43,7 @@ from socialnav_lib.report.claims import (
     load_verdicts_before,
     verdicts_json,
 )
-from socialnav_lib.report.common import field, not_run
+from socialnav_lib.report.common import not_run
 from socialnav_lib.report.crowd import crowd_scaling_section
 from socialnav_lib.report.format import PAPER_REFERENCE, load_paper_reference
 from socialnav_lib.report.studies import choices_section, fit_section, open_loop_section
@@ -111,23 +111,32 @@ def load_deviations(path: str | Path = PROTOCOL) -> tuple[tuple[str, str, str], 
     return tuple(rows)
 
 
-def load_results(out_dir: str | Path) -> dict[str, dict]:
-    """Every ``out_dir/data/results/*.json`` as {file name: parsed object}, sorted by name;
-    ValueError naming the file (and the field) when one is not a JSON object, holds a key its
-    class does not know or a value the report cannot render (``result_checks.check_values``)."""
+def load_results(out_dir: str | Path) -> dict[str, Results | dict]:
+    """Every ``out_dir/data/results/*.json`` as {file name: its class of ``core.results``, read
+    by ``Results.partial`` (a field it lacks is a ValueError where a section reads it)}, sorted
+    by name; a file of no class (``timings_<profile>.json``) as its parsed object. ValueError
+    naming the file (and the field) when one is not a JSON object, holds a key its class does
+    not know, a value of the wrong type or one the report cannot render
+    (``result_checks.check_values``), or when the folder mixes profiles
+    (:func:`check_one_profile`)."""
     folder = Layout(out_dir).results_dir
-    results = {}
+    parsed = {}
     for path in sorted(folder.glob("*.json")):
-        results[path.name] = read_json_object(path)
-        check_known_fields(path.name, results[path.name])
-        check_values(path.name, results[path.name])
-    return results
+        parsed[path.name] = read_json_object(path)
+        check_known_fields(path.name, parsed[path.name])
+        check_values(path.name, parsed[path.name])
+    check_one_profile(out_dir, parsed)
+    return {
+        name: obj if kind_of(name) is None else kind_of(name).partial(obj, name)
+        for name, obj in parsed.items()
+    }
 
 
-def check_one_profile(out_dir: str | Path, results: dict) -> None:
-    """ValueError naming the files when ``results`` (of ``out_dir``) come from another profile or
-    root seed than the one ``environment.json`` names (``default``, 0 when it is absent):
-    the report never prints one profile's name over another's tables."""
+def check_one_profile(out_dir: str | Path, results: dict[str, dict]) -> None:
+    """ValueError naming the files when ``results`` (of ``out_dir``, {file name: parsed
+    object}) come from another profile or root seed than the one ``environment.json`` names
+    (``default``, 0 when it is absent): the report never prints one profile's name over
+    another's tables."""
     env = results.get(Environment.FILE)
     if env is not None:
         env = Environment.from_json(env)
@@ -145,7 +154,7 @@ def check_one_profile(out_dir: str | Path, results: dict) -> None:
 
 def _profile(results: dict) -> str | None:
     env = results.get(Environment.FILE)
-    return None if env is None else str(field(env, "profile", Environment.FILE))
+    return None if env is None else str(env.profile)
 
 
 def _intro(results: dict) -> str:
@@ -253,11 +262,11 @@ def build_report(
 ) -> str:
     """The markdown of ``paper_results.md`` from ``out_dir/data/results/*.json``, the figures
     under ``out_dir/figures``, the paper's numbers in ``reference``, the earlier verdicts in
-    ``before`` (if that file exists) and the deviations table of ``protocol``; deterministic. ValueError names the file and the field of
-    invalid results, or the files of a folder that mixes profiles (:func:`check_one_profile`)."""
+    ``before`` (if that file exists) and the deviations table of ``protocol``; deterministic.
+    ValueError names the file and the field of invalid results, or the files of a folder that
+    mixes profiles (:func:`check_one_profile`)."""
     out_dir = Path(out_dir)
     results = load_results(out_dir)
-    check_one_profile(out_dir, results)
     paper = load_paper_reference(reference)
     params = json.loads(Path(reference).read_text()).get("param_counts", {}).get("approximate", {})
     sections = [
@@ -338,9 +347,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.save_verdicts:
-            results = load_results(args.out_dir)
-            check_one_profile(args.out_dir, results)
-            verdicts = evaluate_claims(results, load_paper_reference(PAPER_REFERENCE))
+            verdicts = evaluate_claims(
+                load_results(args.out_dir), load_paper_reference(PAPER_REFERENCE)
+            )
         else:
             text = build_report(args.out_dir)
     except ValueError as exc:

@@ -25,7 +25,7 @@ from socialnav_lib.core.stats import (
 from socialnav_lib.demos.reference_policies import STRAIGHT_LINE  # claim 5's floor
 from socialnav_lib.experiments.clustering import ORDERS
 from socialnav_lib.experiments.crowd_scaling import CROWD_METHODS
-from socialnav_lib.report.common import SOCIAL, argbest, field, p_text
+from socialnav_lib.report.common import SOCIAL, argbest, field, p_text, typed
 from socialnav_lib.report.format import PaperTable
 from socialnav_lib.report.table1 import sim_runs
 from socialnav_lib.report.table2 import TABLE_II_LAYERS, TABLE_II_POOLINGS, table_ii_runs
@@ -263,7 +263,7 @@ def claim_4(results: Mapping) -> Verdict:
     problem = tsne_tests_problem(results)
     if problem is not None:
         return Verdict(4, "not tested yet", RULE_4, (problem.strip(),))
-    tests = field(results[TSNE.FILE], "tests", TSNE.FILE)
+    tests = typed(results, TSNE).require("tests")
     chance = float(field(tests, "chance", "tsne.json: tests"))
     cells = tsne_test_cells(tests)
     ev, signs = [], []
@@ -374,8 +374,8 @@ def claim_5(results: Mapping, paper: Mapping[str, PaperTable]) -> Verdict:
             for c in REAL + SOCIAL:
                 field(field(runs, m, where), c, f"{where}.{m}")
         v, lines = _claim_5_dataset(runs, metrics, name)
-        obj = results[RealWorld.file_of(key)]
-        if "ground_truth_check" in obj:
+        obj = typed(results, RealWorld, RealWorld.file_of(key))
+        if obj.ground_truth_check is not None:
             check = ground_truth_lines(obj, metrics, RealWorld.file_of(key))
             lines += [f"{name}, ground-truth check (not part of the verdict): {s}" for s in check]
         verdicts.append(v)

@@ -1,10 +1,12 @@
-"""What every section of ``paper_results.md`` shares: reading a results file's fields (a missing
-field is a ValueError naming the file and the field), the order of the rows, the paper's table
-beside ours, and the guidelines' metrics (printed with Table I and Table III).
+"""What every section of ``paper_results.md`` shares: reading a results file as its class of
+``core.results`` (:func:`typed`; a missing field is a ValueError naming the file and the field
+where it is read), the order of the rows, the paper's table beside ours, and the guidelines'
+metrics (printed with Table I and Table III).
 
-A section takes the parsed results files (``{file name: JSON object}``, see
-:func:`socialnav_lib.report.build.load_results`); a missing results file gives a "not run yet"
-line (:func:`not_run`) instead of a table.
+A section takes the results files (``{file name: Results}``, see
+:func:`socialnav_lib.report.build.load_results`; a file's JSON object is read as its class where
+it is used); a missing results file gives a "not run yet" line (:func:`not_run`) instead of a
+table.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from socialnav_lib.core.results import R
 from socialnav_lib.core.stats import summarise
 from socialnav_lib.demos.reference_policies import STRAIGHT_LINE
 from socialnav_lib.experiments.crowd_scaling import CROWD_METHODS
@@ -78,8 +81,17 @@ def not_run(file: str, stage: str | None = None) -> str:
     return f"*Not run yet*: `data/results/{file}` is missing ({by}).\n"
 
 
+def typed(results: Mapping, cls: type[R], name: str | None = None) -> R | None:
+    """The results file ``name`` (default ``cls.FILE``) of ``results`` as a ``cls``
+    (``Results.partial``: a field it lacks is a ValueError where it is read); None when the
+    file is missing."""
+    name = name or cls.FILE
+    return None if name not in results else cls.partial(results[name], name)
+
+
 def field(obj: Mapping, key: str, where: str):
-    """``obj[key]``; ValueError naming the file/field when it is missing."""
+    """``obj[key]`` of a nested JSON object of a results file; ValueError naming the file and
+    the field when it is missing."""
     if not isinstance(obj, Mapping) or key not in obj:
         raise ValueError(f"{where}: missing field {key!r}")
     return obj[key]

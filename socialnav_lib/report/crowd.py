@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import linregress
 
-from socialnav_lib.core.results import CrowdRetraining, CrowdScaling
+from socialnav_lib.core.results import CrowdRetraining, CrowdScaling, kind_of
 from socialnav_lib.core.stats import paired_ttest, summarise
 from socialnav_lib.experiments.crowd_scaling import CROWD_METHODS, DEMONSTRATOR
 from socialnav_lib.report.common import (
@@ -27,6 +27,7 @@ from socialnav_lib.report.common import (
     num,
     ordered,
     p_text,
+    typed,
 )
 from socialnav_lib.report.format import PaperTable, format_cell, format_table
 from socialnav_lib.report.table1 import sim_runs
@@ -48,17 +49,17 @@ def crowd_runs(
     """The crowd-size results ``file`` (``crowd_scaling.json``, or way (b)'s
     ``crowd_retraining.json``) as {method: {N: {metric: per-run values}}}, the demonstrator
     included (one value); None when not run."""
-    if file not in results:
+    obj = typed(results, kind_of(file), file)
+    if obj is None:
         return None
-    obj = results[file]
     out = {}
-    for m, v in field(obj, "methods", file).items():
+    for m, v in obj.methods.items():
         per_n = field(v, "per_n", f"{file}: methods.{m}")
         out[m] = {
             int(n): {k: floats(x, f"{file}: methods.{m}.per_n.{n}.{k}") for k, x in row.items()}
             for n, row in per_n.items()
         }
-    demo = field(field(obj, "demonstrator", file), "per_n", f"{file}: demonstrator")
+    demo = field(obj.demonstrator, "per_n", f"{file}: demonstrator")
     out[DEMONSTRATOR] = {
         int(n): {k: np.array([num(x)]) for k, x in row.items()} for n, row in demo.items()
     }
@@ -170,7 +171,7 @@ def crowd_gaps(results: Mapping, t: PaperTable, file: str = CROWD_FILE) -> list[
     methods = [m for m in CROWD_METHODS if runs is not None and m in runs]
     if "GE+CNMP" not in methods or len(methods) < 2:
         return None
-    pooled = field(results[file], "methods", file)
+    pooled = typed(results, kind_of(file), file).methods
     out = []
     for c in SOCIAL:
         hib = t.higher_is_better[c]
@@ -254,7 +255,7 @@ def _same_as_table_i(results: Mapping) -> str:
     """Whether the crowd study's N = 4..7 (pooled) equal Table I's numbers in ``sim_eval.json``
     for every method and metric both hold: they do when both stages ran on the same checkpoints."""
     runs = sim_runs(results)
-    pooled = field(results[CROWD_FILE], "methods", CROWD_FILE)
+    pooled = typed(results, CrowdScaling).methods
     if runs is None:
         return ""
     pairs = [
@@ -283,11 +284,11 @@ def _crowd_body(results: Mapping, t: PaperTable, file: str) -> list[str]:
     """The tables per metric, the demonstrator's quality, GE+CNMP's gap per N and the verdict
     of one crowd-size results ``file`` (its runs must exist)."""
     runs = crowd_runs(results, file)
-    obj = results[file]
+    obj = typed(results, kind_of(file), file)
     out = []
     for c in CROWD_METRICS:
         out += [f"\n#### {t.column_names[c]}\n\n", crowd_metric_table(runs, c, t)]
-    q = field(obj, "demonstrator", file).get("quality")
+    q = obj.demonstrator.get("quality")
     if q is not None:
         o = q["overall"]
         out.append(
@@ -317,9 +318,8 @@ def _crowd_body(results: Mapping, t: PaperTable, file: str) -> list[str]:
     return out
 
 
-def _episodes(obj: Mapping, file: str) -> str:
-    episodes = field(obj, "episodes", file)
-    return ", ".join(f"{n}: {episodes[n]}" for n in sorted(episodes, key=int))
+def _episodes(obj: CrowdScaling) -> str:
+    return ", ".join(f"{n}: {obj.episodes[n]}" for n in sorted(obj.episodes, key=int))
 
 
 def crowd_scaling_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
@@ -334,13 +334,13 @@ def crowd_scaling_section(results: Mapping, paper: Mapping[str, PaperTable]) -> 
     if crowd_runs(results) is None:
         out.append(not_run(CROWD_FILE, CrowdScaling.STAGE))
     else:
-        obj = results[CROWD_FILE]
+        obj = typed(results, CrowdScaling)
         out.append(
             f"Table I's models as they are (trained on N ≤ 7), seeing {obj.get('view', '?')}, "
             "in crowds no model saw (N = 8, 10, 12 and dense 20, 30; seeds disjoint from the "
             "demonstrations', Table I's and the validation ones); N = 4..7 are Table I's "
             f"episodes. Mean ± sample std over {obj.get('n_runs', '?')} runs; episodes per run "
-            f"by N: {_episodes(obj, CROWD_FILE)}. The Demonstrator row is our demonstrator on "
+            f"by N: {_episodes(obj)}. The Demonstrator row is our demonstrator on "
             "the same configurations (one run). †: paired t-test against GE+CNMP at that N has "
             "p < 0.05. Figure: `figures/crowd_scaling.png`. The Kernel regression reference of "
             "Table I is not in it: it compares crowds slot by slot with demonstrations of the "
@@ -365,9 +365,13 @@ RULE_GFAE_N = (
 """The rule on the GFAE reconstruction against crowd size, written before the study ran."""
 
 
-def gfae_mse_verdict(obj: Mapping, file: str = RETRAIN_FILE) -> tuple[str, tuple[str, ...]]:
-    """(verdict, evidence lines) of :data:`RULE_GFAE_N` on way (b)'s ``gfae_mse`` field."""
-    poolings = field(field(obj, "gfae_mse", file), "poolings", f"{file}: gfae_mse")
+def gfae_mse_verdict(
+    obj: CrowdRetraining | Mapping, file: str = RETRAIN_FILE
+) -> tuple[str, tuple[str, ...]]:
+    """(verdict, evidence lines) of :data:`RULE_GFAE_N` on way (b)'s ``gfae_mse`` field (of
+    ``obj``, the results ``file`` or its JSON object)."""
+    mse = CrowdRetraining.partial(obj, file).require("gfae_mse")
+    poolings = field(mse, "poolings", f"{file}: gfae_mse")
     if "max" not in poolings:
         return "not tested yet", (f"{file}: no max-pooled GFAE",)
     ev, slopes = [], {}
@@ -394,10 +398,11 @@ def gfae_mse_verdict(obj: Mapping, file: str = RETRAIN_FILE) -> tuple[str, tuple
     return ("degrades as the others do" if grows else "does not lose the crowd"), tuple(ev)
 
 
-def gfae_mse_table(obj: Mapping, file: str = RETRAIN_FILE) -> str:
+def gfae_mse_table(obj: CrowdRetraining | Mapping, file: str = RETRAIN_FILE) -> str:
     """The GFAE's test reconstruction MSE per pooling (rows) and N (columns), mean ± sample std
-    over runs, 5 decimals (as Table II)."""
-    mse = field(obj, "gfae_mse", file)
+    over runs, 5 decimals (as Table II), of ``obj`` (the results ``file`` or its JSON
+    object)."""
+    mse = CrowdRetraining.partial(obj, file).require("gfae_mse")
     poolings = field(mse, "poolings", f"{file}: gfae_mse")
     ns = sorted({int(n) for row in poolings.values() for n in row})
     cells = {
@@ -424,7 +429,7 @@ def crowd_retraining_section(results: Mapping, paper: Mapping[str, PaperTable]) 
     out = ["### Way (b): retrained with N_max = 30 on demonstrations with the larger crowds\n\n"]
     if crowd_runs(results, RETRAIN_FILE) is None:
         return out[0] + not_run(RETRAIN_FILE, CrowdRetraining.STAGE)
-    obj = results[RETRAIN_FILE]
+    obj = typed(results, CrowdRetraining)
     demos = obj.get("demonstrations", {})
     out += [
         "A GFAE with N_max = 30 slots (TransformerConv with each pooling), and BC, GE+BC and "
@@ -436,7 +441,7 @@ def crowd_retraining_section(results: Mapping, paper: Mapping[str, PaperTable]) 
         f"{obj.get('n_runs', '?')} runs (not 5: the CPU budget); the GE methods use run r's "
         f"max-pooled GFAE. The Kernel regression reference is not retrained: way (b) tests "
         "whether the pooling of the graph embedding scales, and the kernel has none. Episodes "
-        f"per run by N: {_episodes(obj, RETRAIN_FILE)}. Figures: "
+        f"per run by N: {_episodes(obj)}. Figures: "
         "`figures/crowd_scaling_retrained.png`, `figures/gfae_mse_by_n.png`.\n\n"
         f"#### GFAE reconstruction MSE against N (test demonstrations, every "
         f"{obj.get('gfae_stride', '?')}th step; graphs per N in brackets)\n\n",

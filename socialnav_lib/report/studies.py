@@ -12,7 +12,7 @@ import numpy as np
 
 from socialnav_lib.core.results import Choices, Fit, OpenLoop
 from socialnav_lib.experiments.fit import BLIND_MEAN_PATH, REFERENCES
-from socialnav_lib.report.common import field, floats, not_run, num, ordered
+from socialnav_lib.report.common import field, floats, not_run, num, ordered, typed
 from socialnav_lib.report.format import format_table
 
 # --- choices the paper leaves open, and the open-loop check ------------------------------------
@@ -37,18 +37,20 @@ def _candidate_label(candidate: Mapping) -> str:
     return label if where == "hold and planning" else f"{where}: {label}"
 
 
-def choices_table(study: Mapping) -> str:
-    """The validation study (``choice_study.run_study``): the picked setting of every method, then
-    every candidate's validation metrics (mean over the study's runs), the picked in bold."""
+def choices_table(study: Choices | Mapping) -> str:
+    """The validation study (``choice_study.run_study``; ``choices.json`` or its JSON object):
+    the picked setting of every method, then every candidate's validation metrics (mean over
+    the study's runs), the picked in bold."""
     where = Choices.FILE
-    picked = field(study, "picked", where)
+    study = Choices.partial(study)
+    picked = study.picked
     inherited = study.get("inherited", {})
     lines = ["| Method | Picked setting | Chosen by |", "|:---|:---|:---|"]
     for m in ordered(picked):
         by = f"taken from {inherited[m]}" if m in inherited else "the rule, on validation"
         lines.append(f"| {m} | {field(picked[m], 'label', where)} | {by} |")
     out = ["\n".join(lines) + "\n"]
-    candidates = field(study, "candidates", where)
+    candidates = study.candidates
     for m in ordered({c["choice"]["method"] for c in candidates}):
         rows = [c for c in candidates if c["choice"]["method"] == m]
         cells, bold = {}, set()
@@ -84,15 +86,15 @@ def choices_section(results: Mapping) -> str:
     head = "## Choices the paper leaves open\n\n"
     if Choices.FILE not in results:
         return head + not_run(Choices.FILE, Choices.STAGE)
-    s = results[Choices.FILE]
-    runs = [str(r) for r in field(s, "runs", Choices.FILE)]
+    s = typed(results, Choices)
+    runs = [str(r) for r in s.runs]
     intro = (
         f"Compared on validation episodes only: run{'s' if len(runs) > 1 else ''} "
         f"{' and '.join(runs)} of each candidate, "
         f"{s.get('episodes_per_run', '?')} closed-loop episodes each, drawn from the validation "
         f"seed range (from {s.get('seed_base', '?')}; disjoint from the demonstrations' and "
         "from Table I's, whose episodes are never used for choosing). The rule, fixed in "
-        f"`socialnav_lib/experiments/choices.py` before the comparison ran: {field(s, 'rule', Choices.FILE)}."
+        f"`socialnav_lib/experiments/choices.py` before the comparison ran: {s.rule}."
         " Every run of Table I uses the picked setting. Bold: the picked candidate; values are "
         "means over the study's runs.\n\n"
     )
@@ -108,10 +110,10 @@ OPEN_LOOP_COLUMNS = {
 """Columns of the open-loop table (``open_loop.json``)."""
 
 
-def open_loop_table(check: Mapping) -> str:
-    """``open_loop.check_checkpoints``' summary: one row per scenario and conditioning
-    fraction."""
-    per = field(check, "per_scenario", OpenLoop.FILE)
+def open_loop_table(check: OpenLoop | Mapping) -> str:
+    """``open_loop.check_checkpoints``' summary (``open_loop.json`` or its JSON object): one row
+    per scenario and conditioning fraction."""
+    per = OpenLoop.partial(check).per_scenario
     rows = [(s, f) for s in sorted(per, key=int) for f in sorted(per[s], key=float)]
     cells = {((s, f), k): (num(per[s][f][k]), math.nan) for s, f in rows for k in OPEN_LOOP_COLUMNS}
     names = {(s, f): f"{s} / {100 * float(f):.0f} %" for s, f in rows}
@@ -131,7 +133,7 @@ def open_loop_section(results: Mapping) -> str:
     head = "## Open-loop check: where GE+CNMP's mean path ends (not in the paper)\n\n"
     if OpenLoop.FILE not in results:
         return head + not_run(OpenLoop.FILE, OpenLoop.STAGE)
-    c = results[OpenLoop.FILE]
+    c = typed(results, OpenLoop)
     intro = (
         f"{c.get('method', 'GE+CNMP')} of each of {c.get('n_runs', '?')} runs, conditioned on one "
         f"observation of each of the {c.get('n_demos', '?')} held-out (test split) "
@@ -168,12 +170,13 @@ def _ahead(offset: str) -> str:
     return "At the observed time" if float(offset) == 0 else f"{offset} s ahead"
 
 
-def fit_tables(obj: Mapping) -> str:
-    """``fit.json``'s two tables: per method the error at each offset (mean ± std over runs;
-    the range over runs at the largest offset), and per method and scenario the mean errors
-    at every offset."""
-    methods = field(obj, "methods", Fit.FILE)
-    offsets = [f"{float(o):g}" for o in field(obj, "offsets", Fit.FILE)]
+def fit_tables(obj: Fit | Mapping) -> str:
+    """``fit.json``'s two tables (of the file or its JSON object): per method the error at each
+    offset (mean ± std over runs; the range over runs at the largest offset), and per method
+    and scenario the mean errors at every offset."""
+    obj = Fit.partial(obj)
+    methods = obj.methods
+    offsets = [f"{float(o):g}" for o in obj.offsets]
     rows, names = _fit_rows(methods)
     last = offsets[-1]
     cells = {}
@@ -213,11 +216,11 @@ def fit_tables(obj: Mapping) -> str:
     return overall + f"\nPer scenario, mean error over runs (m): {head}.\n\n" + by_scenario
 
 
-def _fit_verdict(obj: Mapping) -> str:
+def _fit_verdict(obj: Fit) -> str:
     """The sentence naming the learned methods that fit worse than the blind mean path at the
     largest offset (empty without that reference)."""
-    methods = obj["methods"]
-    last = f"{float(obj['offsets'][-1]):g}"
+    methods = obj.methods
+    last = f"{float(obj.offsets[-1]):g}"
     blind = (methods.get(BLIND_MEAN_PATH) or {}).get("overall", {}).get(last)
     if blind is None:
         return ""
@@ -242,8 +245,8 @@ def fit_section(results: Mapping) -> str:
     head = "## How well each method fits its demonstrations (open loop; not in the paper)\n\n"
     if Fit.FILE not in results:
         return head + not_run(Fit.FILE, Fit.STAGE)
-    obj = results[Fit.FILE]
-    offsets = [float(o) for o in field(obj, "offsets", Fit.FILE)]
+    obj = typed(results, Fit)
+    offsets = [float(o) for o in obj.offsets]
     ahead = " and ".join(f"{o:g} s" for o in offsets if o > 0)
     intro = (
         f"Every trained method of each of {obj.get('n_runs', '?')} runs is conditioned, open loop, "

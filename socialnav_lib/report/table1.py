@@ -22,7 +22,6 @@ from socialnav_lib.report.common import (
     GOAL_TOLERANCE,
     GUIDELINE_GROUPS,
     REFERENCE_ROWS,
-    field,
     floats,
     guideline_tables,
     not_run,
@@ -31,6 +30,7 @@ from socialnav_lib.report.common import (
     paper_only,
     side_by_side,
     summary_cells,
+    typed,
 )
 from socialnav_lib.report.format import PaperTable, format_table
 from socialnav_lib.world.metrics import NEAR_MISS
@@ -61,7 +61,7 @@ def sim_runs(results: Mapping) -> dict[str, dict[str, np.ndarray]] | None:
     """``sim_eval.json`` methods as {method: {metric: per-run values}}; None when not run."""
     if SimEval.FILE not in results:
         return None
-    methods = field(results[SimEval.FILE], "methods", SimEval.FILE)
+    methods = typed(results, SimEval).methods
     return {
         m: {k: floats(v, f"sim_eval.json: methods.{m}.{k}") for k, v in metrics.items()}
         for m, metrics in methods.items()
@@ -70,16 +70,16 @@ def sim_runs(results: Mapping) -> dict[str, dict[str, np.ndarray]] | None:
 
 def _demo_row(results: Mapping) -> dict[str, float]:
     """The Demonstrations row (one value per metric, no std) from demonstrations_quality.json."""
-    q = results.get(DemonstrationsQuality.FILE)
-    return {} if q is None else dict(field(q, "overall", DemonstrationsQuality.FILE))
+    q = typed(results, DemonstrationsQuality)
+    return {} if q is None else dict(q.overall)
 
 
-def _demo_note(q: Mapping | None) -> str:
+def _demo_note(q: DemonstrationsQuality | None) -> str:
     """What the Demonstrations row is, and the demonstrator's quality check (docs/protocol.md,
     Demonstrations)."""
     if q is None:
         return not_run(DemonstrationsQuality.FILE, DemonstrationsQuality.STAGE)
-    o = field(q, "overall", DemonstrationsQuality.FILE)
+    o = q.overall
     n, sec = q.get("n_demos", "?"), num(q.get("collection_seconds"))
     check = ", ".join(f"{k} {num(o[k]):.2f}" for k in ("success", "collisions", "izic") if k in o)
     stop = q.get("stop")
@@ -128,7 +128,7 @@ def _approx(n: float) -> str:
     return f"{n / 1e6:g}M" if n >= 1e6 else f"{n / 1e3:g}K"
 
 
-def _params_latency(sim: Mapping, paper_params: Mapping[str, int]) -> str:
+def _params_latency(sim: SimEval, paper_params: Mapping[str, int]) -> str:
     counts, latency = sim.get("param_counts", {}), sim.get("latency_ms", {})
     lines = [
         "| Method | Parameters (ours) | Parameters (paper, approx.) | Planning latency (ms) |",
@@ -142,10 +142,10 @@ def _params_latency(sim: Mapping, paper_params: Mapping[str, int]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _per_scenario(sim: Mapping, demo_q: Mapping | None, paper: PaperTable) -> str:
+def _per_scenario(sim: SimEval, demo_q: DemonstrationsQuality | None, paper: PaperTable) -> str:
     per = {m: dict(v) for m, v in sim.get("per_scenario", {}).items()}
-    if demo_q is not None and "per_scenario" in demo_q:
-        per["Demonstrations"] = dict(demo_q["per_scenario"])
+    if demo_q is not None and demo_q.get("per_scenario") is not None:
+        per["Demonstrations"] = dict(demo_q.per_scenario)
     methods = ordered(per, CROWD_METHODS + EXTRA_METHODS + REFERENCE_ROWS + ("Demonstrations",))
     scenarios = sorted({s for m in methods for s in per[m]}, key=int)
     rows = [(s, m) for s in scenarios for m in methods if s in per[m]]
@@ -174,7 +174,7 @@ def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_par
     runs = sim_runs(results)
     if runs is None:
         return head + not_run(SimEval.FILE, SimEval.STAGE) + paper_only(t)
-    sim = results[SimEval.FILE]
+    sim = typed(results, SimEval)
     demo = _demo_row(results)
     ours, bold = _table_i_ours(runs, demo, t)
     n_runs, n_eps = sim.get("n_runs", "?"), sim.get("episodes_per_run", "?")
@@ -184,7 +184,7 @@ def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_par
         "Bold per column: the best of the four methods and every method whose paired t-test "
         "against it has p > 0.05 (`stats.bold_set`), as in the paper.\n\n",
         ours,
-        "\n" + _demo_note(results.get(DemonstrationsQuality.FILE)),
+        "\n" + _demo_note(typed(results, DemonstrationsQuality)),
     ]
     out += ["\n" + note for m, note in REFERENCE_NOTES.items() if m in runs]
     cells = summary_cells(runs, t.rows, t.columns)
@@ -220,10 +220,10 @@ def table_i_section(results: Mapping, paper: Mapping[str, PaperTable], paper_par
     out.append(guideline_tables(runs, ordered(runs), demo, "simulation_eval"))
     if sim.get("per_scenario"):
         out.append("\n### Per scenario (mean over runs)\n\n")
-        out.append(_per_scenario(sim, results.get(DemonstrationsQuality.FILE), t))
+        out.append(_per_scenario(sim, typed(results, DemonstrationsQuality), t))
     if sim.get("failures"):
         out.append("\n### How the episodes failed (not in the paper)\n\n")
-        out.append(_failures(sim["failures"]))
+        out.append(_failures(sim.failures))
     return "".join(out)
 
 
@@ -253,18 +253,18 @@ def _failures(failures: Mapping[str, Mapping]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def training_table(summary: Mapping) -> str:
-    """Markdown table of ``training.training_summary``: the hold time of the demonstrations,
-    parameters, mean seconds and validation loss (— for a model without one, Kernel
-    regression), the mean best step against the steps trained,
-    and how many runs kept their last check (a sign that longer training would still lower the
+def training_table(summary: Training | Mapping) -> str:
+    """Markdown table of ``training.training_summary`` (``training.json`` or its JSON object):
+    the hold time of the demonstrations, parameters, mean seconds and validation loss (— for a
+    model without one, Kernel regression), the mean best step against the steps trained, and
+    how many runs kept their last check (a sign that longer training would still lower the
     validation loss)."""
     lines = [
         "| Method | Hold (s) | Parameters | Train time per run (s) | Best validation loss (mean "
         "over runs) | Best step / steps (mean) | Runs best at the last check |",
         "|:---|---:|---:|---:|---:|---:|---:|",
     ]
-    for name, m in summary["methods"].items():
+    for name, m in Training.partial(summary).methods.items():
         loss = np.mean([np.nan if v is None else v for v in m["best_val_loss"]])
         steps = m.get("steps") or [None] * len(m["best_step"])
         if any(s is None for s in steps):
@@ -299,12 +299,13 @@ QUALITY_KEYS = ("izic", "pzic", "mdtp", "collisions", "navigation_time", "succes
 """The six metrics of the paper's Table I, in its column order (:func:`quality_table`)."""
 
 
-def quality_table(q: Mapping) -> str:
-    """Markdown table of ``demonstrations_quality.json`` (``dataset.quality``): Table I's six
-    metrics, one row per scenario and one overall (single values: the demonstrations are one
-    run)."""
-    rows = {f"scenario {s}": row for s, row in q["per_scenario"].items()} | {"all": q["overall"]}
+def quality_table(q: DemonstrationsQuality | Mapping) -> str:
+    """Markdown table of ``demonstrations_quality.json`` (``dataset.quality``; the file or its
+    JSON object): Table I's six metrics, one row per scenario and one overall (single values:
+    the demonstrations are one run)."""
+    q = DemonstrationsQuality.partial(q)
+    rows = {f"scenario {s}": row for s, row in q.per_scenario.items()} | {"all": q.overall}
     cells = {(r, k): (row[k], float("nan")) for r, row in rows.items() for k in QUALITY_KEYS}
     names = {"izic": "IZIC", "pzic": "PZIC", "mdtp": "MDTP (m)", "collisions": "Collisions"}
     names |= {"navigation_time": "Navigation Time (s)", "success": "Success Rate (%)"}
-    return format_table(list(rows), QUALITY_KEYS, cells, row_label=q["method"], column_names=names)
+    return format_table(list(rows), QUALITY_KEYS, cells, row_label=q.method, column_names=names)

@@ -9,7 +9,7 @@ import numpy as np
 
 from socialnav_lib.core.results import GFAEAblation
 from socialnav_lib.core.stats import bold_set, summarise
-from socialnav_lib.report.common import field, floats, not_run, paper_only, side_by_side
+from socialnav_lib.report.common import floats, not_run, paper_only, side_by_side, typed
 from socialnav_lib.report.format import PaperTable, format_table
 
 TABLE_II_LAYERS = {"gcn": "GCNConv", "gatv2": "GATv2Conv", "transformer": "TransformerConv"}
@@ -23,7 +23,7 @@ def table_ii_runs(results: Mapping) -> dict[tuple[str, str], np.ndarray] | None:
     if GFAEAblation.FILE not in results:
         return None
     out = {}
-    for key, values in field(results[GFAEAblation.FILE], "runs", GFAEAblation.FILE).items():
+    for key, values in typed(results, GFAEAblation).runs.items():
         layer, _, pooling = key.partition("/")
         if layer not in TABLE_II_LAYERS or pooling not in TABLE_II_POOLINGS:
             raise ValueError(
@@ -34,11 +34,12 @@ def table_ii_runs(results: Mapping) -> dict[tuple[str, str], np.ndarray] | None:
     return out
 
 
-def table_ii(summary: Mapping, digits: int = 5) -> str:
-    """Table II of ``gfae_ablation.json``'s ``summary`` as markdown, mean ± sample std over
-    runs with ``digits`` decimals (:func:`table_ii_section` prints the paper's 3, too few for
-    MSEs of about 1e-3), bold over all 9 cells by ``stats.bold_set`` (the lowest and every cell
-    whose paired t-test against it has p > 0.05), as the paper."""
+def table_ii(summary: GFAEAblation | Mapping, digits: int = 5) -> str:
+    """Table II of ``gfae_ablation.json``'s ``summary`` (the file or its JSON object) as
+    markdown, mean ± sample std over runs with ``digits`` decimals (:func:`table_ii_section`
+    prints the paper's 3, too few for MSEs of about 1e-3), bold over all 9 cells by
+    ``stats.bold_set`` (the lowest and every cell whose paired t-test against it has p > 0.05),
+    as the paper."""
     runs = table_ii_runs({GFAEAblation.FILE: summary})  # {(row, pooling): MSEs}
     cells = {k: summarise(v) for k, v in runs.items()}
     return format_table(
@@ -61,7 +62,7 @@ def table_ii_section(results: Mapping, paper: Mapping[str, PaperTable]) -> str:
         return head + not_run(GFAEAblation.FILE, GFAEAblation.STAGE) + paper_only(t, "Pooling")
     bold = bold_set(runs, higher_is_better=False)
     cells = {k: summarise(v) for k, v in runs.items()}
-    seconds = results[GFAEAblation.FILE].get("seconds")
+    seconds = typed(results, GFAEAblation).get("seconds")
     took = f" The ablation took {float(seconds):.0f} s." if seconds is not None else ""
     table = format_table(
         t.rows, t.columns, cells, bold, t.digits, row_label=t.row_label, column_names=t.column_names

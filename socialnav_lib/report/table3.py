@@ -36,6 +36,7 @@ from socialnav_lib.report.common import (
     side_by_side,
     signed,
     summary_cells,
+    typed,
 )
 from socialnav_lib.report.format import PaperTable, format_cell, format_table
 
@@ -101,7 +102,7 @@ def real_world_problem(results: Mapping, dataset: str) -> str | None:
     name = RealWorld.file_of(dataset)
     if name not in results:
         return not_run(name, RealWorld.STAGE)
-    fmt = results[name].get("format", 1)
+    fmt = typed(results, RealWorld, name).get("format", 1)
     if fmt == RESULTS_FORMAT:
         return None
     if fmt == 1:
@@ -118,7 +119,7 @@ def real_world_runs(results: Mapping, dataset: str) -> dict[str, dict[str, np.nd
     name = RealWorld.file_of(dataset)
     if name not in results:
         return None
-    methods = field(results[name], "methods", name)
+    methods = typed(results, RealWorld, name).methods
     return {
         m: {k: floats(v, f"{name}: methods.{m}.{k}") for k, v in metrics.items()}
         for m, metrics in methods.items()
@@ -166,9 +167,9 @@ def table_iii_markdown(
     return text, cells, bold
 
 
-def _protocol(obj: Mapping, name: str) -> str:
+def _protocol(obj: RealWorld, name: str) -> str:
     """The paragraph of a format-2 file's protocol: its ``rules`` and ``robots``."""
-    rules = field(obj, "rules", name)
+    rules = obj.rules
     r = {
         k: num(field(rules, k, f"{name}: rules"))
         for k in (
@@ -185,7 +186,7 @@ def _protocol(obj: Mapping, name: str) -> str:
     limits = "; ".join(
         f"{robot} v_max {num(field(v, 'v_max', f'{name}: robots.{robot}')):.2f} m/s, a_max "
         f"{num(field(v, 'a_max', f'{name}: robots.{robot}')):.2f} m/s²"
-        for robot, v in sorted(field(obj, "robots", name).items())
+        for robot, v in sorted(obj.robots.items())
     )
     folds = str(field(rules, "folds", f"{name}: rules")).rstrip(".")
     return (
@@ -200,10 +201,10 @@ def _protocol(obj: Mapping, name: str) -> str:
     )
 
 
-def _folds_table(obj: Mapping, name: str) -> str:
+def _folds_table(obj: RealWorld, name: str) -> str:
     """Table of a format-2 file's ``folds``: run, test scenes, window counts (reference windows
     only where some fold has them)."""
-    folds, where = field(obj, "folds", name), f"{name}: folds"
+    folds, where = obj.folds, f"{name}: folds"
     keys = ["n_train", "n_val", "n_test", "n_reference"]
     if not any(int(field(f, "n_reference", where)) for f in folds):
         keys.pop()
@@ -219,10 +220,10 @@ def _folds_table(obj: Mapping, name: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _scenes_table(obj: Mapping, name: str) -> str:
+def _scenes_table(obj: RealWorld, name: str) -> str:
     """Table of a format-2 file's ``scenes``: per scene its robot, scenario and behaviour (where
     the data have them), its kept windows and the interaction windows among them."""
-    scenes, where = field(obj, "scenes", name), f"{name}: scenes"
+    scenes, where = obj.scenes, f"{name}: scenes"
     lines = [
         "| Scene | Robot | Scenario | Compliant | Kept windows | Interaction windows |",
         "|:---|:---|:---|:---|---:|---:|",
@@ -236,12 +237,16 @@ def _scenes_table(obj: Mapping, name: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def ground_truth_lines(obj: Mapping, metrics: Mapping[str, Metric], name: str) -> list[str]:
+def ground_truth_lines(
+    obj: RealWorld | Mapping, metrics: Mapping[str, Metric], name: str
+) -> list[str]:
     """Sentences of a format-2 file's ``ground_truth_check`` (NavWareSet): per metric (MDTP,
     PZIC) the compliant and the non-compliant Ground Truth, their difference with its bootstrap
     95 % interval and whether the compliant one scores better (``better``: the interval wholly
-    on the good side), then whether the metrics tell the two apart."""
-    check, lines, apart = field(obj, "ground_truth_check", name), [], []
+    on the good side), then whether the metrics tell the two apart (``obj``: the file or its
+    JSON object)."""
+    check = RealWorld.partial(obj, name).require("ground_truth_check")
+    lines, apart = [], []
     for k in GROUND_TRUTH_CHECK:
         c, m = field(check, k, f"{name}: ground_truth_check"), metrics[k]
         where = f"{name}: ground_truth_check.{k}"
@@ -271,18 +276,22 @@ def ground_truth_lines(obj: Mapping, metrics: Mapping[str, Metric], name: str) -
     return lines + [f"the metrics tell the compliant robot from the non-compliant one {told}"]
 
 
-def table_iii_dataset(obj: Mapping, dataset: str, paper: Mapping[str, PaperTable]) -> str:
-    """One dataset's part of the Table III section from its format-2 results ``obj``: protocol,
+def table_iii_dataset(
+    obj: RealWorld | Mapping, dataset: str, paper: Mapping[str, PaperTable]
+) -> str:
+    """One dataset's part of the Table III section from its format-2 results ``obj`` (the file
+    or its JSON object): protocol,
     folds, Table III with intervals, the paper's SCAND numbers beside, the ground-truth check.
     Intervals of another statistic than the mean over runs (a file without
     ``interval_of`` = :data:`INTERVAL_OF`) are left out, with a line asking to rerun the stage."""
     name, t = RealWorld.file_of(dataset), paper["table_III"]
-    rows = [str(r) for r in field(obj, "rows", name)]
+    obj = RealWorld.partial(obj, name)
+    rows = [str(r) for r in obj.rows]
     runs = real_world_runs({name: obj}, dataset)
     for r in rows:
         field(runs, r, f"{name}: methods")
     metrics = table_iii_metrics(paper)
-    intervals = field(obj, "intervals", name) if obj.get("interval_of") == INTERVAL_OF else None
+    intervals = obj.intervals if obj.get("interval_of") == INTERVAL_OF else None
     text, cells, bold = table_iii_markdown(runs, t, rows, metrics, intervals)
     n_runs, n = obj.get("n_runs", "?"), obj.get("n_test_windows", "?")
     brackets = (
@@ -309,7 +318,7 @@ def table_iii_dataset(obj: Mapping, dataset: str, paper: Mapping[str, PaperTable
         f"\nThe guidelines' metrics (mean ± std over runs {brackets}):\n\n",
         guideline_tables(runs, rows, None, "real_world", intervals),
     ]
-    if "ground_truth_check" in obj:
+    if obj.ground_truth_check is not None:
         out.append(
             "\nGround-truth check: does the compliant Ground Truth score better than the "
             "non-compliant one on MDTP and PZIC? Difference compliant − non-compliant with its "

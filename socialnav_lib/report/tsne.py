@@ -13,7 +13,7 @@ from socialnav_lib.core.results import TSNE
 from socialnav_lib.core.stats import interval_sign
 from socialnav_lib.experiments.clustering import ORDERS
 from socialnav_lib.experiments.gfae_study import TSNE_FORMAT
-from socialnav_lib.report.common import field, interval_text, not_run, num, signed
+from socialnav_lib.report.common import field, interval_text, not_run, num, signed, typed
 
 TSNE_TEST_NAMES = {"cross_n_knn": "Cross-N k-NN accuracy", "silhouette": "Silhouette"}
 """The clustering tests of ``tsne.json`` (``clustering.TESTS``) as printed."""
@@ -27,7 +27,7 @@ def tsne_section(results: Mapping) -> str:
     head = "## t-SNE (Fig. 5)\n\n"
     if TSNE.FILE not in results:
         return head + not_run(TSNE.FILE, TSNE.STAGE)
-    r = results[TSNE.FILE]
+    r = typed(results, TSNE)
     lines = [
         "The paper shows this only as a picture (states cluster by scenario in the GFAE space, "
         "not in the raw space). Scores of the scenario labels in each space (not of the 2-D "
@@ -36,7 +36,7 @@ def tsne_section(results: Mapping) -> str:
         "|:---|---:|---:|---:|",
     ]
     for key, name in (("raw", "Raw padded states"), ("gfae", "GFAE embedding z")):
-        s = field(r, key, "tsne.json")
+        s = getattr(r, key)
         vals = [float(field(s, k, f"tsne.json: {key}")) for k in ("silhouette", "knn_accuracy")]
         chance = float(field(s, "chance", f"tsne.json: {key}"))
         lines.append(f"| {name} | {vals[0]:.3f} | {vals[1]:.3f} | {chance:.3f} |")
@@ -44,7 +44,7 @@ def tsne_section(results: Mapping) -> str:
     problem = tsne_tests_problem(results)
     if problem is not None:
         return "".join(out) + problem
-    tests = r["tests"]
+    tests = r.tests
     out.append(
         "Both scores above saturate: the sub-scenario layouts are nearly fixed and the "
         "pedestrian slots keep their roles across crowd sizes. Here a state's k nearest "
@@ -69,10 +69,10 @@ def tsne_tests_problem(results: Mapping) -> str | None:
     older than the tests); None when it has them. ValueError for an unknown format."""
     if TSNE.FILE not in results:
         return not_run(TSNE.FILE, TSNE.STAGE)
-    obj = results[TSNE.FILE]
+    obj = typed(results, TSNE)
     fmt = obj.get("format", 1)
     if fmt == TSNE_FORMAT:
-        field(obj, "tests", "tsne.json")
+        obj.require("tests")
         return None
     if fmt == 1:
         return (
@@ -138,16 +138,18 @@ TSNE_SPACES = {
 :func:`tsne_table`."""
 
 
-def tsne_table(scores: Mapping) -> str:
-    """Markdown table of ``tsne.json`` (``embeddings.tsne_analysis``'s scores): silhouette,
+def tsne_table(scores: TSNE | Mapping) -> str:
+    """Markdown table of ``tsne.json`` (``embeddings.tsne_analysis``'s scores; the file or its
+    JSON object): silhouette,
     k-NN scenario accuracy (with folds over states and over demonstrations) and chance, in the
     full-dimensional and the 2-D t-SNE spaces; ``n/a`` for a NaN score."""
     lines = [
         "| Space | Silhouette | k-NN scenario accuracy | k-NN, other demos only | Chance |",
         "|:---|---:|---:|---:|---:|",
     ]
+    scores = TSNE.partial(scores)
     for key, name in TSNE_SPACES.items():
-        s = field(scores, key, "tsne.json")
+        s = getattr(scores, key)
         cells = [s["silhouette"], s["knn_accuracy"], s["knn_accuracy_by_demo"], s["chance"]]
         lines.append(f"| {name} | " + " | ".join(_score(c) for c in cells) + " |")
     return "\n".join(lines) + "\n"

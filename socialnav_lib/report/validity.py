@@ -9,7 +9,7 @@ from collections.abc import Mapping
 
 from socialnav_lib.core.results import RealWorld, SimEval
 from socialnav_lib.core.stats import BOOTSTRAP_RESAMPLES
-from socialnav_lib.report.common import EXTRA_METRIC_NAMES
+from socialnav_lib.report.common import EXTRA_METRIC_NAMES, typed
 from socialnav_lib.report.studies import CHOICE_METRICS
 from socialnav_lib.world.metrics import METRIC_KEYS
 
@@ -49,11 +49,12 @@ def _keys(table: Mapping) -> list[str]:
     return [k for k in METRIC_KEYS if k in table]
 
 
-def simulation_part(sim: Mapping | None) -> str:
-    """Demonstrations vs Straight line per metric (means, difference, interval, separates)."""
-    if sim is None or not sim.get("metric_validity"):
+def simulation_part(sim: SimEval | Mapping | None) -> str:
+    """Demonstrations vs Straight line per metric (means, difference, interval, separates), of
+    ``sim_eval.json`` (the file or its JSON object)."""
+    v = None if sim is None else SimEval.partial(sim).get("metric_validity")
+    if not v:
         return NOT_RUN.format(stage="simulation_eval")
-    v = sim["metric_validity"]
     table = v["demonstrations_vs_straight_line"]
     lines = [
         f"Our demonstrator's {v['n_demonstrations']} demonstrations against the Straight line's "
@@ -70,13 +71,15 @@ def simulation_part(sim: Mapping | None) -> str:
     return "".join(lines)
 
 
-def navwareset_part(real: Mapping | None) -> str:
-    """Per comparison, per metric the difference and interval for each robot and pooled."""
-    if real is None or not real.get("metric_validity"):
+def navwareset_part(real: RealWorld | Mapping | None) -> str:
+    """Per comparison, per metric the difference and interval for each robot and pooled, of
+    ``real_world_navwareset.json`` (the file or its JSON object)."""
+    validity = None if real is None else RealWorld.partial(real, NAVWARESET).get("metric_validity")
+    if not validity:
         return NOT_RUN.format(stage="real_world")
     out = []
     for name, title in COMPARISONS.items():
-        groups = real["metric_validity"][name]
+        groups = validity[name]
         order = [g for g in sorted(groups) if g != "pooled"] + ["pooled"] * ("pooled" in groups)
         out += [
             f"**{title}**. ",
@@ -105,9 +108,9 @@ def metric_validity_section(results: Mapping) -> str:
             "demonstrator's speed (simulation) or the recorded robot's (NavWareSet), ignoring "
             "people.\n\n",
             "### Simulation: Demonstrations against the Straight line\n\n",
-            simulation_part(results.get(SimEval.FILE)),
+            simulation_part(typed(results, SimEval)),
             "\n### NavWareSet: the compliant recorded robot against the non-compliant one and "
             "the Straight line\n\n",
-            navwareset_part(results.get(NAVWARESET)),
+            navwareset_part(typed(results, RealWorld, NAVWARESET)),
         ]
     )
