@@ -44,23 +44,23 @@ FILE = Path(__file__).resolve().with_name("code_versions.json")
 CODE_VERSIONS: dict[str, tuple[int, tuple[str, ...]]] = {
     "gfae_graphs": (1, ("socialnav_lib.experiments.gfae_study",)),
     "gfae_ablation": (
-        1,
+        2,
         ("socialnav_lib.experiments.gfae_study", "socialnav_lib.methods.gfae.model"),
     ),
-    "policies": (2, ("socialnav_lib.experiments.training",)),
-    "sim_eval": (2, ("socialnav_lib.experiments.sim_eval",)),
+    "policies": (3, ("socialnav_lib.experiments.training",)),
+    "sim_eval": (3, ("socialnav_lib.experiments.sim_eval",)),
     "crowd_demonstrator": (1, ("socialnav_lib.experiments.crowd_scaling",)),
     "real_world_windows": (1, ("socialnav_lib.real_world.store",)),
     "real_world_gfae": (
-        1,
+        2,
         ("socialnav_lib.experiments.real_world", "socialnav_lib.experiments.real_world_setup"),
     ),
     "real_world_policies": (
-        2,
+        3,
         ("socialnav_lib.experiments.real_world", "socialnav_lib.experiments.real_world_setup"),
     ),
     "real_world_eval": (
-        2,
+        3,
         ("socialnav_lib.experiments.real_world", "socialnav_lib.experiments.real_world_setup"),
     ),
 }
