@@ -55,8 +55,9 @@ def _train(records, iterations=2000):
         iterations=iterations,
         eval_every=iterations,
         frame="absolute",
-        lr_decay=False,
-    )  # fmt: skip  (the check of whole mean paths, in the paper's frame)
+        lr_decay=True,
+    )  # fmt: skip  (whole mean paths, in the paper's frame; the cosine decay: with the rate
+    # held constant the path's end depended on the seed, 0.1 to 0.8 m for seeds 0-3)
     model, _ = train_cnmp(cfg, trajs, None, seed=0, progress=False)
     return model, zs
 

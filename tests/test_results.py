@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from socialnav_lib.core.result_checks import check_values
 from socialnav_lib.core.results import TSNE, Fit, OpenLoop
 
 
@@ -41,3 +42,17 @@ def test_optional_fields_read_as_none_and_require_names_them():
         old.require("tests")
     assert TSNE.partial({"tests": {"k": 5}}).require("tests") == {"k": 5}
     assert Fit.partial({"deviations": ["d"]}).get("deviations", []) == ["d"]
+
+
+def test_a_method_may_have_fewer_runs_but_each_list_one_value_per_run():
+    def sim(b_x, b_y, n_runs=5):
+        a = {"x": [1.0] * 5, "y": [2.0] * 5}
+        return {"n_runs": n_runs, "methods": {"A": a, "B": {"x": b_x, "y": b_y}}}
+
+    check_values("sim_eval.json", sim([1.0] * 3, [2.0] * 3))  # an ablation on 3 of 5 runs
+    with pytest.raises(ValueError, match=r"'methods.B.y': 2 values, expected one per run as"):
+        check_values("sim_eval.json", sim([1.0] * 3, [2.0] * 2))
+    with pytest.raises(ValueError, match=r"'methods.B.x': 6 values, .*n_runs = 5"):
+        check_values("sim_eval.json", sim([1.0] * 6, [2.0] * 6))
+    with pytest.raises(ValueError, match=r"5 values, .*n_runs = 6"):
+        check_values("sim_eval.json", sim([1.0] * 3, [2.0] * 3, n_runs=6))

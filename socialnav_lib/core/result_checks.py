@@ -14,10 +14,6 @@ from typing import Any
 
 from socialnav_lib.core.results import kind_of
 
-REPORTED = ("deviations",)
-"""Top-level keys any results file may carry for the report beside its fields (a stage's own
-deviations from the paper, listed in the report's Deviations section)."""
-
 
 def check_known_fields(name: str, obj: dict) -> None:
     """ValueError naming the file and the key when the results file ``name`` holds a top-level
@@ -27,7 +23,7 @@ def check_known_fields(name: str, obj: dict) -> None:
     cls = kind_of(name)
     if cls is None:
         return
-    unknown = sorted(set(obj) - {f.name for f in fields(cls)} - set(REPORTED))
+    unknown = sorted(set(obj) - {f.name for f in fields(cls)})  # incl. Results.deviations
     if unknown:
         raise ValueError(
             f"{name}: unknown field(s) {', '.join(map(repr, unknown))} (results.{cls.__name__})"
@@ -49,9 +45,11 @@ def check_values(name: str, obj: dict) -> None:
     """ValueError naming the file ``name`` and the field (a dotted path) of a value the report
     cannot render: a list that mixes numbers with anything but null, an ``n_runs`` that is not
     an integer >= 1, a success rate outside 0..100 %, or per-run lists (:data:`PER_RUN_FIELDS`)
-    of another length than ``n_runs`` (or than each other). A list of one value is a value that
-    does not depend on the run (a reference that needs no model, such as fit.json's blind mean
-    path) and is not held to ``n_runs``."""
+    that do not hold one value per run: the lists of one method (or candidate: the field's
+    first two levels) all of one length, none longer than ``n_runs`` and the longest as long
+    (a method may have fewer runs: the ablations, ``Profile.ablation_runs``). A list of one
+    value is a value that does not depend on the run (a reference that needs no model, such as
+    fit.json's blind mean path) and is not held to ``n_runs``."""
     lengths: dict[str, int] = {}
 
     def walk(value: Any, path: str, key: str) -> None:
@@ -79,14 +77,24 @@ def check_values(name: str, obj: dict) -> None:
     walk(obj, "", "")
     n_runs = obj.get("n_runs")
     varying = {path: n for path, n in lengths.items() if n != 1}  # 1: the same for every run
+    groups: dict[str, dict[str, int]] = {}  # per method (or candidate): its lists' lengths
     for path, n in varying.items():
-        if isinstance(n_runs, int) and n != n_runs:
-            raise ValueError(
-                f"{name}: field {path!r}: {n} values, expected one per run (n_runs = {n_runs})"
-            )
-        first, m = next(iter(varying.items()))
-        if n != m:
-            raise ValueError(
-                f"{name}: field {path!r}: {n} values, but field {first!r} has {m} (one value "
-                "per run each)"
-            )
+        groups.setdefault(".".join(path.split(".")[:2]), {})[path] = n
+    for group in groups.values():
+        longest = max(group, key=group.get)
+        for path, n in group.items():
+            if isinstance(n_runs, int) and n > n_runs:
+                raise ValueError(
+                    f"{name}: field {path!r}: {n} values, expected one per run (n_runs = {n_runs})"
+                )
+            if n != group[longest]:
+                raise ValueError(
+                    f"{name}: field {path!r}: {n} values, expected one per run as field "
+                    f"{longest!r} has ({group[longest]})"
+                )
+    most = max((max(g.values()) for g in groups.values()), default=None)
+    if isinstance(n_runs, int) and most is not None and most != n_runs:
+        path = next(p for g in groups.values() for p, n in g.items() if n == most)
+        raise ValueError(
+            f"{name}: field {path!r}: {most} values, expected one per run (n_runs = {n_runs})"
+        )
