@@ -9,7 +9,14 @@ import pytest
 import torch
 
 from socialnav_lib.core.seeding import torch_generator
-from socialnav_lib.methods.cnmp.model import CNMP, CNMPConfig, cnmp_loss, sample_tasks, train_cnmp
+from socialnav_lib.methods.cnmp.model import (
+    CNMP,
+    CNMPConfig,
+    _head,
+    cnmp_loss,
+    sample_tasks,
+    train_cnmp,
+)
 from socialnav_lib.methods.learning import Trajectories, init_weights_
 
 torch.set_num_threads(1)  # tiny models: threads only add contention on a shared 2-core machine
@@ -269,3 +276,11 @@ def test_a_cnmp_passes_through_the_point_it_is_conditioned_on():
         )
         errors.append(np.linalg.norm(mean.numpy()[:, 0] - p[k], axis=-1) * 11.0)
     assert np.concatenate(errors).mean() < 0.15
+
+
+def test_the_heads_first_layer_split_is_the_mlp_on_r_and_t():
+    model = random_model()
+    r, t = torch.randn(3, TINY.hidden), torch.randn(3, 5, 1)
+    x = torch.cat([r[:, None, :].expand(-1, 5, -1), t], -1)
+    for head in (model.traj_head, model.state_head):
+        torch.testing.assert_close(_head(head, r, t), head(x), atol=1e-5, rtol=1e-5)

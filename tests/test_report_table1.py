@@ -114,3 +114,18 @@ def test_the_guidelines_metrics_are_in_table_i_and_table_iii(tmp_path):
     navware = text.split("### NavWareSet")[1].split("### ETH/UCY")[0]
     assert "20.0 ± 0.2 [12.5, 27.5]" in navware
     assert text.count("*Not in these results*") == 1  # ETH/UCY only
+
+
+def test_ablations_on_fewer_runs_are_stated_and_shown_over_their_own_runs(tmp_path):
+    results = full_results()
+    ablations = ("GE+CNMP (lambda=0)", "CNMP (raw states)")
+    for m in ablations:  # Profile.ablation_runs = 3 of n_runs = 5
+        metrics = results["sim_eval.json"]["methods"][m]
+        metrics.update({k: v[:3] for k, v in metrics.items()})
+    write(tmp_path, results)
+    text = build_report(tmp_path)
+    assert "over 5 runs (3 for GE+CNMP (lambda=0), CNMP (raw states)) of 160" in text
+    extra = text.split("### Extra rows")[1].split("###")[0]
+    assert line_of(extra, "| GE+CNMP (lambda=0) |").split(" | ")[1] == "0.12 ± 0.02"  # 3 runs
+    write(tmp_path, full_results())
+    assert "over 5 runs of 160" in build_report(tmp_path)  # equal runs: nothing added

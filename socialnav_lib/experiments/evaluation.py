@@ -301,7 +301,8 @@ def sim_eval_summary(
     ``episodes_per_run``); a per-scenario mean over runs skips nan runs (e.g. the navigation
     time of a run without a success in that scenario). Every run of every method must hold the
     same episodes (scenario, N, seed, in order), as paired tests need (a method may have fewer
-    runs); ValueError naming the method and run otherwise. ``param_counts`` / ``latency_ms`` are copied as given.
+    runs); ValueError naming the method and run otherwise. ``param_counts`` / ``latency_ms``
+    are copied as given.
     """
     n_runs, n_episodes = _check_paired(records_by_method_run)
     methods, per_scenario = {}, {}
