@@ -191,7 +191,7 @@ def test_the_key_hashes_the_stage_code_version_and_unknown_stages_are_refused(tm
 
 
 def test_the_atomic_writer_leaves_the_old_file_or_the_whole_new_one(tmp_path):
-    from socialnav_lib.core.atomic import atomic_path, write_json
+    from socialnav_lib.core.atomic import atomic_path, copy_file, write_json
 
     path = tmp_path / "sub" / "results.json"
     write_json(path, {"b": 1, "a": [1, 2]})
@@ -203,3 +203,9 @@ def test_the_atomic_writer_leaves_the_old_file_or_the_whole_new_one(tmp_path):
             raise RuntimeError("interrupted")
     assert json.loads(path.read_text()) == {"a": [1, 2], "b": 1}
     assert sorted(p.name for p in path.parent.iterdir()) == ["results.json"]  # no temp left
+    copied = copy_file(path, tmp_path / "other" / "copy.json")
+    assert copied.read_bytes() == path.read_bytes() and copied.stat().st_mode & 0o777 == 0o644
+    with pytest.raises(FileNotFoundError):
+        copy_file(tmp_path / "missing.json", copied)
+    assert copied.read_bytes() == path.read_bytes()  # a failed copy leaves the old file
+    assert sorted(p.name for p in copied.parent.iterdir()) == ["copy.json"]

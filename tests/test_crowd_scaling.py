@@ -13,7 +13,7 @@ from PIL import Image
 
 from socialnav_lib.core import seeding
 from socialnav_lib.core.layout import Layout
-from socialnav_lib.demos.dataset import DemoConfig
+from socialnav_lib.demos.dataset import DemoConfig, quality
 from socialnav_lib.demos.reference_policies import StandStill, StraightLine
 from socialnav_lib.experiments import crowd_scaling
 from socialnav_lib.experiments.evaluation import EvalConfig, eval_configs, evaluate
@@ -76,12 +76,16 @@ def summary():
         b = evaluate(policy, crowd_world, crowds, time_limit=4.0, progress=False)
         records[name] = (a, b)
     demo = records["GE+CNMP"]
+
+    def rows(recs):
+        return [metrics.episode_row(r) for r in recs]
+
     return crowd_scaling.crowd_summary(
-        {m: [a, a] for m, (a, _) in records.items()},
-        {m: [b, b] for m, (_, b) in records.items()},
-        demo[0],
-        demo[1],
-        DemoConfig().ending,
+        {m: [rows(a), rows(a)] for m, (a, _) in records.items()},
+        {m: [rows(b), rows(b)] for m, (_, b) in records.items()},
+        rows(demo[0]),
+        rows(demo[1]),
+        quality(demo[1], DemoConfig().ending),
     ), records
 
 

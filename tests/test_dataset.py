@@ -138,6 +138,9 @@ def test_same_seed_same_records_whatever_the_batching(tiny):
     again = ds.collect_demonstrations(replace(TINY, batch_size=4), WORLD, progress=False)
     _assert_same_records(tiny.records, again.records)
     assert again.split == tiny.split
+    split = ds.collect_demonstrations(TINY, WORLD, progress=False, workers=2)  # 2 processes
+    _assert_same_records(tiny.records, split.records)
+    assert split.split == tiny.split
 
 
 def test_quality_table_has_the_six_metrics(tiny):

@@ -11,10 +11,12 @@ import pytest
 from socialnav_lib.core.executor import (
     JobError,
     SerialExecutor,
+    executor_for,
     job_line,
     make_executor,
     map_jobs,
     run_jobs,
+    shared_pool,
 )
 
 
@@ -44,6 +46,25 @@ def test_serial_runs_in_process_in_order():
         map_jobs(ex, job_fn, [*JOBS[:2], {"i": 2, "fail": True}], "serial", progress=False)
     with pytest.raises(ValueError, match="workers must be >= 0"):
         make_executor(-1)
+
+
+def test_a_shared_pool_serves_every_call_within_it_and_only_its_own_arguments():
+    def pids(workers: int) -> set[int]:
+        with executor_for(workers) as ex:
+            return set(map_jobs(ex, worker_pid, range(8), "pid", progress=False))
+
+    with shared_pool(2) as pool:
+        first, second = pids(2), pids(2)
+        with shared_pool(2) as inner:  # nested: the outer pool
+            assert inner is pool and pids(2) <= first | second
+        assert first | second <= set(pool._processes) and len(first | second) <= 2
+        assert pids(1) == {os.getpid()}  # other arguments: their own executor
+        assert pids(3).isdisjoint(first | second)
+    assert pids(2).isdisjoint(first | second)  # after it: a new pool per call
+    with shared_pool(2) as pool:
+        pass
+    with pytest.raises(RuntimeError, match="shutdown"):
+        pool.submit(worker_pid, 0)  # shut down on exit
 
 
 def test_process_pool_results_in_job_order_and_errors_name_the_job():

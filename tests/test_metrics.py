@@ -179,6 +179,40 @@ def test_aggregate_means_success_percent_and_nav_time_over_successes():
         metrics.aggregate([])
 
 
+def test_a_rollout_keeps_its_episode_rows_and_a_summary_of_them_equals_one_of_the_records(
+    tmp_path,
+):
+    from dataclasses import replace
+
+    goal = (10.0, 0.0)
+    near = np.array([[[1.0, 0.5]], [[5.0, 0.5]], [[9.0, 0.5]]])  # a pedestrian along the way
+    recs = [
+        make_record([[0, 0], [5, 0], [10, 0]], near, goal=goal),
+        replace(make_record([[0, 0], [1, 0], [2, 0]], near, goal=goal), scenario=2, seed=7),
+    ]
+    metrics.save_rollout(tmp_path, recs)
+    rows = metrics.rollout_rows(tmp_path)
+    assert [(r["scenario"], r["seed"]) for r in rows] == [(1, 0), (2, 7)]
+    np.testing.assert_equal(metrics.aggregate_rows(rows), metrics.aggregate(recs))  # nan == nan
+    np.testing.assert_equal(metrics.aggregate_rows_by(rows), metrics.aggregate_by(recs))
+    (tmp_path / metrics.ROWS_FILE).unlink()  # an artefact without rows: computed from records
+    np.testing.assert_equal(metrics.rollout_rows(tmp_path), rows)
+    (tmp_path / metrics.ROWS_FILE).write_text('[{"izic": 0.0}]')
+    with pytest.raises(ValueError, match="episode_metrics.json: expected a list of episode rows"):
+        metrics.rollout_rows(tmp_path)
+    with pytest.raises(ValueError, match="no episodes"):
+        metrics.aggregate_rows([])
+
+
+def test_episode_metrics_are_computed_once_per_record_and_handed_out_as_copies():
+    rec = make_record([[0, 0], [1, 0], [2, 0]], np.full((3, 1, 2), 50.0))
+    first = metrics.episode_metrics(rec)
+    first["izic"] = 99.0  # the caller's copy
+    assert metrics.episode_metrics(rec)["izic"] == 0.0
+    moved = make_record([[0, 0], [1, 0], [2, 0]], np.full((3, 1, 2), 3.0))  # another record
+    assert metrics.episode_metrics(moved)["mdtp"] < metrics.episode_metrics(rec)["mdtp"]
+
+
 def test_closest_goal_approach_stops_at_the_episode_end():
     robot = np.array([[0.0, 1.0], [3.0, 1.0], [5.0, 0.5], [8.0, 0.0]])  # goal (5, 0)
     peds = np.full((4, 1, 2), 50.0)

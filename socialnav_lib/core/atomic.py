@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -49,3 +50,10 @@ def write_text(path: str | Path, text: str) -> Path:
 def write_json(path: str | Path, obj: Any, indent: int = 1) -> Path:
     """Write ``obj`` as JSON (sorted keys) to ``path`` atomically; returns the path."""
     return write_text(path, json.dumps(obj, indent=indent, sort_keys=True))
+
+
+def copy_file(source: str | Path, path: str | Path) -> Path:
+    """Copy the file ``source`` to ``path`` atomically (:func:`atomic_path`); returns the path."""
+    with atomic_path(path) as tmp:
+        shutil.copyfile(source, tmp)
+    return Path(path)

@@ -5,7 +5,8 @@
 thread pools are safe in workers) by default, or a Dask distributed executor when a scheduler
 address is given (``pip install 'socialnav_lib[dask]'``). :func:`map_jobs` runs a list of jobs on
 any of them with a progress bar and one line per finished job (:func:`job_line`), and returns the
-results in job order.
+results in job order. Within :func:`shared_pool`, every call for the same workers and address
+uses one executor (a process pool's start costs seconds, and a stage may run a dozen calls).
 
 Jobs and the job function must be picklable: a module-level function and plain data. Dask
 workers must be able to import the function's module (e.g. ``socialnav_lib`` installed there).
@@ -17,8 +18,9 @@ import multiprocessing
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from typing import Any
 
@@ -106,6 +108,36 @@ def make_executor(
     )
 
 
+_SHARED: dict[tuple[int, str | None], Executor] = {}
+"""The executors of the active :func:`shared_pool` calls, by (workers, address)."""
+
+
+@contextmanager
+def shared_pool(workers: int = 2, address: str | None = None) -> Iterator[Executor]:
+    """Within it, :func:`executor_for` (so every :func:`run_jobs`) with ``workers`` and
+    ``address`` gives one executor (:func:`make_executor`), started once and shut down on exit,
+    instead of one per call. A job must not rely on a fresh worker: every job seeds what it
+    draws. Nested calls for the same arguments reuse the outer executor."""
+    key = (workers, address)
+    if key in _SHARED:
+        yield _SHARED[key]
+        return
+    with make_executor(workers, address) as executor:
+        _SHARED[key] = executor
+        try:
+            yield executor
+        finally:
+            del _SHARED[key]
+
+
+def executor_for(workers: int = 2, address: str | None = None):
+    """A context manager giving an executor for ``workers`` and ``address``: the active
+    :func:`shared_pool`'s (left running on exit), else a new :func:`make_executor` (shut down
+    on exit)."""
+    shared = _SHARED.get((workers, address))
+    return nullcontext(shared) if shared is not None else make_executor(workers, address)
+
+
 JOB_FIELDS = (("dataset", "{}"), ("method", "{}"), ("run", "run {}"), ("hold", "hold {:g} s"))
 """The job attributes a finished job's line names, where the job has them, and their format."""
 
@@ -185,7 +217,7 @@ def run_jobs(
     """``[fn(job) for job in jobs]``, in job order: the one runner of every stage's cached jobs.
 
     A job whose artefacts are all cached (``job.cached()``) is read here, in this process; the
-    others go through :func:`make_executor` (``workers``, ``address``), the costliest first
+    others go through :func:`executor_for` (``workers``, ``address``), the costliest first
     (``job.cost``, 0 for a job without one), so that the long ones do not end up last on one
     worker. ``fn`` installs each job's artefacts as soon as the job is done, so an interrupted
     call resumes; the first failure raises :class:`JobError` naming the job. ``fn`` must be
@@ -204,7 +236,7 @@ def run_jobs(
             f"{desc}: {len(jobs) - len(pending)} of {len(jobs)} job(s) cached, {len(pending)} to run"
         )
     if pending:
-        with make_executor(workers, address) as executor:
+        with executor_for(workers, address) as executor:
             done = map_jobs(executor, fn, [jobs[i] for i in pending], desc, progress)
         for i, result in zip(pending, done, strict=True):
             results[i] = result

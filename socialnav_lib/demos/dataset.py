@@ -29,6 +29,7 @@ import numpy as np
 from socialnav_lib import __version__
 from socialnav_lib.core.artefacts import canonical, digest, read_json_object, sha256_file
 from socialnav_lib.core.atomic import write_json
+from socialnav_lib.core.executor import executor_for, map_jobs
 from socialnav_lib.core.seeding import DEMO_SEED_BASE
 from socialnav_lib.demos.demonstrator import Demonstrator, DemonstratorConfig
 from socialnav_lib.world.metrics import aggregate, aggregate_by
@@ -202,28 +203,60 @@ def split_indices(records: list[EpisodeRecord], split: tuple[int, int, int]) -> 
     return {k: sorted(v) for k, v in out.items()}
 
 
-def collect_demonstrations(cfg: DemoConfig, world: WorldConfig, progress: bool = True) -> Dataset:
+@dataclass(frozen=True)
+class _Batch:
+    """One batched rollout of the demonstrator (:func:`_roll_out_batch`); picklable."""
+
+    cfg: DemoConfig
+    world: WorldConfig
+    configs: tuple
+    """The batch's scenario configurations."""
+    desc: str
+    progress: bool
+
+
+def _roll_out_batch(batch: _Batch) -> list[EpisodeRecord]:
+    """The demonstrator's records of one :class:`_Batch`."""
+    return rollout(
+        batch.world,
+        list(batch.configs),
+        Demonstrator(batch.cfg.demonstrator),
+        time_limit=batch.cfg.time_limit,
+        progress=batch.progress,
+        desc=batch.desc,
+        ending=batch.cfg.ending,
+    )
+
+
+def collect_demonstrations(
+    cfg: DemoConfig, world: WorldConfig, progress: bool = True, workers: int = 1
+) -> Dataset:
     """Run the demonstrator on ``cfg.per_sub_scenario`` configurations of each of
     ``cfg.sub_scenarios`` (seeds ``scenarios.config_seed(s, n, i, cfg.seed_base)``, the same as
-    ``scenarios.generate``), ``cfg.batch_size`` environments per batched rollout."""
+    ``scenarios.generate``), in batched rollouts of at most ``cfg.batch_size`` environments,
+    split evenly over ``workers`` processes (``executor.executor_for``; 0 or 1: in this process,
+    with a bar per batch). The records do not depend on the batching."""
     configs = [
         make_config(s, n, config_seed(s, n, i, cfg.seed_base), world)
         for s, n in cfg.sub_scenarios
         for i in range(cfg.per_sub_scenario)
     ]
-    batches = [configs[i : i + cfg.batch_size] for i in range(0, len(configs), cfg.batch_size)]
-    records: list[EpisodeRecord] = []
-    start = time.perf_counter()
-    for k, batch in enumerate(batches):
-        records += rollout(
+    size = min(cfg.batch_size, -(-len(configs) // max(1, workers)))
+    batches = [configs[i : i + size] for i in range(0, len(configs), size)]
+    jobs = [
+        _Batch(
+            cfg,
             world,
-            batch,
-            Demonstrator(cfg.demonstrator),
-            time_limit=cfg.time_limit,
-            progress=progress,
-            desc=f"demonstrations {k + 1}/{len(batches)}",
-            ending=cfg.ending,
+            tuple(b),
+            f"demonstrations {k + 1}/{len(batches)}",
+            progress and workers <= 1,
         )
+        for k, b in enumerate(batches)
+    ]
+    start = time.perf_counter()
+    with executor_for(workers) as executor:
+        done = map_jobs(executor, _roll_out_batch, jobs, "demonstrations", progress and workers > 1)
+    records = [r for batch in done for r in batch]
     seconds = round(time.perf_counter() - start, 1)
     split = split_indices(records, cfg.split)
     return Dataset(records, split, generator_config(cfg, world), collection_seconds=seconds)

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from socialnav_lib.core import seeding
@@ -38,7 +37,6 @@ from socialnav_lib.experiments.choices import (
 )
 from socialnav_lib.experiments.evaluation import EvalConfig, json_float
 from socialnav_lib.world import metrics
-from socialnav_lib.world.records import RECORDS_FILE, load_records
 from socialnav_lib.world.sim import WorldConfig
 
 STUDY_METRICS = ("success", "pzic", "izic", "mdtp", "collisions", "navigation_time")
@@ -134,9 +132,9 @@ def _evaluate(
     table: dict[Choice, dict[str, dict[int, float | None]]] = {}
     n_episodes = set()
     for (c, run), e in zip(index, done, strict=True):
-        records = load_records(Path(e["artefact"]) / RECORDS_FILE)
-        n_episodes.add(len(records))
-        values = metrics.aggregate(records)
+        rows = metrics.rollout_rows(e["artefact"])
+        n_episodes.add(len(rows))
+        values = metrics.aggregate_rows(rows)
         row = table.setdefault(c, {k: {} for k in STUDY_METRICS})
         for k in STUDY_METRICS:
             row[k][run] = json_float(values[k])

@@ -79,8 +79,6 @@ from socialnav_lib.world.records import (
     RECORDS_FILE,
     EpisodeRecord,
     load_records,
-    records_by_method_run,
-    save_records,
 )
 from socialnav_lib.world.rollout import rollout
 from socialnav_lib.world.sim.world import WorldConfig
@@ -232,7 +230,7 @@ def demonstrator_job(job: DemonstratorJob, progress: bool = False) -> dict:
                 desc="demonstrator",
                 ending=job.demos.ending,
             )
-            save_records(tmp / RECORDS_FILE, records)
+            metrics.save_rollout(tmp, records)
             seconds = {"seconds": round(time.perf_counter() - start, 2)}
             (tmp / "info.json").write_text(json.dumps(seconds))  # tmp: installed atomically
             computed.append(True)
@@ -277,29 +275,34 @@ def run_demonstrator(
 # --- results ---------------------------------------------------------------------------------
 
 
-def _per_n(records: Sequence[EpisodeRecord]) -> dict[str, dict[str, float | None]]:
-    """{N: {metric: value}} of one run's records (``metrics.aggregate_by`` on ``n_peds``)."""
-    by_n = metrics.aggregate_by(records, "n_peds")
+Rows = Sequence[Mapping[str, float]]
+"""The episode rows of one run (``metrics.episode_row``; a rollout artefact keeps them)."""
+
+
+def _per_n(rows: Rows) -> dict[str, dict[str, float | None]]:
+    """{N: {metric: value}} of one run's episodes (``metrics.aggregate_rows_by`` on ``n_peds``)."""
+    by_n = metrics.aggregate_rows_by(rows, "n_peds")
     return {str(n): {k: json_float(v[k]) for k in metrics.METRIC_KEYS} for n, v in by_n.items()}
 
 
-def _values(records: Sequence[EpisodeRecord]) -> dict[str, float | None]:
-    return {k: json_float(v) for k, v in metrics.aggregate(records).items() if k != "n_episodes"}
+def _values(rows: Rows) -> dict[str, float | None]:
+    return {k: json_float(v) for k, v in metrics.aggregate_rows(rows).items() if k != "n_episodes"}
 
 
 def crowd_summary(
-    table_i: Mapping[str, Sequence[Sequence[EpisodeRecord]]],
-    crowds: Mapping[str, Sequence[Sequence[EpisodeRecord]]],
-    demonstrator_table_i: Sequence[EpisodeRecord],
-    demonstrator_crowds: Sequence[EpisodeRecord],
-    ending,
+    table_i: Mapping[str, Sequence[Rows]],
+    crowds: Mapping[str, Sequence[Rows]],
+    demonstrator_table_i: Rows,
+    demonstrator_crowds: Rows,
+    crowd_quality: Mapping | None,
     view: str = VIEW_NEAREST,
 ) -> dict:
     """The ``crowd_scaling.json`` contents.
 
-    ``table_i`` / ``crowds``: {method: [records of run 0, run 1, ...]} on Table I's
-    configurations / on the crowds of every unseen size (any order); the demonstrator's records
-    on both, and the ``ending`` they were recorded with. Returns ``{"ns", "paper_ns",
+    ``table_i`` / ``crowds``: {method: [episode rows of run 0, run 1, ...]} on Table I's
+    configurations / on the crowds of every unseen size (any order); the demonstrator's rows
+    on both, and ``crowd_quality``, the quality of its crowd episodes (``dataset.quality``).
+    Returns ``{"ns", "paper_ns",
     "unseen_ns", "n_runs", "episodes": {N: episodes per run}, "methods": {name: {"per_n": {N:
     {metric: [value per run]}}, "paper_crowds": {metric: [value per run]}}}, "demonstrator":
     {"per_n": {N: {metric: value}}, "paper_crowds": {metric: value}, "quality": quality of the
@@ -314,17 +317,17 @@ def crowd_summary(
         )
     for name in table_i:
         runs = [[*a, *b] for a, b in zip(table_i[name], crowds[name], strict=True)]
-        by_run = [_per_n(records) for records in runs]
+        by_run = [_per_n(rows) for rows in runs]
         per_n = {
             n: {k: [run[n][k] for run in by_run] for k in metrics.METRIC_KEYS} for n in by_run[0]
         }
-        pooled = [_values(records) for records in table_i[name]]
+        pooled = [_values(rows) for rows in table_i[name]]
         methods[name] = {
             "per_n": per_n,
             "paper_crowds": {k: [run[k] for run in pooled] for k in pooled[0]},
         }
     demo = [*demonstrator_table_i, *demonstrator_crowds]
-    episodes = metrics.aggregate_by(demo, "n_peds")
+    episodes = metrics.aggregate_rows_by(demo, "n_peds")
     return {
         "ns": list(NS),
         "paper_ns": list(PAPER_NS),
@@ -335,7 +338,7 @@ def crowd_summary(
         "demonstrator": {
             "per_n": _per_n(demo),
             "paper_crowds": _values(demonstrator_table_i),
-            "quality": quality(list(demonstrator_crowds), ending),
+            "quality": crowd_quality,
         },
         "view": view,
         "format": FORMAT,
@@ -356,14 +359,17 @@ def crowd_summary_from_jobs(
 ) -> dict:
     """:func:`crowd_summary` of job results: ``evals``, the evaluation jobs' (Table I's first
     ``n_table_i``, then the crowds'), and ``demonstrator``, the demonstrator jobs'
-    (:func:`demonstrator_jobs`: Table I's first)."""
-    demo = load_job_records(demonstrator)
+    (:func:`demonstrator_jobs`: Table I's first), recorded with ``ending``. Reads the episode
+    rows each rollout artefact keeps (``metrics.rollout_rows``); only the demonstrator's crowd
+    episodes are loaded, for their quality."""
+    crowd_records = [r for records in load_job_records(demonstrator[1:]) for r in records]
+    demo_rows = [metrics.rollout_rows(r["artefact"]) for r in demonstrator]
     return crowd_summary(
-        records_by_method_run(evals[:n_table_i]),
-        records_by_method_run(evals[n_table_i:]),
-        demo[0],
-        [r for records in demo[1:] for r in records],
-        ending,
+        metrics.rows_by_method_run(evals[:n_table_i]),
+        metrics.rows_by_method_run(evals[n_table_i:]),
+        demo_rows[0],
+        [row for rows in demo_rows[1:] for row in rows],
+        quality(crowd_records, ending),
         view,
     )
 

@@ -22,19 +22,21 @@ Fit to the demonstrations.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
+from socialnav_lib.core.executor import executor_for, map_jobs
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.stats import summarise
 from socialnav_lib.demos.dataset import Dataset
 from socialnav_lib.methods.encoder import CrowdEncoder
 from socialnav_lib.methods.forecast import ForecastContext
-from socialnav_lib.methods.gfae.model import GFAE, load_gfae
+from socialnav_lib.methods.gfae.model import load_gfae
 from socialnav_lib.methods.policy import PlanConfigs, load_model
 from socialnav_lib.methods.registry import family
 from socialnav_lib.world.records import EpisodeRecord
@@ -194,6 +196,41 @@ def cells(runs: Sequence[Mapping]) -> dict:
 # --- the measure on trained checkpoints -------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class FitJob:
+    """The fit of one checkpoint (:func:`fit_job`); picklable (for worker processes)."""
+
+    artefact: str
+    """The checkpoint's directory (a ``training.run_training`` result's ``artefact``)."""
+    gfae: str | None
+    """The checkpoint of its run's GFAE (``Layout.gfae``), None on raw states."""
+    plan: PlanConfigs
+    """Its method's planning settings (the picked ones)."""
+    contexts: tuple[ForecastContext, ...]
+    """The held-out demonstrations cut at its hold, conditioned at :func:`start_steps`."""
+
+
+def fit_job(job: FitJob) -> dict:
+    """One checkpoint's ``{"method", "family", "run", "hold", "means"}`` (:func:`run_means`
+    over ``job.contexts``) and its ``seconds``."""
+    t0 = time.perf_counter()
+    model, info = load_model(job.artefact)
+    fam = family(info["family"])
+    gfae = load_gfae(job.gfae)[0] if info["crowd"] == "gfae" else None
+    encoder = CrowdEncoder(gfae, info["n_max"], info["centre"], info["scale"])
+    forecast = partial(fam.forecast, model, encoder, info, job.plan.for_family(fam.name))
+    scenarios = [int(c.record.scenario) for c in job.contexts]
+    offsets = tuple(float(o) for o in job.contexts[0].offsets)
+    return {
+        "method": info["method"],
+        "family": fam.name,
+        "run": int(info["run"]),
+        "hold": float(info.get("hold", 0.0)),
+        "means": run_means(score(forecast, job.contexts), scenarios, offsets),
+        "seconds": time.perf_counter() - t0,
+    }
+
+
 def fit_checkpoints(
     results: Sequence[Mapping],
     layout: Layout,
@@ -202,25 +239,17 @@ def fit_checkpoints(
     split: str = "test",
     offsets: Sequence[float] = OFFSETS,
     every: float = EVERY,
+    workers: int = 1,
     progress: bool = True,
 ) -> dict:
     """The fit of every checkpoint of ``results`` (``training.run_training`` results) whose
     family has a ``forecast``, planning with ``plans[method]`` (its picked settings), and of the
     references, on the ``split`` demonstrations (each cut at the hold its checkpoint was
     trained with, conditioned at :func:`start_steps`), on the crowd state it was trained on
-    (run r's GFAE, ``layout.gfae``, or raw states), on one torch thread (the small models'
-    calls are several times slower on two threads of a shared machine). Returns the
-    ``fit.json`` contents (``results.Fit``)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        return _fit(results, layout, dataset, plans, split, offsets, every, progress)
-    finally:
-        torch.set_num_threads(threads)
-
-
-def _fit(results, layout, dataset, plans, split, offsets, every, progress) -> dict:
-    """:func:`fit_checkpoints` on the current torch threads."""
+    (run r's GFAE, ``layout.gfae``, or raw states). The checkpoints are :func:`fit_job` s on
+    ``workers`` (``executor.executor_for``; 0 or 1: in this process), each on one torch thread
+    (the small models' calls are several times slower on two threads of a shared machine).
+    Returns the ``fit.json`` contents (``results.Fit``)."""
     start = time.perf_counter()
     offsets = tuple(float(o) for o in offsets)
     arrived = dataset.with_hold(0.0)  # each demonstration cut at its arrival on the goal
@@ -230,12 +259,14 @@ def _fit(results, layout, dataset, plans, split, offsets, every, progress) -> di
     }
     kept = [i for i in dataset.split[split] if steps[i].size]
     scenarios = [int(dataset.records[i].scenario) for i in kept]
-    by_hold: dict[float, list[ForecastContext]] = {}
+    by_hold: dict[float, tuple[ForecastContext, ...]] = {}
 
-    def contexts(hold: float) -> list[ForecastContext]:
+    def contexts(hold: float) -> tuple[ForecastContext, ...]:
         if hold not in by_hold:
             records = dataset.with_hold(hold)
-            by_hold[hold] = [ForecastContext(records[i], steps[i], np.array(offsets)) for i in kept]
+            by_hold[hold] = tuple(
+                ForecastContext(records[i], steps[i], np.array(offsets)) for i in kept
+            )
         return by_hold[hold]
 
     rows: dict[str, list[tuple[int, float | None, dict]]] = {}  # (run, hold, run_means)
@@ -249,23 +280,19 @@ def _fit(results, layout, dataset, plans, split, offsets, every, progress) -> di
         t0 = time.perf_counter()
         rows[name] = [(0, None, run_means(score(forecast, contexts(0.0)), scenarios, offsets))]
         seconds[name] = time.perf_counter() - t0
-    gfaes: dict[int, GFAE] = {}
-    families = {}
     todo = [r for r in results if family(r["family"]).forecast is not None]
-    for r in tqdm(todo, desc="fit to the demonstrations", disable=not progress):
-        t0 = time.perf_counter()
-        model, info = load_model(r["artefact"])
-        fam, run, name = family(info["family"]), int(info["run"]), info["method"]
-        if info["crowd"] == "gfae" and run not in gfaes:
-            gfaes[run] = load_gfae(layout.gfae(run))[0]
-        gfae = gfaes[run] if info["crowd"] == "gfae" else None
-        encoder = CrowdEncoder(gfae, info["n_max"], info["centre"], info["scale"])
-        forecast = partial(fam.forecast, model, encoder, info, plans[name].for_family(fam.name))
-        hold = float(info.get("hold", 0.0))
-        means = run_means(score(forecast, contexts(hold)), scenarios, offsets)
-        rows.setdefault(name, []).append((run, hold, means))
-        families[name] = fam.name
-        seconds[name] = seconds.get(name, 0.0) + time.perf_counter() - t0
+    jobs = []
+    for r in todo:  # a result holds its checkpoint's info (``training.train_job``)
+        gfae = str(layout.gfae(int(r["run"]))) if r["crowd"] == "gfae" else None
+        hold = float(r.get("hold", 0.0))
+        jobs.append(FitJob(str(r["artefact"]), gfae, plans[r["method"]], contexts(hold)))
+    with one_thread(), executor_for(workers) as executor:
+        done = map_jobs(executor, fit_job, jobs, "fit to the demonstrations", progress)
+    families = {}
+    for d in done:
+        rows.setdefault(d["method"], []).append((d["run"], d["hold"], d["means"]))
+        families[d["method"]] = d["family"]
+        seconds[d["method"]] = seconds.get(d["method"], 0.0) + d["seconds"]
     methods = {}
     for name, entries in rows.items():
         entries = sorted(entries, key=lambda e: e[0])
@@ -292,3 +319,14 @@ def _fit(results, layout, dataset, plans, split, offsets, every, progress) -> di
         "seconds": round(time.perf_counter() - start, 1),
         "split": split,
     }
+
+
+@contextmanager
+def one_thread() -> Iterator[None]:
+    """Torch on one thread in this process while inside (restored on exit)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)

@@ -36,8 +36,8 @@ from socialnav_lib.experiments.evaluation import (
 from socialnav_lib.methods.gfae.model import load_gfae
 from socialnav_lib.methods.policy import PlanConfigs, make_policy, read_info
 from socialnav_lib.methods.registry import family
-from socialnav_lib.world.metrics import success
-from socialnav_lib.world.records import RECORDS_FILE, EpisodeRecord, save_records
+from socialnav_lib.world.metrics import save_rollout, success
+from socialnav_lib.world.records import EpisodeRecord
 from socialnav_lib.world.rollout import Policy
 from socialnav_lib.world.sim.state import ScenarioConfig
 from socialnav_lib.world.sim.world import WorldConfig
@@ -61,7 +61,7 @@ def _roll_out_into(
     start, cpu = time.perf_counter(), time.process_time()
     records = evaluate(policy, world, configs, time_limit=time_limit, progress=progress)
     seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
-    save_records(tmp / RECORDS_FILE, records)
+    save_rollout(tmp, records)
     times = {"seconds": round(seconds, 2), "cpu_seconds": round(cpu, 2)}
     (tmp / TIMES_FILE).write_text(json.dumps(times))  # tmp: installed atomically
 

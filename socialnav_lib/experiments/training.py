@@ -22,6 +22,7 @@ methods) or the raw padded state ``graphs.raw_states`` (BC, Diffusion Policy, CN
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import time
 from collections.abc import Mapping, Sequence
@@ -152,6 +153,13 @@ class TrainJob:
         return reusable(self.entry, self.force)
 
 
+@functools.lru_cache(maxsize=8)
+def _n_max(data_dir: str, dataset_digest: str) -> int:
+    """The pedestrian slots of the dataset in ``data_dir`` whose records digest to
+    ``dataset_digest`` (read once: a study asks for jobs a dozen times)."""
+    return dataset_n_max(load_dataset(data_dir))
+
+
 def training_jobs(
     layout: Layout,
     n_runs: int | Sequence[int],
@@ -174,7 +182,7 @@ def training_jobs(
     holds, training = holds or {}, training or {}
     data_dir = layout.demonstrations
     dataset_digest = content_digest(data_dir)
-    n_max = dataset_n_max(load_dataset(data_dir))
+    n_max = _n_max(str(data_dir), dataset_digest)
     jobs = []
     for run in range(n_runs) if isinstance(n_runs, int) else n_runs:
         emb_digest = None

@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 
 from socialnav_lib.core.artefacts import Force
+from socialnav_lib.core.executor import shared_pool
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Choices
 from socialnav_lib.experiments import choice_study, choices, training
@@ -30,9 +31,10 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
         f"{study.runs} on {study.eval.episodes_per_run} validation episodes each"
     )
     start = time.perf_counter()
-    summary, jobs = choice_study.run_study(
-        layout, study, profile.models, profile.world, seed, profile.workers, force
-    )
+    with shared_pool(profile.workers):  # one process pool for the stage
+        summary, jobs = choice_study.run_study(
+            layout, study, profile.models, profile.world, seed, profile.workers, force
+        )
     path = layout.results(Choices.FILE)
     seconds = training.stage_seconds(path, jobs, time.perf_counter() - start)
     results = Choices(**summary, **seconds)

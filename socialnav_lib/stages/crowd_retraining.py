@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from socialnav_lib.core.artefacts import ArtefactStore, Force
+from socialnav_lib.core.executor import shared_pool
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import CrowdRetraining
 from socialnav_lib.demos.dataset import SPLITS, content_digest, load_dataset, quality
@@ -50,59 +51,62 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
 
     # the crowd demonstrations, joined with Table I's
     table_i_data = load_dataset(layout.demonstrations)
-    recorded = crowd_scaling.run_demonstrator(
-        crowd_scaling.crowd_demo_jobs(profile.demos, layout, force),
-        profile.workers,
-        "crowd demonstrations",
-    )
-    crowd = [r for records in crowd_scaling.load_job_records(recorded) for r in records]
-    joined = crowd_scaling.crowd_dataset(
-        table_i_data, content_digest(layout.demonstrations), crowd, profile.demos
-    )
-    dataset = crowd_scaling.store_dataset(root.demonstrations, joined)
-    dataset_digest = content_digest(root.demonstrations)
-    n_demos = {name: len(getattr(dataset, name)) for name in SPLITS}
-    print(n_demos, "demonstrations")
-
-    # GFAEs with N_max = 30 (every pooling) and the embeddings of the max-pooled one
-    store = ArtefactStore(root.cache)
-    stride = study.retrain_gfae_stride
-    graphs_path = embeddings.cached_graph_splits(store, dataset, dataset_digest, stride, force)
-    gfae_jobs = embeddings.ablation_cached_jobs(
-        store, graphs_path, profile.gfae, runs, seed, force, (embeddings.MAIN_LAYER,), POOLINGS
-    )
-    gfae_results = embeddings.run_ablation(gfae_jobs, workers=profile.workers)
-    embeddings.export_main_gfae(root, gfae_results)
-    for r in range(runs):
-        embeddings.embed_dataset(root, dataset, dataset_digest, r, force)
-    by_run = sorted(gfae_results, key=lambda r: r["run"])
-    models = {
-        p: [
-            load_gfae(Path(r["artefact"]) / embeddings.MODEL_FILE)[0]
-            for r in by_run
-            if r["pooling"] == p
-        ]
-        for p in POOLINGS
-    }
-    gfae_mse = crowd_scaling.gfae_mse_by_n(models, dataset, stride)
-
-    # BC, GE+BC and GE+CNMP retrained, then on Table I's configurations and on the crowds
-    jobs = choices.picked_jobs(root, picks, runs, profile.models, seed, methods, force)
-    trained = training.run_training(jobs, workers=profile.workers)
-    plans = {m: choices.plan_configs(picks[m]) for m in methods}
-    table_i_jobs = sim_eval.eval_jobs(trained, root, profile.eval, profile.world, plans, force)
-    crowd_jobs = [
-        job
-        for n in crowd_scaling.UNSEEN_NS
-        for job in sim_eval.eval_jobs(
-            trained, root, *study.protocol(n, profile.eval, nearest=False), plans, force
+    with shared_pool(profile.workers):  # one process pool for the stage
+        recorded = crowd_scaling.run_demonstrator(
+            crowd_scaling.crowd_demo_jobs(profile.demos, layout, force),
+            profile.workers,
+            "crowd demonstrations",
         )
-    ]
-    demonstrator = crowd_scaling.run_demonstrator(
-        crowd_scaling.demonstrator_jobs(study, profile.eval, profile.world, profile.demos, layout),
-        profile.workers,
-    )
-    evals = sim_eval.run_evaluations(table_i_jobs + crowd_jobs, workers=profile.workers)
+        crowd = [r for records in crowd_scaling.load_job_records(recorded) for r in records]
+        joined = crowd_scaling.crowd_dataset(
+            table_i_data, content_digest(layout.demonstrations), crowd, profile.demos
+        )
+        dataset = crowd_scaling.store_dataset(root.demonstrations, joined)
+        dataset_digest = content_digest(root.demonstrations)
+        n_demos = {name: len(getattr(dataset, name)) for name in SPLITS}
+        print(n_demos, "demonstrations")
+
+        # GFAEs with N_max = 30 (every pooling) and the embeddings of the max-pooled one
+        store = ArtefactStore(root.cache)
+        stride = study.retrain_gfae_stride
+        graphs_path = embeddings.cached_graph_splits(store, dataset, dataset_digest, stride, force)
+        gfae_jobs = embeddings.ablation_cached_jobs(
+            store, graphs_path, profile.gfae, runs, seed, force, (embeddings.MAIN_LAYER,), POOLINGS
+        )
+        gfae_results = embeddings.run_ablation(gfae_jobs, workers=profile.workers)
+        embeddings.export_main_gfae(root, gfae_results)
+        for r in range(runs):
+            embeddings.embed_dataset(root, dataset, dataset_digest, r, force)
+        by_run = sorted(gfae_results, key=lambda r: r["run"])
+        models = {
+            p: [
+                load_gfae(Path(r["artefact"]) / embeddings.MODEL_FILE)[0]
+                for r in by_run
+                if r["pooling"] == p
+            ]
+            for p in POOLINGS
+        }
+        gfae_mse = crowd_scaling.gfae_mse_by_n(models, dataset, stride)
+
+        # BC, GE+BC and GE+CNMP retrained, then on Table I's configurations and on the crowds
+        jobs = choices.picked_jobs(root, picks, runs, profile.models, seed, methods, force)
+        trained = training.run_training(jobs, workers=profile.workers)
+        plans = {m: choices.plan_configs(picks[m]) for m in methods}
+        table_i_jobs = sim_eval.eval_jobs(trained, root, profile.eval, profile.world, plans, force)
+        crowd_jobs = [
+            job
+            for n in crowd_scaling.UNSEEN_NS
+            for job in sim_eval.eval_jobs(
+                trained, root, *study.protocol(n, profile.eval, nearest=False), plans, force
+            )
+        ]
+        demonstrator = crowd_scaling.run_demonstrator(
+            crowd_scaling.demonstrator_jobs(
+                study, profile.eval, profile.world, profile.demos, layout
+            ),
+            profile.workers,
+        )
+        evals = sim_eval.run_evaluations(table_i_jobs + crowd_jobs, workers=profile.workers)
 
     done = [*recorded, *gfae_results, *trained, *demonstrator, *evals]
     path = layout.results(CrowdRetraining.FILE)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 
 from socialnav_lib.core.artefacts import Force
+from socialnav_lib.core.executor import shared_pool
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import CrowdScaling
 from socialnav_lib.experiments import choices, crowd_scaling, sim_eval, training
@@ -45,11 +46,12 @@ def run(profile: Profile, layout: Layout, seed: int = 0, force: Force = False) -
             trained, layout, *study.protocol(n, table_i_cfg), plans, force
         )
     ]
-    demo_jobs = crowd_scaling.demonstrator_jobs(
-        study, table_i_cfg, world, profile.demos, layout, force
-    )
-    demos = crowd_scaling.run_demonstrator(demo_jobs, profile.workers)
-    evals = sim_eval.run_evaluations(table_i + crowds, workers=profile.workers)
+    with shared_pool(profile.workers):  # one process pool for the stage
+        demo_jobs = crowd_scaling.demonstrator_jobs(
+            study, table_i_cfg, world, profile.demos, layout, force
+        )
+        demos = crowd_scaling.run_demonstrator(demo_jobs, profile.workers)
+        evals = sim_eval.run_evaluations(table_i + crowds, workers=profile.workers)
     done = [*demos, *evals]
     print(f"{sum(not r['cached'] for r in done)} of {len(done)} rollouts run")
 

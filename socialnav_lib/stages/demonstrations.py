@@ -50,7 +50,7 @@ def run(
     if reuse:
         dataset = demo_data.load_dataset(data_dir)
     else:
-        dataset = demo_data.collect_demonstrations(cfg, world)
+        dataset = demo_data.collect_demonstrations(cfg, world, workers=profile.workers)
         demo_data.save_dataset(data_dir, dataset)
     print(f"{len(dataset.records)} demonstrations, collected in {dataset.collection_seconds} s")
     print({name: len(getattr(dataset, name)) for name in demo_data.SPLITS})

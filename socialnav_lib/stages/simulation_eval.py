@@ -17,8 +17,11 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 from socialnav_lib.core.artefacts import Force
+from socialnav_lib.core.atomic import copy_file
+from socialnav_lib.core.executor import shared_pool
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Fit, OpenLoop, SimEval
 from socialnav_lib.demos.dataset import load_dataset
@@ -37,7 +40,7 @@ from socialnav_lib.figures.episodes import plot_snapshots, save_episode_gif
 from socialnav_lib.methods.table import METHODS
 from socialnav_lib.real_world.replay import window_values
 from socialnav_lib.world.metrics import success
-from socialnav_lib.world.records import EpisodeRecord, records_by_method_run, save_records
+from socialnav_lib.world.records import RECORDS_FILE, EpisodeRecord, records_by_method_run
 from socialnav_lib.world.scenarios import SCENARIOS
 
 SNAPSHOTS_FIGURE = "snapshots_ge_cnmp.png"
@@ -91,7 +94,14 @@ def run(
     measure every method's fit to the held-out demonstrations, and draw one episode per
     scenario of ``shown_method``'s run ``shown_run`` with ``shown_n_peds`` pedestrians
     (``sim_eval.shown_episodes``); writes ``sim_eval.json``, ``open_loop.json``, ``fit.json``,
-    the episodes and the figures, and returns the three results."""
+    the episodes and the figures, and returns the three results. One process pool serves
+    every job of the stage (``executor.shared_pool``)."""
+    with shared_pool(profile.workers):
+        return _run(profile, layout, seed, force, shown_method, shown_run, shown_n_peds)
+
+
+def _run(profile, layout, seed, force, shown_method, shown_run, shown_n_peds) -> SimulationEval:
+    """:func:`run` within its process pool."""
     world = profile.world
     configs = eval_configs(profile.eval, world)
     runs = {m: profile.runs_of(m) for m in METHODS}
@@ -111,9 +121,13 @@ def run(
     # deterministic: its one evaluation stands for every run (std 0 over runs)
     records[STRAIGHT_LINE] = records_by_method_run([straight])[STRAIGHT_LINE]
     records[STRAIGHT_LINE] *= profile.n_runs
-    for name, by_run in records.items():
-        for r, recs in enumerate(by_run):
-            save_records(records_path(layout.episodes, name, r), recs)
+    kept = [*evals, *({**straight, "run": r} for r in range(profile.n_runs))]
+    if len({(e["method"], e["run"]) for e in kept}) < len(kept):
+        raise ValueError("evaluations: expected one rollout per (method, run)")
+    for e in kept:  # each rollout's records file, as it is
+        copy_file(
+            Path(e["artefact"]) / RECORDS_FILE, records_path(layout.episodes, e["method"], e["run"])
+        )
     print(f"{sum(not e['cached'] for e in evals)} rollouts run; episodes in {layout.episodes}")
 
     run0 = [r for r in trained if r["run"] == 0]
@@ -138,7 +152,7 @@ def run(
     checked = [r for r in trained if r["method"] == OPEN_LOOP_METHOD]
     check = OpenLoop(**open_loop.check_checkpoints(checked, layout, dataset))
     print(f"wrote {check.write(layout).resolve()}")
-    fitted = Fit(**fit.fit_checkpoints(trained, layout, dataset, plans))
+    fitted = Fit(**fit.fit_checkpoints(trained, layout, dataset, plans, workers=profile.workers))
     print(f"wrote {fitted.write(layout).resolve()} (fit measured in {fitted.seconds:.0f} s)")
 
     shown = shown_episodes(records[shown_method][shown_run], shown_n_peds)

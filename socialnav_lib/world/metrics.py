@@ -35,11 +35,19 @@ the distance. Speeds and their derivatives are finite differences of the recorde
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 
-from socialnav_lib.world.records import EpisodeRecord, at_goal
+from socialnav_lib.world.records import (
+    RECORDS_FILE,
+    EpisodeRecord,
+    at_goal,
+    load_records,
+    save_records,
+)
 
 MOTION = (
     "speed_mean",
@@ -320,8 +328,23 @@ def intrusions_by_who(rec: EpisodeRecord) -> tuple[int, int]:
     return robot_on_person, len(steps) - robot_on_person
 
 
+_MEMO = "_episode_metrics"
+"""The attribute under which :func:`episode_metrics` keeps a record's metrics."""
+
+
 def episode_metrics(rec: EpisodeRecord) -> dict[str, float]:
-    """All metrics of one episode, keyed by :data:`METRIC_KEYS` (success as 0.0 / 1.0)."""
+    """All metrics of one episode, keyed by :data:`METRIC_KEYS` (success as 0.0 / 1.0);
+    computed once per record object and kept on it (a record is immutable, and a summary asks
+    for the same episode's metrics several times: overall, per scenario, per window)."""
+    memo = rec.__dict__.get(_MEMO)
+    if memo is None:
+        memo = _episode_metrics(rec)
+        object.__setattr__(rec, _MEMO, memo)  # frozen dataclass: not a field, not compared
+    return dict(memo)
+
+
+def _episode_metrics(rec: EpisodeRecord) -> dict[str, float]:
+    """:func:`episode_metrics`, computed."""
     th = rec.thresholds
     d, present = distances(rec)
     i = _arrival_index(rec)
@@ -345,8 +368,24 @@ def episode_metrics(rec: EpisodeRecord) -> dict[str, float]:
     return {k: out[k] for k in METRIC_KEYS}
 
 
+EPISODE_FIELDS = ("scenario", "n_peds", "seed")
+"""The record attributes an :func:`episode_row` names its episode by."""
+
+
+def episode_row(rec: EpisodeRecord) -> dict[str, float]:
+    """:func:`episode_metrics` of ``rec`` and the attributes of :data:`EPISODE_FIELDS` (ints): what
+    :func:`aggregate_rows` needs of an episode, computed once (rollout artefacts keep them)."""
+    return {k: int(getattr(rec, k)) for k in EPISODE_FIELDS} | episode_metrics(rec)
+
+
 def aggregate(records: Sequence[EpisodeRecord]) -> dict[str, float]:
-    """One run's values for the tables (docs/protocol.md, Statistics): means over its episodes.
+    """:func:`aggregate_rows` of the records' :func:`episode_row` s."""
+    return aggregate_rows([episode_row(r) for r in records])
+
+
+def aggregate_rows(rows: Sequence[Mapping[str, float]]) -> dict[str, float]:
+    """One run's values for the tables (docs/protocol.md, Statistics): means over its episodes'
+    :func:`episode_row` s (or any mappings holding :data:`METRIC_KEYS`).
 
     ``success`` and ``timeout`` are percentages; the keys of :data:`DEFINED_ONLY` are averaged
     over the episodes that define them; ``navigation_time`` is averaged over successful
@@ -355,9 +394,8 @@ def aggregate(records: Sequence[EpisodeRecord]) -> dict[str, float]:
     out (the key is present only when that count is > 0); every other key is the plain mean over
     episodes. ``n_episodes`` is added.
     """
-    if len(records) == 0:
-        raise ValueError("aggregate: records is empty; expected at least one EpisodeRecord")
-    rows = [episode_metrics(r) for r in records]
+    if len(rows) == 0:
+        raise ValueError("aggregate: no episodes (rows is empty); expected at least one")
     table = {k: np.array([row[k] for row in rows], dtype=float) for k in METRIC_KEYS}
     out = {k: float(np.mean(v)) for k, v in table.items()}
     for k in DEFINED_ONLY:
@@ -373,7 +411,7 @@ def aggregate(records: Sequence[EpisodeRecord]) -> dict[str, float]:
     if not defined.all():
         out["mdtp"] = float(np.mean(table["mdtp"][defined])) if defined.any() else float("nan")
         out["n_mdtp_undefined"] = float(np.count_nonzero(~defined))
-    out["n_episodes"] = float(len(records))
+    out["n_episodes"] = float(len(rows))
     return out
 
 
@@ -381,7 +419,54 @@ def aggregate_by(
     records: Sequence[EpisodeRecord], key: str = "scenario"
 ) -> dict[int, dict[str, float]]:
     """:func:`aggregate` per value of a record attribute (e.g. per scenario or per ``n_peds``)."""
-    groups: dict[int, list[EpisodeRecord]] = {}
-    for r in records:
-        groups.setdefault(int(getattr(r, key)), []).append(r)
-    return {k: aggregate(v) for k, v in sorted(groups.items())}
+    return aggregate_rows_by([episode_row(r) for r in records], key)
+
+
+def aggregate_rows_by(
+    rows: Sequence[Mapping[str, float]], key: str = "scenario"
+) -> dict[int, dict[str, float]]:
+    """:func:`aggregate_rows` per value of a field of :data:`EPISODE_FIELDS`."""
+    groups: dict[int, list[Mapping[str, float]]] = {}
+    for row in rows:
+        groups.setdefault(int(row[key]), []).append(row)
+    return {k: aggregate_rows(v) for k, v in sorted(groups.items())}
+
+
+ROWS_FILE = "episode_metrics.json"
+"""The :func:`episode_row` s of a rollout artefact's records, beside its :data:`RECORDS_FILE`."""
+
+
+def save_rollout(directory: str | Path, records: Sequence[EpisodeRecord]) -> None:
+    """Write ``records`` (:data:`RECORDS_FILE`) and their :func:`episode_row` s
+    (:data:`ROWS_FILE`) into a rollout artefact's (temporary) ``directory``; the rows are
+    computed here, in the worker that rolled out, so that a summary reads them instead of
+    loading and measuring every episode again."""
+    directory = Path(directory)
+    save_records(directory / RECORDS_FILE, list(records))
+    rows = [episode_row(r) for r in records]
+    (directory / ROWS_FILE).write_text(json.dumps(rows))  # NaN kept (Python's JSON)
+
+
+def rollout_rows(directory: str | Path) -> list[dict[str, float]]:
+    """The :func:`episode_row` s of a rollout artefact (:func:`save_rollout`), in the order of
+    its records; computed from its records where it has no :data:`ROWS_FILE`."""
+    path = Path(directory) / ROWS_FILE
+    if not path.is_file():
+        return [episode_row(r) for r in load_records(Path(directory) / RECORDS_FILE)]
+    rows = json.loads(path.read_text())
+    if not isinstance(rows, list) or any(
+        not isinstance(r, dict) or {*METRIC_KEYS, *EPISODE_FIELDS} - set(r) for r in rows
+    ):
+        raise ValueError(f"{path}: expected a list of episode rows with {METRIC_KEYS}")
+    return rows
+
+
+def rows_by_method_run(results) -> dict[str, list[list[dict[str, float]]]]:
+    """{method: [episode rows of run 0, run 1, ...]} of rollout job results (dicts with
+    ``method``, ``run`` and ``artefact``; :func:`rollout_rows`), joined as
+    ``records.records_by_method_run`` joins the records."""
+    out: dict[str, dict[int, list[dict[str, float]]]] = {}
+    for r in results:
+        runs = out.setdefault(r["method"], {})
+        runs.setdefault(int(r["run"]), []).extend(rollout_rows(r["artefact"]))
+    return {m: [runs[k] for k in sorted(runs)] for m, runs in out.items()}
