@@ -35,20 +35,26 @@ def method(izic, pzic, mdtp, collisions=0.05, nav=32.0, success=95.0) -> dict:
     }
 
 
+TIED_IZIC = [0.095, 0.08, 0.10, 0.09, 0.095]
+"""GE+BC's IZIC runs tied with GE+CNMP's (mean 0.092 against 0.09, paired t-test p > 0.05)."""
+
+
 def sim_eval(cnmp_wins: bool = True) -> dict:
     good, bad = (0.09, 1.10, 1.20), (0.30, 1.50, 0.90)
     methods = {
         "BC": method(*(bad if cnmp_wins else good)),
         "Diffusion Policy": method(0.25, 1.40, 1.00),
-        "GE+BC": method(0.15, 1.30, 1.05, collisions=0.02, nav=31.0, success=98.0),
+        "GE+BC": (  # better than BC on its other three metrics only where claim 2 holds
+            method(0.15, 1.30, 1.05, collisions=0.02, nav=31.0, success=98.0)
+            if cnmp_wins
+            else method(0.15, 1.30, 1.05)
+        ),
         "GE+CNMP": method(*(good if cnmp_wins else bad)),
         "GE+CNMP (lambda=0)": method(0.12, 1.2, 1.1),
         "CNMP (raw states)": method(0.2, 1.3, 1.0),
     }
     if cnmp_wins:  # hand-checked cell: mean 0.30, sample std sqrt(0.0008 / 4) = 0.0141
         methods["BC"]["izic"] = [0.28, 0.30, 0.30, 0.30, 0.32]
-    # GE+CNMP izic: a second method not significantly different from the best -> both bold
-    methods["GE+BC"]["izic"] = [0.095, 0.08, 0.10, 0.09, 0.095] if cnmp_wins else runs(0.15)
     counts = {m: 800_000 + i for i, m in enumerate(methods)}
     return {
         "methods": methods,

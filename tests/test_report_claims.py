@@ -6,7 +6,16 @@ from __future__ import annotations
 import json
 
 import pytest
-from report_fixtures import PAPER, full_results, line_of, real_world, runs, tsne, write
+from report_fixtures import (
+    PAPER,
+    TIED_IZIC,
+    full_results,
+    line_of,
+    real_world,
+    runs,
+    tsne,
+    write,
+)
 
 from socialnav_lib.report.build import build_report, load_results
 from socialnav_lib.report.claims import evaluate_claims
@@ -94,6 +103,29 @@ def test_partial_verdicts(tmp_path):
     write(tmp_path, results)
     got = [v.verdict for v in evaluate_claims(load_results(tmp_path), PAPER)]
     assert got[3] == "partly replicated" and got[4] == "partly replicated"
+
+
+def test_claims_1_and_2_count_a_difference_without_significance_as_none(tmp_path):
+    results = full_results()
+    sim = results["sim_eval.json"]["methods"]
+    sim["GE+BC"]["izic"] = TIED_IZIC  # GE+CNMP best by mean, p > 0.05 against GE+BC
+    write(tmp_path / "a", results)
+    claim = evaluate_claims(load_results(tmp_path / "a"), PAPER)[0]
+    assert claim.verdict == "partly replicated"  # beats the others on PZIC and MDTP only
+    assert "IZIC: GE+CNMP 0.090, best other GE+BC 0.092 (p = " in claim.evidence[1]
+    assert claim.evidence[1].endswith("best by mean, not significantly better than GE+BC")
+    # GE+BC better than BC by mean on every metric, but never significantly: no difference
+    sim["GE+BC"] = {
+        k: [v + e for e in (0.3, -0.3, 0.1, -0.1, 0.0)]
+        for k, v in (
+            (k, min(sim["BC"][k]) if k != "mdtp" and k != "success" else max(sim["BC"][k]))
+            for k in sim["BC"]
+        )
+    }
+    write(tmp_path / "b", results)
+    claim = evaluate_claims(load_results(tmp_path / "b"), PAPER)[1]
+    assert "significantly better on 0 of 6, better by mean on" in claim.evidence[-1]
+    assert claim.verdict == "not replicated"
 
 
 def test_claim_4_counts_a_difference_inside_its_interval_as_none(tmp_path):

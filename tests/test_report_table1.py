@@ -4,7 +4,7 @@ metrics), the training and the failure tables."""
 from __future__ import annotations
 
 import pytest
-from report_fixtures import PAPER, full_results, line_of, method, runs, write
+from report_fixtures import PAPER, TIED_IZIC, full_results, line_of, method, runs, write
 
 from socialnav_lib.report.build import build_report, load_results
 from socialnav_lib.report.claims import evaluate_claims
@@ -14,7 +14,9 @@ pytestmark = pytest.mark.filterwarnings("ignore:Precision loss:RuntimeWarning")
 
 
 def test_table_i_bold_follows_paired_ttest(tmp_path):
-    write(tmp_path, full_results())
+    results = full_results()
+    results["sim_eval.json"]["methods"]["GE+BC"]["izic"] = TIED_IZIC  # not significantly worse
+    write(tmp_path, results)
     text = build_report(tmp_path)
     table = text.split("## Table I")[1].split("### Paper vs ours")[0]
     cnmp, gebc, bc = (line_of(table, f"| {m} |") for m in ("GE+CNMP (ours)", "GE+BC", "BC"))

@@ -71,15 +71,17 @@ CLAIMS = (
 """The claims as docs/protocol.md (Claims) states them."""
 
 RULE_1 = (
-    "Among the Table I methods, per metric IZIC, PZIC, MDTP: GE+CNMP is *best* if its mean is the "
-    "best (ties count), *bold* if it is best or its paired t-test against the best has p > 0.05 "
-    "(`stats.bold_set`). Replicated: best on all three. Partly replicated: best on one or two. "
-    "Not replicated: best on none (being bold, i.e. not significantly worse, is not beating)."
+    "Among the Table I methods, per metric IZIC, PZIC, MDTP: GE+CNMP *beats* the others if it "
+    "is significantly better than each of them (better mean and paired t-test p < 0.05, "
+    "`stats.significantly_better`); a difference with p >= 0.05 is no difference. Replicated: "
+    "GE+CNMP beats the others on all three. Partly replicated: on one or two. Not replicated: "
+    "on none (being bold, i.e. not significantly worse, is not beating)."
 )
 RULE_2 = (
-    "Over the six Table I metrics, GE+BC against BC. Replicated: GE+BC significantly better "
-    "(better mean, paired t-test p < 0.05) on at least 4 of 6. Partly replicated: otherwise, "
-    "better by mean on at least 4 of 6. Not replicated: otherwise."
+    "Over the six Table I metrics, GE+BC against BC, by paired t-tests over runs (p < 0.05; "
+    "otherwise the difference counts as none). Replicated: GE+BC significantly better (better "
+    "mean and p < 0.05) on at least 4 of 6. Partly replicated: significantly better on 1 to 3. "
+    "Not replicated: on none."
 )
 RULE_3 = (
     "On the 9 cells of Table II (all needed; runs paired by their index, as Table II's bolding "
@@ -148,29 +150,34 @@ def claim_1(results: Mapping, t: PaperTable) -> Verdict:
         return Verdict(
             1, "not tested yet", RULE_1, ("sim_eval.json with GE+CNMP and a baseline not run yet",)
         )
-    ev, n_best = [f"methods compared: {', '.join(methods)}"], 0
+    ev, n_beats = [f"methods compared: {', '.join(methods)}"], 0
     for c in SOCIAL:
+        hib = t.higher_is_better[c]
         table = {m: runs[m][c] for m in methods if c in runs[m]}
         means = {m: float(np.mean(v)) for m, v in table.items()}
-        leader = argbest(means, t.higher_is_better[c])
-        rival = argbest({m: v for m, v in means.items() if m != "GE+CNMP"}, t.higher_is_better[c])
-        if leader is None or rival is None:
+        leader = argbest(means, hib)
+        rival = argbest({m: v for m, v in means.items() if m != "GE+CNMP"}, hib)
+        if leader is None or rival is None or "GE+CNMP" not in table:
             ev.append(f"{t.column_names[c]}: no finite means to compare")
             continue
-        is_best = means["GE+CNMP"] == means[leader]
-        is_bold = "GE+CNMP" in bold_set(table, t.higher_is_better[c])
-        n_best += is_best
+        others = [m for m in table if m != "GE+CNMP"]
+        beaten = [m for m in others if significantly_better(table["GE+CNMP"], table[m], hib)]
+        beats = len(beaten) == len(others)
+        n_beats += beats
         _, p = paired_ttest(table["GE+CNMP"], table[rival])
-        status = (
-            "best"
-            if is_best
-            else ("bold but worse by mean" if is_bold else f"significantly worse than {leader}")
-        )
+        if beats:
+            status = "beats every other method significantly"
+        elif means["GE+CNMP"] == means[leader]:
+            status = f"best by mean, not significantly better than {rival}"
+        elif "GE+CNMP" in bold_set(table, hib):
+            status = "worse by mean, not significantly"
+        else:
+            status = f"significantly worse than {leader}"
         ev.append(
             f"{t.column_names[c]}: GE+CNMP {means['GE+CNMP']:.3f}, best other {rival} "
             f"{means[rival]:.3f} (p = {p_text(p)}): GE+CNMP {status}"
         )
-    verdict = "replicated" if n_best == 3 else "partly replicated" if n_best else "not replicated"
+    verdict = "replicated" if n_beats == 3 else "partly replicated" if n_beats else "not replicated"
     return Verdict(1, verdict, RULE_1, tuple(ev))
 
 
@@ -201,9 +208,7 @@ def claim_2(results: Mapping, t: PaperTable) -> Verdict:
         )
     n = len(metrics)
     ev.append(f"significantly better on {n_sig} of {n}, better by mean on {n_mean} of {n}")
-    verdict = (
-        "replicated" if n_sig >= 4 else "partly replicated" if n_mean >= 4 else "not replicated"
-    )
+    verdict = "replicated" if n_sig >= 4 else "partly replicated" if n_sig else "not replicated"
     return Verdict(2, verdict, RULE_2, tuple(ev))
 
 
