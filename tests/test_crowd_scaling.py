@@ -52,6 +52,8 @@ def test_demonstrator_jobs_cover_table_i_and_every_crowd_and_are_cached(tmp_path
     demos = DemoConfig(time_limit=2.0)  # 2 s of each: the job, not the planner, is tested
     jobs = crowd_scaling.demonstrator_jobs(STUDY, TABLE_I, WorldConfig(), demos, Layout(tmp_path))
     assert [j.eval_cfg.crowd_size for j in jobs] == [0, *crowd_scaling.UNSEEN_NS]
+    crowds = [j.cost for j in jobs[1:]]  # pedestrians over the episodes: larger crowds first
+    assert crowds == sorted(crowds) and crowds[0] == 4 + 8 * len(scenarios.SCENARIOS)
     job = jobs[1]  # N = 8
     first = crowd_scaling.demonstrator_job(job)
     again = crowd_scaling.demonstrator_job(job)

@@ -186,9 +186,12 @@ class DemonstratorJob:
     force: Force = False
     """Recompute even if the artefact exists."""
 
-    cost = 4
-    """The cost rank for ``executor.run_jobs``: above every method family's (it plans with
-    foresight)."""
+    @property
+    def cost(self) -> int:
+        """The cost rank for ``executor.run_jobs``: 4 (above every method family's: it plans with
+        foresight) plus the pedestrians summed over its episodes, so that the longest rollouts
+        start first and do not end up last on one worker."""
+        return 4 + sum(c.n_peds for c in eval_configs(self.eval_cfg, self.world))
 
     @property
     def config(self) -> dict:
