@@ -61,6 +61,21 @@ def _limit_threads(n: int) -> None:
         sys.modules["torch"].set_num_threads(n)
 
 
+@contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """Torch on one thread while inside, the number before restored on exit: what every job
+    runs on (jobs run in parallel processes, one core each) and what the main process's small
+    model calls want (several times slower on two threads of a shared machine)."""
+    import torch  # here: the executor itself must not import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
 def _dask_executor(address: str) -> Executor:
     """A ``distributed`` executor on the scheduler at ``address``; shutting it down closes the
     client. Calls are submitted with ``pure=False`` (each job runs, even when two are equal)."""

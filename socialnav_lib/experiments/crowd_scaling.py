@@ -55,11 +55,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import torch
-
 from socialnav_lib.core import seeding
 from socialnav_lib.core.artefacts import ArtefactStore, Force, canonical, reusable
-from socialnav_lib.core.executor import run_jobs
+from socialnav_lib.core.executor import one_torch_thread, run_jobs
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.demos.dataset import (
     Dataset,
@@ -217,10 +215,8 @@ class DemonstratorJob:
 def demonstrator_job(job: DemonstratorJob, progress: bool = False) -> dict:
     """Roll the demonstrator out on ``eval_configs(job.eval_cfg, job.world)`` into its artefact,
     or reuse it -> {method, run (0), artefact, seconds, cached}. One torch thread."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
     computed = []
-    try:
+    with one_torch_thread():
 
         def compute(tmp: Path) -> None:
             start = time.perf_counter()
@@ -240,8 +236,6 @@ def demonstrator_job(job: DemonstratorJob, progress: bool = False) -> dict:
 
         store = ArtefactStore(Layout(job.out_dir).cache)
         entry = store.load_or_compute(KIND, job.config, [], compute, job.force)
-    finally:
-        torch.set_num_threads(threads)
     info = json.loads((entry / "info.json").read_text())
     return {
         "method": DEMONSTRATOR,

@@ -22,15 +22,13 @@ Fit to the demonstrations.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
-import torch
 
-from socialnav_lib.core.executor import executor_for, map_jobs
+from socialnav_lib.core.executor import executor_for, map_jobs, one_torch_thread
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.stats import summarise
 from socialnav_lib.demos.dataset import Dataset
@@ -286,7 +284,7 @@ def fit_checkpoints(
         gfae = str(layout.gfae(int(r["run"]))) if r["crowd"] == "gfae" else None
         hold = float(r.get("hold", 0.0))
         jobs.append(FitJob(str(r["artefact"]), gfae, plans[r["method"]], contexts(hold)))
-    with one_thread(), executor_for(workers) as executor:
+    with one_torch_thread(), executor_for(workers) as executor:
         done = map_jobs(executor, fit_job, jobs, "fit to the demonstrations", progress)
     families = {}
     for d in done:
@@ -319,14 +317,3 @@ def fit_checkpoints(
         "seconds": round(time.perf_counter() - start, 1),
         "split": split,
     }
-
-
-@contextmanager
-def one_thread() -> Iterator[None]:
-    """Torch on one thread in this process while inside (restored on exit)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(threads)

@@ -26,8 +26,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import torch
-
 from socialnav_lib.core import executor
 from socialnav_lib.core.artefacts import (
     ArtefactStore,
@@ -37,6 +35,7 @@ from socialnav_lib.core.artefacts import (
     reusable,
 )
 from socialnav_lib.core.checkpoints import save_checkpoint
+from socialnav_lib.core.executor import one_torch_thread
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.seeding import run_seed
 from socialnav_lib.experiments.real_world_setup import (
@@ -259,8 +258,6 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
     Returns {dataset, method, run, seed, train_artefact, eval_artefact, gfae_artefact,
     parameter_count, train_seconds, eval_seconds, computed (the stages done now)}. One torch
     thread (jobs run in parallel processes, one core each)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
     store = ArtefactStore(job.store_root)
     spec = METHOD_SPECS[job.method]
     cache: dict = {}
@@ -271,7 +268,7 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
             cache["split"] = job.source.split(load_windows(job.windows_path), job.run)
         return cache["split"]
 
-    try:
+    with one_torch_thread():
         inputs = [digest(Path(job.windows_path).parent)]
         gfae, gfae_entry = None, None
         if spec.crowd == "gfae":
@@ -302,8 +299,6 @@ def run_job(job: RealWorldJob, progress: bool = False) -> dict:
         eval_entry = store.load_or_compute(
             EVAL_KIND, job.eval_config, eval_inputs, compute_eval, job.force
         )
-    finally:
-        torch.set_num_threads(threads)
     info = read_info(train_entry)
     eval_info = json.loads((eval_entry / INFO_FILE).read_text())
     return {

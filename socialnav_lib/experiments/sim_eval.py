@@ -20,10 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import torch
-
 from socialnav_lib.core.artefacts import ArtefactStore, Force, digest, reusable
-from socialnav_lib.core.executor import run_jobs
+from socialnav_lib.core.executor import one_torch_thread, run_jobs
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.demos.demonstrator import DemonstratorConfig
 from socialnav_lib.demos.reference_policies import STRAIGHT_LINE, StraightLine, demonstrator_speeds
@@ -193,10 +191,8 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
     """Roll out one (method, run) on ``eval_configs(job.eval_cfg, job.world)`` into its
     artefact, or reuse it -> {method, run, artefact, seconds, cpu_seconds, cached} (wall and
     process CPU seconds of the rollout). One torch thread."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
     computed = []
-    try:
+    with one_torch_thread():
 
         def compute(tmp: Path) -> None:
             gfae = None if job.gfae_path is None else load_gfae(job.gfae_path)[0]
@@ -207,8 +203,6 @@ def eval_job(job: EvalJob, progress: bool = False) -> dict:
 
         store = ArtefactStore(Layout(job.out_dir).cache)
         entry = store.load_or_compute(EVAL_KIND, job.config, job.inputs, compute, job.force)
-    finally:
-        torch.set_num_threads(threads)
     return _eval_result(job.method, job.run, entry, bool(computed))
 
 
@@ -231,9 +225,7 @@ def planning_latencies(
     on ``config``) of the checkpoints ``train_results`` (one per method, e.g. run 0) with
     ``plans`` (one for all, or one per method), on one torch thread as in the evaluation
     jobs."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with one_torch_thread():
         out = {}
         for r in train_results:
             path = layout.gfae(r["run"]) if r["crowd"] == "gfae" else None
@@ -242,8 +234,6 @@ def planning_latencies(
             policy = make_policy(r["artefact"], gfae, plan)
             out[r["method"]] = planning_latency(policy, world, config, n_calls=n_calls)
         return out
-    finally:
-        torch.set_num_threads(threads)
 
 
 def shown_episodes(records: Sequence[EpisodeRecord], n_peds: int) -> dict[int, EpisodeRecord]:

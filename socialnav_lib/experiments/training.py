@@ -31,7 +31,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
 from socialnav_lib.core.artefacts import (
     ArtefactStore,
@@ -42,7 +41,7 @@ from socialnav_lib.core.artefacts import (
     verify,
 )
 from socialnav_lib.core.checkpoints import save_checkpoint
-from socialnav_lib.core.executor import run_jobs
+from socialnav_lib.core.executor import one_torch_thread, run_jobs
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.seeding import run_seed
 from socialnav_lib.demos.dataset import Dataset, content_digest, load_dataset
@@ -229,10 +228,8 @@ def train_job(job: TrainJob, progress: bool = False) -> dict:
     """Train one job into its artefact, or reuse it -> its checkpoint's info plus
     ``artefact`` (the directory) and ``cached`` (True when nothing was trained). Runs on one
     torch thread (jobs run in parallel processes, one core each)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
     computed = []
-    try:
+    with one_torch_thread():
 
         def compute(tmp: Path) -> None:
             layout = Layout(job.out_dir)
@@ -267,8 +264,6 @@ def train_job(job: TrainJob, progress: bool = False) -> dict:
 
         store = ArtefactStore(Layout(job.out_dir).cache)
         entry = store.load_or_compute(TRAIN_KIND, job.config, list(job.inputs), compute, job.force)
-    finally:
-        torch.set_num_threads(threads)
     return read_info(entry) | {"artefact": str(entry), "cached": not computed}
 
 

@@ -45,6 +45,7 @@ from socialnav_lib.world.records import (
     RECORDS_FILE,
     EpisodeRecord,
     at_goal,
+    by_method_run,
     load_records,
     save_records,
 )
@@ -462,11 +463,6 @@ def rollout_rows(directory: str | Path) -> list[dict[str, float]]:
 
 
 def rows_by_method_run(results) -> dict[str, list[list[dict[str, float]]]]:
-    """{method: [episode rows of run 0, run 1, ...]} of rollout job results (dicts with
-    ``method``, ``run`` and ``artefact``; :func:`rollout_rows`), joined as
-    ``records.records_by_method_run`` joins the records."""
-    out: dict[str, dict[int, list[dict[str, float]]]] = {}
-    for r in results:
-        runs = out.setdefault(r["method"], {})
-        runs.setdefault(int(r["run"]), []).extend(rollout_rows(r["artefact"]))
-    return {m: [runs[k] for k in sorted(runs)] for m, runs in out.items()}
+    """``records.by_method_run`` of the episode rows (:func:`rollout_rows`) of rollout job
+    results, grouped as ``records.records_by_method_run`` groups the records."""
+    return by_method_run(results, rollout_rows)

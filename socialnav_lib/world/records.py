@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
@@ -219,13 +220,18 @@ RECORDS_FILE = "records.npz"
 job's) and inside a demonstration dataset directory (``dataset.save_dataset``)."""
 
 
-def records_by_method_run(results) -> dict[str, list[list[EpisodeRecord]]]:
-    """{method: [records of run 0, run 1, ...]} of rollout job results (dicts with ``method``,
-    ``run`` and ``artefact``, whose :data:`RECORDS_FILE` holds the records); the records of
-    several results of one (method, run), e.g. one per crowd size, are joined in the order of
-    ``results``."""
-    out: dict[str, dict[int, list[EpisodeRecord]]] = {}
+def by_method_run(results, read: Callable[[Path], list]) -> dict[str, list[list]]:
+    """{method: [what ``read`` gives of run 0's artefacts, run 1's, ...]} of rollout job results
+    (dicts with ``method``, ``run`` and ``artefact``, read as ``read(Path(artefact))``); the
+    lists of several results of one (method, run), e.g. one per crowd size, are joined in the
+    order of ``results``."""
+    out: dict[str, dict[int, list]] = {}
     for r in results:
         runs = out.setdefault(r["method"], {})
-        runs.setdefault(int(r["run"]), []).extend(load_records(Path(r["artefact"]) / RECORDS_FILE))
+        runs.setdefault(int(r["run"]), []).extend(read(Path(r["artefact"])))
     return {m: [runs[k] for k in sorted(runs)] for m, runs in out.items()}
+
+
+def records_by_method_run(results) -> dict[str, list[list[EpisodeRecord]]]:
+    """:func:`by_method_run` of the records (:data:`RECORDS_FILE`) of rollout job results."""
+    return by_method_run(results, lambda entry: load_records(entry / RECORDS_FILE))

@@ -27,6 +27,7 @@ from torch import Tensor, nn
 from tqdm import tqdm
 
 from socialnav_lib.core.checkpoints import load_checkpoint, save_checkpoint
+from socialnav_lib.core.executor import one_torch_thread
 from socialnav_lib.core.seeding import torch_generator
 from socialnav_lib.demos.graphs import POS_DIM, CrowdGraphs, load_graph_splits
 from socialnav_lib.methods.gfae.layers import (
@@ -285,9 +286,7 @@ def run_ablation_job(job: AblationJob, progress: bool = False) -> dict:
     """Train one ablation job on one CPU thread -> {layer, pooling, run, test_mse, val_mse,
     best_epoch, n_epochs, seconds} (JSON-able). Meant for a worker process of an Executor.
     """
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # jobs run in parallel processes, one core each
-    try:
+    with one_torch_thread():
         splits = load_graph_splits(job.graphs_path)
         missing = [s for s in ("train", "val", "test") if s not in splits]
         if missing:
@@ -306,5 +305,3 @@ def run_ablation_job(job: AblationJob, progress: bool = False) -> dict:
             "n_epochs": hist["n_epochs"],
             "seconds": time.perf_counter() - start,
         }
-    finally:
-        torch.set_num_threads(threads)
