@@ -109,6 +109,23 @@ def test_leaving_out_the_negligible_points_changes_nothing(monkeypatch):
     np.testing.assert_allclose(cut, [predict(trajs, 2, k, plan) for k in (0, 10, 30)], rtol=1e-12)
 
 
+def test_a_batch_of_queries_of_mixed_crowd_sizes_is_each_query_alone():
+    demos = [toy_demo(4, 0.3), toy_demo(5, 0.35, speed=0.03), toy_demo(4, 0.4, speed=0.025)]
+    model = KernelRegression.from_trajectories(KernelConfig(stride=2), toy_trajectories(*demos))
+    predictor = KernelPredictor(model, OFFSETS)
+    plan = KernelPlanConfig(time_bandwidth=0.5, robot_bandwidth=0.3, crowd_bandwidth=0.4)
+    queries = [(0, 3), (1, 7), (2, 20), (1, 31), (0, 12)]  # N = 4, 5, 4, 5, 4: grouped by N
+    t, p, z = (np.stack([demos[i][c][k] for i, k in queries]) for c in range(3))
+    t6, p6, z6 = toy_demo(6, 0.33)  # N = 6: no demonstration has it (the fallback)
+    t, p, z = np.r_[t, t6[5]], np.vstack([p, p6[5]]), np.vstack([z, z6[5]])
+    alone = [
+        predictor.predict(t[b : b + 1], p[b : b + 1], z[b : b + 1], plan, SCALE)[0]
+        for b in range(6)
+    ]
+    np.testing.assert_allclose(predictor.predict(t, p, z, plan, SCALE), alone, rtol=1e-12)
+    assert not np.allclose(alone[0], alone[1])
+
+
 def test_only_raw_crowd_states_are_accepted():
     t, p, z = toy_demo(4, 0.3)
     embedding = z.copy()

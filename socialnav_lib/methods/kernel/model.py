@@ -21,9 +21,10 @@ where p_i(s) is demonstration i's recorded robot position at time s (linear in t
 steps, held at its last position after its end: the demonstrations end standing on the goal).
 The weights are computed with the largest log-weight subtracted (log-sum-exp), so that tiny
 bandwidths select the nearest point instead of dividing 0 by 0, and the points weighing less
-than e^-40 of the largest (:data:`NEGLIGIBLE`) are left out of the sum, which keeps one
-planning call cheap. The goal is stored but not weighed: every simulated demonstration drives
-to the same goal (``paper_layouts.ROBOT_GOAL``).
+than e^-40 of the largest (:data:`NEGLIGIBLE`) are left out of the sum (their exponentials
+would only underflow, and slowly). The queries with the same pedestrian slots are weighed in
+one batch of array operations. The goal is stored but not weighed: every simulated
+demonstration drives to the same goal (``paper_layouts.ROBOT_GOAL``).
 
 What it knows that a deployable policy would not: it carries the whole training set, and it
 compares crowds slot by slot, which needs the same N and pedestrians whose slot identities are
@@ -242,18 +243,16 @@ class _Points(NamedTuple):
 
 NEGLIGIBLE = 40.0
 """Points whose log-weight is this far below the largest are left out of the weighted mean
-(each weighs less than e^-40 = 4e-18 of the largest; :meth:`KernelPredictor.predict` finds them
-from the time and robot terms alone, as the crowd term can only lower a weight)."""
+(each weighs less than e^-40 = 4e-18 of the largest)."""
 
 
-def _crowd(pts: _Points, rows, s_b: np.ndarray, q_b: np.ndarray) -> np.ndarray:
-    """mean_j |q_ik,j - q_j|^2 of the points ``rows`` over the slots present in both them and
-    the query (coordinate mask ``s_b`` (2 N_max,), positions ``q_b`` (2 N_max,), 0 where
-    absent); 0 where no slot is shared. Expanded into products: a point's coordinates are 0
-    outside its slots and the query's outside its own."""
-    q, q2, slots = pts.q[rows], pts.q2[rows], pts.slots[rows]  # (m, 2 N_max) each
-    sq = q2 @ s_b - 2.0 * (q @ q_b) + slots @ (q_b * q_b)  # (m,) sum over the shared slots
-    return 2.0 * np.maximum(sq, 0.0) / np.maximum(slots @ s_b, 2.0)  # (m,) mean over them
+def _crowd(pts: _Points, s_b: np.ndarray, q_b: np.ndarray) -> np.ndarray:
+    """mean_j |q_ik,j - q_j|^2 of every point for each of B queries, over the slots present in
+    both (coordinate masks ``s_b`` (B, 2 N_max), positions ``q_b`` (B, 2 N_max), 0 where
+    absent) -> (B, n); 0 where no slot is shared. Expanded into products: a point's coordinates
+    are 0 outside its slots and a query's outside its own."""
+    sq = s_b @ pts.q2.T - 2.0 * (q_b @ pts.q.T) + (q_b * q_b) @ pts.slots.T  # (B, n) sums
+    return 2.0 * np.maximum(sq, 0.0) / np.maximum(s_b @ pts.slots.T, 2.0)  # (B, n) means
 
 
 class KernelPredictor:
@@ -319,15 +318,17 @@ class KernelPredictor:
         slots = slot_presence(z)  # (B, N_max)
         coords = np.repeat(slots, 2, axis=1).astype(np.float64)  # (B, 2 N_max)
         out = np.empty((len(z), self.offsets.size * 2))
-        for b in range(len(z)):
-            pts, s_b, q_b = self.candidates(slots[b]), coords[b], z[b, 2:]  # q_b 0 if absent
-            dp = pts.p - p[b]  # (n, 2)
-            dt = pts.t - t[b]  # (n,)
-            near = -dt * dt * inv_t - (dp[:, 0] ** 2 + dp[:, 1] ** 2) * inv_p  # (n,)
-            j = np.argmax(near)
-            floor = near[j] - _crowd(pts, j, s_b, q_b) * inv_c - NEGLIGIBLE  # <= max log w - 40
-            rows = np.flatnonzero(near >= floor)  # (m,): the crowd term only lowers log w
-            log_w = near[rows] - _crowd(pts, rows, s_b, q_b) * inv_c  # (m,)
-            w = np.exp(log_w - log_w.max())  # (m,), the largest 1
-            out[b] = w @ pts.future[rows] / w.sum()
+        _, group = np.unique(slots, axis=0, return_inverse=True)  # (B,): the queries' slot sets
+        for g in range(group.max() + 1):
+            b = np.flatnonzero(group == g)  # (B_g,) queries with the same slots
+            pts = self.candidates(slots[b[0]])
+            dt = t[b, None] - pts.t  # (B_g, n)
+            dx, dy = p[b, 0, None] - pts.p[:, 0], p[b, 1, None] - pts.p[:, 1]  # (B_g, n) each
+            log_w = -dt * dt * inv_t - (dx * dx + dy * dy) * inv_p  # (B_g, n)
+            log_w -= _crowd(pts, coords[b], z[b, 2:]) * inv_c  # z 0 in absent slots
+            top = log_w.max(axis=1, keepdims=True)  # (B_g, 1)
+            kept = log_w >= top - NEGLIGIBLE  # (B_g, n)
+            w = np.zeros_like(log_w)
+            w[kept] = np.exp((log_w - top)[kept])  # the largest 1 per query
+            out[b] = w @ pts.future / w.sum(axis=1, keepdims=True)
         return out.reshape(len(z), self.offsets.size, 2)
