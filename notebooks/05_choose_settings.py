@@ -17,8 +17,8 @@
 # The paper does not say how long a demonstration goes on after the robot has stopped on its
 # goal, whether GE+CNMP's mean trajectory is handed to the controller as it is (the paper's
 # wording) or anchored at the robot, how many observations condition it, how often each method
-# re-plans, nor most of how its networks are trained. Each candidate is trained (runs 0 and 1 at
-# the default profile) and driven in closed loop on **validation configurations**: 10 per
+# re-plans, nor most of how its networks are trained. Each candidate is trained (run 0 at the
+# default profile) and driven in closed loop on **validation configurations**: 10 per
 # sub-scenario from a seed range disjoint from the demonstrations' and from Table I's.
 #
 # Phase 1 compares the hold time and the planning settings (and the Kernel regression
@@ -33,7 +33,7 @@
 # every choice of GE+CNMP.
 #
 # Training and evaluation jobs are cached artefacts (the picked checkpoints are the ones Table
-# I's runs 0 and 1 reuse). `socialnav_lib/stages/choose_settings.py` runs the stage. Writes
+# I's run 0 reuses). `socialnav_lib/stages/choose_settings.py` runs the stage. Writes
 # `data/results/choices.json`.
 
 # %%

@@ -30,7 +30,7 @@ def _choices_json() -> dict:
     picked = choices.pick([(c, m) for c, m in rows])
     picks = {"BC": picked} | choices.inherited({"BC": picked})
     return {
-        "rule": choices.RULE, "runs": [0, 1], "episodes_per_run": 160, "seed_base": 2_000_000,
+        "rule": choices.RULE, "runs": [0], "episodes_per_run": 160, "seed_base": 2_000_000,
         "candidates": [{"choice": c.to_json(), "metrics": m} for c, m in rows],
         "picked": {name: c.to_json() for name, c in picks.items()},
         "inherited": {"Diffusion Policy": "BC"},
@@ -41,7 +41,7 @@ def test_choices_section_bolds_the_picked_candidate_and_names_the_source(tmp_pat
     write(tmp_path, full_results() | {"choices.json": _choices_json()})
     text = build_report(tmp_path)
     section = text.split("## Choices the paper leaves open")[1].split("\n## ")[0]
-    assert "run 0 and 1" not in section and "runs 0 and 1 of each candidate" in section
+    assert "runs 0" not in section and "run 0 of each candidate" in section
     assert "| BC | hold 5 s, re-plan 0.2 s | the rule, on validation |" in section
     assert "| Diffusion Policy | hold 5 s | taken from BC |" in section
     assert "| hold 5 s, re-plan 0.2 s | **100.00** | **1.20** |" in section

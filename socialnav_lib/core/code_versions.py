@@ -48,7 +48,7 @@ CODE_VERSIONS: dict[str, tuple[int, tuple[str, ...]]] = {
         ("socialnav_lib.experiments.gfae_study", "socialnav_lib.methods.gfae.model"),
     ),
     "policies": (3, ("socialnav_lib.experiments.training",)),
-    "sim_eval": (4, ("socialnav_lib.experiments.sim_eval",)),
+    "sim_eval": (3, ("socialnav_lib.experiments.sim_eval",)),
     "crowd_demonstrator": (1, ("socialnav_lib.experiments.crowd_scaling",)),
     "real_world_windows": (1, ("socialnav_lib.real_world.store",)),
     "real_world_gfae": (

@@ -47,9 +47,12 @@ STUDY_METRICS = ("success", "pzic", "izic", "mdtp", "collisions", "navigation_ti
 class ChoiceStudyConfig:
     """Size of the validation study (the ``default`` profile's values)."""
 
-    runs: tuple[int, ...] = (0, 1)
+    runs: tuple[int, ...] = (0,)
     """Runs of each candidate trained and evaluated (fewer than Table I's 5, for the budget);
-    they are Table I's runs 0 and 1 of the picked candidates, whose checkpoints are reused."""
+    they are Table I's runs of the picked candidates, whose checkpoints are reused. One run:
+    with runs 0 and 1 the whole replication took 65 minutes on the 2-core machine, and the
+    study's second run was the largest cut that keeps every table's runs and every family's
+    candidates (about 11 CPU minutes of trainings and evaluations, the same for every family)."""
     eval: EvalConfig = EvalConfig(seed_base=seeding.VALIDATION_SEED_BASE)
     """The validation episodes: 10 per sub-scenario from the validation seed range, 60 s."""
     hold_times: tuple[float, ...] = HOLD_TIMES

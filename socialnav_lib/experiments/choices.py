@@ -34,7 +34,7 @@ Every studied learned family gets five alternatives in all:
 Methods not studied take the choices of a studied one (:data:`INHERITS`): Diffusion Policy
 learns from BC's data (the same observations and actions), so it takes BC's hold time (its own
 planning is fixed by its action horizon, and its training choices are not studied: five
-alternatives of two runs each, about four minutes a training, do not fit the CPU budget); the
+alternatives, about four minutes a training each, do not fit the CPU budget); the
 GE+CNMP ablations (lambda = 0, raw states) take every choice of GE+CNMP, its training choices
 included, so that they differ from it only in what they ablate.
 

@@ -111,10 +111,11 @@ pooling of the graph embedding scales, and the kernel has none)."""
 class CrowdScalingConfig:
     """Size of the crowd-size study (the ``default`` profile's values)."""
 
-    per_sub_scenario: int = 5
-    """Configurations per crowd sub-scenario (scenario, N): 5 x 4 scenarios x 5 sizes = 100
-    episodes per run beside Table I's 160 (half of Table I's 10 per sub-scenario: a study
-    beyond the paper, sized to the hour the whole replication may take)."""
+    per_sub_scenario: int = 4
+    """Configurations per crowd sub-scenario (scenario, N): 4 x 4 scenarios x 5 sizes = 80
+    episodes per run beside Table I's 160 (fewer than Table I's 10 per sub-scenario: a study
+    beyond the paper, sized to the hour the whole replication may take; it was 5 until a
+    measured 65-minute run)."""
     methods: tuple[str, ...] = CROWD_METHODS
     """Methods evaluated (names of ``table.METHODS``)."""
     retrain_runs: int = 3

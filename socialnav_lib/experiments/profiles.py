@@ -87,10 +87,10 @@ class Profile:
     eval: EvalConfig = field(default_factory=EvalConfig)
     """Simulation protocol of Table I: 10 fresh configurations per sub-scenario, 60 s limit."""
     choices: ChoiceStudyConfig = field(default_factory=ChoiceStudyConfig)
-    """The validation study of the choices the paper leaves open: runs 0 and 1 of each
-    candidate on 10 validation configurations per sub-scenario (``choices``)."""
+    """The validation study of the choices the paper leaves open: run 0 of each candidate on
+    10 validation configurations per sub-scenario (``choices``)."""
     crowd_scaling: CrowdScalingConfig = field(default_factory=CrowdScalingConfig)
-    """Navigation against crowd size (issue 14): Table I's models on 5 configurations per
+    """Navigation against crowd size (issue 14): Table I's models on 4 configurations per
     crowd sub-scenario (N = 8, 10, 12, 20, 30; ``crowd_scaling``), and way (b): 3 runs of the
     GFAEs and policies retrained with N_max = 30 (``crowd_retraining``)."""
     real_world: RealWorldConfig = field(default_factory=RealWorldConfig)
