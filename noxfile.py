@@ -26,15 +26,25 @@ def install(session: nox.Session, *extras: str) -> None:
 
 
 SHARED_DATA = Path("..") / "shared" / "data"  # the real-world data folder beside the checkout
+OTHER_KERNELS = {"ATEN_CPU_CAPABILITY": "default", "ONEDNN_MAX_CPU_ISA": "SSE41"}
+"""Set outside for reproduce's second run: other CPU kernels, which the pin overrides
+(``socialnav_lib.pin_cpu_kernels``); without the pin its results would differ."""
 
 
 def fetch_real_world(session: nox.Session) -> None:
-    """Fill data/real_world/ (checksums verified) from the local data folder when there is one;
-    otherwise the real-world stage stops with an error that names the fetch command."""
-    if SHARED_DATA.is_dir():
-        session.run("python", "-m", "socialnav_lib.real_world", "fetch", "--from", str(SHARED_DATA))
-    else:
-        session.warn(f"{SHARED_DATA} not found: run `python -m socialnav_lib.real_world fetch`")
+    """Fill data/real_world/ (checksums verified) before anything is installed: copied from the
+    local data folder when there is one, else downloaded at the pinned commits; where neither
+    can be done the session stops at once, naming both ways (the fetch needs only the standard
+    library, so it runs in the session's bare environment)."""
+    way = ["--from", str(SHARED_DATA)] if SHARED_DATA.is_dir() else ["--download"]
+    try:
+        session.run("python", "-m", "socialnav_lib.real_world", "fetch", *way)
+    except nox.command.CommandFailed:
+        session.error(
+            "the real-world data could not be fetched (see above): give this machine access to "
+            "GitHub, or copy a local copy of the data with `python -m socialnav_lib.real_world "
+            "fetch --from DIR`, then run this session again"
+        )
 
 
 @nox.session(python=PYTHON)
@@ -53,41 +63,44 @@ def lint(session: nox.Session) -> None:
     session.run("ruff", "format", "--check", *paths)
 
 
-def run_smoke(session: nox.Session, out: Path, *args: str) -> None:
-    """The whole pipeline at toy size into ``out`` (created empty)."""
+def run_smoke(session: nox.Session, out: Path, *args: str, env: dict | None = None) -> None:
+    """The whole pipeline at toy size into ``out`` (created empty), ``env`` set outside."""
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
     pipeline = ["python", "-m", "socialnav_lib.pipeline", "--profile", "smoke"]
-    session.run(*pipeline, "--out-dir", str(out), *args)
+    session.run(*pipeline, "--out-dir", str(out), *args, env=env)
 
 
 @nox.session(python=PYTHON, default=False)
 def smoke(session: nox.Session) -> None:
     """Run the whole pipeline at toy size into a temporary folder."""
-    install(session)
     fetch_real_world(session)
+    install(session)
     run_smoke(session, Path(session.create_tmp()) / "smoke", *session.posargs)
 
 
 @nox.session(python=PYTHON, default=False)
 def reproduce(session: nox.Session) -> None:
-    """Run the smoke pipeline twice from nothing with the same seed and fail unless the two
-    runs' results files are identical (wall times and cache keys left out)."""
-    install(session)
+    """Run the smoke pipeline twice from nothing with the same seed, the second with other CPU
+    kernels asked for outside (which the pin overrides), and fail unless the two runs' results
+    files are identical (wall times and cache keys left out)."""
     fetch_real_world(session)
+    install(session)
     tmp = Path(session.create_tmp())
     run_smoke(session, tmp / "run_a", *session.posargs)
-    run_smoke(session, tmp / "run_b", *session.posargs, "--compare", str(tmp / "run_a"))
+    compare = ["--compare", str(tmp / "run_a")]
+    run_smoke(session, tmp / "run_b", *session.posargs, *compare, env=OTHER_KERNELS)
 
 
 @nox.session(python=PYTHON, default=False)
 def replicate(session: nox.Session) -> None:
     """Run the full replication (default profile) and write data/, figures/, paper_results.md
     into the project; another profile (``-- --profile smoke``) writes to ``runs/PROFILE`` unless
-    ``--out-dir DIR`` says otherwise."""
-    install(session)
+    ``--out-dir DIR`` says otherwise. The data are fetched first; a whole run of the default
+    profile ends by comparing its results with the committed ones."""
     fetch_real_world(session)
+    install(session)
     session.run("python", "-m", "socialnav_lib.pipeline", *session.posargs)
 
 

@@ -17,12 +17,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
-from socialnav_lib.core.atomic import write_json
+from socialnav_lib.core.atomic import write_bytes, write_json
 from socialnav_lib.core.layout import REPOSITORY as ROOT
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import Environment
@@ -96,42 +99,139 @@ def environment(profile: str, seed: int) -> dict:
         "platform": platform.platform(terse=True),
         "cpu": cpu,
         "cores": os.cpu_count() or 1,
+        "cpu_kernels": cpu_kernels(),
         "libraries": libraries,
         "profile": profile,
         "seed": seed,
     }
 
 
-def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: int) -> dict:
+def cpu_kernels() -> dict:
+    """The CPU kernels this process computes with: the pin's variables as they stand
+    (``socialnav_lib.CPU_PIN``; None where unset), ATen's capability in use and numpy's
+    dispatched instruction sets that are on."""
+    import numpy as np
+    import torch
+
+    import socialnav_lib
+
+    names = [*socialnav_lib.CPU_PIN, *socialnav_lib.CPU_PIN_DEFAULTS, socialnav_lib.PIN_VARIABLE]
+    try:  # numpy 2's table of dispatch targets and whether each is on in this process
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    except ImportError:  # another numpy: its own description
+        numpy_on = None
+    else:
+        numpy_on = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+    return {
+        "variables": {name: os.environ.get(name) for name in names},
+        "aten_capability": torch.backends.cpu.get_cpu_capability(),
+        "numpy_dispatch": numpy_on,
+        "numpy": np.__version__,
+    }
+
+
+def cpu_pin_problem(kernels: dict) -> str:
+    """Why this process's kernels (:func:`cpu_kernels`) are not those of the committed results
+    (ATen at AVX2, numpy at most AVX2); an empty string when they are."""
+    if kernels["variables"].get("ATEN_CPU_CAPABILITY") is None:
+        return "the CPU pin is off or not applied on this CPU (socialnav_lib.pin_cpu_kernels)"
+    if kernels["aten_capability"] != "AVX2":
+        return (
+            f"ATen runs {kernels['aten_capability']} kernels, not AVX2 (this CPU lacks AVX2, or "
+            "SOCIALNAV_ATEN_CAPABILITY asks for another capability)"
+        )
+    above = [f for f in kernels["numpy_dispatch"] or () if f.startswith(("X86_V4", "AVX512"))]
+    if above:
+        return f"numpy dispatches {', '.join(above)} (numpy was imported before socialnav_lib)"
+    return ""
+
+
+def check_writable(folder: Path, option: str) -> None:
+    """ValueError naming ``option`` when ``folder`` (made if missing) is not a folder this
+    process can write into."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise ValueError(
+            f"{option} {folder}: not a folder this user can write into ({exc})"
+        ) from None
+
+
+def check_real_world_data(root: Path) -> None:
+    """ValueError, naming the folder and the fetch command, when the real-world data under
+    ``root`` are missing or not the pinned files (``fetch.verify``)."""
+    from socialnav_lib.real_world.fetch import verify
+
+    try:
+        verify(root)
+    except (FileNotFoundError, ValueError) as exc:
+        raise ValueError(f"the real-world stage's data: {exc}") from None
+
+
+def preflight(
+    profile: str, out_dir: Path, selected: list[str], seed: int, compare: Path | None = None
+) -> Layout:
+    """Every input of the selected stages that no earlier stage makes, checked in seconds before
+    anything runs or is written: the notebooks and their pairing, the real-world data and their
+    checksums (where stage real_world is selected), the output folder's profile and
+    writability, and ``compare``'s results; ValueError naming the first problem and the command
+    that solves it. Prints a warning when the CPU kernels are not those of the committed
+    results (:func:`cpu_pin_problem`). Returns the output folder's layout."""
+    from socialnav_lib.notebook_runner import check_pairing
+    from socialnav_lib.real_world.fetch import DEFAULT_DEST
+
+    for stage in STAGES:
+        if stage.name in selected:
+            notebook = NOTEBOOKS / stage.notebook
+            if not notebook.is_file():
+                raise ValueError(f"stage {stage.name}: notebook {notebook} not found")
+            check_pairing(notebook)  # a paired .ipynb holding newer edits than the .py
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ValueError(f"--out-dir {out_dir}: a file, not a folder")
+    layout = Layout(out_dir)
+    check_folder(layout, profile, seed)
+    if compare is not None and not any(Layout(compare).results_dir.glob("*.json")):
+        found = Layout(compare).results_dir
+        raise ValueError(f"--compare {compare}: no results (*.json) under {found}")
+    if "real_world" in selected:
+        check_real_world_data(DEFAULT_DEST)
+    check_writable(layout.results_dir, "--out-dir")  # last: it makes the folder
+    problem = cpu_pin_problem(cpu_kernels())
+    if problem:
+        print(f"[pipeline] warning: {problem}; the results may differ from the committed ones")
+    return layout
+
+
+def run(
+    profile: str,
+    out_dir: Path,
+    only: list[str] | None,
+    force: bool,
+    seed: int,
+    compare: Path | None = None,
+) -> dict:
     """Run the selected stages; returns {stage: wall seconds}. ``force``: recompute every
     artefact the stages use, each at most once in this call. Before anything is written,
-    ValueError names an unknown profile or stage, a negative seed, a selected notebook whose
-    paired ``.ipynb`` is newer than its ``.py`` (``notebook_runner.check_pairing``), or an output
-    folder that holds results of another profile or seed (``folder_profile.check_folder``)."""
-    from socialnav_lib.notebook_runner import (
-        NotebookError,
-        check_pairing,
-        notebook_parameters,
-        run_notebook,
-    )
+    ValueError names an unknown profile or stage, a negative seed, or what :func:`preflight`
+    finds. A whole run of the default profile under seed 0 ends with its comparison with the
+    results committed in the checkout (:func:`compare_with_committed`)."""
+    from socialnav_lib.notebook_runner import NotebookError, notebook_parameters, run_notebook
     from socialnav_lib.report.build import build_report, write_report
 
     get_profile(profile)  # fails early on an unknown profile
     if seed < 0:
         raise ValueError(f"--seed: expected an integer >= 0, got {seed}")
-    known = stage_names()
+    known = [s.name for s in STAGES]
     selected = known if not only else only
     for name in selected:
         if name not in known:
             raise ValueError(
                 f"unknown stage {name!r} for --only; expected one of {', '.join(known)}"
             )
-    for stage in STAGES:  # a notebook whose paired .ipynb holds newer edits than its .py
-        if stage.name in selected:
-            check_pairing(NOTEBOOKS / stage.notebook)
     out_dir = out_dir.resolve()
-    layout = Layout(out_dir)
-    check_folder(layout, profile, seed)
+    layout = preflight(profile, out_dir, selected, seed, compare)
     timings_path = layout.timings(profile)
     timings = json.loads(timings_path.read_text()) if timings_path.is_file() else {}
     write_json(layout.results(Environment.FILE), environment(profile, seed), 2)
@@ -169,13 +269,26 @@ def run(profile: str, out_dir: Path, only: list[str] | None, force: bool, seed: 
     print(f"[pipeline] wrote {report_path}")
     if failed:
         raise RuntimeError(f"stage(s) failed: {', '.join(failed)} (see the errors above)")
+    if not only and (profile, seed) == ("default", 0):
+        print(f"[pipeline] {compare_with_committed(out_dir)}")
     return timings
 
 
-TIMING_KEYS = ("seconds", "seconds_this_call", "latency_ms", "cached", "keys", "provenance")
+TIMING_KEYS = (
+    "seconds",
+    "seconds_this_call",
+    "latency_ms",
+    "cached",
+    "keys",
+    "provenance",
+    "jobs_trained",
+)
 """Results keys that describe the machine or the artefact cache, not the method (wall times,
-cache keys, which depend on the output folder): ignored by :func:`compare_results`, any key
-equal to or ending in one of these."""
+cache keys, which depend on the output folder, and how many jobs this call computed rather than
+found cached): ignored by :func:`compare_results`, any key equal to or ending in one of these."""
+NOT_COMPARED = ("environment.json", "timings_", "bench_")
+"""Results files that describe the machine, not the method: the environment, the wall times and
+the benchmarks (written by ``nox -s bench``, not the pipeline)."""
 
 
 def _strip_timing(obj):
@@ -186,22 +299,99 @@ def _strip_timing(obj):
     return obj
 
 
-def compare_results(dir_a: Path, dir_b: Path) -> list[str]:
-    """Differences between two runs' ``data/results/*.json``, wall times and the machine
-    description left out; an empty list means the runs gave identical results."""
-    skip = ("environment.json", "timings_")
+def field_differences(a, b, where: str = "") -> list[tuple[str, float]]:
+    """Where the JSON values ``a`` and ``b`` differ: (field path, relative difference; inf
+    where the two are not numbers of one kind), in key order."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [
+            d
+            for k in sorted(set(a) | set(b), key=str)
+            for d in (
+                field_differences(a[k], b[k], f"{where}.{k}" if where else str(k))
+                if k in a and k in b
+                else [(f"{where}.{k}" if where else str(k), math.inf)]
+            )
+        ]
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return [
+            d
+            for i, (x, y) in enumerate(zip(a, b, strict=True))
+            for d in field_differences(x, y, f"{where}[{i}]")
+        ]
+    if a == b:
+        return []
+    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (a, b))
+    if numbers and math.isfinite(a) and math.isfinite(b):
+        return [(where, abs(a - b) / max(abs(a), abs(b)))]
+    return [(where, math.inf)]
+
+
+def compare_results(dir_a: Path, dir_b: Path, shown: int = 3) -> list[str]:
+    """Differences between two runs' ``data/results/*.json``, one line per file naming up to
+    ``shown`` differing fields and the largest relative difference, bookkeeping
+    (:data:`TIMING_KEYS`) and the files of :data:`NOT_COMPARED` left out; an empty list means
+    the runs gave identical results."""
     res_a, res_b = (Layout(d).results_dir for d in (dir_a, dir_b))
     names = sorted({p.name for r in (res_a, res_b) for p in r.glob("*.json")})
     diffs = []
     for name in names:
-        if name.startswith(skip):
+        if name.startswith(NOT_COMPARED):
             continue
         a, b = res_a / name, res_b / name
         if not (a.is_file() and b.is_file()):
             diffs.append(f"{name}: only in {res_a if a.is_file() else res_b}")
-        elif _strip_timing(json.loads(a.read_text())) != _strip_timing(json.loads(b.read_text())):
-            diffs.append(f"{name}: differs between {res_a} and {res_b}")
+            continue
+        fields = field_differences(
+            _strip_timing(json.loads(a.read_text())), _strip_timing(json.loads(b.read_text()))
+        )
+        if fields:
+            largest = max(r for _, r in fields)
+            diffs.append(
+                f"{name}: {len(fields)} field(s) differ ({', '.join(f for f, _ in fields[:shown])}"
+                f"{', ...' if len(fields) > shown else ''}); largest relative difference "
+                f"{'not a number' if math.isinf(largest) else f'{largest:.1e}'}"
+            )
     return diffs
+
+
+def committed_results(dest: Path, root: Path = ROOT) -> Path | None:
+    """Write the results files of the checkout's last commit (``git show HEAD:data/results/...``)
+    under ``dest/data/results``; returns ``dest``, or None where ``root`` is no git checkout (or
+    git is missing) or its commit holds no results."""
+
+    def git(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, check=False)
+
+    try:
+        listed = git("ls-tree", "--name-only", "HEAD", "data/results/")
+    except OSError:
+        return None
+    names = [n for n in listed.stdout.decode().splitlines() if n.endswith(".json")]
+    if listed.returncode != 0 or not names:
+        return None
+    for name in names:
+        shown = git("show", f"HEAD:{name}")
+        if shown.returncode != 0:
+            return None
+        write_bytes(Layout(dest).results(Path(name).name), shown.stdout)
+    return dest
+
+
+def compare_with_committed(out_dir: Path) -> str:
+    """One line: whether ``out_dir``'s results are those committed in the checkout (exactly,
+    :func:`compare_results`), and where not, which files and fields differ."""
+    with tempfile.TemporaryDirectory() as tmp:
+        if committed_results(Path(tmp)) is None:
+            return (
+                f"no committed results to compare with: {ROOT} is not a git checkout with results"
+            )
+        diffs = compare_results(out_dir, Path(tmp))
+    if not diffs:
+        return "results identical to the committed results"
+    return (
+        "results NOT identical to the committed results (another torch or numpy, or a CPU "
+        "without AVX2; README, Reproducibility): " + "; ".join(diffs)
+    )
 
 
 def default_out_dir(profile: str) -> Path:
@@ -256,17 +446,17 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(
             f"unknown profile {args.profile!r}; expected one of {', '.join(PROFILE_NAMES)}"
         )
+    out_dir = default_out_dir(args.profile) if args.out_dir is None else args.out_dir
     try:
-        out_dir = default_out_dir(args.profile) if args.out_dir is None else args.out_dir
-        run(args.profile, out_dir, args.only, args.force, args.seed)
-    except ValueError as exc:  # an argument, the folder's profile or the results
+        run(args.profile, out_dir, args.only, args.force, args.seed, args.compare)
+    except ValueError as exc:  # an argument, an input, the folder's profile or the results
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except RuntimeError as exc:  # a stage failed; its error is printed above
         print(f"error: {exc}", file=sys.stderr)
         return 1
     if args.compare is not None:
-        diffs = compare_results(args.out_dir, args.compare)
+        diffs = compare_results(out_dir, args.compare)
         for line in diffs:
             print(f"[pipeline] not reproduced: {line}")
         if diffs:

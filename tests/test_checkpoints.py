@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from socialnav_lib.core import checkpoints
-from socialnav_lib.core.artefacts import sha256_file
+from socialnav_lib.core.atomic import sha256_file
 from socialnav_lib.core.checkpoints import (
     FORMAT,
     copy_checkpoint,

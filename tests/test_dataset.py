@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from socialnav_lib.core.artefacts import sha256_file
+from socialnav_lib.core.atomic import sha256_file
 from socialnav_lib.demos import dataset as ds
 from socialnav_lib.report.table1 import quality_table
 from socialnav_lib.world.records import RECORDS_FILE, load_records, save_records

@@ -20,7 +20,7 @@ from socialnav_lib.world import metrics
 from socialnav_lib.world.rollout import rollout
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT / rf.DEFAULT_SOURCE_DIR  # the fetch step's default source folder
+SHARED = ROOT / ".." / "shared" / "data"  # the local copy the nox sessions fetch from
 T0_NS = 1730817548102506496  # a clip's first Unix time stamp [ns]
 STEP_NS = 100_000_000  # 10 Hz
 
@@ -191,7 +191,7 @@ def test_labels_and_clip_listing(tmp_path):
     assert S.SCENE_LABELS[1].name == "scene_01"
     with pytest.raises(ValueError, match="unknown NavWareSet scene 4"):
         S.scene_label(4)
-    with pytest.raises(FileNotFoundError, match="fetch --from"):
+    with pytest.raises(FileNotFoundError, match="fetch --dest"):
         S.scene_clips(1, tmp_path)
     folder = tmp_path / S.SCENE_LABELS[1].folder
     for name in ("track_b.csv", "track_a.csv"):

@@ -87,7 +87,11 @@ def test_compare_results_ignores_wall_time_but_not_values(tmp_path):
     assert pipeline.compare_results(a, b) == []
     _write(b, "x.json", {"runs": [1.0, 2.5], "seconds": 9.0, "jobs": [{"cpu_seconds": 5}]})
     assert pipeline.compare_results(a, b) == [
-        f"x.json: differs between {a / 'data' / 'results'} and {b / 'data' / 'results'}"
+        "x.json: 1 field(s) differ (runs[1]); largest relative difference 2.0e-01"
+    ]
+    _write(b, "x.json", {"runs": [1.0, "2"], "jobs": [{"jobs_trained": 0}], "seconds": 1.0})
+    assert pipeline.compare_results(a, b) == [
+        "x.json: 1 field(s) differ (runs[1]); largest relative difference not a number"
     ]
     _write(a, "y.json", {})
     assert any(line.startswith("y.json: only in") for line in pipeline.compare_results(a, b))
@@ -247,3 +251,74 @@ def test_another_profile_without_out_dir_writes_to_its_own_folder(monkeypatch):
     assert pipeline.main([]) == 0
     assert pipeline.main(["--profile", "smoke", "--out-dir", "elsewhere"]) == 0
     assert calls == [Path("runs") / "smoke", Path("."), Path("elsewhere")]
+
+
+def test_field_differences_name_every_differing_field_with_its_relative_difference():
+    a = {"m": {"x": 1.0, "y": [1, 2]}, "only_a": 0, "s": "BC"}
+    b = {"m": {"x": 1.0 + 1e-15, "y": [1, 2, 3]}, "s": "BC"}
+    found = dict(pipeline.field_differences(a, b))
+    assert set(found) == {"m.x", "m.y", "only_a"}
+    assert found["m.x"] == pytest.approx(1e-15, rel=1e-3)
+    assert found["m.y"] == found["only_a"] == float("inf")
+    assert pipeline.field_differences(a, a) == []
+
+
+def test_without_the_real_world_data_the_pipeline_stops_before_the_first_stage(
+    tmp_path, monkeypatch, capsys
+):
+    from socialnav_lib import notebook_runner
+    from socialnav_lib.real_world import fetch
+
+    started = []
+    monkeypatch.setattr(notebook_runner, "run_notebook", lambda *a, **k: started.append(a))
+    monkeypatch.setattr(fetch, "DEFAULT_DEST", tmp_path / "no_data")
+    out = tmp_path / "out"
+    assert pipeline.main(["--profile", "smoke", "--out-dir", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: the real-world stage's data: ") and err.count("\n") == 1
+    assert f"python -m socialnav_lib.real_world fetch --dest {tmp_path / 'no_data'}" in err
+    assert started == [] and not out.exists()  # no stage started, nothing written
+    pipeline.run("smoke", out, ["scenarios"], False, 0)  # a stage that needs no such data runs
+    assert len(started) == 1
+
+
+def test_bad_output_and_compare_folders_are_refused_before_any_work(tmp_path, monkeypatch, capsys):
+    from socialnav_lib import notebook_runner
+
+    started = []
+    monkeypatch.setattr(notebook_runner, "run_notebook", lambda *a, **k: started.append(a))
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    only = ["--only", "scenarios", "--profile", "smoke"]
+    assert pipeline.main([*only, "--out-dir", str(a_file)]) == 2
+    assert f"--out-dir {a_file}: a file, not a folder" in capsys.readouterr().err
+    missing = tmp_path / "nonexistent"
+    assert pipeline.main([*only, "--out-dir", str(tmp_path / "o"), "--compare", str(missing)]) == 2
+    assert f"--compare {missing}: no results" in capsys.readouterr().err
+    assert started == [] and not (tmp_path / "o").exists()
+    # --compare without --out-dir compares the folder the run wrote to
+    calls = []
+    monkeypatch.setattr(pipeline, "run", lambda *args: calls.append(args))
+    monkeypatch.setattr(pipeline, "compare_results", lambda a, b: calls.append((a, b)) or [])
+    assert pipeline.main(["--profile", "smoke", "--compare", str(tmp_path)]) == 0
+    assert calls[-1] == (Path("runs") / "smoke", tmp_path)
+
+
+def test_the_committed_results_are_read_from_the_checkouts_last_commit(tmp_path):
+    import subprocess
+
+    repo = tmp_path / "repo"
+    _write(repo, "sim_eval.json", {"n_runs": 5})
+    _write(repo, "environment.json", {"seed": 0})
+    git = ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "add", "data"], check=True)
+    subprocess.run([*git, "commit", "-qm", "results"], check=True)
+    _write(repo, "sim_eval.json", {"n_runs": 3})  # the working tree's, not committed
+    dest = pipeline.committed_results(tmp_path / "committed", repo)
+    assert dest == tmp_path / "committed"
+    assert json.loads((dest / "data/results/sim_eval.json").read_text()) == {"n_runs": 5}
+    assert pipeline.compare_results(repo, dest) == [
+        "sim_eval.json: 1 field(s) differ (n_runs); largest relative difference 4.0e-01"
+    ]
+    assert pipeline.committed_results(tmp_path / "x", tmp_path / "not_a_repo") is None

@@ -6,6 +6,8 @@ import hashlib
 import json
 import math
 import shutil
+import subprocess
+import sys
 import urllib.error
 from pathlib import Path
 
@@ -252,8 +254,9 @@ def test_missing_file_names_path_and_fetch_command(tmp_path):
         with pytest.raises(FileNotFoundError) as err:
             read(tmp_path / "nope.txt")
         assert str(tmp_path / "nope.txt") in str(err.value)
-        assert "python -m socialnav_lib.real_world fetch --from ../shared/data" in str(err.value)
-    with pytest.raises(FileNotFoundError, match="fetch --from"):
+        assert "python -m socialnav_lib.real_world fetch --dest" in str(err.value)
+        assert "shared" not in str(err.value)  # no folder a user does not have
+    with pytest.raises(FileNotFoundError, match="fetch --dest"):
         rw.load_scene("students003", root=tmp_path)
 
 
@@ -324,15 +327,38 @@ def test_fetch_without_source_or_network_names_the_fetch_command(
     monkeypatch.setattr(rf, "_download", offline)
     with pytest.raises(rf.FetchError) as err:
         rf.fetch(tmp_path / "dest", None, progress=False)
-    assert "python -m socialnav_lib.real_world fetch --from" in str(err.value)
-    assert "--from" in str(err.value)
+    assert "python -m socialnav_lib.real_world fetch --from DIR" in str(err.value)
     assert urls == [
         "https://raw.githubusercontent.com/owner/repo/" + "0" * 40 + "/data/navwareset/a.csv"
     ]
     assert rf.main(["fetch", "--download", "--dest", str(tmp_path / "d2")]) == 1
+    assert rf.main(["fetch", "--dest", str(tmp_path / "d2")]) == 1  # downloads by default
+    assert len(urls) == 3 and not (tmp_path / "d2").exists()
     assert (
         rf.main(["fetch", "--from", str(tmp_path / "missing"), "--dest", str(tmp_path / "d3")]) == 1
     )
+    with pytest.raises(SystemExit) as exit_:  # two ways at once is refused, not one ignored
+        rf.main(["fetch", "--from", str(tmp_path), "--download"])
+    assert exit_.value.code == 2 and len(urls) == 3
+
+
+def test_the_fetch_runs_with_the_standard_library_alone(tmp_path):
+    """nox runs the fetch in a bare environment, before installing anything."""
+    code = (
+        "import sys, runpy\n"
+        "class NoThirdParty:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in {'numpy', 'torch', 'tqdm', 'scipy'}:\n"
+        "            raise ImportError(name)\n"
+        "sys.meta_path.insert(0, NoThirdParty())\n"
+        "sys.argv = ['fetch', 'verify', '--dest', sys.argv[1]]\n"
+        "runpy.run_module('socialnav_lib.real_world', run_name='__main__')\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, cwd=REPOSITORY
+    )
+    assert out.returncode == 1 and "ImportError" not in out.stderr, out.stderr
+    assert f"{rf.FETCH_COMMAND} --dest {tmp_path}" in out.stderr
 
 
 def test_fetch_cli_copies(tiny_sources, tmp_path):
@@ -360,7 +386,6 @@ def test_sources_table_pins_every_scene_file():
     for s in sources.values():
         assert len(s.commit) == 40 and len(s.sha256) == 64 and s.size > 0
         assert s.url.startswith("https://raw.githubusercontent.com/")
-    assert "/" not in rf.DEFAULT_SOURCE_DIR[:1]  # relative, never an absolute path
 
 
 # --------------------------------------------------------------------------- the real files

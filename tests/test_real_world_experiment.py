@@ -215,7 +215,7 @@ def test_missing_data_names_the_fetch_command_and_writes_nothing(tmp_path):
     cfg = RealWorldConfig(sources=(ToySource(),))
     with pytest.raises(FileNotFoundError) as err:
         rwe.run_experiment(cfg, Layout(out), Layout(out).real_world_data, n_runs=1, progress=False)
-    assert "python -m socialnav_lib.real_world fetch --from ../shared/data" in str(err.value)
+    assert "python -m socialnav_lib.real_world fetch --dest" in str(err.value)
     assert f"--dest {Layout(out).real_world_data}" in str(err.value)
     assert list(out.iterdir()) == []
 

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from socialnav_lib.core.atomic import sha256_bytes, sha256_file
 from socialnav_lib.core.code_versions import version
 
 META = "meta.json"
@@ -116,20 +117,6 @@ def key(
         hashed["code_version"] = code_version
     text = _dumps(hashed)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:_KEY_CHARS]
-
-
-def sha256_bytes(data: bytes) -> str:
-    """SHA-256 (hex) of ``data``."""
-    return hashlib.sha256(data).hexdigest()
-
-
-def sha256_file(path: str | Path) -> str:
-    """SHA-256 (hex) of a file's bytes, read in 1 MiB blocks."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _checksums(directory: Path) -> dict[str, str]:

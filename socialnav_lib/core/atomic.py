@@ -1,4 +1,6 @@
-"""Atomic file writes: a file is always either what it was or the complete new one.
+"""Atomic file writes: a file is always either what it was or the complete new one; and the one
+file hash (SHA-256) that checks what was written. Standard library only, so that the real-world
+fetch runs before the project's dependencies are installed.
 
 Every writer goes through :func:`atomic_path` (a temporary file beside the target, renamed onto
 it when complete), so an interrupted run never leaves a partial file. The artefact store, the
@@ -7,6 +9,7 @@ code versions, the datasets, the results and the figures all write this way.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -57,3 +60,17 @@ def copy_file(source: str | Path, path: str | Path) -> Path:
     with atomic_path(path) as tmp:
         shutil.copyfile(source, tmp)
     return Path(path)
+
+
+def sha256_bytes(data: bytes) -> str:
+    """SHA-256 (hex) of ``data``."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def sha256_file(path: str | Path) -> str:
+    """SHA-256 (hex) of a file's bytes, read in 1 MiB blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()

@@ -25,8 +25,8 @@ import torch
 from safetensors import safe_open
 from safetensors.torch import save_file
 
-from socialnav_lib.core.artefacts import canonical, read_json_object, sha256_file
-from socialnav_lib.core.atomic import atomic_path, write_json
+from socialnav_lib.core.artefacts import canonical, read_json_object
+from socialnav_lib.core.atomic import atomic_path, sha256_file, write_json
 
 FORMAT = "socialnav_lib.checkpoint/1"
 """The ``format`` field of every sidecar (bump when the layout of a checkpoint changes)."""

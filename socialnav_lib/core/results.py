@@ -442,6 +442,9 @@ class Environment(Results):
     profile: str
     python: str
     seed: int
+    cpu_kernels: dict | None = None
+    """The CPU kernels the run computed with (``pipeline.cpu_kernels``: the pin's variables,
+    ATen's capability, numpy's dispatch); None in files older than the pin."""
 
 
 @dataclass(frozen=True)

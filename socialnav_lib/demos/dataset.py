@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from socialnav_lib import __version__
-from socialnav_lib.core.artefacts import canonical, digest, read_json_object, sha256_file
-from socialnav_lib.core.atomic import write_json
+from socialnav_lib.core.artefacts import canonical, digest, read_json_object
+from socialnav_lib.core.atomic import sha256_file, write_json
 from socialnav_lib.core.executor import executor_for, map_jobs
 from socialnav_lib.core.seeding import DEMO_SEED_BASE
 from socialnav_lib.demos.demonstrator import Demonstrator, DemonstratorConfig

@@ -16,8 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from socialnav_lib.core.artefacts import sha256_file
-from socialnav_lib.core.atomic import write_json
+from socialnav_lib.core.atomic import sha256_file, write_json
 from socialnav_lib.core.layout import Layout
 from socialnav_lib.demos.dataset import Dataset
 from socialnav_lib.demos.graphs import graphs_from_records, raw_states

@@ -3,13 +3,15 @@
 The data live in the repository's ``data/real_world/`` (:data:`DEFAULT_DEST`, never committed),
 filled by::
 
-    python -m socialnav_lib.real_world fetch --from ../shared/data   # copy from a local folder
-    python -m socialnav_lib.real_world fetch --download              # from GitHub, pinned commits
+    python -m socialnav_lib.real_world fetch              # download from GitHub, pinned commits
+    python -m socialnav_lib.real_world fetch --from DIR   # copy from a local copy of the data
 
 Either way each file's SHA-256 is checked against ``sources.json`` (repository, commit, path and
 checksum of every file, taken from the sources' READMEs) before it is written; the readers
 (``readers``, ``navwareset_scenes``) check a file again before reading it (:func:`check_pinned`).
 Every reader takes its data folder as an argument; only the fetch command has a default one.
+The fetch needs the standard library only (its progress bar is tqdm's where tqdm is installed), so
+that ``nox`` runs it before installing anything: a run that cannot have its data stops at once.
 """
 
 from __future__ import annotations
@@ -23,21 +25,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from tqdm import tqdm
-
-from socialnav_lib.core.artefacts import sha256_bytes, sha256_file
-from socialnav_lib.core.atomic import write_bytes
+from socialnav_lib.core.atomic import sha256_bytes, sha256_file, write_bytes
 from socialnav_lib.core.layout import REPOSITORY, Layout
 
 DEFAULT_DEST = Layout(REPOSITORY).real_world_data
 """The repository's real-world data folder, ``data/real_world`` under ``core.layout.REPOSITORY``
 (an absolute path, whatever the working directory; ignored by git): where the fetch command writes
 unless ``--dest`` says otherwise, and the folder the real-world stage reads."""
-DEFAULT_SOURCE_DIR = "../shared/data"
-"""Default local folder for ``fetch --from`` (relative to the working directory, as every path
-given on the command line; the project root is where the command is documented to run)."""
-FETCH_COMMAND = f"python -m socialnav_lib.real_world fetch --from {DEFAULT_SOURCE_DIR}"
-"""The command named by every error about missing real-world data."""
+FETCH_COMMAND = "python -m socialnav_lib.real_world fetch"
+"""The command named by every error about missing real-world data (it downloads; ``--from DIR``
+copies from a local copy instead)."""
 SOURCES_FILE = Path(__file__).with_name("sources.json")
 """Pinned sources: repository, commit, path and SHA-256 of every file."""
 
@@ -51,7 +48,7 @@ def missing_error(path: str | Path, what: str, root: str | Path) -> FileNotFound
     the data folder ``root`` it belongs to and the fetch command that fills that folder."""
     return FileNotFoundError(
         f"{path}: {what} not found; fill {root}/ first with: {FETCH_COMMAND} --dest {root} "
-        "(or --download instead of --from, from the public sources)"
+        "(it downloads the pinned files; add --from DIR to copy them from a local copy instead)"
     )
 
 
@@ -118,7 +115,7 @@ def fetch(
 ) -> list[Path]:
     """Fill ``dest`` with every pinned real-world file and verify its SHA-256.
 
-    Files come from ``source_dir`` (same layout, e.g. ``../shared/data``) when given, else are
+    Files come from ``source_dir`` (the same layout) when given, else are
     downloaded from ``raw.githubusercontent.com`` at the pinned commits. A file already in
     ``dest`` with the right checksum is kept. Nothing is written unless its checksum matches
     (ValueError naming the file otherwise); writes are atomic. Returns the files' paths.
@@ -130,7 +127,7 @@ def fetch(
             "navwareset_tracks/ and eth_ucy/ with --from DIR, or download with --download"
         )
     written = []
-    for src in tqdm(load_sources(), desc="fetch real-world data", disable=not progress):
+    for src in _progress(load_sources(), progress):
         target = dest / src.path
         if target.is_file() and sha256_file(target) == src.sha256:
             written.append(target)
@@ -147,13 +144,22 @@ def fetch(
             except (OSError, urllib.error.URLError) as exc:
                 raise FetchError(
                     f"could not download {src.url} ({exc}). Without network, copy the files "
-                    f"from a local folder instead: {FETCH_COMMAND} (the --from option names "
-                    "the folder holding navwareset/, navwareset_tracks/ and eth_ucy/)"
+                    f"from a local copy instead: {FETCH_COMMAND} --from DIR (DIR holds "
+                    "navwareset/, navwareset_tracks/ and eth_ucy/)"
                 ) from exc
         _check_digest(origin, data, src)
         write_bytes(target, data)
         written.append(target)
     return written
+
+
+def _progress(sources: list[SourceFile], shown: bool):
+    """``sources`` with tqdm's progress bar where tqdm is installed and ``shown``."""
+    try:
+        from tqdm import tqdm
+    except ImportError:  # the fetch runs before the installs too
+        return sources
+    return tqdm(sources, desc="fetch real-world data", disable=not shown)
 
 
 def verify(root: str | Path) -> None:
@@ -167,19 +173,24 @@ def verify(root: str | Path) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI: ``python -m socialnav_lib.real_world fetch [--from DIR | --download] [--dest DIR]``."""
-    parser = argparse.ArgumentParser(prog="python -m socialnav_lib.real_world")
+    parser = argparse.ArgumentParser(
+        prog="python -m socialnav_lib.real_world",
+        description="The real-world data of Table III: fetch them into data/real_world/ "
+        "(checksums verified), or verify what is there.",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("fetch", help="copy or download the real-world data, verify checksums")
-    p.add_argument(
+    p = sub.add_parser("fetch", help="download or copy the real-world data, verify checksums")
+    way = p.add_mutually_exclusive_group()
+    way.add_argument(
         "--from",
         dest="source_dir",
-        default=DEFAULT_SOURCE_DIR,
-        help=f"local folder holding the data folders, e.g. eth_ucy/ (default {DEFAULT_SOURCE_DIR})",
+        help="copy from this local folder holding navwareset/, navwareset_tracks/ and eth_ucy/ "
+        "(default: download)",
     )
-    p.add_argument(
+    way.add_argument(
         "--download",
         action="store_true",
-        help="download from GitHub at the pinned commits instead of copying",
+        help="download from GitHub at the pinned commits (the default)",
     )
     p.add_argument("--dest", default=DEFAULT_DEST, help=f"target folder (default {DEFAULT_DEST})")
     sub.add_parser("verify", help="check the fetched files' checksums").add_argument(
@@ -191,7 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             verify(args.dest)
             print(f"{args.dest}: all {len(load_sources())} files present with pinned checksums")
             return 0
-        paths = fetch(args.dest, None if args.download else args.source_dir)
+        paths = fetch(args.dest, args.source_dir)
     except (FetchError, FileNotFoundError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

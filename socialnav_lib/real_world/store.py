@@ -35,7 +35,8 @@ from typing import Protocol
 
 import numpy as np
 
-from socialnav_lib.core.artefacts import ArtefactStore, Force, sha256_file
+from socialnav_lib.core.artefacts import ArtefactStore, Force
+from socialnav_lib.core.atomic import sha256_file
 from socialnav_lib.real_world.eth_ucy import EthUcySource
 from socialnav_lib.real_world.fetch import missing_error
 from socialnav_lib.real_world.navwareset import NavWareSetSource

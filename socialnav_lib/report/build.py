@@ -186,6 +186,17 @@ def _environment(results: dict) -> str:
         lines.append(f"| {key} | {env.get(key, '—')} |")
     for name, version in sorted(env.get("libraries", {}).items()):
         lines.append(f"| {name} | {'not installed' if version is None else version} |")
+    kernels = env.get("cpu_kernels")
+    if kernels is None:
+        lines.append("| CPU kernels | not recorded (a run from before the CPU pin) |")
+    else:
+        numpy_on = kernels["numpy_dispatch"]
+        lines.append(f"| CPU kernels: ATen | {kernels['aten_capability']} |")
+        lines.append(
+            f"| CPU kernels: numpy dispatch | {', '.join(numpy_on) if numpy_on else '—'} |"
+        )
+        pinned = [f"`{k}={v}`" for k, v in sorted(kernels["variables"].items()) if v is not None]
+        lines.append(f"| CPU pin (README, Reproducibility) | {' '.join(pinned) or 'off'} |")
     return head + "\n".join(lines) + "\n"
 
 
