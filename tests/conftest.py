@@ -1,6 +1,10 @@
 """Test-wide settings: one torch thread (small models on a shared 2-core machine run several
-times slower with two threads); the tiny project root that the training tests share."""
+times slower with two threads); the tiny project root that the training tests share. The
+package is imported first, so that its CPU pin holds for numpy in the tests too."""
 
+import socialnav_lib  # noqa: F401  (first: the CPU pin, before numpy and torch)
+
+# isort: split
 import numpy as np
 import pytest
 import torch

@@ -81,7 +81,7 @@ def test_a_process_that_imports_the_package_first_records_the_pinned_kernels():
     assert (asked, numpy_v4) == ("avx2", "False")
     if in_use == "AVX2":
         assert problem == "''"
-    kernels = pipeline.cpu_kernels()  # pytest imports numpy before the package
+    kernels = pipeline.cpu_kernels()
     late = dict(kernels, aten_capability="AVX2", numpy_dispatch=["X86_V3", "X86_V4"])
     assert "numpy dispatches X86_V4" in pipeline.cpu_pin_problem(late)
     assert "the CPU pin is off" in pipeline.cpu_pin_problem(dict(kernels, variables={}))
