@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import subprocess
 import sys
@@ -28,6 +27,7 @@ from pathlib import Path
 from socialnav_lib.core.atomic import write_bytes, write_json
 from socialnav_lib.core.layout import REPOSITORY as ROOT
 from socialnav_lib.core.layout import Layout
+from socialnav_lib.core.result_checks import compare_results
 from socialnav_lib.core.results import Environment
 from socialnav_lib.experiments.folder_profile import check_folder
 from socialnav_lib.experiments.profiles import PROFILE_NAMES, get_profile
@@ -274,86 +274,6 @@ def run(
     return timings
 
 
-TIMING_KEYS = (
-    "seconds",
-    "seconds_this_call",
-    "latency_ms",
-    "cached",
-    "keys",
-    "provenance",
-    "jobs_trained",
-)
-"""Results keys that describe the machine or the artefact cache, not the method (wall times,
-cache keys, which depend on the output folder, and how many jobs this call computed rather than
-found cached): ignored by :func:`compare_results`, any key equal to or ending in one of these."""
-NOT_COMPARED = ("environment.json", "timings_", "bench_")
-"""Results files that describe the machine, not the method: the environment, the wall times and
-the benchmarks (written by ``nox -s bench``, not the pipeline)."""
-
-
-def _strip_timing(obj):
-    if isinstance(obj, dict):
-        return {k: _strip_timing(v) for k, v in obj.items() if not str(k).endswith(TIMING_KEYS)}
-    if isinstance(obj, list):
-        return [_strip_timing(v) for v in obj]
-    return obj
-
-
-def field_differences(a, b, where: str = "") -> list[tuple[str, float]]:
-    """Where the JSON values ``a`` and ``b`` differ: (field path, relative difference; inf
-    where the two are not numbers of one kind), in key order."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        return [
-            d
-            for k in sorted(set(a) | set(b), key=str)
-            for d in (
-                field_differences(a[k], b[k], f"{where}.{k}" if where else str(k))
-                if k in a and k in b
-                else [(f"{where}.{k}" if where else str(k), math.inf)]
-            )
-        ]
-    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        return [
-            d
-            for i, (x, y) in enumerate(zip(a, b, strict=True))
-            for d in field_differences(x, y, f"{where}[{i}]")
-        ]
-    if a == b:
-        return []
-    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (a, b))
-    if numbers and math.isfinite(a) and math.isfinite(b):
-        return [(where, abs(a - b) / max(abs(a), abs(b)))]
-    return [(where, math.inf)]
-
-
-def compare_results(dir_a: Path, dir_b: Path, shown: int = 3) -> list[str]:
-    """Differences between two runs' ``data/results/*.json``, one line per file naming up to
-    ``shown`` differing fields and the largest relative difference, bookkeeping
-    (:data:`TIMING_KEYS`) and the files of :data:`NOT_COMPARED` left out; an empty list means
-    the runs gave identical results."""
-    res_a, res_b = (Layout(d).results_dir for d in (dir_a, dir_b))
-    names = sorted({p.name for r in (res_a, res_b) for p in r.glob("*.json")})
-    diffs = []
-    for name in names:
-        if name.startswith(NOT_COMPARED):
-            continue
-        a, b = res_a / name, res_b / name
-        if not (a.is_file() and b.is_file()):
-            diffs.append(f"{name}: only in {res_a if a.is_file() else res_b}")
-            continue
-        fields = field_differences(
-            _strip_timing(json.loads(a.read_text())), _strip_timing(json.loads(b.read_text()))
-        )
-        if fields:
-            largest = max(r for _, r in fields)
-            diffs.append(
-                f"{name}: {len(fields)} field(s) differ ({', '.join(f for f, _ in fields[:shown])}"
-                f"{', ...' if len(fields) > shown else ''}); largest relative difference "
-                f"{'not a number' if math.isinf(largest) else f'{largest:.1e}'}"
-            )
-    return diffs
-
-
 def committed_results(dest: Path, root: Path = ROOT) -> Path | None:
     """Write the results files of the checkout's last commit (``git show HEAD:data/results/...``)
     under ``dest/data/results``; returns ``dest``, or None where ``root`` is no git checkout (or
@@ -363,7 +283,7 @@ def committed_results(dest: Path, root: Path = ROOT) -> Path | None:
         return subprocess.run(["git", "-C", str(root), *args], capture_output=True, check=False)
 
     try:
-        listed = git("ls-tree", "--name-only", "HEAD", "data/results/")
+        listed = git("ls-tree", "--name-only", "HEAD", Layout(Path()).results_dir.as_posix() + "/")
     except OSError:
         return None
     names = [n for n in listed.stdout.decode().splitlines() if n.endswith(".json")]

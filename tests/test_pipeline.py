@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from socialnav_lib import pipeline
+from socialnav_lib.core import result_checks
 from socialnav_lib.experiments.profiles import PROFILE_NAMES, get_profile
 from socialnav_lib.notebook_runner import notebook_parameters, validate_parameters
 
@@ -256,11 +257,12 @@ def test_another_profile_without_out_dir_writes_to_its_own_folder(monkeypatch):
 def test_field_differences_name_every_differing_field_with_its_relative_difference():
     a = {"m": {"x": 1.0, "y": [1, 2]}, "only_a": 0, "s": "BC"}
     b = {"m": {"x": 1.0 + 1e-15, "y": [1, 2, 3]}, "s": "BC"}
-    found = dict(pipeline.field_differences(a, b))
+    found = dict(result_checks.field_differences(a, b))
     assert set(found) == {"m.x", "m.y", "only_a"}
     assert found["m.x"] == pytest.approx(1e-15, rel=1e-3)
     assert found["m.y"] == found["only_a"] == float("inf")
-    assert pipeline.field_differences(a, a) == []
+    assert result_checks.field_differences(a, a) == []
+    assert result_checks.field_differences([float("nan")], [float("nan")]) == []
 
 
 def test_without_the_real_world_data_the_pipeline_stops_before_the_first_stage(

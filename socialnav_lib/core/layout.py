@@ -100,6 +100,11 @@ class Layout:
         """The own project root of the crowd-size study's retraining (way (b))."""
         return Layout(self.data / "crowd_nmax30")
 
+    def robustness(self, perturbation: str) -> Layout:
+        """The output folder, results only, of the run under a float-level ``perturbation``
+        (``report.robustness``: committed beside the results it is compared with)."""
+        return Layout(self.data / "robustness" / perturbation)
+
     @property
     def real_world_data(self) -> Path:
         """Where the real-world data are fetched to (``real_world.fetch``)."""

@@ -4,14 +4,20 @@
 the files as JSON to render a partial run, so it checks them here first: no top-level key that
 the file's class (``results.kind_of``) does not know (:func:`check_known_fields`), and no value
 it cannot render (:func:`check_values`: mixed lists, run counts, percentages, per-run lists of
-the wrong length).
+the wrong length). And the comparison of two output folders' results, field by field, bookkeeping
+left out (:func:`compare_results`: the pipeline's ``--compare``, its comparison with the committed
+results, and the report's robustness section).
 """
 
 from __future__ import annotations
 
+import json
+import math
 from dataclasses import fields
+from pathlib import Path
 from typing import Any
 
+from socialnav_lib.core.layout import Layout
 from socialnav_lib.core.results import kind_of
 
 
@@ -98,3 +104,83 @@ def check_values(name: str, obj: dict) -> None:
         raise ValueError(
             f"{name}: field {path!r}: {most} values, expected one per run (n_runs = {n_runs})"
         )
+
+
+TIMING_KEYS = (
+    "seconds",
+    "seconds_this_call",
+    "latency_ms",
+    "cached",
+    "keys",
+    "provenance",
+    "jobs_trained",
+)
+"""Results keys that describe the machine or the artefact cache, not the method (wall times,
+cache keys, which depend on the output folder, and how many jobs this call computed rather than
+found cached): ignored by :func:`compare_results`, any key equal to or ending in one of these."""
+NOT_COMPARED = ("environment.json", "timings_", "bench_")
+"""Results files that describe the machine, not the method: the environment, the wall times and
+the benchmarks (written by ``nox -s bench``, not the pipeline)."""
+
+
+def _strip_timing(obj):
+    if isinstance(obj, dict):
+        return {k: _strip_timing(v) for k, v in obj.items() if not str(k).endswith(TIMING_KEYS)}
+    if isinstance(obj, list):
+        return [_strip_timing(v) for v in obj]
+    return obj
+
+
+def field_differences(a, b, where: str = "") -> list[tuple[str, float]]:
+    """Where the JSON values ``a`` and ``b`` differ: (field path, relative difference; inf
+    where the two are not numbers of one kind), in key order."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [
+            d
+            for k in sorted(set(a) | set(b), key=str)
+            for d in (
+                field_differences(a[k], b[k], f"{where}.{k}" if where else str(k))
+                if k in a and k in b
+                else [(f"{where}.{k}" if where else str(k), math.inf)]
+            )
+        ]
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return [
+            d
+            for i, (x, y) in enumerate(zip(a, b, strict=True))
+            for d in field_differences(x, y, f"{where}[{i}]")
+        ]
+    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (a, b))
+    if a == b or (numbers and math.isnan(a) and math.isnan(b)):  # NaN: one missing value
+        return []
+    if numbers and math.isfinite(a) and math.isfinite(b):
+        return [(where, abs(a - b) / max(abs(a), abs(b)))]
+    return [(where, math.inf)]
+
+
+def compare_results(dir_a: Path, dir_b: Path, shown: int = 3) -> list[str]:
+    """Differences between two runs' ``data/results/*.json``, one line per file naming up to
+    ``shown`` differing fields and the largest relative difference, bookkeeping
+    (:data:`TIMING_KEYS`) and the files of :data:`NOT_COMPARED` left out; an empty list means
+    the runs gave identical results."""
+    res_a, res_b = (Layout(d).results_dir for d in (dir_a, dir_b))
+    names = sorted({p.name for r in (res_a, res_b) for p in r.glob("*.json")})
+    diffs = []
+    for name in names:
+        if name.startswith(NOT_COMPARED):
+            continue
+        a, b = res_a / name, res_b / name
+        if not (a.is_file() and b.is_file()):
+            diffs.append(f"{name}: only in {res_a if a.is_file() else res_b}")
+            continue
+        fields = field_differences(
+            _strip_timing(json.loads(a.read_text())), _strip_timing(json.loads(b.read_text()))
+        )
+        if fields:
+            largest = max(r for _, r in fields)
+            diffs.append(
+                f"{name}: {len(fields)} field(s) differ ({', '.join(f for f, _ in fields[:shown])}"
+                f"{', ...' if len(fields) > shown else ''}); largest relative difference "
+                f"{'not a number' if math.isinf(largest) else f'{largest:.1e}'}"
+            )
+    return diffs

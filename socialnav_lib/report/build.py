@@ -46,6 +46,7 @@ from socialnav_lib.report.claims import (
 from socialnav_lib.report.common import not_run
 from socialnav_lib.report.crowd import crowd_scaling_section
 from socialnav_lib.report.format import PAPER_REFERENCE, load_paper_reference
+from socialnav_lib.report.robustness import PERTURBATION, robustness_section
 from socialnav_lib.report.studies import choices_section, fit_section, open_loop_section
 from socialnav_lib.report.table1 import table_i_section, training_section
 from socialnav_lib.report.table2 import table_ii_section
@@ -280,6 +281,9 @@ def build_report(
     results = load_results(out_dir)
     paper = load_paper_reference(reference)
     params = json.loads(Path(reference).read_text()).get("param_counts", {}).get("approximate", {})
+    verdicts = evaluate_claims(results, paper)
+    perturbed_dir = Layout(out_dir).robustness(PERTURBATION).root
+    perturbed = load_results(perturbed_dir) if Layout(perturbed_dir).results_dir.is_dir() else None
     sections = [
         _intro(results),
         _environment(results),
@@ -293,7 +297,15 @@ def build_report(
         table_iii_section(results, paper),
         metric_validity_section(results),
         training_section(results),
-        claims_section(evaluate_claims(results, paper), load_verdicts_before(before)),
+        claims_section(verdicts, load_verdicts_before(before)),
+        robustness_section(
+            results,
+            perturbed,
+            verdicts,
+            None if perturbed is None else evaluate_claims(perturbed, paper),
+            paper["table_I"],
+            (out_dir, perturbed_dir),
+        ),
         _figures(out_dir),
         _deviations(results, protocol),
         _wall_time(results),
