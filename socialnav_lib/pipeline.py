@@ -11,6 +11,11 @@ run resumes. With ``--force`` every stage gets ``force_since`` = the call's star
 artefact is recomputed at most once per call (one a later stage also needs, such as the runs 0 and
 1 that choose_settings trains for train_policies, is kept; :func:`artefacts.reusable`). The wall
 time of each stage is written to ``data/results/timings_<profile>.json``.
+
+Before the first stage, :func:`preflight` checks in seconds every input that no stage makes (the
+notebooks, the real-world data's checksums, the output and ``--compare`` folders) and the CPU
+kernels (README, Reproducibility); a whole run of the default profile under seed 0 ends by
+comparing its results with those committed in the checkout (:func:`compare_with_committed`).
 """
 
 from __future__ import annotations
