@@ -18,11 +18,17 @@ PYTHON = "3.11"
 TORCH = "torch==2.13.0"  # a CPU build; a looser pin downloads a multi-GB CUDA build
 
 
+CONSTRAINTS = "constraints.txt"
+"""The exact versions of every package that computed the committed results: what the sessions
+install (the same numbers need the same libraries; README, Reproducibility)."""
+
+
 def install(session: nox.Session, *extras: str) -> None:
-    """Install torch first (pinned), then the project in editable mode with ``extras``."""
-    session.install(TORCH)
+    """Install torch first (pinned), then the project in editable mode with ``extras``, every
+    package at its version in :data:`CONSTRAINTS`."""
+    session.install(TORCH, "-c", CONSTRAINTS)
     spec = f".[{','.join(extras)}]" if extras else "."
-    session.install("-e", spec)
+    session.install("-e", spec, "-c", CONSTRAINTS)
 
 
 SHARED_DATA = Path("..") / "shared" / "data"  # the real-world data folder beside the checkout
