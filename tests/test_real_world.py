@@ -361,6 +361,15 @@ def test_the_fetch_runs_with_the_standard_library_alone(tmp_path):
     assert f"{rf.FETCH_COMMAND} --dest {tmp_path}" in out.stderr
 
 
+def test_a_fetch_that_fails_on_one_file_writes_none(tiny_sources, tmp_path):
+    src, files = tiny_sources
+    (src / "eth_ucy/all_data/b.txt").write_bytes(b"tampered\n")  # the last of the two files
+    dest = tmp_path / "dest"
+    with pytest.raises(ValueError, match="b.txt: SHA-256"):
+        rf.fetch(dest, src, progress=False)
+    assert not dest.exists()  # not half a copy: the verified first file is not written either
+
+
 def test_fetch_cli_copies(tiny_sources, tmp_path):
     src, files = tiny_sources
     assert rf.main(["fetch", "--from", str(src), "--dest", str(tmp_path / "d")]) == 0

@@ -117,8 +117,10 @@ def fetch(
 
     Files come from ``source_dir`` (the same layout) when given, else are
     downloaded from ``raw.githubusercontent.com`` at the pinned commits. A file already in
-    ``dest`` with the right checksum is kept. Nothing is written unless its checksum matches
-    (ValueError naming the file otherwise); writes are atomic. Returns the files' paths.
+    ``dest`` with the right checksum is kept. Every file is obtained and verified before any is
+    written (the whole set is 16 MB), so a fetch that fails on one file (a checksum that does
+    not match: ValueError naming the file; no network: FetchError) leaves ``dest`` as it was;
+    writes are atomic. Returns the files' paths.
     """
     dest = Path(dest)
     if source_dir is not None and not Path(source_dir).is_dir():
@@ -126,11 +128,11 @@ def fetch(
             f"{source_dir}: source folder not found; pass the folder holding navwareset/, "
             "navwareset_tracks/ and eth_ucy/ with --from DIR, or download with --download"
         )
-    written = []
+    kept, verified = [], {}
     for src in _progress(load_sources(), progress):
         target = dest / src.path
         if target.is_file() and sha256_file(target) == src.sha256:
-            written.append(target)
+            kept.append(target)
             continue
         if source_dir is not None:
             origin: str | Path = Path(source_dir) / src.path
@@ -148,9 +150,10 @@ def fetch(
                     "navwareset/, navwareset_tracks/ and eth_ucy/)"
                 ) from exc
         _check_digest(origin, data, src)
+        verified[target] = data
+    for target, data in verified.items():
         write_bytes(target, data)
-        written.append(target)
-    return written
+    return kept + list(verified)
 
 
 def _progress(sources: list[SourceFile], shown: bool):
