@@ -348,17 +348,35 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("notebook", type=Path, help="py:percent notebook")
     parser.add_argument("out", type=Path, nargs="?", help="executed copy (.ipynb)")
     parser.add_argument(
-        "-p", "--parameter", nargs=2, action="append", default=[], metavar=("NAME", "VALUE")
+        "-p",
+        "--parameter",
+        nargs=2,
+        action="append",
+        default=[],
+        metavar=("NAME", "VALUE"),
+        help="set one parameter of the notebook's parameters cell (repeatable; --list shows them)",
     )
-    parser.add_argument("--cwd", type=Path, default=None, help="kernel working directory")
+    parser.add_argument(
+        "--cwd", type=Path, default=None, help="kernel working directory (default: this one)"
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--list", action="store_true", help="list the notebook's parameters")
+    parser.epilog = "Exit status: 0 done; 1 the notebook failed; 2 a bad argument (one line)."
     args = parser.parse_args(argv)
-    if args.list or args.out is None:
-        for name, (default, kind, comment) in notebook_parameters(args.notebook).items():
-            print(f"{name}: {kind.__name__} = {default!r}  # {comment}")
-        return 0
-    params = {name: _literal(value) for name, value in args.parameter}
+    try:
+        if not args.notebook.is_file():
+            raise ValueError(f"{args.notebook}: notebook not found")
+        if args.out is not None and args.out.is_dir():
+            raise ValueError(f"{args.out}: a folder; name the executed copy's file (.ipynb)")
+        if args.list or args.out is None:
+            for name, (default, kind, comment) in notebook_parameters(args.notebook).items():
+                print(f"{name}: {kind.__name__} = {default!r}  # {comment}")
+            return 0
+        params = {name: _literal(value) for name, value in args.parameter}
+        validate_parameters(args.notebook, params)
+    except ValueError as exc:  # bad input, found before the kernel starts
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     try:
         out = run_notebook(
             args.notebook, args.out, params, cwd=args.cwd, progress=not args.no_progress

@@ -239,3 +239,27 @@ def test_a_notebook_s_out_dir_is_the_repository_root_s_whatever_the_working_dire
     assert stage_args("smoke", 0, ".", True, 0.0).force is True
     assert stage_args("smoke", 0, ".", True, 12.5).force == 12.5
     assert stage_args("smoke", 0, ".", False, 12.5).force is False
+
+
+def test_the_command_line_refuses_bad_input_in_one_line_before_the_kernel_starts(
+    tmp_path, capsys, monkeypatch
+):
+    from socialnav_lib import notebook_runner
+
+    started = []
+    monkeypatch.setattr(notebook_runner, "run_notebook", lambda *a, **k: started.append(a))
+    notebook = Path(socialnav_lib.__file__).parents[1] / "notebooks" / "01_scenarios.py"
+    for argv, named in (
+        (
+            [str(tmp_path / "missing.py"), str(tmp_path / "o.ipynb")],
+            "missing.py: notebook not found",
+        ),
+        ([str(notebook), str(tmp_path)], "a folder; name the executed copy"),
+        ([str(notebook), str(tmp_path / "o.ipynb"), "-p", "porfile", "smoke"], "porfile"),
+    ):
+        assert notebook_runner.main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and err.count("\n") == 1 and named in err, err
+    assert started == []
+    assert notebook_runner.main([str(notebook), str(tmp_path / "o.ipynb"), "-p", "seed", "3"]) == 0
+    assert len(started) == 1

@@ -172,3 +172,15 @@ def test_a_library_missing_from_the_environment_says_not_installed(tmp_path):
     results["environment.json"]["libraries"]["torch_geometric"] = None
     text = build_report_of(tmp_path, results)
     assert "| torch_geometric | not installed |" in text and "| None |" not in text
+
+
+def test_a_folder_without_results_or_unwritable_is_refused_in_one_line(tmp_path, capsys):
+    empty = tmp_path / "nothing_here"
+    assert report.main(["--out-dir", str(empty)]) == report.EXIT_INVALID
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: --out-dir {empty}: no results") and err.count("\n") == 1
+    assert not empty.exists()  # not a report of "Not run yet" sections
+    write(tmp_path, full_results())
+    (tmp_path / "paper_results.md").mkdir()  # the report's path is taken by a folder
+    assert report.main(["--out-dir", str(tmp_path)]) == report.EXIT_INVALID
+    assert "cannot write the report" in capsys.readouterr().err

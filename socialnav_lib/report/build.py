@@ -359,7 +359,13 @@ def main(argv: list[str] | None = None) -> int:
         "results file with a wrong value, named with its field) or results of two profiles or "
         "seeds in one folder; nothing is written then.",
     )
-    parser.add_argument("--out-dir", default=".", type=Path, help="holds data/results, figures/")
+    parser.add_argument(
+        "--out-dir",
+        default=".",
+        type=Path,
+        help="the output folder holding data/results/ and figures/ (default: the working "
+        "directory, the project root)",
+    )
     parser.add_argument("--check", action="store_true", help="compare, write nothing")
     parser.add_argument(
         "--save-verdicts",
@@ -368,6 +374,12 @@ def main(argv: list[str] | None = None) -> int:
         "LABEL names the results, e.g. a commit), then write nothing else",
     )
     args = parser.parse_args(argv)
+    found = Layout(args.out_dir).results_dir
+    if not any(found.glob("*.json")):
+        print(
+            f"error: --out-dir {args.out_dir}: no results (*.json) under {found}", file=sys.stderr
+        )
+        return EXIT_INVALID
     try:
         if args.save_verdicts:
             verdicts = evaluate_claims(
@@ -387,7 +399,11 @@ def main(argv: list[str] | None = None) -> int:
         same, summary = check_report(args.out_dir, text)
         print(summary)
         return 0 if same else EXIT_DIFFERS
-    print(f"[report] wrote {write_report(args.out_dir, text)}")
+    try:
+        print(f"[report] wrote {write_report(args.out_dir, text)}")
+    except OSError as exc:  # an unwritable folder
+        print(f"error: --out-dir {args.out_dir}: cannot write the report ({exc})", file=sys.stderr)
+        return EXIT_INVALID
     return 0
 
 
