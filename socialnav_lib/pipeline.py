@@ -341,13 +341,20 @@ def main(argv: list[str] | None = None) -> int:
     status of 2, no traceback)."""
     parser = argparse.ArgumentParser(
         prog="python -m socialnav_lib.pipeline",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="The whole replication: every stage notebook in order (scenarios ... "
+        "crowd_retraining), each reusing its cached artefacts, so an interrupted run resumes; "
+        "then paper_results.md. Every input that no stage makes (the notebooks, the real-world "
+        "data, the output folder) is checked before the first stage; a whole run of the default "
+        "profile ends by comparing its results with the committed ones.",
         epilog="Exit status: 0 done; 1 a stage failed, or the results differ from --compare's; "
         "2 a bad argument or an output folder that holds results of another profile or seed "
         "(both found before anything is run or written), or invalid results for the report.",
     )
-    parser.add_argument("--profile", default="default", help=f"one of {', '.join(PROFILE_NAMES)}")
+    parser.add_argument(
+        "--profile",
+        default="default",
+        help=f"one of {', '.join(PROFILE_NAMES)} (default: default, the committed results)",
+    )
     parser.add_argument(
         "--out-dir",
         type=Path,
@@ -362,7 +369,9 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="recompute even if cached (each artefact once per call)",
     )
-    parser.add_argument("--seed", type=_root_seed, default=0, help="root seed of the whole run")
+    parser.add_argument(
+        "--seed", type=_root_seed, default=0, help="root seed of the whole run (default: 0)"
+    )
     parser.add_argument(
         "--compare", type=Path, metavar="DIR", help="then check the results equal those in DIR"
     )

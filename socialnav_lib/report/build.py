@@ -352,8 +352,9 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry point: write the report, or with ``--check`` compare it."""
     parser = argparse.ArgumentParser(
         prog="python -m socialnav_lib.report",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Write paper_results.md from the results files under DIR/data/results "
+        "(the paper's numbers and ours side by side, a verdict on each claim), or with --check "
+        "compare the committed one with what the results give.",
         epilog=f"Exit status: 0 written, or up to date (--check); {EXIT_DIFFERS} the report "
         f"differs from what the results give (--check); {EXIT_INVALID} invalid results (a "
         "results file with a wrong value, named with its field) or results of two profiles or "
