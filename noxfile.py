@@ -88,9 +88,10 @@ def smoke(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON, default=False)
 def reproduce(session: nox.Session) -> None:
-    """Run the smoke pipeline twice from nothing with the same seed, the second with other CPU
-    kernels asked for outside (which the pin overrides), and fail unless the two runs' results
-    files are identical (wall times and cache keys left out)."""
+    """Check reproducibility: two smoke runs from nothing must give identical results.
+
+    The same seed both times, the second with other CPU kernels asked for outside (which the pin
+    overrides); wall times and cache keys are left out of the comparison."""
     fetch_real_world(session)
     install(session)
     tmp = Path(session.create_tmp())
@@ -101,10 +102,11 @@ def reproduce(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON, default=False)
 def replicate(session: nox.Session) -> None:
-    """Run the full replication (default profile) and write data/, figures/, paper_results.md
-    into the project; another profile (``-- --profile smoke``) writes to ``runs/PROFILE`` unless
-    ``--out-dir DIR`` says otherwise. The data are fetched first; a whole run of the default
-    profile ends by comparing its results with the committed ones."""
+    """Run the full replication (default profile) into data/, figures/ and paper_results.md.
+
+    Another profile (``-- --profile smoke``) writes to ``runs/PROFILE`` unless ``--out-dir DIR``
+    says otherwise. The data are fetched first; a whole run of the default profile ends by
+    comparing its results with the committed ones."""
     fetch_real_world(session)
     install(session)
     session.run("python", "-m", "socialnav_lib.pipeline", *session.posargs)
@@ -112,8 +114,9 @@ def replicate(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON, default=False)
 def bench(session: nox.Session) -> None:
-    """Run the benchmarks: rates and ratios against the reference implementations, and cost
-    against crowd size (data/results/bench_scaling.json, figures/cost_scaling.png)."""
+    """Run the benchmarks: ratios against reference implementations, and cost against size.
+
+    Writes data/results/bench_scaling.json and figures/cost_scaling.png."""
     install(session, "bench")
     for script in sorted(Path("benchmarks").glob("bench_*.py")):
         session.run("python", str(script))
