@@ -138,8 +138,12 @@ def cpu_kernels() -> dict:
 def cpu_pin_problem(kernels: dict) -> str:
     """Why this process's kernels (:func:`cpu_kernels`) are not those of the committed results
     (ATen at AVX2, numpy at most AVX2); an empty string when they are."""
-    if kernels["variables"].get("ATEN_CPU_CAPABILITY") is None:
-        return "the CPU pin is off or not applied on this CPU (socialnav_lib.pin_cpu_kernels)"
+    variables = kernels["variables"]
+    if (
+        variables.get("SOCIALNAV_CPU_PIN") == "off"
+        or variables.get("NPY_DISABLE_CPU_FEATURES") is None
+    ):
+        return "the CPU pin is off (SOCIALNAV_CPU_PIN=off) or not applied on this CPU"
     if kernels["aten_capability"] != "AVX2":
         return (
             f"ATen runs {kernels['aten_capability']} kernels, not AVX2 (this CPU lacks AVX2, or "

@@ -85,5 +85,7 @@ def test_a_process_that_imports_the_package_first_records_the_pinned_kernels():
     late = dict(kernels, aten_capability="AVX2", numpy_dispatch=["X86_V3", "X86_V4"])
     assert "numpy dispatches X86_V4" in pipeline.cpu_pin_problem(late)
     assert "the CPU pin is off" in pipeline.cpu_pin_problem(dict(kernels, variables={}))
+    off = dict(kernels["variables"], SOCIALNAV_CPU_PIN="off")
+    assert "SOCIALNAV_CPU_PIN=off" in pipeline.cpu_pin_problem(dict(kernels, variables=off))
     other = dict(kernels, aten_capability="DEFAULT", numpy_dispatch=[])
     assert "ATen runs DEFAULT kernels" in pipeline.cpu_pin_problem(other)
