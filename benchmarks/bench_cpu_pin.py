@@ -5,7 +5,8 @@ graphs of 8 nodes) and of the GE+CNMP (width 256, 32 tasks of 10 observations an
 a process with the pin and in one without it (``SOCIALNAV_CPU_PIN=off``: each library's own
 choice of kernels for this CPU). The kernels are fixed when a process starts, so the two sides run
 in child processes, alternately, ``--rounds`` times; each child prints the median of
-``--repeats`` steps, and the ratio is pinned over unpinned of the medians over rounds.
+``--repeats`` steps (wall and process CPU time, the steadier on a shared machine), and the ratio
+is pinned over unpinned of the medians over rounds.
 
     python benchmarks/bench_cpu_pin.py [--rounds 3] [--repeats 20]
 """
@@ -65,7 +66,7 @@ def child(repeats: int) -> None:
                 loss.backward()
                 opt.step()
 
-            times[name] = 1e3 * median_seconds(step, repeats, warmup=3)[0]
+            times[name] = [1e3 * t for t in median_seconds(step, repeats, warmup=3)]
     pinned = os.environ.get(socialnav_lib.PIN_VARIABLE) != "off"
     print(json.dumps({"pinned": pinned, "aten": torch.backends.cpu.get_cpu_capability(), **times}))
 
@@ -108,10 +109,12 @@ def main() -> None:
         f"{args.repeats} steps; ATen {kernels[True]} pinned, {kernels[False]} unpinned"
     )
     for name in ("gfae", "cnmp"):
-        pin, free = (statistics.median(r[name] for r in runs[p]) for p in (True, False))
-        print(
-            f"  {name:5s} pinned {pin:8.2f} ms  unpinned {free:8.2f} ms  ratio {pin / free:5.2f}x"
-        )
+        for clock, c in (("wall", 0), ("cpu", 1)):
+            pin, free = (statistics.median(r[name][c] for r in runs[p]) for p in (True, False))
+            print(
+                f"  {name:5s} {clock:4s} pinned {pin:8.2f} ms  unpinned {free:8.2f} ms  "
+                f"ratio {pin / free:5.2f}x"
+            )
 
 
 if __name__ == "__main__":
