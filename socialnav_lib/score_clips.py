@@ -102,7 +102,8 @@ def learnt_scenes(folder: Path, info: dict) -> list[str] | None:
     if path is None or not path.is_file():
         return None
     folds = [f for f in read_json_object(path).get("folds", []) if f.get("run") == info["fold"]]
-    return [s for f in folds for s in (*f["train_scenes"], *f["val_scenes"])] if folds else None
+    scenes = [s for f in folds for s in (*f["train_scenes"], *f["val_scenes"])]
+    return list(dict.fromkeys(scenes)) if folds else None  # a scene split into train and val once
 
 
 def clip_scene(folder: str | Path) -> str:
@@ -137,8 +138,9 @@ def warnings(info: dict, scenes: list[str] | None, clips: str | Path) -> list[st
 
 
 def list_checkpoints(project: str | Path) -> list[str]:
-    """One line per real-world policy artefact of ``project``'s cache: key, method, dataset,
-    fold and the scenes it learnt from (sorted by dataset, fold, method)."""
+    """One line per real-world policy artefact of ``project``'s cache: the path ``--checkpoint``
+    takes, method, dataset, fold and the scenes it learnt from (sorted by dataset, fold,
+    method)."""
     root = Layout(project).cache / TRAIN_KIND
     rows = []
     for model in sorted(root.glob(f"*/{MODEL_FILE}")):
@@ -146,7 +148,7 @@ def list_checkpoints(project: str | Path) -> list[str]:
         scenes = learnt_scenes(folder, info)
         learnt = "unknown (no results file)" if scenes is None else ", ".join(scenes)
         key = (info["dataset"], info["fold"], info["method"])
-        rows.append((key, f"{folder.name}  {info['method']}  {info['dataset']}  fold "
+        rows.append((key, f"{folder}  {info['method']}  {info['dataset']}  fold "
                           f"{info['fold']}  learnt from: {learnt}"))  # fmt: skip
     return [line for _, line in sorted(rows)]
 
@@ -268,7 +270,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     a = p.parse_args(argv)
     if a.list is not None:
         lines = list_checkpoints(a.list)
-        print("\n".join(lines) if lines else f"no {TRAIN_KIND} artefact under {a.list}")
+        none = (
+            f"no {TRAIN_KIND} artefact under {a.list}: the real-world stage makes them "
+            f"(python -m socialnav_lib.pipeline --only real_world --out-dir {a.list}, or the "
+            "whole nox -s replicate)"
+        )
+        print("\n".join(lines) if lines else none)
         return 0
     missing = [f"--{n}" for n in ("checkpoint", "clips", "robot") if getattr(a, n) is None]
     if missing:

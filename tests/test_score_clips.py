@@ -49,12 +49,22 @@ def project(tmp_path) -> Path:
 def test_list_names_each_checkpoint_s_method_dataset_fold_and_learnt_scenes(project, capsys):
     assert score_clips.main(["--list", str(project)]) == 0
     lines = capsys.readouterr().out.splitlines()
+    policies = Layout(project).cache / TRAIN_KIND
     assert lines == [
-        "k_eth  BC  eth_ucy  fold 0  learnt from: unknown (no results file)",
-        "k_navware  GE+CNMP  navwareset  fold 1  learnt from: scene_03, scene_05, scene_02",
+        f"{policies / 'k_eth'}  BC  eth_ucy  fold 0  learnt from: unknown (no results file)",
+        f"{policies / 'k_navware'}  GE+CNMP  navwareset  fold 1  learnt from: scene_03, scene_05, "
+        "scene_02",
     ]
     assert score_clips.main(["--list", str(project / "nothing")]) == 0
-    assert "no real_world_policies artefact under" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "no real_world_policies artefact under" in out
+    assert (
+        "the real-world stage makes them (python -m socialnav_lib.pipeline --only real_world" in out
+    )
+    eth = {"run": 0, "train_scenes": ["eth", "hotel"], "val_scenes": ["eth", "hotel"]}
+    Layout(project).results("real_world_eth_ucy.json").write_text(json.dumps({"folds": [eth]}))
+    assert score_clips.main(["--list", str(project)]) == 0
+    assert "BC  eth_ucy  fold 0  learnt from: eth, hotel\n" in capsys.readouterr().out  # once
 
 
 def test_a_wrong_checkpoint_is_refused_saying_what_it_is_before_windows_are_cut(
