@@ -170,9 +170,11 @@ def _intro(results: dict) -> str:
         "`socialnav_lib.report` from `data/results/*.json` and the paper's own numbers "
         "(`socialnav_lib/report/paper_reference.json`); the only hand-typed numbers are the paper's.\n\n"
         "## How to reproduce\n\n"
-        f"```bash\npip install nox && nox -s replicate{flag}\n"
+        f"```bash\npip install nox && nox -s replicate{flag}   # fetches the real-world data first\n"
         "nox -s report -- --check   # fails if this file differs from what the results give\n"
-        f"```\n\nProfile of these results: `{profile}`"
+        "```\n\nA whole run of the default profile ends by saying whether its results are "
+        "identical to the committed ones (README, Reproducibility).\n\n"
+        f"Profile of these results: `{profile}`"
         f"{'' if _profile(results) else ' (assumed; environment.json not run yet)'}.\n"
     )
 
