@@ -335,7 +335,7 @@ def test_fetch_without_source_or_network_names_the_fetch_command(
     assert rf.main(["fetch", "--dest", str(tmp_path / "d2")]) == 1  # downloads by default
     assert len(urls) == 3 and not (tmp_path / "d2").exists()
     assert (
-        rf.main(["fetch", "--from", str(tmp_path / "missing"), "--dest", str(tmp_path / "d3")]) == 1
+        rf.main(["fetch", "--from", str(tmp_path / "missing"), "--dest", str(tmp_path / "d3")]) == 2
     )
     with pytest.raises(SystemExit) as exit_:  # two ways at once is refused, not one ignored
         rf.main(["fetch", "--from", str(tmp_path), "--download"])

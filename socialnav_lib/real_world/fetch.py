@@ -180,6 +180,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="python -m socialnav_lib.real_world",
         description="The real-world data of Table III: fetch them into data/real_world/ "
         "(checksums verified), or verify what is there.",
+        epilog="Exit status: 0 done; 1 the data could not be had or are not the pinned files "
+        "(no network, a missing or changed file); 2 a bad argument (one line).",
     )
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("fetch", help="download or copy the real-world data, verify checksums")
@@ -200,6 +202,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--dest", default=DEFAULT_DEST
     )
     args = parser.parse_args(argv)
+    if getattr(args, "source_dir", None) and not Path(args.source_dir).is_dir():
+        print(f"error: --from {args.source_dir}: no such folder", file=sys.stderr)
+        return 2
     try:
         if args.command == "verify":
             verify(args.dest)
