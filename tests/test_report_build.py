@@ -184,3 +184,22 @@ def test_a_folder_without_results_or_unwritable_is_refused_in_one_line(tmp_path,
     (tmp_path / "paper_results.md").mkdir()  # the report's path is taken by a folder
     assert report.main(["--out-dir", str(tmp_path)]) == report.EXIT_INVALID
     assert "cannot write the report" in capsys.readouterr().err
+
+
+def test_the_robustness_section_sets_the_perturbed_run_beside_the_pinned_one(tmp_path):
+    from socialnav_lib.core.layout import Layout
+    from socialnav_lib.report.robustness import PERTURBATION
+
+    write(tmp_path, full_results())
+    section = "## Robustness to float-level noise\n\n"
+    assert section + "*Not run yet*: no results under `data/robustness/" in build_report(tmp_path)
+    perturbed = full_results()
+    pzic = perturbed["sim_eval.json"]["methods"]["GE+CNMP"]["pzic"]
+    perturbed["sim_eval.json"]["methods"]["GE+CNMP"]["pzic"] = [x + 1.0 for x in pzic]
+    write(Layout(tmp_path).robustness(PERTURBATION).root, perturbed)
+    text = build_report(tmp_path).split(section)[1].split("\n## ")[0]
+    assert "Results files that differ: 1 (sim_eval.json)." in text
+    row = next(line for line in text.splitlines() if line.startswith("| GE+CNMP (ours) | PZIC |"))
+    assert row.endswith("| +1.00 |"), row
+    assert "Changed by the perturbation: 1 of 5 claims' verdicts (claim 1)" in text
+    assert "| 1 | replicated | partly replicated | **changed** |" in text

@@ -71,7 +71,23 @@ def robustness_section(
     ]
     out.append(_picks(results, perturbed))
     out.append(_table_i(results, perturbed, paper))
+    out.insert(2, _summary(results, perturbed, pinned, other))
     return "".join(out)
+
+
+def _summary(results: Mapping, perturbed: Mapping, pinned: dict, other: dict) -> str:
+    """One line: how many verdicts and picks changed, and which of Table I's paper rows moved."""
+    a, b = typed(results, Choices), typed(perturbed, Choices)
+    picks = [] if a is None or b is None else sorted(set(a.picked) & set(b.picked))
+    moved = [m for m in picks if a.picked[m].get("label") != b.picked[m].get("label")]
+    verdicts = [c for c in pinned if pinned[c] != other.get(c)]
+    return (
+        f"Changed by the perturbation: {len(verdicts)} of {len(pinned)} claims' verdicts"
+        f"{' (claim ' + ', '.join(map(str, verdicts)) + ')' if verdicts else ''}; "
+        f"{len(moved)} of {len(picks)} picks of the validation study"
+        f"{' (' + ', '.join(moved) + ')' if moved else ''}. A changed pick trains another "
+        "model, so its Table I row changes with it.\n\n"
+    )
 
 
 def _picks(results: Mapping, perturbed: Mapping) -> str:
