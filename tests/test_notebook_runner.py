@@ -127,7 +127,7 @@ def test_cli_literal_parsing():
 def test_cli_lists_parameters_and_reports_bad_ones(notebook, tmp_path, capsys):
     assert main([str(notebook), "--list"]) == 0
     assert "scale: float = 1.5  # a float factor [m]" in capsys.readouterr().out
-    assert main([str(notebook), str(tmp_path / "o.ipynb"), "-p", "m", "1"]) == 1
+    assert main([str(notebook), str(tmp_path / "o.ipynb"), "-p", "m", "1"]) == 2  # a bad argument
     assert "unknown parameter 'm'" in capsys.readouterr().err
 
 
@@ -157,7 +157,7 @@ def test_a_parameter_out_of_range_is_refused_before_a_kernel_starts(
     with pytest.raises(ValueError, match=f"parameter '{parameter}': expected {expected}, got"):
         run_notebook(SCENARIOS_NOTEBOOK, tmp_path / "o.ipynb", {parameter: value})
     argv = [str(SCENARIOS_NOTEBOOK), str(tmp_path / "o.ipynb"), "-p", parameter, repr(value)]
-    assert main(argv) == 1
+    assert main(argv) == 2  # a bad argument, found before a kernel starts
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"parameter '{parameter}'" in err
     assert not list(tmp_path.iterdir())  # nothing written
