@@ -26,7 +26,7 @@ CHILD = "--child"
 
 def child(repeats: int) -> None:
     """Time both steps in this process (its kernels as set at start) and print them as JSON."""
-    import socialnav_lib  # first: the pin, unless SOCIALNAV_CPU_PIN=off
+    import socialnav_lib  # noqa: F401  (first: the pin, unless SOCIALNAV_CPU_PIN=off)
 
     # isort: split
     import torch
@@ -67,8 +67,7 @@ def child(repeats: int) -> None:
                 opt.step()
 
             times[name] = [1e3 * t for t in median_seconds(step, repeats, warmup=3)]
-    pinned = os.environ.get(socialnav_lib.PIN_VARIABLE) != "off"
-    print(json.dumps({"pinned": pinned, "aten": torch.backends.cpu.get_cpu_capability(), **times}))
+    print(json.dumps({"aten": torch.backends.cpu.get_cpu_capability(), **times}))
 
 
 def run_child(pinned: bool, repeats: int) -> dict:

@@ -138,16 +138,16 @@ def cpu_kernels() -> dict:
 def cpu_pin_problem(kernels: dict) -> str:
     """Why this process's kernels (:func:`cpu_kernels`) are not those of the committed results
     (ATen at AVX2, numpy at most AVX2); an empty string when they are."""
+    import socialnav_lib
+
     variables = kernels["variables"]
-    if (
-        variables.get("SOCIALNAV_CPU_PIN") == "off"
-        or variables.get("NPY_DISABLE_CPU_FEATURES") is None
-    ):
-        return "the CPU pin is off (SOCIALNAV_CPU_PIN=off) or not applied on this CPU"
+    off = variables.get(socialnav_lib.PIN_VARIABLE) == "off"
+    if off or variables.get("NPY_DISABLE_CPU_FEATURES") is None:  # set by the pin alone
+        return f"the CPU pin is off ({socialnav_lib.PIN_VARIABLE}=off) or not applied on this CPU"
     if kernels["aten_capability"] != "AVX2":
         return (
             f"ATen runs {kernels['aten_capability']} kernels, not AVX2 (this CPU lacks AVX2, or "
-            "SOCIALNAV_ATEN_CAPABILITY asks for another capability)"
+            f"{socialnav_lib.ATEN_VARIABLE} asks for another capability)"
         )
     above = [f for f in kernels["numpy_dispatch"] or () if f.startswith(("X86_V4", "AVX512"))]
     if above:

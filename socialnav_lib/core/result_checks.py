@@ -135,15 +135,12 @@ def field_differences(a, b, where: str = "") -> list[tuple[str, float]]:
     """Where the JSON values ``a`` and ``b`` differ: (field path, relative difference; inf
     where the two are not numbers of one kind), in key order."""
     if isinstance(a, dict) and isinstance(b, dict):
-        return [
-            d
-            for k in sorted(set(a) | set(b), key=str)
-            for d in (
-                field_differences(a[k], b[k], f"{where}.{k}" if where else str(k))
-                if k in a and k in b
-                else [(f"{where}.{k}" if where else str(k), math.inf)]
-            )
-        ]
+        out = []
+        for k in sorted(set(a) | set(b), key=str):
+            path = f"{where}.{k}" if where else str(k)
+            both = k in a and k in b
+            out += field_differences(a[k], b[k], path) if both else [(path, math.inf)]
+        return out
     if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
         return [
             d

@@ -15,6 +15,7 @@ from collections.abc import Mapping
 from socialnav_lib.core.result_checks import compare_results
 from socialnav_lib.core.results import Choices
 from socialnav_lib.core.stats import summarise
+from socialnav_lib.report.claims import evaluate_claims
 from socialnav_lib.report.common import not_run, ordered, typed
 from socialnav_lib.report.format import PaperTable, format_cell
 from socialnav_lib.report.table1 import sim_runs
@@ -40,43 +41,43 @@ def robustness_section(
     results: Mapping,
     perturbed: Mapping | None,
     verdicts: list,
-    perturbed_verdicts: list | None,
-    paper: PaperTable,
+    paper: Mapping[str, PaperTable],
     folders: tuple,
 ) -> str:
-    """The section from the pinned ``results`` and the ``perturbed`` ones (None: not run), the
-    claims' verdicts of each, Table I of the paper (``paper``: its rows and metrics) and the two
-    output folders (pinned, perturbed) whose results files are compared."""
+    """The section from the pinned ``results`` with their claims' ``verdicts``, the
+    ``perturbed`` results (None: not run), the paper's tables (``paper``) and the two output
+    folders (pinned, perturbed) whose results files are compared."""
     head = "## Robustness to float-level noise\n\n"
-    if perturbed is None or perturbed_verdicts is None:
+    if perturbed is None:
         return head + (
             f"*Not run yet*: no results under `data/robustness/{PERTURBATION}/data/results/`, "
             f"the results of a run with {PERTURBATION_TEXT}, copied there.\n"
         )
-    pinned, other = _verdicts(verdicts), _verdicts(perturbed_verdicts)
+    pinned, other = _verdicts(verdicts), _verdicts(evaluate_claims(perturbed, paper))
     diffs = compare_results(*folders)
-    out = [
-        head,
-        "The same command and root seed, run once more with one float-level perturbation: "
-        f"{PERTURBATION_TEXT}. Every number below comes from the two runs' results files; a "
-        "verdict, pick or row that changes rests on differences of the size of float rounding, "
-        "amplified by training and closed-loop navigation.\n\n",
-        f"Results files that differ: {len(diffs)} "
-        f"({', '.join(d.split(':', 1)[0] for d in diffs) or 'none'}).\n\n",
-        "| Claim | Pinned (the results above) | Perturbed | |\n|:---|:---|:---|:---|\n",
-    ]
-    out += [
-        f"| {c} | {pinned[c]} | {other.get(c, '—')} | {_mark(pinned[c] == other.get(c))} |\n"
-        for c in sorted(pinned)
-    ]
-    out.append(_picks(results, perturbed))
-    out.append(_table_i(results, perturbed, paper))
-    out.insert(2, _summary(results, perturbed, pinned, other))
-    return "".join(out)
+    return "".join(
+        [
+            head,
+            "The same command and root seed, run once more with one float-level perturbation: "
+            f"{PERTURBATION_TEXT}. Every number below comes from the two runs' results files; a "
+            "verdict, pick or row that changes rests on differences of the size of float "
+            "rounding, amplified by training and closed-loop navigation.\n\n",
+            _summary(results, perturbed, pinned, other),
+            f"Results files that differ: {len(diffs)} "
+            f"({', '.join(d.split(':', 1)[0] for d in diffs) or 'none'}).\n\n",
+            "| Claim | Pinned (the results above) | Perturbed | |\n|:---|:---|:---|:---|\n",
+            *(
+                f"| {c} | {pinned[c]} | {other.get(c, '—')} | {_mark(pinned[c] == other.get(c))} |\n"
+                for c in sorted(pinned)
+            ),
+            _picks(results, perturbed),
+            _table_i(results, perturbed, paper["table_I"]),
+        ]
+    )
 
 
 def _summary(results: Mapping, perturbed: Mapping, pinned: dict, other: dict) -> str:
-    """One line: how many verdicts and picks changed, and which of Table I's paper rows moved."""
+    """One line: how many claims' verdicts and validation picks the perturbation changed."""
     a, b = typed(results, Choices), typed(perturbed, Choices)
     picks = [] if a is None or b is None else sorted(set(a.picked) & set(b.picked))
     moved = [m for m in picks if a.picked[m].get("label") != b.picked[m].get("label")]
